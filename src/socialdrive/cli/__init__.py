@@ -1,0 +1,16 @@
+"""The `socialdrive` command. Thin: every command parses its options and calls the package.
+
+Each command group lives in its own module and registers on the apps of `apps.py`.
+"""
+
+from socialdrive.cli import intent as _intent  # noqa: F401  (registers commands)
+from socialdrive.cli import ngsim as _ngsim  # noqa: F401
+from socialdrive.cli import sim as _sim  # noqa: F401
+from socialdrive.cli.apps import app
+
+
+def main() -> None:
+    app()
+
+
+__all__ = ["app", "main"]
