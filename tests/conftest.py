@@ -1,0 +1,26 @@
+"""Shared test fixtures."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+NGSIM_SAMPLE_NAME = "us101-0750am-0805am-first65535rows.csv.gz"
+
+
+def ngsim_sample_path() -> Path:
+    """The real NGSIM sample: $SOCIALDRIVE_NGSIM (file or folder) or ../shared/data/ngsim/."""
+    env = os.environ.get("SOCIALDRIVE_NGSIM")
+    base = Path(env) if env else REPO_ROOT.parent / "shared" / "data" / "ngsim"
+    return base / NGSIM_SAMPLE_NAME if base.is_dir() else base
+
+
+@pytest.fixture(scope="session")
+def ngsim_sample() -> Path:
+    path = ngsim_sample_path()
+    if not path.is_file():
+        pytest.skip(f"NGSIM sample not found at {path} (set SOCIALDRIVE_NGSIM)")
+    return path
