@@ -1,3 +1,127 @@
-"""CLI commands of the intent group."""
+"""CLI commands of the intent group (thin: parse options, call socialdrive.intent)."""
 
-from socialdrive.cli.apps import app, bench_app  # noqa: F401
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from socialdrive.cli.apps import bench_app, intent_app
+from socialdrive.cli.errors import exits_2_on_bad_input
+from socialdrive.intent.model import DEFAULT_K, DEFAULT_P1, DEFAULT_P2
+from socialdrive.intent.temporal import DEFAULT_EPS, DEFAULT_FORGET, DEFAULT_TEMPER
+
+FramesOpt = Annotated[Path, typer.Option("--frames", help="frames CSV: case_id, frame, label, "
+                                                           "SVO, RA, RV, RD")]
+KOpt = Annotated[int, typer.Option("--k", help="bins per evidence variable")]
+P1Opt = Annotated[float, typer.Option("--p1", help="lower support percentile (eq. 7)")]
+P2Opt = Annotated[float, typer.Option("--p2", help="upper support percentile (eq. 7)")]
+
+
+@intent_app.command("fit")
+@exits_2_on_bad_input
+def fit_cmd(frames: FramesOpt, out: Annotated[Path, typer.Option("--out")] = Path("model.json"),
+            k: KOpt = DEFAULT_K, p1: P1Opt = DEFAULT_P1, p2: P2Opt = DEFAULT_P2) -> None:
+    """Fit the Bayesian network on a frames table; write model.json and model.bifxml."""
+    from socialdrive.intent.frames_table import read_frames
+    from socialdrive.intent.model import fit_model
+    from socialdrive.intent.model_io import save_model
+
+    df = read_frames(frames)
+    model = fit_model(df, df["label"], k=k, p1=p1, p2=p2)
+    json_path, bif = save_model(model, out)
+    typer.echo(f"prior P(yielding)={model.prior[1]:.4f} from {len(df)} frames")
+    typer.echo(f"wrote {json_path}")
+    typer.echo(f"wrote {bif}")
+
+
+@intent_app.command("posterior")
+@exits_2_on_bad_input
+def posterior_cmd(
+    model: Annotated[Path, typer.Option("--model", help="model JSON from `intent fit`")],
+    svo: Annotated[float, typer.Option("--svo", help="SVO angle (deg)")],
+    ra: Annotated[float, typer.Option("--ra", help="relative acceleration AV-TV (m/s^2)")],
+    rv: Annotated[float, typer.Option("--rv", help="relative speed AV-TV (m/s)")],
+    rd: Annotated[float, typer.Option("--rd", help="relative distance AV-TV (m)")],
+) -> None:
+    """P(yielding | SVO, RA, RV, RD), printed as the last line."""
+    from socialdrive.intent.model_io import load_model
+    from socialdrive.intent.posterior import bin_indices, posterior_yield
+
+    m = load_model(model)
+    ev = {"SVO": [svo], "RA": [ra], "RV": [rv], "RD": [rd]}
+    bins = bin_indices(m, ev)[0]
+    typer.echo("bins " + " ".join(f"{n}={int(b)}" for n, b in zip(ev, bins, strict=True)))
+    typer.echo(f"{float(posterior_yield(m, ev)[0]):.6f}")
+
+
+@intent_app.command("evaluate")
+@exits_2_on_bad_input
+def evaluate_cmd(
+    frames: FramesOpt,
+    test_frames: Annotated[Path | None, typer.Option(
+        "--test-frames", help="cross-domain: fit on --frames, test on this table")] = None,
+    out: Annotated[Path | None, typer.Option("--out", help="write the markdown here")] = None,
+    k: KOpt = DEFAULT_K, p1: P1Opt = DEFAULT_P1, p2: P2Opt = DEFAULT_P2,
+    temper: Annotated[float, typer.Option(help="filter likelihood exponent")] = DEFAULT_TEMPER,
+    forget: Annotated[float, typer.Option(help="filter forgetting factor")] = DEFAULT_FORGET,
+    eps: Annotated[float, typer.Option(help="filter posterior clip")] = DEFAULT_EPS,
+) -> None:
+    """Leave-one-case-out (or cross-domain) evaluation against the baselines."""
+    from socialdrive.intent.evaluate import EvalSettings, evaluate_frames
+    from socialdrive.intent.frames_table import read_frames
+    from socialdrive.intent.report import render_markdown
+
+    train = read_frames(frames)
+    test = read_frames(test_frames) if test_frames is not None else None
+    settings = EvalSettings(k=k, p1=p1, p2=p2, temper=temper, forget=forget, eps=eps)
+    result = evaluate_frames(train, test, settings)
+    text = render_markdown(result)
+    typer.echo(text)
+    if out is not None:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(text, encoding="utf-8")
+        typer.echo(f"wrote {out}")
+
+
+@intent_app.command("plot")
+@exits_2_on_bad_input
+def plot_cmd(
+    frames: FramesOpt,
+    out: Annotated[Path, typer.Option("--out", help="output folder")] = Path("results/intent"),
+    series: Annotated[Path | None, typer.Option(
+        "--series", help="per-vehicle series CSV: case_id, frame, ego_x, ego_v, ego_a, tv_x, "
+                         "tv_v, tv_a [, ego_y, tv_y]")] = None,
+    model: Annotated[Path | None, typer.Option("--model", help="model JSON (else fit)")] = None,
+    yield_case: Annotated[str | None, typer.Option(help="yielding case to draw")] = None,
+    pass_case: Annotated[str | None, typer.Option(help="passing case to draw")] = None,
+) -> None:
+    """SVO density per class (Fig. 11); per case posterior, time series, space-time."""
+    from socialdrive.intent.frames_table import read_frames
+    from socialdrive.intent.model_io import load_model
+    from socialdrive.intent.plot_cases import plot_all, read_series
+
+    df = read_frames(frames)
+    s = read_series(series) if series is not None else None
+    m = load_model(model) if model is not None else None
+    for p in plot_all(df, out, s, m, yield_case, pass_case):
+        typer.echo(f"wrote {p}")
+
+
+@bench_app.command("intent")
+@exits_2_on_bad_input
+def bench_intent_cmd(
+    rows: Annotated[int, typer.Option(help="evidence rows for the batched numpy run")] = 1_000_000,
+    pyagrum_rows: Annotated[int, typer.Option(help="rows for the pyAgrum loop")] = 2000,
+) -> None:
+    """pyAgrum LazyPropagation vs batched numpy posteriors per second (numpy last)."""
+    from socialdrive.intent.bench import run_bench
+
+    if rows < 1 or pyagrum_rows < 1:
+        raise ValueError("--rows and --pyagrum-rows must be >= 1")
+    r = run_bench(pyagrum_rows=pyagrum_rows, numpy_rows=rows)
+    typer.echo(f"max_abs_diff={r.max_abs_diff:.3g} over {r.pyagrum_rows} rows")
+    typer.echo(f"speedup={r.speedup:.1f}")
+    typer.echo(f"pyagrum_posteriors_per_s={r.pyagrum_per_s:.0f}")
+    typer.echo(f"numpy_posteriors_per_s={r.numpy_per_s:.0f}")

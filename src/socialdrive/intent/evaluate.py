@@ -1,0 +1,192 @@
+"""Leave-one-case-out and cross-domain evaluation of the intention model and baselines.
+
+Splits are always by case (``case_id``), never by frame: the frames of one interaction are
+strongly correlated, so a frame-wise split would score the model on near-copies of its
+training rows.
+
+Methods (all fitted on the training cases only):
+
+* ``bn_frame``: the paper's network, per frame (eq. 11-14);
+* ``bn_filter``: the same network filtered over each case (:mod:`socialdrive.intent.temporal`);
+* ``gnb_frame``: Gaussian naive Bayes without discretisation;
+* ``gnb_filter``: the same filter applied to the Gaussian naive Bayes likelihood ratios;
+* ``logreg_frame``: L2 logistic regression on standardised features.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+from scipy.special import expit
+
+from socialdrive.intent.baselines import GaussianNaiveBayes, LogisticRegression
+from socialdrive.intent.features import FEATURES
+from socialdrive.intent.frames_table import lane_change_frames
+from socialdrive.intent.metrics import accuracy, brier, median_settle_time_s, roc_auc, settle_time_s
+from socialdrive.intent.model import DEFAULT_K, DEFAULT_P1, DEFAULT_P2, fit_model
+from socialdrive.intent.posterior import log_likelihood_ratio
+from socialdrive.intent.temporal import (
+    DEFAULT_EPS,
+    DEFAULT_FORGET,
+    DEFAULT_TEMPER,
+    filter_log_odds,
+)
+
+METHODS: dict[str, str] = {
+    "bn_frame": "Bayesian network, per frame (paper)",
+    "bn_filter": "Bayesian network, filtered",
+    "gnb_frame": "Gaussian naive Bayes, per frame",
+    "gnb_filter": "Gaussian naive Bayes, filtered",
+    "logreg_frame": "Logistic regression (L2), per frame",
+}
+
+
+@dataclass(frozen=True)
+class EvalSettings:
+    """Model and filter settings of an evaluation run."""
+
+    k: int = DEFAULT_K
+    p1: float = DEFAULT_P1
+    p2: float = DEFAULT_P2
+    temper: float = DEFAULT_TEMPER
+    forget: float = DEFAULT_FORGET
+    eps: float = DEFAULT_EPS
+
+
+@dataclass
+class MethodScores:
+    """Scores of one method over all test frames and cases."""
+
+    method: str
+    accuracy: float
+    auc: float
+    brier: float
+    median_settle_s: float
+    n_settled: int
+    n_settled_before_lc: int
+    n_cases: int
+
+
+@dataclass
+class EvaluationResult:
+    """Per-method scores, the per-frame predictions and the per-case settling times."""
+
+    mode: str
+    settings: EvalSettings
+    scores: list[MethodScores]
+    predictions: pd.DataFrame
+    settle: pd.DataFrame
+    summary: dict[str, int] = field(default_factory=dict)
+
+
+def _filter_by_case(llr: np.ndarray, prior_log_odds: float, cases: np.ndarray,
+                    s: EvalSettings) -> np.ndarray:
+    out = np.empty_like(llr)
+    for c in pd.unique(cases):
+        idx = np.flatnonzero(cases == c)
+        out[idx] = filter_log_odds(llr[idx], prior_log_odds, s.temper, s.forget, s.eps)
+    return out
+
+
+def predict(train: pd.DataFrame, test: pd.DataFrame, s: EvalSettings) -> dict[str, np.ndarray]:
+    """Fit every method on ``train`` and return P(yielding) per ``test`` row.
+
+    Both tables must be validated (:func:`socialdrive.intent.frames_table.validate_frames`),
+    so that ``test`` is sorted by case and frame, as the filters need.
+    """
+    x_tr = train[list(FEATURES)].to_numpy()
+    x_te = test[list(FEATURES)].to_numpy()
+    y_tr = train["label"].to_numpy()
+    cases = test["case_id"].to_numpy()
+    bn = fit_model(train, y_tr, k=s.k, p1=s.p1, p2=s.p2)
+    bn_llr = log_likelihood_ratio(bn, x_te)
+    gnb = GaussianNaiveBayes().fit(x_tr, y_tr)
+    gnb_llr = gnb.log_likelihood_ratio(x_te)
+    lr = LogisticRegression().fit(x_tr, y_tr)
+    sig = expit
+    return {
+        "bn_frame": sig(bn.prior_log_odds + bn_llr),
+        "bn_filter": sig(_filter_by_case(bn_llr, bn.prior_log_odds, cases, s)),
+        "gnb_frame": sig(gnb.prior_log_odds + gnb_llr),
+        "gnb_filter": sig(_filter_by_case(gnb_llr, gnb.prior_log_odds, cases, s)),
+        "logreg_frame": lr.predict_proba(x_te),
+    }
+
+
+def loco_predictions(df: pd.DataFrame, s: EvalSettings) -> pd.DataFrame:
+    """Leave-one-case-out predictions: each case is predicted by models fit on all others."""
+    cases = pd.unique(df["case_id"])
+    if len(cases) < 3:
+        raise ValueError(f"leave-one-case-out needs >= 3 cases, got {len(cases)}")
+    parts = []
+    for c in cases:
+        test = df[df["case_id"] == c]
+        train = df[df["case_id"] != c]
+        if train["label"].nunique() < 2:
+            raise ValueError(f"leaving out case {c!r} leaves a single class in training")
+        pred = predict(train, test, s)
+        parts.append(test[["case_id", "frame", "label"]].assign(**pred))
+    return pd.concat(parts).loc[df.index]
+
+
+def cross_domain_predictions(train: pd.DataFrame, test: pd.DataFrame,
+                             s: EvalSettings) -> pd.DataFrame:
+    """Fit on every case of ``train``, predict every frame of ``test``."""
+    pred = predict(train, test, s)
+    return test[["case_id", "frame", "label"]].assign(**pred)
+
+
+def score(predictions: pd.DataFrame, test: pd.DataFrame) -> tuple[list[MethodScores],
+                                                                    pd.DataFrame]:
+    """Per-method scores and the per-case settling-time table of a prediction table."""
+    lc = lane_change_frames(test)
+    y = predictions["label"].to_numpy()
+    settle_rows = []
+    scores = []
+    for m in METHODS:
+        p = predictions[m].to_numpy()
+        times = []
+        for c, g in predictions.groupby("case_id", sort=False):
+            t = settle_time_s(g[m].to_numpy(), int(g["label"].iloc[0]), g["frame"].to_numpy(),
+                              float(lc.loc[c]))
+            times.append(t)
+            settle_rows.append({"method": m, "case_id": c, "label": int(g["label"].iloc[0]),
+                                "settle_s": t})
+        tt = np.array(times)
+        scores.append(MethodScores(m, accuracy(y, p), roc_auc(y, p), brier(y, p),
+                                   median_settle_time_s(tt), int(np.isfinite(tt).sum()),
+                                   int((tt >= 0).sum()), len(tt)))
+    return scores, pd.DataFrame(settle_rows)
+
+
+def _summary(train: pd.DataFrame, test: pd.DataFrame) -> dict[str, int]:
+    def counts(df: pd.DataFrame, tag: str) -> dict[str, int]:
+        per_case = df.groupby("case_id")["label"].first()
+        return {f"{tag}_cases": int(len(per_case)),
+                f"{tag}_yielding_cases": int((per_case == 1).sum()),
+                f"{tag}_passing_cases": int((per_case == 0).sum()),
+                f"{tag}_frames": int(len(df)),
+                f"{tag}_yielding_frames": int((df["label"] == 1).sum()),
+                f"{tag}_passing_frames": int((df["label"] == 0).sum())}
+
+    out = counts(train, "train")
+    if test is not train:
+        out.update(counts(test, "test"))
+    return out
+
+
+def evaluate_frames(frames: pd.DataFrame, test_frames: pd.DataFrame | None = None,
+                    settings: EvalSettings | None = None) -> EvaluationResult:
+    """Leave-one-case-out on ``frames``, or cross-domain (fit on ``frames``, test on
+    ``test_frames``) when a test table is given.  Tables must be validated."""
+    s = settings or EvalSettings()
+    if test_frames is None:
+        pred = loco_predictions(frames, s)
+        mode, test = "leave-one-case-out", frames
+    else:
+        pred = cross_domain_predictions(frames, test_frames, s)
+        mode, test = "cross-domain", test_frames
+    scores, settle = score(pred, test)
+    return EvaluationResult(mode, s, scores, pred, settle, _summary(frames, test))

@@ -1,0 +1,82 @@
+"""The frames table: one row per frame of a labelled lane-change interaction.
+
+Columns (the contract with the NGSIM pipeline, ``socialdrive ngsim cases ... --frames``):
+
+* ``case_id``: interaction id (cross-validation splits by it);
+* ``frame``: frame number (0.1 s steps), ordering the rows of a case;
+* ``label``: 1 / "yielding" or 0 / "passing", constant within a case;
+* ``SVO``, ``RA``, ``RV``, ``RD``: evidence, see :mod:`socialdrive.intent.features`.
+
+Optional: ``lc_frame``, the lane-change point of the case (in ``frame`` units).  Without it the
+lane-change point is the middle of the case's frame range, which is where the paper puts it
+(Sec. V-B: from 30 frames before to 30 frames after the lane-change point).  Extra columns are
+kept and ignored.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from socialdrive.intent.features import FEATURES
+from socialdrive.intent.labels import parse_labels
+
+REQUIRED = ("case_id", "frame", "label", *FEATURES)
+LC_COLUMN = "lc_frame"
+
+
+def validate_frames(df: pd.DataFrame, source: str = "<frames>") -> pd.DataFrame:
+    """Check the columns and values; return a copy sorted by (case_id, frame), label as 0/1.
+
+    Raises:
+        ValueError: a missing column, an empty table, non-numeric or non-finite evidence,
+            bad labels, a label that changes within a case, a duplicated (case_id, frame).
+    """
+    missing = [c for c in REQUIRED if c not in df.columns]
+    if missing:
+        raise ValueError(f"{source}: missing column(s) {missing}; need {list(REQUIRED)}")
+    if len(df) == 0:
+        raise ValueError(f"{source}: no rows")
+    out = df.copy()
+    for col in (*FEATURES, "frame"):
+        vals = pd.to_numeric(out[col], errors="coerce")
+        if vals.isna().any() or not np.isfinite(vals.to_numpy(dtype=np.float64)).all():
+            bad = int((vals.isna() | ~np.isfinite(vals.fillna(0.0))).sum())
+            raise ValueError(f"{source}: column {col!r} has {bad} non-numeric or non-finite "
+                             f"value(s)")
+        out[col] = vals.astype(np.float64)
+    out["label"] = parse_labels(out["label"].to_numpy(), f"{source}: column 'label'")
+    per_case = out.groupby("case_id")["label"].nunique()
+    if (per_case > 1).any():
+        raise ValueError(f"{source}: column 'label' changes within case(s) "
+                         f"{per_case[per_case > 1].index.tolist()[:5]}")
+    if out.duplicated(["case_id", "frame"]).any():
+        raise ValueError(f"{source}: duplicated (case_id, frame) rows")
+    return out.sort_values(["case_id", "frame"], kind="stable").reset_index(drop=True)
+
+
+def read_frames(path: str | os.PathLike[str]) -> pd.DataFrame:
+    """Read and validate a frames CSV (see the module docstring).
+
+    Raises:
+        ValueError: missing or unreadable file, or any problem of :func:`validate_frames`.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise ValueError(f"{p}: frames file not found")
+    try:
+        df = pd.read_csv(p)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{p}: cannot read as CSV: {exc}") from exc
+    return validate_frames(df, str(p))
+
+
+def lane_change_frames(df: pd.DataFrame) -> pd.Series:
+    """Lane-change point per case: ``lc_frame`` if given, else the middle of the frame range."""
+    if LC_COLUMN in df.columns:
+        return df.groupby("case_id")[LC_COLUMN].first().astype(np.float64)
+    g = df.groupby("case_id")["frame"]
+    return (g.min() + g.max()) / 2.0

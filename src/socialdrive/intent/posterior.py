@@ -1,0 +1,88 @@
+"""Vectorised posterior P(I = yielding | E) over batches of evidence (numpy only).
+
+For the naive-Bayes network of eq. (11), the posterior log-odds of a row of evidence is
+
+    log P(y | E) / P(p | E) = log P(y)/P(p) + sum_Y [log P(Y in b_Y | y) - log P(Y in b_Y | p)]
+
+(eq. 12-14; P(E) cancels), with b_Y the bin of the evidence value.  The per-bin log-ratios
+are precomputed in :attr:`IntentModel.log_ratio`, so a batch costs one ``searchsorted`` and
+one gather per variable plus a logistic.  This is exactly what pyAgrum's LazyPropagation
+computes on the same network (checked to 1e-9 in the tests).
+
+Missing evidence: a NaN value means "not observed": the variable contributes nothing (it is
+marginalised out, as in pyAgrum when no evidence is set on the node).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+from numpy.typing import ArrayLike
+from scipy.special import expit
+
+from socialdrive.intent.features import FEATURES
+from socialdrive.intent.model import IntentModel
+
+Evidence = Mapping[str, ArrayLike] | ArrayLike
+
+
+def evidence_columns(evidence: Evidence) -> list[np.ndarray]:
+    """The evidence as one float array per variable in FEATURES order, broadcast together.
+
+    Accepts a mapping (dict / DataFrame) with keys SVO, RA, RV, RD, or an array whose last
+    axis has length 4 in that order.
+
+    Raises:
+        ValueError: a missing key, a wrong last axis, shapes that do not broadcast.
+    """
+    if isinstance(evidence, Mapping) or hasattr(evidence, "columns"):
+        missing = [n for n in FEATURES if n not in evidence]  # type: ignore[operator]
+        if missing:
+            raise ValueError(f"evidence: missing variable(s) {missing}")
+        cols = [np.asarray(evidence[n], dtype=np.float64) for n in FEATURES]  # type: ignore[index]
+    else:
+        arr = np.asarray(evidence, dtype=np.float64)
+        if arr.ndim == 0 or arr.shape[-1] != len(FEATURES):
+            raise ValueError(f"evidence: last axis must hold {FEATURES}, got shape {arr.shape}")
+        cols = [arr[..., j] for j in range(len(FEATURES))]
+    try:
+        return list(np.broadcast_arrays(*cols))
+    except ValueError as exc:
+        raise ValueError(f"evidence: shapes do not broadcast: {[c.shape for c in cols]}") from exc
+
+
+def bin_indices(model: IntentModel, evidence: Evidence) -> np.ndarray:
+    """Bins, shape (..., 4): outside the support -> edge bins, NaN -> -1 (missing)."""
+    cols = evidence_columns(evidence)
+    out = []
+    for name, x in zip(FEATURES, cols, strict=True):
+        edges = model.variables[name].edges
+        idx = np.searchsorted(edges[1:-1], x, side="right")
+        out.append(np.where(np.isnan(x), -1, idx))
+    return np.stack(out, axis=-1)
+
+
+def log_likelihood_ratio(model: IntentModel, evidence: Evidence) -> np.ndarray:
+    """sum_Y log P(b_Y | yielding) - log P(b_Y | passing), NaN evidence skipped."""
+    cols = evidence_columns(evidence)
+    total = np.zeros(cols[0].shape, dtype=np.float64)
+    for j, (name, x) in enumerate(zip(FEATURES, cols, strict=True)):
+        edges = model.variables[name].edges
+        idx = np.searchsorted(edges[1:-1], x, side="right")
+        term = model.log_ratio[j][idx]
+        nan = np.isnan(x)
+        if nan.any():
+            term = np.where(nan, 0.0, term)
+        total += term
+    return total
+
+
+def posterior_log_odds(model: IntentModel, evidence: Evidence) -> np.ndarray:
+    """log P(yielding | E) - log P(passing | E) for each row (per frame, eq. 12-14)."""
+    return model.prior_log_odds + log_likelihood_ratio(model, evidence)
+
+
+def posterior_yield(model: IntentModel, evidence: Evidence) -> np.ndarray:
+    """P(I = yielding | E) for each row of evidence (per frame, eq. 12-14)."""
+    return expit(posterior_log_odds(model, evidence))
