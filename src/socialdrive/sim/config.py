@@ -1,0 +1,263 @@
+"""The lane-change scenario's configuration: defaults, presets and validation.
+
+A config is a flat dict of keys (see `DEFAULTS`).  Keys that describe an initial
+condition take either a number (fixed) or a pair ``[low, high]`` (sampled uniformly
+per episode).  `validate_config` rejects unknown keys and values out of range with a
+`ValueError` that names the key and the allowed range.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+YIELDING = "yielding"
+PASSING = "passing"
+INTENTIONS = (YIELDING, PASSING)
+
+#: keys sampled per episode: number or [low, high]
+RANGE_KEYS = (
+    "av_speed",
+    "fv_gap",
+    "fv_speed",
+    "tv_gap",
+    "tv_speed",
+    "tv_reaction_time",
+)
+
+DEFAULTS: dict[str, Any] = {
+    # road and timing
+    "lanes_count": 3,
+    "simulation_frequency": 10,  # Hz; 0.1 s matches NGSIM's frame period
+    "policy_frequency": 2,  # Hz; one decision every 0.5 s
+    "duration": 15.0,  # s; truncation
+    "destination": 300.0,  # m travelled by the AV; termination
+    # initial conditions (the AV is in the rightmost lane, FV ahead of it, TV behind in the adjacent lane)
+    "av_x": 80.0,  # m
+    "av_speed": [28.0, 32.0],  # m/s
+    "av_target_speeds": [20.0, 25.0, 30.0],  # m/s, DiscreteMetaAction's set points
+    "fv_gap": [40.0, 60.0],  # m, FV centre ahead of the AV centre
+    "fv_speed": [22.0, 27.0],  # m/s
+    "tv_gap": [5.0, 25.0],  # m, TV centre behind the AV centre
+    "tv_speed": [36.0, 44.0],  # m/s
+    # the TV's hidden intention and social value orientation
+    "p_yield": 16 / 36,  # the paper's NGSIM share of yielding cases
+    "tv_intention": None,  # None: sample with p_yield; or "yielding" / "passing"
+    "tv_svo_deg": None,  # None: sample from the class-conditional distribution below
+    "svo_yielding_mean": 60.0,  # deg, prosocial
+    "svo_yielding_std": 12.0,
+    "svo_passing_mean": 5.0,  # deg, individualistic
+    "svo_passing_std": 5.0,
+    "tv_reaction_time": [0.3, 0.8],  # s, perception delay of the TV
+    # the TV driver model (see docs/DESIGN.md, "Target vehicle")
+    "tv_other_weight": 2.0,  # kappa: curvature of U_other relative to U_self
+    "tv_engage_ahead": 15.0,  # m, the TV stops yielding once its centre is this far ahead of the AV
+    "tv_max_yield_decel": 6.0,  # m/s^2
+    "tv_yield_gap": 10.0,  # m, bumper gap the TV aims to open behind the AV
+    "tv_yield_horizon": 2.0,  # s
+    "tv_anticipation": 1.0,  # merge pressure felt from an AV stuck behind a slower leader
+    "tv_constrained_headway": 3.0,  # s, the AV counts as stuck below this time gap to its leader
+    "tv_signal_offset": 0.25,  # m, lateral offset toward the TV's lane that reads as a signal
+    "tv_signal_lateral_speed": 0.25,  # m/s, lateral speed toward the TV's lane that reads as a signal
+    # observation (highway-env Kinematics keys)
+    "observation": {
+        "type": "FastKinematics",
+        "features": ["x", "y", "vx", "vy"],
+        "vehicles_count": 3,
+        "see_behind": True,
+        "normalize": True,
+        "absolute": False,
+        "clip": True,
+        "order": "sorted",
+    },
+    # rendering
+    "screen_width": 800,
+    "screen_height": 200,
+    "scaling": 5.0,
+    "centering_position": [0.4, 0.5],
+    "preset": None,
+}
+
+PRESETS: dict[str, dict[str, Any]] = {
+    # Paper, Section VII, case 1: AV at 80 m and 30 m/s, FV 50 m ahead at 25 m/s,
+    # a yielding TV 10 m behind at 42 m/s.
+    "paper-case-1": {
+        "av_x": 80.0,
+        "av_speed": 30.0,
+        "fv_gap": 50.0,
+        "fv_speed": 25.0,
+        "tv_gap": 10.0,
+        "tv_speed": 42.0,
+        "tv_intention": YIELDING,
+        "tv_svo_deg": 60.0,
+        "tv_reaction_time": 0.5,
+    },
+    # Case 2: the same, with a passing TV at 40 m/s.
+    "paper-case-2": {
+        "av_x": 80.0,
+        "av_speed": 30.0,
+        "fv_gap": 50.0,
+        "fv_speed": 25.0,
+        "tv_gap": 10.0,
+        "tv_speed": 40.0,
+        "tv_intention": PASSING,
+        "tv_svo_deg": 5.0,
+        "tv_reaction_time": 0.5,
+    },
+}
+
+# key -> (low, high) allowed for numbers and for both ends of a range
+_BOUNDS: dict[str, tuple[float, float]] = {
+    "simulation_frequency": (1, 100),
+    "policy_frequency": (0.1, 100),
+    "duration": (0.5, 600),
+    "destination": (1, 10000),
+    "av_x": (0, 5000),
+    "av_speed": (0, 40),
+    "fv_gap": (6, 500),
+    "fv_speed": (0, 40),
+    "tv_gap": (0, 500),
+    "tv_speed": (0, 50),
+    "p_yield": (0, 1),
+    "tv_svo_deg": (0, 90),
+    "svo_yielding_mean": (0, 90),
+    "svo_yielding_std": (0, 90),
+    "svo_passing_mean": (0, 90),
+    "svo_passing_std": (0, 90),
+    "tv_reaction_time": (0, 5),
+    "tv_other_weight": (0, 100),
+    "tv_engage_ahead": (0, 200),
+    "tv_max_yield_decel": (0, 10),
+    "tv_yield_gap": (0, 200),
+    "tv_yield_horizon": (0.1, 30),
+    "tv_anticipation": (0, 1),
+    "tv_constrained_headway": (0, 30),
+    "tv_signal_offset": (0, 4),
+    "tv_signal_lateral_speed": (0, 10),
+    "scaling": (0.1, 100),
+}
+
+_OBS_KEYS = {
+    "type",
+    "features",
+    "vehicles_count",
+    "see_behind",
+    "normalize",
+    "absolute",
+    "clip",
+    "order",
+    "features_range",
+}
+_OBS_TYPES = ("FastKinematics", "Kinematics")
+_OBS_FEATURES = ("presence", "x", "y", "vx", "vy")
+
+
+def preset_names() -> list[str]:
+    return sorted(PRESETS)
+
+
+def make_config(overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """Defaults, then the preset named in ``overrides["preset"]``, then the other overrides; validated."""
+    overrides = dict(overrides or {})
+    unknown = sorted(set(overrides) - set(DEFAULTS))
+    if unknown:
+        raise ValueError(
+            f"unknown config key(s) {unknown}; allowed keys: {sorted(DEFAULTS)}"
+        )
+    config = {k: (dict(v) if isinstance(v, dict) else v) for k, v in DEFAULTS.items()}
+    preset = overrides.get("preset")
+    if preset is not None:
+        if preset not in PRESETS:
+            raise ValueError(f"unknown preset {preset!r} (key 'preset'); allowed: {preset_names()}")
+        config.update(PRESETS[preset])
+    for key, value in overrides.items():
+        if key == "observation" and isinstance(value, Mapping):
+            config["observation"] = {**DEFAULTS["observation"], **value}
+        else:
+            config[key] = value
+    validate_config(config)
+    return config
+
+
+def _check_number(key: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise ValueError(f"config key {key!r} must be a finite number, got {value!r}")
+    low, high = _BOUNDS.get(key, (-math.inf, math.inf))
+    if not low <= value <= high:
+        raise ValueError(f"config key {key!r} = {value!r} is out of range; allowed [{low}, {high}]")
+    return float(value)
+
+
+def range_of(key: str, value: Any) -> tuple[float, float]:
+    """A number or [low, high] as a validated (low, high) pair."""
+    if isinstance(value, list | tuple):
+        if len(value) != 2:
+            raise ValueError(f"config key {key!r} must be a number or [low, high], got {value!r}")
+        low, high = (_check_number(key, v) for v in value)
+        if low > high:
+            raise ValueError(f"config key {key!r}: low {low} > high {high}")
+        return low, high
+    v = _check_number(key, value)
+    return v, v
+
+
+def validate_config(config: Mapping[str, Any]) -> None:
+    """Raise ValueError naming the key and the allowed range for anything out of place."""
+    unknown = sorted(set(config) - set(DEFAULTS))
+    if unknown:
+        raise ValueError(f"unknown config key(s) {unknown}; allowed keys: {sorted(DEFAULTS)}")
+    lanes = config["lanes_count"]
+    if isinstance(lanes, bool) or not isinstance(lanes, int) or not 2 <= lanes <= 10:
+        raise ValueError(f"config key 'lanes_count' = {lanes!r}; allowed integers [2, 10]")
+    for key in RANGE_KEYS:
+        range_of(key, config[key])
+    for key in ("simulation_frequency", "policy_frequency", "duration", "destination", "av_x",
+                "p_yield", "svo_yielding_mean", "svo_yielding_std", "svo_passing_mean",
+                "svo_passing_std", "tv_other_weight", "tv_engage_ahead", "tv_max_yield_decel", "tv_yield_gap",
+                "tv_yield_horizon", "tv_anticipation", "tv_constrained_headway",
+                "tv_signal_offset", "tv_signal_lateral_speed", "scaling"):
+        _check_number(key, config[key])
+    sim_f, pol_f = config["simulation_frequency"], config["policy_frequency"]
+    ratio = sim_f / pol_f
+    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+        raise ValueError(
+            f"config keys 'simulation_frequency' ({sim_f}) and 'policy_frequency' ({pol_f}) "
+            "contradict: the first must be a whole multiple of the second"
+        )
+    if config["tv_intention"] not in (None, *INTENTIONS):
+        raise ValueError(
+            f"config key 'tv_intention' = {config['tv_intention']!r}; allowed: None, {list(INTENTIONS)}"
+        )
+    if config["tv_svo_deg"] is not None:
+        _check_number("tv_svo_deg", config["tv_svo_deg"])
+    speeds = config["av_target_speeds"]
+    if (not isinstance(speeds, list | tuple) or len(speeds) < 2
+            or any(not isinstance(s, int | float) or isinstance(s, bool) for s in speeds)
+            or any(b <= a for a, b in zip(speeds, speeds[1:], strict=False))
+            or not 0 <= speeds[0] or speeds[-1] > 40):
+        raise ValueError(
+            f"config key 'av_target_speeds' = {speeds!r}; allowed: an increasing list of at least "
+            "two speeds in [0, 40] m/s"
+        )
+    if config["preset"] is not None and config["preset"] not in PRESETS:
+        raise ValueError(f"unknown preset {config['preset']!r} (key 'preset'); allowed: {preset_names()}")
+    _validate_observation(config["observation"])
+
+
+def _validate_observation(obs: Any) -> None:
+    if not isinstance(obs, Mapping):
+        raise ValueError(f"config key 'observation' must be a dict, got {obs!r}")
+    unknown = sorted(set(obs) - _OBS_KEYS)
+    if unknown:
+        raise ValueError(f"unknown key(s) {unknown} in config 'observation'; allowed: {sorted(_OBS_KEYS)}")
+    if obs.get("type") not in _OBS_TYPES:
+        raise ValueError(f"config 'observation.type' = {obs.get('type')!r}; allowed: {list(_OBS_TYPES)}")
+    feats = obs.get("features", [])
+    if not feats or any(f not in _OBS_FEATURES for f in feats):
+        raise ValueError(f"config 'observation.features' = {feats!r}; allowed a subset of {list(_OBS_FEATURES)}")
+    count = obs.get("vehicles_count", 3)
+    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+        raise ValueError(f"config 'observation.vehicles_count' = {count!r}; allowed integers >= 1")
+    if obs.get("order", "sorted") != "sorted":
+        raise ValueError("config 'observation.order': only 'sorted' is supported")

@@ -1,0 +1,224 @@
+"""`socialdrive/LaneChange-v0`: the paper's lane change on highway-env.
+
+A straight road of `lanes_count` lanes of 4 m (lane 0 leftmost, centres at y = 4 i).  The AV
+(an MDPVehicle, the agent) starts in the rightmost lane behind a slower forward vehicle (FV);
+a target vehicle (TV) drives behind it in the adjacent lane and, depending on its hidden
+intention, yields or passes.  See docs/DESIGN.md for every choice the paper leaves open.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from highway_env.envs.common.abstract import AbstractEnv
+from highway_env.envs.common.observation import observation_factory
+from highway_env.road.road import Road, RoadNetwork
+from highway_env.vehicle.controller import MDPVehicle
+
+from socialdrive.sim import config as cfg
+from socialdrive.sim.observation import FastKinematicObservation
+from socialdrive.sim.reward import reward_terms, total_reward
+from socialdrive.sim.vehicles import ForwardVehicle, TargetVehicle, TVParams
+
+ENV_ID = "socialdrive/LaneChange-v0"
+
+#: highway-env's own keys that a user may set (rendering only)
+_RENDER_KEYS = {
+    "show_trajectories",
+    "render_agent",
+    "offscreen_rendering",
+    "real_time_rendering",
+    "manual_control",
+}
+
+#: the per-frame trace: one tuple per simulation frame, these fields per vehicle role
+TRACE_FIELDS = ("x", "y", "vx", "vy", "heading", "speed", "acc", "lane")
+ROLES = ("av", "fv", "tv")
+
+LANE_CHANGE_DONE_OFFSET = 1.0  # m: lateral offset from the new lane's centre that counts as done
+
+
+class LaneChangeEnv(AbstractEnv):
+    """The AV must leave the rightmost lane past a TV whose intention it cannot see."""
+
+    def __init__(self, config: dict | None = None, render_mode: str | None = None) -> None:
+        self._overrides: dict[str, Any] = {}
+        self.scenario: dict[str, Any] = {}
+        self.trace: list[tuple] = []
+        super().__init__(config, render_mode)
+
+    # ------------------------------------------------------------------ configuration
+    @classmethod
+    def default_config(cls) -> dict:
+        config = super().default_config()
+        config.update({k: (dict(v) if isinstance(v, dict) else v) for k, v in cfg.DEFAULTS.items()})
+        config["action"] = {"type": "DiscreteMetaAction",
+                            "target_speeds": list(cfg.DEFAULTS["av_target_speeds"])}
+        return config
+
+    def configure(self, config: dict | None) -> None:
+        config = dict(config or {})
+        render = {k: config.pop(k) for k in list(config) if k in _RENDER_KEYS}
+        self._overrides.update(config)
+        scenario = cfg.make_config(self._overrides)  # validates, applies the preset
+        super().configure({**scenario, **render})
+        self.config["action"] = {"type": "DiscreteMetaAction",
+                                 "target_speeds": list(scenario["av_target_speeds"])}
+
+    def define_spaces(self) -> None:
+        obs_config = dict(self.config["observation"])
+        if obs_config.pop("type") == "FastKinematics":
+            self.observation_type = FastKinematicObservation(self, **obs_config)
+        else:
+            self.observation_type = observation_factory(self, self.config["observation"])
+        from highway_env.envs.common.action import action_factory
+
+        self.action_type = action_factory(self, self.config["action"])
+        self.observation_space = self.observation_type.space()
+        self.action_space = self.action_type.space()
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        obs, info = super().reset(seed=seed, options=options)
+        info["action"] = None  # highway-env puts a randomly sampled action here
+        return obs, info
+
+    # ------------------------------------------------------------------ scene
+    def _sample(self, key: str) -> float:
+        low, high = cfg.range_of(key, self.config[key])
+        return float(low if low == high else self.np_random.uniform(low, high))
+
+    def _sample_svo(self, intention: str) -> float:
+        if self.config["tv_svo_deg"] is not None:
+            return float(self.config["tv_svo_deg"])
+        mean = self.config[f"svo_{intention}_mean"]
+        std = self.config[f"svo_{intention}_std"]
+        return float(np.clip(self.np_random.normal(mean, std), 0.0, 90.0))
+
+    def _reset(self) -> None:
+        c = self.config
+        lanes = c["lanes_count"]
+        self.road = Road(
+            network=RoadNetwork.straight_road_network(lanes, speed_limit=None),
+            np_random=self.np_random,
+            record_history=c["show_trajectories"],
+        )
+        intention = c["tv_intention"] or (
+            cfg.YIELDING if self.np_random.uniform() < c["p_yield"] else cfg.PASSING
+        )
+        svo = self._sample_svo(intention)
+        av_speed = self._sample("av_speed")
+        fv_gap, fv_speed = self._sample("fv_gap"), self._sample("fv_speed")
+        tv_gap, tv_speed = self._sample("tv_gap"), self._sample("tv_speed")
+        reaction = self._sample("tv_reaction_time")
+        self.start_lane = lanes - 1
+        self.tv_lane = lanes - 2
+        x0 = c["av_x"]
+        net = self.road.network
+        av_lane = net.get_lane(("0", "1", self.start_lane))
+        tv_lane = net.get_lane(("0", "1", self.tv_lane))
+        av = self.action_type.vehicle_class(self.road, av_lane.position(x0, 0), 0.0, av_speed)
+        fv = ForwardVehicle(self.road, av_lane.position(x0 + fv_gap, 0), 0.0, fv_speed)
+        tv = TargetVehicle(self.road, tv_lane.position(x0 - tv_gap, 0), 0.0, tv_speed)
+        fv.randomize_behavior()
+        tv.randomize_behavior()
+        params = TVParams(
+            intention=intention, svo_deg=svo, reaction_time=reaction,
+            other_weight=c["tv_other_weight"], engage_ahead=c["tv_engage_ahead"],
+            max_yield_decel=c["tv_max_yield_decel"],
+            yield_gap=c["tv_yield_gap"], yield_horizon=c["tv_yield_horizon"],
+            anticipation=c["tv_anticipation"], constrained_headway=c["tv_constrained_headway"],
+            signal_offset=c["tv_signal_offset"], signal_lateral_speed=c["tv_signal_lateral_speed"],
+        )
+        tv.attach(av, params, c["simulation_frequency"])
+        tv.color = (160, 90, 220)
+        self.road.vehicles.extend([av, fv, tv])
+        self.controlled_vehicles = [av]
+        self.fv, self.tv = fv, tv
+        self.x_start = x0
+        self.lane_change_completed = False
+        self.scenario = {
+            "tv_intention": intention, "tv_svo_deg": svo, "tv_reaction_time": reaction,
+            "av_speed": av_speed, "fv_gap": fv_gap, "fv_speed": fv_speed,
+            "tv_gap": tv_gap, "tv_speed": tv_speed,
+            "fv_delta": float(fv.DELTA), "tv_delta": float(tv.DELTA),
+        }
+        self.trace = []
+        self._record_frame()
+
+    # ------------------------------------------------------------------ dynamics
+    def _simulate(self, action=None) -> None:
+        frames = int(round(self.config["simulation_frequency"] / self.config["policy_frequency"]))
+        dt = 1.0 / self.config["simulation_frequency"]
+        for frame in range(frames):
+            if action is not None and not self.config["manual_control"] and frame == 0:
+                self.action_type.act(action)
+            self.road.act()
+            self.road.step(dt)
+            self.steps += 1
+            self._update_lane_change()
+            self._record_frame()
+            if frame < frames - 1:
+                self._automatic_rendering()
+        self.enable_auto_render = False
+
+    def _update_lane_change(self) -> None:
+        av = self.vehicle
+        if not self.lane_change_completed and av.lane_index[2] != self.start_lane:
+            lat = av.lane.local_coordinates(av.position)[1]
+            self.lane_change_completed = abs(lat) < LANE_CHANGE_DONE_OFFSET
+
+    def _record_frame(self) -> None:
+        t = self.steps / self.config["simulation_frequency"]
+        row: list[float] = [t]
+        for v in (self.vehicle, self.fv, self.tv):
+            vx, vy = v.velocity
+            row += [v.position[0], v.position[1], vx, vy, v.heading, v.speed,
+                    float(v.action["acceleration"]), v.lane_index[2]]
+        row.append(self.tv.need)
+        self.trace.append(tuple(row))
+
+    def frame_log(self) -> list[dict[str, float]]:
+        """Every simulation frame of the episode so far: t, `<role>_<field>` and tv_need."""
+        names = ["t"] + [f"{r}_{f}" for r in ROLES for f in TRACE_FIELDS] + ["tv_need"]
+        return [dict(zip(names, row, strict=True)) for row in self.trace]
+
+    # ------------------------------------------------------------------ MDP
+    def _reward_terms(self) -> dict[str, float]:
+        av = self.vehicle
+        return reward_terms(
+            crashed=av.crashed,
+            lanes_moved=self.start_lane - av.lane_index[2],
+            lanes_count=self.config["lanes_count"],
+            on_road=av.on_road,
+            forward_speed=av.speed * np.cos(av.heading),
+        )
+
+    def _reward(self, action) -> float:
+        return total_reward(self._reward_terms())
+
+    def _rewards(self, action) -> dict[str, float]:
+        return self._reward_terms()
+
+    def _reached_destination(self) -> bool:
+        return self.vehicle.position[0] - self.x_start >= self.config["destination"]
+
+    def _is_terminated(self) -> bool:
+        return bool(self.vehicle.crashed or self._reached_destination())
+
+    def _is_truncated(self) -> bool:
+        return bool(self.time >= self.config["duration"] - 1e-9 and not self._is_terminated())
+
+    def _info(self, obs, action=None) -> dict:
+        av = self.vehicle
+        return {
+            "speed": float(av.speed),
+            "crashed": bool(av.crashed),
+            "lane_change_completed": bool(self.lane_change_completed),
+            "success": bool(self.lane_change_completed and not av.crashed),
+            "tv_intention": self.scenario["tv_intention"],
+            "tv_ahead": bool(self.tv.position[0] > av.position[0]),
+            "reached_destination": bool(self._reached_destination()),
+            "reward_terms": self._reward_terms(),
+            "action": None if action is None else int(action),
+        }

@@ -1,0 +1,129 @@
+"""The target vehicle's decision as pure functions (scalars or numpy arrays alike).
+
+The TV chooses its longitudinal acceleration by maximising the SVO utility of the
+paper's eq. (1),
+
+    U(a) = cos(phi) * U_self(a) + sin(phi) * U_other(a),
+
+with quadratic utilities around what each party prefers:
+
+    U_self(a)  = -(a - a_self)^2           a_self: the TV's IDM acceleration (its own goal, safe
+                                            toward its own leader)
+    U_other(a) = -kappa * (a - a_other)^2  a_other: what the AV needs from it, min(a_self, a_gap),
+                                            a_gap opening `yield_gap` metres behind the AV within
+                                            `horizon` seconds, weighted by the AV's merge pressure
+
+whose maximiser is the weighted mean
+
+    a* = (cos(phi) a_self + kappa sin(phi) a_other) / (cos(phi) + kappa sin(phi)).
+
+A prosocial TV (large phi) follows a_other and opens a gap; an individualistic TV
+(phi near 0) follows a_self and keeps its speed.  Since a_other <= a_self, a* never exceeds
+the IDM acceleration: both keep IDM's safety toward their own leader.
+See docs/DESIGN.md, "Target vehicle".
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def merge_pressure(
+    lateral_offset_toward: np.ndarray | float,
+    lateral_speed_toward: np.ndarray | float,
+    constrained: np.ndarray | bool,
+    in_tv_lane: np.ndarray | bool,
+    *,
+    signal_offset: float,
+    signal_lateral_speed: float,
+    anticipation: float,
+) -> np.ndarray:
+    """How strongly the TV perceives the AV's wish to enter its lane, in [0, 1].
+
+    1 when the AV signals by moving toward the TV's lane (offset or lateral speed above the
+    thresholds); `anticipation` when it is merely stuck behind a slower leader; 0 otherwise,
+    and 0 once the AV is in the TV's lane (then the TV's IDM treats it as its leader).
+    """
+    signal = (np.asarray(lateral_offset_toward) >= signal_offset) | (
+        np.asarray(lateral_speed_toward) >= signal_lateral_speed
+    )
+    need = np.where(signal, 1.0, np.where(constrained, anticipation, 0.0))
+    return np.where(in_tv_lane, 0.0, need)
+
+
+def is_constrained(
+    gap_to_leader: np.ndarray | float,
+    av_speed: np.ndarray | float,
+    leader_speed: np.ndarray | float,
+    has_leader: np.ndarray | bool,
+    *,
+    headway: float,
+) -> np.ndarray:
+    """The AV is stuck: a leader in its lane no faster than it, within `headway` seconds."""
+    gap = np.asarray(gap_to_leader, dtype=float)
+    time_gap = gap / np.maximum(np.asarray(av_speed, dtype=float), 1.0)
+    return np.asarray(has_leader) & (time_gap < headway) & (
+        np.asarray(leader_speed) <= np.asarray(av_speed) + 1.0
+    )
+
+
+def gap_opening_acceleration(
+    dx: np.ndarray | float,
+    dv: np.ndarray | float,
+    *,
+    vehicle_length: float,
+    yield_gap: float,
+    horizon: float,
+    max_decel: float,
+) -> np.ndarray:
+    """Constant acceleration that puts the TV `yield_gap` metres (bumper to bumper) behind the AV
+    after `horizon` seconds, the AV keeping its speed.
+
+    dx = x_AV - x_TV (centres, m), dv = v_AV - v_TV (m/s).  Clipped below at -max_decel.
+    """
+    a = 2.0 * (np.asarray(dx) - vehicle_length - yield_gap + np.asarray(dv) * horizon) / horizon**2
+    return np.maximum(a, -max_decel)
+
+
+def svo_acceleration(
+    phi_deg: np.ndarray | float,
+    a_self: np.ndarray | float,
+    a_other: np.ndarray | float,
+    *,
+    other_weight: float,
+) -> np.ndarray:
+    """argmax_a cos(phi) U_self(a) + sin(phi) U_other(a) for the quadratic utilities above."""
+    phi = np.deg2rad(phi_deg)
+    c, s = np.cos(phi), other_weight * np.sin(phi)
+    return (c * np.asarray(a_self) + s * np.asarray(a_other)) / (c + s)
+
+
+def tv_acceleration(
+    phi_deg: np.ndarray | float,
+    a_idm: np.ndarray | float,
+    need: np.ndarray | float,
+    dx: np.ndarray | float,
+    dv: np.ndarray | float,
+    *,
+    vehicle_length: float,
+    yield_gap: float,
+    horizon: float,
+    max_decel: float,
+    other_weight: float,
+    engage_ahead: float,
+) -> np.ndarray:
+    """The TV's acceleration: the SVO-weighted compromise between its IDM wish and the AV's need.
+
+    Engaged only while the TV has not gone well past the AV (its centre at most `engage_ahead`
+    metres ahead of the AV's: dx >= -engage_ahead); past that the AV would merge behind it and
+    needs nothing from it.
+    """
+    a_idm = np.asarray(a_idm, dtype=float)
+    a_gap = gap_opening_acceleration(
+        dx, dv, vehicle_length=vehicle_length, yield_gap=yield_gap, horizon=horizon,
+        max_decel=max_decel,
+    )
+    engaged = np.asarray(dx) >= -engage_ahead
+    need = np.where(engaged, np.asarray(need, dtype=float), 0.0)
+    a_other = need * np.minimum(a_gap, a_idm) + (1.0 - need) * a_idm
+    return svo_acceleration(phi_deg, a_idm, a_other, other_weight=other_weight)

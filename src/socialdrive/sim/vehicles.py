@@ -1,0 +1,115 @@
+"""highway-env vehicle classes of the scenario: the target vehicle (TV) and the forward vehicle (FV).
+
+The TV's decision is the pure function `socialdrive.sim.tv_model.tv_acceleration`; this class
+only gathers its inputs from the road (with the TV's perception delay) and applies the result.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+from highway_env.vehicle.behavior import IDMVehicle
+from highway_env.vehicle.kinematics import Vehicle
+
+from socialdrive.sim import tv_model
+
+
+@dataclass(frozen=True)
+class TVParams:
+    """The TV driver's parameters (config keys `tv_*`)."""
+
+    intention: str
+    svo_deg: float
+    reaction_time: float
+    other_weight: float
+    engage_ahead: float
+    max_yield_decel: float
+    yield_gap: float
+    yield_horizon: float
+    anticipation: float
+    constrained_headway: float
+    signal_offset: float
+    signal_lateral_speed: float
+
+
+class ForwardVehicle(IDMVehicle):
+    """The FV: highway-env's IDM + MOBIL vehicle."""
+
+
+class TargetVehicle(IDMVehicle):
+    """The TV: keeps its lane; IDM toward its own leader, bent by its SVO toward a merging AV.
+
+    Its intention and SVO are hidden: they show only in its acceleration.
+    """
+
+    MAX_SPEED = 50.0  # highway-env caps vehicles at 40 m/s; the paper's TVs drive at 40-42 m/s
+
+    def __init__(self, road, position, heading: float = 0, speed: float = 0, **kwargs):
+        params: TVParams | None = kwargs.pop("params", None)
+        kwargs.setdefault("enable_lane_change", False)
+        super().__init__(road, position, heading, speed, **kwargs)
+        self.params = params
+        self.av: Vehicle | None = None
+        self.need = 0.0
+        self._perceived: deque = deque()
+
+    def attach(self, av: Vehicle, params: TVParams, simulation_frequency: float) -> None:
+        """Give the TV the AV to watch and its driver parameters."""
+        self.av = av
+        self.params = params
+        delay_frames = int(round(params.reaction_time * simulation_frequency))
+        self._perceived = deque(maxlen=delay_frames + 1)
+
+    def _perceive(self) -> tuple[float, float, float]:
+        """Current (need, dx, dv) of the AV as the TV sees it now; returns the delayed percept."""
+        av, p = self.av, self.params
+        lane = self.lane
+        av_lane = av.lane
+        toward = float(np.sign(lane.position(0, 0)[1] - av_lane.position(0, 0)[1]))
+        lat = av_lane.local_coordinates(av.position)[1]
+        lateral_offset_toward = lat * toward
+        lateral_speed_toward = av.velocity[1] * toward
+        front, _ = self.road.neighbour_vehicles(av, av.lane_index)
+        has_leader = front is not None
+        gap = av.lane_distance_to(front) if has_leader else np.inf
+        leader_speed = front.speed if has_leader else 0.0
+        constrained = tv_model.is_constrained(
+            gap, av.speed, leader_speed, has_leader, headway=p.constrained_headway
+        )
+        in_tv_lane = av.lane_index == self.lane_index
+        need = tv_model.merge_pressure(
+            lateral_offset_toward, lateral_speed_toward, constrained, in_tv_lane,
+            signal_offset=p.signal_offset, signal_lateral_speed=p.signal_lateral_speed,
+            anticipation=p.anticipation,
+        )
+        dx = self.lane_distance_to(av)
+        dv = float(np.dot(av.velocity, lane.direction) - np.dot(self.velocity, lane.direction))
+        self._perceived.append((float(need), float(dx), dv))
+        if len(self._perceived) < self._perceived.maxlen:
+            return 0.0, float(dx), dv  # not yet perceived: no social reaction
+        return self._perceived[0]
+
+    def act(self, action: dict | str | None = None) -> None:
+        if self.crashed:
+            return
+        self.follow_road()
+        steering = float(np.clip(self.steering_control(self.target_lane_index),
+                                 -self.MAX_STEERING_ANGLE, self.MAX_STEERING_ANGLE))
+        front, rear = self.road.neighbour_vehicles(self, self.lane_index)
+        a_idm = self.acceleration(ego_vehicle=self, front_vehicle=front, rear_vehicle=rear)
+        if self.av is not None and self.params is not None:
+            need, dx, dv = self._perceive()
+            self.need = need
+            p = self.params
+            a = float(tv_model.tv_acceleration(
+                p.svo_deg, a_idm, need, dx, dv, vehicle_length=self.LENGTH,
+                yield_gap=p.yield_gap, horizon=p.yield_horizon,
+                max_decel=p.max_yield_decel, other_weight=p.other_weight,
+                engage_ahead=p.engage_ahead,
+            ))
+        else:
+            a = float(a_idm)
+        Vehicle.act(self, {"steering": steering,
+                           "acceleration": float(np.clip(a, -self.ACC_MAX, self.ACC_MAX))})
