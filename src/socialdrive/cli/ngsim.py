@@ -1,3 +1,99 @@
-"""CLI commands of the ngsim group."""
+"""CLI commands of the ngsim group (thin: parse options, call socialdrive.ngsim).
 
-from socialdrive.cli.apps import app, bench_app  # noqa: F401
+Contract: ``socialdrive ngsim cases PATH --out cases.csv [--frames frames.csv]`` writes one
+row per case (at least ``ego_id, conflict_id, lc_frame, start_frame, end_frame, label``)
+and, with ``--frames``, one row per frame of every case (``case_id, frame, label, SVO, RA,
+RV, RD``).  Bad input exits with code 2 and an ``error: <file>: line N: ...`` message.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from socialdrive.cli.apps import bench_app, ngsim_app
+from socialdrive.cli.errors import exits_2_on_bad_input
+
+DEFAULT_CHUNKSIZE = 100_000  # socialdrive.ngsim.reader.DEFAULT_CHUNKSIZE (lazy import)
+
+ChunkOpt = Annotated[int, typer.Option("--chunksize", min=1000,
+                                       help="rows per chunk while streaming the file")]
+ProgressOpt = Annotated[bool | None, typer.Option("--progress/--no-progress",
+                                                  help="progress bar (default: on a terminal)")]
+
+
+@ngsim_app.command("cases")
+@exits_2_on_bad_input
+def cases_cmd(
+    path: Annotated[Path, typer.Argument(help="NGSIM US-101 file: native .txt, CSV or the "
+                                              "combined public CSV (plain or compressed)")],
+    out: Annotated[Path, typer.Option("--out", help="cases CSV, one row per case")],
+    frames: Annotated[Path | None, typer.Option(
+        "--frames", help="frames CSV: case_id, frame, label, SVO, RA, RV, RD")] = None,
+    rejected: Annotated[Path | None, typer.Option(
+        "--rejected", help="CSV of the lane changes that are not cases, with the reason")
+    ] = None,
+    chunksize: ChunkOpt = DEFAULT_CHUNKSIZE,
+    progress: ProgressOpt = None,
+) -> None:
+    """Extract lane-change conflict cases (paper Section V) and label them."""
+    from socialdrive.ngsim.output import write_csv_atomic
+    from socialdrive.ngsim.pipeline import run_pipeline
+
+    result = run_pipeline(path, with_frames=frames is not None, chunksize=chunksize,
+                          progress=progress)
+    typer.echo(result.summary())
+    typer.echo(f"wrote {write_csv_atomic(result.cases, out)}")
+    if frames is not None and result.frames is not None:
+        typer.echo(f"wrote {write_csv_atomic(result.frames, frames)} "
+                   f"({len(result.frames)} frames)")
+    if rejected is not None:
+        typer.echo(f"wrote {write_csv_atomic(result.rejected, rejected)}")
+
+
+@ngsim_app.command("info")
+@exits_2_on_bad_input
+def info_cmd(
+    path: Annotated[Path, typer.Argument(help="NGSIM file")],
+    chunksize: ChunkOpt = DEFAULT_CHUNKSIZE,
+    progress: ProgressOpt = None,
+) -> None:
+    """Check a file and print its layout, rows, vehicles, frames, lanes and repairs."""
+    from socialdrive.ngsim.layouts import detect_layout
+    from socialdrive.ngsim.store import build_store
+
+    layout = detect_layout(path)
+    store = build_store(path, chunksize=chunksize, progress=progress)
+    typer.echo(store.stats.summary())
+    typer.echo(f"layout={layout.name} compression={layout.compression}")
+    if len(store):
+        typer.echo(f"vehicles={len(store.vehicle_ids())} frames={int(store['frame'].min())}.."
+                   f"{int(store['frame'].max())} lanes={sorted(set(store['lane'].tolist()))} "
+                   f"classes={sorted(set(store['v_class'].tolist()))}")
+
+
+@bench_app.command("ngsim")
+@exits_2_on_bad_input
+def bench_ngsim_cmd(
+    rows: Annotated[int, typer.Option("--rows", min=1, help="rows of the generated file")
+                    ] = 1_200_000,
+    sample: Annotated[Path | None, typer.Option(
+        "--sample", help="the NGSIM sample to replicate (default: $SOCIALDRIVE_NGSIM or "
+                         "../shared/data/ngsim/)")] = None,
+    chunksize: ChunkOpt = DEFAULT_CHUNKSIZE,
+) -> None:
+    """Replicate the sample to ~ROWS rows, run read + cases + frames; print rows/s, peak RSS."""
+    from socialdrive.ngsim.bench import default_sample_path, run_bench
+
+    report = run_bench(rows, sample or default_sample_path(), chunksize=chunksize)
+    typer.echo(f"rows={report['rows']} file_mb={report['file_mb']:.1f} "
+               f"chunksize={report['chunksize']} cases={report['cases']} "
+               f"(yielding {report['yielding']}, passing {report['passing']}) "
+               f"frames={report['frames']}")
+    typer.echo(f"elapsed_s={report['elapsed_s']:.2f} (generating the file: "
+               f"{report['generate_s']:.1f} s, not counted)")
+    typer.echo(f"rows_per_s={report['rows_per_s']:.0f}")
+    typer.echo(f"peak_rss_mb={report['peak_rss_mb']:.1f} (ru_maxrss of the pipeline "
+               f"subprocess; {report['baseline_rss_mb']:.1f} after imports)")
