@@ -1,0 +1,45 @@
+"""The numpy Kinematics observation equals highway-env's pandas one for the same state."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from highway_env.envs.common.observation import KinematicObservation
+
+from socialdrive.sim.observation import FastKinematicObservation
+from tests.sim.helpers import make_env
+
+OPTIONS = [
+    dict(features=["x", "y", "vx", "vy"], vehicles_count=3, see_behind=True),
+    dict(features=["presence", "x", "y", "vx", "vy"], vehicles_count=5, see_behind=True),
+    dict(features=["x", "y", "vx", "vy"], vehicles_count=2, see_behind=False),
+    dict(features=["x", "vx"], vehicles_count=3, see_behind=True, normalize=False),
+    dict(features=["x", "y", "vx", "vy"], vehicles_count=3, see_behind=True, absolute=True),
+    dict(features=["x", "y"], vehicles_count=3, see_behind=True, clip=False),
+]
+
+
+@pytest.mark.parametrize("options", OPTIONS)
+def test_equals_stock_kinematics(options):
+    env = make_env()
+    base = env.unwrapped
+    rng = np.random.default_rng(0)
+    for seed in range(3):
+        env.reset(seed=seed)
+        fast = FastKinematicObservation(base, **options)
+        stock = KinematicObservation(base, **options)
+        done = False
+        while not done:
+            a, b = fast.observe(), stock.observe()
+            assert a.dtype == b.dtype and a.shape == b.shape
+            np.testing.assert_array_equal(a, b)
+            _, _, term, trunc, _ = env.step(int(rng.integers(5)))
+            done = term or trunc
+
+
+def test_tv_behind_is_visible():
+    env = make_env(preset="paper-case-1")
+    obs, _ = env.reset(seed=0)
+    # rows: AV, then the TV 10 m behind (nearer than the FV 50 m ahead)
+    assert obs[1][0] < 0  # relative x of the nearest other vehicle: behind
+    assert obs[2][0] > 0
