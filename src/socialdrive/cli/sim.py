@@ -1,3 +1,110 @@
-"""CLI commands of the sim group."""
+"""CLI commands of the simulator: simulate, demo, bench env."""
 
-from socialdrive.cli.apps import app, bench_app  # noqa: F401
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import typer
+
+from socialdrive.cli.apps import app, bench_app
+from socialdrive.cli.errors import exits_2_on_bad_input
+
+
+def _config(preset: str | None, config_json: str | None) -> dict:
+    config = json.loads(config_json) if config_json else {}
+    if not isinstance(config, dict):
+        raise ValueError("--config must be a JSON object, e.g. '{\"tv_speed\": [38, 42]}'")
+    if preset:
+        config["preset"] = preset
+    return config
+
+
+@app.command()
+@exits_2_on_bad_input
+def simulate(
+    preset: str = typer.Option(None, help="paper-case-1 (yielding TV) or paper-case-2 (passing TV)"),
+    policy: str = typer.Option("merge", help="scripted AV policy: merge, keep or random"),
+    out: Path = typer.Option(None, help="video of the episode (.gif or .mp4)"),
+    csv: Path = typer.Option(None, help="CSV of every vehicle's state per frame (default: beside --out)"),
+    seed: int = typer.Option(0, help="episode seed (the first one with --episodes)"),
+    episodes: int = typer.Option(1, min=1, help="more than 1: print outcome rates instead of a video"),
+    config: str = typer.Option(None, help="JSON object of config overrides"),
+) -> None:
+    """Play the lane change with a scripted policy; write a video and a CSV; print the outcome."""
+    import gymnasium as gym
+
+    import socialdrive  # noqa: F401
+    from socialdrive.sim.env import ENV_ID
+    from socialdrive.sim.outcome_rates import format_rates, run_many, summarise
+    from socialdrive.sim.policies import make_policy
+    from socialdrive.sim.recording import record_episode
+
+    overrides = _config(preset, config)
+    make_policy(policy)  # validate the name before any work
+    if episodes > 1:
+        outcomes = run_many(lambda s: make_policy(policy, seed=s), range(seed, seed + episodes),
+                            config=overrides)
+        typer.echo(format_rates(summarise(outcomes),
+                                title=f"policy={policy} episodes={episodes} seeds={seed}..{seed + episodes - 1} (%, Wilson 95 %)"))
+        return
+    env = gym.make(ENV_ID, config=overrides, render_mode="rgb_array" if out else None)
+    if out is not None and csv is None:
+        csv = out.with_suffix(".csv")
+    o = record_episode(env, make_policy(policy, seed=seed), seed=seed, video=out, csv=csv)
+    scen = env.unwrapped.scenario
+    typer.echo(f"TV: {scen['tv_intention']} (SVO {scen['tv_svo_deg']:.0f} deg), "
+               f"{scen['tv_gap']:.1f} m behind at {scen['tv_speed']:.1f} m/s")
+    for path in (out, csv):
+        if path is not None:
+            typer.echo(f"wrote {path}")
+    merged = "in front of the TV" if o.merged_ahead_of_tv else "behind the TV"
+    detail = f", merged {merged}" if o.lane_change_completed else ""
+    typer.echo(f"outcome: {o.outcome}{detail}; return {o.episode_return:.2f}, "
+               f"{o.steps} steps, mean speed {o.avg_speed:.1f} m/s")
+
+
+@app.command()
+@exits_2_on_bad_input
+def demo(
+    out: Path = typer.Option(Path("results/demo"), help="output folder"),
+    episodes: int = typer.Option(200, min=2, help="episodes per policy for the outcome rates"),
+) -> None:
+    """The README's main job: the paper's two cases as GIFs, and outcome rates per policy."""
+    import gymnasium as gym
+
+    import socialdrive  # noqa: F401
+    from socialdrive.atomic import atomic_write_text
+    from socialdrive.sim.env import ENV_ID
+    from socialdrive.sim.outcome_rates import format_rates, run_many, summarise
+    from socialdrive.sim.policies import POLICIES, make_policy
+    from socialdrive.sim.recording import record_episode
+
+    out.mkdir(parents=True, exist_ok=True)
+    for case in ("paper-case-1", "paper-case-2"):
+        env = gym.make(ENV_ID, config={"preset": case}, render_mode="rgb_array")
+        o = record_episode(env, make_policy("merge"), seed=0, video=out / f"{case}.gif",
+                           csv=out / f"{case}.csv")
+        typer.echo(f"{case} ({env.unwrapped.scenario['tv_intention']} TV), merge policy: "
+                   f"{o.outcome}; wrote {out / (case + '.gif')}")
+    tables = []
+    for policy in POLICIES:
+        outcomes = run_many(lambda s, p=policy: make_policy(p, seed=s), range(episodes))
+        tables.append(format_rates(summarise(outcomes),
+                                   title=f"policy={policy}, {episodes} episodes, seeds 0..{episodes - 1} (%, Wilson 95 %)"))
+        typer.echo(tables[-1])
+    atomic_write_text(out / "outcome_rates.txt", "\n\n".join(tables) + "\n")
+    typer.echo(f"wrote {out / 'outcome_rates.txt'}")
+
+
+@bench_app.command("env")
+@exits_2_on_bad_input
+def bench_env(steps: int = typer.Option(2000, min=10, help="env steps per variant")) -> None:
+    """Env steps/s with the numpy observation vs highway-env's stock (pandas) Kinematics."""
+    import socialdrive  # noqa: F401
+    from socialdrive.sim.bench import bench_observation
+
+    r = bench_observation(steps)
+    typer.echo(f"numpy_observation_steps_per_s={r['fast']:.1f}")
+    typer.echo(f"stock_observation_steps_per_s={r['stock']:.1f}")
+    typer.echo(f"speedup_vs_stock_observation={r['speedup']:.2f}")

@@ -14,7 +14,6 @@ import numpy as np
 from highway_env.envs.common.abstract import AbstractEnv
 from highway_env.envs.common.observation import observation_factory
 from highway_env.road.road import Road, RoadNetwork
-from highway_env.vehicle.controller import MDPVehicle
 
 from socialdrive.sim import config as cfg
 from socialdrive.sim.observation import FastKinematicObservation
@@ -46,6 +45,7 @@ class LaneChangeEnv(AbstractEnv):
         self._overrides: dict[str, Any] = {}
         self.scenario: dict[str, Any] = {}
         self.trace: list[tuple] = []
+        self.frame_callback = None  # called after every simulation frame (e.g. to capture video)
         super().__init__(config, render_mode)
 
     # ------------------------------------------------------------------ configuration
@@ -145,6 +145,8 @@ class LaneChangeEnv(AbstractEnv):
         }
         self.trace = []
         self._record_frame()
+        if self.frame_callback is not None:
+            self.frame_callback()
 
     # ------------------------------------------------------------------ dynamics
     def _simulate(self, action=None) -> None:
@@ -158,7 +160,9 @@ class LaneChangeEnv(AbstractEnv):
             self.steps += 1
             self._update_lane_change()
             self._record_frame()
-            if frame < frames - 1:
+            if self.frame_callback is not None:
+                self.frame_callback()
+            elif frame < frames - 1:
                 self._automatic_rendering()
         self.enable_auto_render = False
 

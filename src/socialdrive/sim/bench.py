@@ -1,0 +1,40 @@
+"""Benchmark: env steps/s of LaneChange-v0 with the numpy observation vs highway-env's stock one."""
+
+from __future__ import annotations
+
+import time
+
+import gymnasium as gym
+import numpy as np
+
+from socialdrive.sim.env import ENV_ID
+
+STOCK_OBSERVATION = {"type": "Kinematics"}
+
+
+def steps_per_second(config: dict, steps: int, seed: int = 0) -> float:
+    """Env steps/s over `steps` steps of seeded random actions (resets included)."""
+    env = gym.make(ENV_ID, config=config)
+    rng = np.random.default_rng(seed)
+    actions = rng.integers(0, 5, size=steps)
+    env.reset(seed=seed)
+    episode = 0
+    start = time.perf_counter()
+    for a in actions:
+        _, _, term, trunc, _ = env.step(int(a))
+        if term or trunc:
+            episode += 1
+            env.reset(seed=seed + episode)
+    return steps / (time.perf_counter() - start)
+
+
+def bench_observation(steps: int) -> dict[str, float]:
+    """Both variants in one run, interleaved halves to even out machine noise."""
+    half = max(steps // 2, 1)
+    fast, stock = [], []
+    for s in (0, 1):  # fast, stock, fast, stock
+        fast.append(steps_per_second({}, half, seed=s))
+        stock.append(steps_per_second({"observation": STOCK_OBSERVATION}, half, seed=s))
+    fast_rate = 2 * half / sum(half / r for r in fast)
+    stock_rate = 2 * half / sum(half / r for r in stock)
+    return {"fast": fast_rate, "stock": stock_rate, "speedup": fast_rate / stock_rate}

@@ -1,0 +1,61 @@
+"""Outcome rates of many episodes, per TV intention, with Wilson 95 % intervals."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+
+import gymnasium as gym
+from tqdm import tqdm
+
+from socialdrive.intervals import wilson
+from socialdrive.sim.env import ENV_ID
+from socialdrive.sim.episodes import EpisodeOutcome, run_episode
+
+RATES = {
+    "collision": lambda o: o.crashed,
+    "success": lambda o: o.success,
+    "neither": lambda o: not o.crashed and not o.success,
+    "tv_yielded": lambda o: o.merged_ahead_of_tv and not o.crashed,
+}
+
+
+def run_many(policy_factory: Callable[[int], Callable], seeds: Iterable[int],
+             config: dict | None = None, progress: bool = True) -> list[EpisodeOutcome]:
+    """One episode per seed (the policy made fresh from the seed), on the highway-env backend."""
+    env = gym.make(ENV_ID, config=dict(config or {}))
+    seeds = list(seeds)
+    it = tqdm(seeds, desc="episodes", unit="ep", disable=not progress, leave=False)
+    return [run_episode(env, policy_factory(s), seed=s) for s in it]
+
+
+def summarise(outcomes: list[EpisodeOutcome]) -> list[dict]:
+    """Rows per intention and overall: n, each rate and its Wilson interval, mean return and speed."""
+    groups = {"all": outcomes}
+    for intention in ("yielding", "passing"):
+        groups[intention] = [o for o in outcomes if o.tv_intention == intention]
+    rows = []
+    for name, group in groups.items():
+        n = len(group)
+        row: dict = {"tv": name, "n": n}
+        for rate, pred in RATES.items():
+            k = sum(bool(pred(o)) for o in group)
+            lo, hi = wilson(k, n)
+            row[rate] = k / n if n else float("nan")
+            row[f"{rate}_lo"], row[f"{rate}_hi"] = lo, hi
+        row["avg_return"] = sum(o.episode_return for o in group) / n if n else float("nan")
+        row["avg_speed"] = sum(o.avg_speed for o in group) / n if n else float("nan")
+        rows.append(row)
+    return rows
+
+
+def format_rates(rows: list[dict], title: str = "") -> str:
+    """A plain-text table of `summarise` rows."""
+    lines = [title] if title else []
+    lines.append(f"{'tv':<9} {'n':>5}  {'collision':>18}  {'success':>18}  {'neither':>18}  "
+                 f"{'tv yielded':>18}  {'return':>7}  {'speed':>6}")
+    for r in rows:
+        cells = "  ".join(
+            f"{100 * r[k]:5.1f} [{100 * r[k + '_lo']:4.1f},{100 * r[k + '_hi']:5.1f}]"
+            for k in ("collision", "success", "neither", "tv_yielded"))
+        lines.append(f"{r['tv']:<9} {r['n']:>5}  {cells}  {r['avg_return']:7.2f}  {r['avg_speed']:6.2f}")
+    return "\n".join(lines)
