@@ -19,10 +19,20 @@ def _table(separation: float, seed: int = 0, n_cases: int = 20) -> pd.DataFrame:
     return validate_frames(synthetic_frames(n_cases, 41, separation, seed=seed))
 
 
+def _with_evidence(result: ev.EvaluationResult) -> list[ev.MethodScores]:
+    return [s for s in result.scores if s.method != "prior_only"]
+
+
+def test_prior_only_is_loco_anticorrelated_on_balanced_data() -> None:
+    # leaving out a case lowers its class's share in the training prior below 0.5
+    prior = next(s for s in evaluate_frames(_table(3.0)).scores if s.method == "prior_only")
+    assert prior.accuracy == 0.0 and prior.auc == 0.0
+
+
 def test_separable_classes_score_high() -> None:
     result = evaluate_frames(_table(3.0))
     assert [s.method for s in result.scores] == list(METHODS)
-    for s in result.scores:
+    for s in _with_evidence(result):
         assert s.accuracy > 0.9, s
         assert s.auc > 0.95, s
         assert s.brier < 0.1, s
@@ -31,7 +41,7 @@ def test_separable_classes_score_high() -> None:
 
 def test_inseparable_classes_score_near_chance() -> None:
     result = evaluate_frames(_table(0.0, seed=1, n_cases=30))
-    for s in result.scores:
+    for s in _with_evidence(result):
         assert 0.25 < s.accuracy < 0.7, s
         assert s.auc < 0.7, s
 
@@ -59,10 +69,10 @@ def test_cross_domain_mode() -> None:
     train = _table(3.0, seed=2)
     good = evaluate_frames(train, _table(3.0, seed=3))
     assert good.mode == "cross-domain"
-    assert all(s.accuracy > 0.9 for s in good.scores)
+    assert all(s.accuracy > 0.9 for s in _with_evidence(good))
     flipped = _table(3.0, seed=3).assign(label=lambda d: 1 - d["label"])
     bad = evaluate_frames(train, flipped)
-    assert all(s.accuracy < 0.1 for s in bad.scores)
+    assert all(s.accuracy < 0.1 for s in _with_evidence(bad))
     assert good.summary["test_cases"] == 20
 
 
@@ -73,13 +83,21 @@ def test_render_markdown_has_every_method() -> None:
     assert "leave-one-case-out" in text
 
 
-def test_loco_needs_three_cases_and_two_classes() -> None:
+def test_loco_needs_three_cases() -> None:
     with pytest.raises(ValueError, match=">= 3 cases"):
         evaluate_frames(_table(1.0, n_cases=2))
-    df = _table(1.0, n_cases=5)
-    df = df[(df["label"] == 1) | (df["case_id"] == "case001")]  # one passing case only
-    with pytest.raises(ValueError, match="single class"):
-        evaluate_frames(df)
+
+
+def test_loco_skips_the_only_case_of_a_class() -> None:
+    df = _table(1.0, n_cases=8)
+    df = df[(df["label"] == 1) | (df["case_id"] == "case001")].reset_index(drop=True)
+    result = evaluate_frames(df)
+    assert result.skipped_cases == ["case001"]
+    assert "case001" not in set(result.predictions["case_id"])
+    assert len(result.predictions) == (df["case_id"] != "case001").sum()
+    assert all(s.n_cases == 4 for s in result.scores)
+    assert np.isnan(result.scores[0].auc)  # only yielding frames left to score
+    assert "Skipped cases" in render_markdown(result)
 
 
 def test_lane_change_frames_default_is_midpoint() -> None:

@@ -93,6 +93,11 @@ def plot_cmd(
     series: Annotated[Path | None, typer.Option(
         "--series", help="per-vehicle series CSV: case_id, frame, ego_x, ego_v, ego_a, tv_x, "
                          "tv_v, tv_a [, ego_y, tv_y]")] = None,
+    ngsim: Annotated[Path | None, typer.Option(
+        "--ngsim", help="NGSIM file the cases came from (with --cases; instead of --series)")
+    ] = None,
+    cases: Annotated[Path | None, typer.Option(
+        "--cases", help="cases CSV of `socialdrive ngsim cases` (with --ngsim)")] = None,
     model: Annotated[Path | None, typer.Option("--model", help="model JSON (else fit)")] = None,
     yield_case: Annotated[str | None, typer.Option(help="yielding case to draw")] = None,
     pass_case: Annotated[str | None, typer.Option(help="passing case to draw")] = None,
@@ -103,7 +108,15 @@ def plot_cmd(
     from socialdrive.intent.plot_cases import plot_all, read_series
 
     df = read_frames(frames)
+    if (ngsim is None) != (cases is None):
+        raise ValueError("--ngsim and --cases go together")
+    if series is not None and ngsim is not None:
+        raise ValueError("give either --series or --ngsim/--cases, not both")
     s = read_series(series) if series is not None else None
+    if ngsim is not None and cases is not None:
+        from socialdrive.intent.ngsim_series import read_case_series
+
+        s = read_case_series(ngsim, cases)
     m = load_model(model) if model is not None else None
     for p in plot_all(df, out, s, m, yield_case, pass_case):
         typer.echo(f"wrote {p}")

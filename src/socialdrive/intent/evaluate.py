@@ -10,7 +10,10 @@ Methods (all fitted on the training cases only):
 * ``bn_filter``: the same network filtered over each case (:mod:`socialdrive.intent.temporal`);
 * ``gnb_frame``: Gaussian naive Bayes without discretisation;
 * ``gnb_filter``: the same filter applied to the Gaussian naive Bayes likelihood ratios;
-* ``logreg_frame``: L2 logistic regression on standardised features.
+* ``logreg_frame``: L2 logistic regression on standardised features;
+* ``prior_only``: the training fold's frame share of yielding, for every frame (what a
+  classifier scores without looking at the evidence; on imbalanced data its accuracy is the
+  majority share, which the others have to beat).
 """
 
 from __future__ import annotations
@@ -40,6 +43,7 @@ METHODS: dict[str, str] = {
     "gnb_frame": "Gaussian naive Bayes, per frame",
     "gnb_filter": "Gaussian naive Bayes, filtered",
     "logreg_frame": "Logistic regression (L2), per frame",
+    "prior_only": "Training prior only (no evidence)",
 }
 
 
@@ -79,6 +83,8 @@ class EvaluationResult:
     predictions: pd.DataFrame
     settle: pd.DataFrame
     summary: dict[str, int] = field(default_factory=dict)
+    #: LOCO: cases not predicted (the only case of their class), as strings.
+    skipped_cases: list[str] = field(default_factory=list)
 
 
 def _filter_by_case(llr: np.ndarray, prior_log_odds: float, cases: np.ndarray,
@@ -112,23 +118,35 @@ def predict(train: pd.DataFrame, test: pd.DataFrame, s: EvalSettings) -> dict[st
         "gnb_frame": sig(gnb.prior_log_odds + gnb_llr),
         "gnb_filter": sig(_filter_by_case(gnb_llr, gnb.prior_log_odds, cases, s)),
         "logreg_frame": lr.predict_proba(x_te),
+        "prior_only": np.full(len(test), float(bn.prior[1])),
     }
 
 
-def loco_predictions(df: pd.DataFrame, s: EvalSettings) -> pd.DataFrame:
-    """Leave-one-case-out predictions: each case is predicted by models fit on all others."""
+def loco_predictions(df: pd.DataFrame, s: EvalSettings) -> tuple[pd.DataFrame, list[object]]:
+    """Leave-one-case-out predictions: each case is predicted by models fit on all others.
+
+    A case whose removal leaves a single class in training (the only case of its class)
+    cannot be predicted; it is skipped and returned in the second element.
+
+    Raises:
+        ValueError: fewer than 3 cases, or no case can be predicted.
+    """
     cases = pd.unique(df["case_id"])
     if len(cases) < 3:
         raise ValueError(f"leave-one-case-out needs >= 3 cases, got {len(cases)}")
-    parts = []
+    parts, skipped = [], []
     for c in cases:
         test = df[df["case_id"] == c]
         train = df[df["case_id"] != c]
         if train["label"].nunique() < 2:
-            raise ValueError(f"leaving out case {c!r} leaves a single class in training")
+            skipped.append(c)
+            continue
         pred = predict(train, test, s)
         parts.append(test[["case_id", "frame", "label"]].assign(**pred))
-    return pd.concat(parts).loc[df.index]
+    if not parts:
+        raise ValueError("leave-one-case-out: every fold leaves a single class in training")
+    out = pd.concat(parts)
+    return out.loc[df.index[df.index.isin(out.index)]], skipped
 
 
 def cross_domain_predictions(train: pd.DataFrame, test: pd.DataFrame,
@@ -183,10 +201,11 @@ def evaluate_frames(frames: pd.DataFrame, test_frames: pd.DataFrame | None = Non
     ``test_frames``) when a test table is given.  Tables must be validated."""
     s = settings or EvalSettings()
     if test_frames is None:
-        pred = loco_predictions(frames, s)
+        pred, skipped = loco_predictions(frames, s)
         mode, test = "leave-one-case-out", frames
     else:
-        pred = cross_domain_predictions(frames, test_frames, s)
+        pred, skipped = cross_domain_predictions(frames, test_frames, s), []
         mode, test = "cross-domain", test_frames
     scores, settle = score(pred, test)
-    return EvaluationResult(mode, s, scores, pred, settle, _summary(frames, test))
+    return EvaluationResult(mode, s, scores, pred, settle, _summary(frames, test),
+                            [str(c) for c in skipped])

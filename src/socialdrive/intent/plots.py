@@ -118,6 +118,10 @@ def plot_space_time(frame: ArrayLike, ego: VehicleSeries, tv: VehicleSeries, lc_
     for series, name, marker in ((ego, "ego", "o"), (tv, "conflicting", "^")):
         x = np.asarray(series["x"], dtype=np.float64)
         state = _motion_state(np.asarray(series["a"], dtype=np.float64))
+        if three_d:
+            ax.plot(f, np.asarray(series["y"], dtype=np.float64), x, color="k", lw=0.4)
+        else:
+            ax.plot(f, x, color="k", lw=0.4)
         for st, colour in _STATE_COLOURS.items():
             m = state == st
             if not m.any():
@@ -137,6 +141,7 @@ def plot_space_time(frame: ArrayLike, ego: VehicleSeries, tv: VehicleSeries, lc_
     if three_d:
         ax.set_ylabel("lateral position (m)")
         ax.set_zlabel("longitudinal position (m)")
+        ax.view_init(elev=25, azim=-120)  # shows the lateral move and the longitudinal order
     else:
         ax.set_ylabel("longitudinal position (m)")
         ax.axvline(lc_frame, color="k", ls="--", lw=1)

@@ -43,6 +43,9 @@ def render_markdown(result: EvaluationResult, title: str = "Intention model eval
         "",
         f"Data: {summary}.",
         "",
+        *([f"**Skipped cases** (the only case of their class, so leaving them out leaves one "
+           f"class in training; not scored): {', '.join(result.skipped_cases)}.", ""]
+          if result.skipped_cases else []),
         scores_table(result),
         "",
         "Accuracy, AUC and Brier are pooled over all test frames (threshold 0.5). "
