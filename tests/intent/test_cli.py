@@ -107,6 +107,8 @@ def test_evaluate_cross_domain(frames_csv: Path, tmp_path: Path) -> None:
                               "--test-frames", str(other)])
     assert res.exit_code == 0, res.output
     assert "cross-domain" in res.output
+    res = runner.invoke(app, ["intent", "evaluate", "--frames", str(frames_csv), "--before-lc"])
+    assert res.exit_code == 0 and "up to the lane-change point" in res.output
 
 
 def test_plot_writes_pngs(frames_csv: Path, model_json: Path, tmp_path: Path) -> None:

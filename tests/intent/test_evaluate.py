@@ -143,3 +143,13 @@ def test_text_labels_accepted(tmp_path: Path) -> None:
     out = read_frames(p)
     assert set(out["label"]) == {0, 1}
     assert out.groupby("case_id")["frame"].apply(lambda f: f.is_monotonic_increasing).all()
+
+
+def test_before_lc_uses_only_frames_up_to_the_lane_change_point() -> None:
+    df = _table(2.0, n_cases=6)
+    result = evaluate_frames(df, settings=EvalSettings(before_lc=True))
+    lc = lane_change_frames(df)
+    pred = result.predictions
+    assert (pred["frame"].to_numpy() <= pred["case_id"].map(lc).to_numpy()).all()
+    assert len(pred) == 6 * 21  # 41 frames per case, lane-change point in the middle
+    assert "up to the lane-change point" in render_markdown(result)

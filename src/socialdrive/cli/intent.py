@@ -67,6 +67,8 @@ def evaluate_cmd(
     temper: Annotated[float, typer.Option(help="filter likelihood exponent")] = DEFAULT_TEMPER,
     forget: Annotated[float, typer.Option(help="filter forgetting factor")] = DEFAULT_FORGET,
     eps: Annotated[float, typer.Option(help="filter posterior clip")] = DEFAULT_EPS,
+    before_lc: Annotated[bool, typer.Option(
+        "--before-lc", help="fit and score only frames up to each lane-change point")] = False,
 ) -> None:
     """Leave-one-case-out (or cross-domain) evaluation against the baselines."""
     from socialdrive.intent.evaluate import EvalSettings, evaluate_frames
@@ -75,7 +77,8 @@ def evaluate_cmd(
 
     train = read_frames(frames)
     test = read_frames(test_frames) if test_frames is not None else None
-    settings = EvalSettings(k=k, p1=p1, p2=p2, temper=temper, forget=forget, eps=eps)
+    settings = EvalSettings(k=k, p1=p1, p2=p2, temper=temper, forget=forget, eps=eps,
+                            before_lc=before_lc)
     result = evaluate_frames(train, test, settings)
     text = render_markdown(result)
     typer.echo(text)

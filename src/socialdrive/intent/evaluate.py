@@ -57,6 +57,8 @@ class EvalSettings:
     temper: float = DEFAULT_TEMPER
     forget: float = DEFAULT_FORGET
     eps: float = DEFAULT_EPS
+    #: Use only frames at or before each case's lane-change point (fit and test).
+    before_lc: bool = False
 
 
 @dataclass
@@ -195,11 +197,23 @@ def _summary(train: pd.DataFrame, test: pd.DataFrame) -> dict[str, int]:
     return out
 
 
+def frames_before_lc(df: pd.DataFrame) -> pd.DataFrame:
+    """The rows at or before their case's lane-change point (what the AV has seen when it
+    must decide).  The labelling rule of the NGSIM cases (who is ahead at completion) is
+    nearly visible in RD after the lane change, so this is the stricter test."""
+    lc = lane_change_frames(df)
+    keep = df["frame"].to_numpy() <= df["case_id"].map(lc).to_numpy()
+    return df[keep].reset_index(drop=True)
+
+
 def evaluate_frames(frames: pd.DataFrame, test_frames: pd.DataFrame | None = None,
                     settings: EvalSettings | None = None) -> EvaluationResult:
     """Leave-one-case-out on ``frames``, or cross-domain (fit on ``frames``, test on
     ``test_frames``) when a test table is given.  Tables must be validated."""
     s = settings or EvalSettings()
+    if s.before_lc:
+        frames = frames_before_lc(frames)
+        test_frames = frames_before_lc(test_frames) if test_frames is not None else None
     if test_frames is None:
         pred, skipped = loco_predictions(frames, s)
         mode, test = "leave-one-case-out", frames

@@ -39,7 +39,8 @@ def render_markdown(result: EvaluationResult, title: str = "Intention model eval
         f"## {title}",
         "",
         f"Mode: {result.mode}. BN: k={s.k} equal-width bins, p1={s.p1}, p2={s.p2}. "
-        f"Filter: temper={s.temper}, forget={s.forget}, eps={s.eps}.",
+        f"Filter: temper={s.temper}, forget={s.forget}, eps={s.eps}. "
+        f"Frames: {'up to the lane-change point only' if s.before_lc else 'all'}.",
         "",
         f"Data: {summary}.",
         "",
