@@ -75,6 +75,7 @@ def demo(
 
     import socialdrive  # noqa: F401
     from socialdrive.atomic import atomic_write_text
+    from socialdrive.provenance import provenance_header
     from socialdrive.sim.env import ENV_ID
     from socialdrive.sim.outcome_rates import format_rates, run_many, summarise
     from socialdrive.sim.policies import POLICIES, make_policy
@@ -93,7 +94,8 @@ def demo(
         tables.append(format_rates(summarise(outcomes),
                                    title=f"policy={policy}, {episodes} episodes, seeds 0..{episodes - 1} (%, Wilson 95 %)"))
         typer.echo(tables[-1])
-    atomic_write_text(out / "outcome_rates.txt", "\n\n".join(tables) + "\n")
+    atomic_write_text(out / "outcome_rates.txt",
+                      provenance_header() + "\n" + "\n\n".join(tables) + "\n")
     typer.echo(f"wrote {out / 'outcome_rates.txt'}")
 
 

@@ -1,0 +1,30 @@
+"""Where a result came from: the command line and the git revision."""
+
+from __future__ import annotations
+
+import shlex
+import subprocess
+import sys
+from pathlib import Path
+
+
+def git_revision() -> str:
+    """Short revision of the checkout holding this package, '+dirty' if it has changes."""
+    root = Path(__file__).resolve().parents[2]
+    try:
+        rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, text=True,
+                             capture_output=True, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
+                               cwd=root, text=True, capture_output=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+    return rev + ("+dirty" if dirty else "")
+
+
+def command_line() -> str:
+    """The command as typed (program name without its path)."""
+    return " ".join([Path(sys.argv[0]).name, *map(shlex.quote, sys.argv[1:])])
+
+
+def provenance_header() -> str:
+    return f"command: {command_line()}\nrevision: {git_revision()}\n"
