@@ -153,3 +153,10 @@ def test_before_lc_uses_only_frames_up_to_the_lane_change_point() -> None:
     assert (pred["frame"].to_numpy() <= pred["case_id"].map(lc).to_numpy()).all()
     assert len(pred) == 6 * 21  # 41 frames per case, lane-change point in the middle
     assert "up to the lane-change point" in render_markdown(result)
+
+
+def test_before_lc_keeps_the_lane_change_point_without_lc_column() -> None:
+    df = _table(4.0, n_cases=6).drop(columns="lc_frame")  # lc = middle of the full window
+    result = evaluate_frames(df, settings=EvalSettings(before_lc=True))
+    bn = next(s for s in result.scores if s.method == "bn_frame")
+    assert bn.median_settle_s == pytest.approx(2.0)  # settled from the first frame, 20 before

@@ -201,9 +201,10 @@ def frames_before_lc(df: pd.DataFrame) -> pd.DataFrame:
     """The rows at or before their case's lane-change point (what the AV has seen when it
     must decide).  The labelling rule of the NGSIM cases (who is ahead at completion) is
     nearly visible in RD after the lane change, so this is the stricter test."""
-    lc = lane_change_frames(df)
-    keep = df["frame"].to_numpy() <= df["case_id"].map(lc).to_numpy()
-    return df[keep].reset_index(drop=True)
+    lc = df["case_id"].map(lane_change_frames(df)).to_numpy()
+    # keep the lane-change point as a column: the truncated frame range has another middle
+    out = df.assign(lc_frame=lc)
+    return out[out["frame"].to_numpy() <= lc].reset_index(drop=True)
 
 
 def evaluate_frames(frames: pd.DataFrame, test_frames: pd.DataFrame | None = None,
