@@ -109,8 +109,14 @@ class _Candidate:
     record: dict[str, object] = field(default_factory=dict)
 
 
-def _could_conflict(gap_m: float, ego_v: float, tv_v: float, rule: CaseRule) -> bool:
-    """Constant-speed prediction: does the gap fall below the TV's desired minimum gap?"""
+def could_conflict(gap_m: float, ego_v: float, tv_v: float, rule: CaseRule) -> bool:
+    """Could the follower conflict with the ego's lane change?
+
+    Both keep their speeds from initiation for ``rule.horizon_s`` (6 s, to completion); the
+    bumper gap ``gap_m`` (ego's rear to the follower's front, negative when they overlap)
+    then changes linearly, so its minimum is at one end.  The follower could conflict when
+    that minimum is below its desired minimum gap ``jam_gap_m + min_time_gap_s * tv_v``.
+    """
     closing = tv_v - ego_v
     min_gap = min(gap_m, gap_m - closing * rule.horizon_s)
     return min_gap < rule.jam_gap_m + rule.min_time_gap_s * max(tv_v, 0.0)
@@ -206,7 +212,7 @@ def _check(store: TrajectoryStore, c: _Candidate, rule: CaseRule) -> None:
     y, v, length = store["y"], store["v"], store["length"]
     gap = float(y[r_init] - length[r_init] - y[r_tv])
     ego_v, tv_v = float(v[r_init]), float(v[r_tv])
-    if not _could_conflict(gap, ego_v, tv_v, rule):
+    if not could_conflict(gap, ego_v, tv_v, rule):
         c.reason = R_NO_CONFLICT
         return
     tv_rows = _conflict_window(store, c, c.conflict_id, rule)

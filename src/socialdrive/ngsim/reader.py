@@ -35,6 +35,7 @@ from socialdrive.ngsim.validate import (
     count_gaps,
     drop_exact_duplicates,
     segment_ids,
+    segment_within_vehicle,
     sort_by_key,
 )
 
@@ -85,11 +86,21 @@ def _raw_chunks(
             f"{layout.header_lines + rows}: {exc}") from exc
 
 
+def _blank_text_to_nan(raw: pd.DataFrame) -> pd.DataFrame:
+    """Whitespace-only cells (e.g. a line of spaces in a CSV) count as empty."""
+    for col in raw.columns:
+        if not pd.api.types.is_numeric_dtype(raw[col]):
+            text = raw[col].astype("string").str.strip()
+            raw[col] = raw[col].where((text != "").fillna(False).to_numpy(dtype=bool), np.nan)
+    return raw
+
+
 def _check_chunk(
     raw: pd.DataFrame, first_line: int, layout: Layout, natives: tuple[str, ...],
     si_columns: tuple[str, ...] | None, path: Path, stats: ReadStats,
 ) -> pd.DataFrame:
     """Blank lines and other locations out, cells checked, SI columns built."""
+    raw = _blank_text_to_nan(raw)
     raw = raw.assign(line=np.arange(first_line, first_line + len(raw), dtype=np.int64))
     blank = raw.drop(columns="line").isna().all(axis=1).to_numpy()
     stats.blank_lines += int(blank.sum())
@@ -177,7 +188,7 @@ def _dedupe_and_segment(frame: pd.DataFrame, path: Path, stats: ReadStats) -> pd
     rec, veh, fr = (frame[c].to_numpy() for c in ("recording", "vehicle_id", "frame"))
     segment = segment_ids(rec, veh, fr)
     stats.frame_gaps += count_gaps(rec, veh, segment)
-    return frame.assign(segment=segment)
+    return frame.assign(segment=segment_within_vehicle(rec, veh, segment))
 
 
 def read_trajectories(
@@ -191,7 +202,8 @@ def read_trajectories(
     """Read a whole NGSIM file into one SI DataFrame.
 
     Sorted by (recording, vehicle_id, frame); exact duplicate rows dropped; a ``segment``
-    column (int32, global over the file) numbers the gap-free pieces of each trajectory.
+    column (int32, 0, 1, ... within each vehicle) numbers the gap-free pieces of each
+    trajectory: a new segment starts after every jump in Frame_ID.
     Memory: the whole file (about 170 B per row with all columns).
     """
     path = Path(path)
@@ -207,8 +219,7 @@ def read_trajectories(
 
 
 def _finish_vehicle(pieces: list[pd.DataFrame], path: Path, stats: ReadStats) -> pd.DataFrame:
-    frame = _dedupe_and_segment(pd.concat(pieces, ignore_index=True), path, stats)
-    return frame.assign(segment=frame["segment"] - frame["segment"].iloc[0])
+    return _dedupe_and_segment(pd.concat(pieces, ignore_index=True), path, stats)
 
 
 def iter_vehicles(

@@ -121,9 +121,11 @@ class TrajectoryStore:
         """(Re)build the per-vehicle row ranges and the per-frame index."""
         rec, veh, fr = self.cols["recording"], self.cols["vehicle_id"], self.cols["frame"]
         n = len(fr)
-        starts = np.flatnonzero(np.r_[True, (rec[1:] != rec[:-1]) | (veh[1:] != veh[:-1])]) \
-            if n else np.zeros(0, dtype=np.int64)
-        ends = np.r_[starts[1:], n].astype(np.int64)
+        if n:
+            starts = np.flatnonzero(np.r_[True, (rec[1:] != rec[:-1]) | (veh[1:] != veh[:-1])])
+            ends = np.r_[starts[1:], n]
+        else:
+            starts = ends = np.zeros(0, dtype=np.int64)
         self._vehicle_rows = {
             (int(r), int(v)): (int(s), int(e))
             for r, v, s, e in zip(rec[starts], veh[starts], starts, ends, strict=True)}

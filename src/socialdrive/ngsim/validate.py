@@ -208,6 +208,18 @@ def segment_ids(recording: np.ndarray, vehicle: np.ndarray, frame: np.ndarray) -
     return (np.cumsum(starts) - 1).astype(np.int32)
 
 
+def segment_within_vehicle(
+    recording: np.ndarray, vehicle: np.ndarray, segment: np.ndarray
+) -> np.ndarray:
+    """Renumber global segment ids (from :func:`segment_ids`) 0, 1, ... within each vehicle."""
+    n = len(segment)
+    if n == 0:
+        return segment.astype(np.int32)
+    new_vehicle = np.r_[True, (vehicle[1:] != vehicle[:-1]) | (recording[1:] != recording[:-1])]
+    first = segment[np.flatnonzero(new_vehicle)][np.cumsum(new_vehicle) - 1]
+    return (segment - first).astype(np.int32)
+
+
 def count_gaps(recording: np.ndarray, vehicle: np.ndarray, segment: np.ndarray) -> int:
     """Number of frame gaps: segment starts that are not the start of a new vehicle."""
     if len(segment) < 2:
