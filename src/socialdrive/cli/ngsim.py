@@ -95,5 +95,8 @@ def bench_ngsim_cmd(
     typer.echo(f"elapsed_s={report['elapsed_s']:.2f} (generating the file: "
                f"{report['generate_s']:.1f} s, not counted)")
     typer.echo(f"rows_per_s={report['rows_per_s']:.0f}")
-    typer.echo(f"peak_rss_mb={report['peak_rss_mb']:.1f} (ru_maxrss of the pipeline "
-               f"subprocess; {report['baseline_rss_mb']:.1f} after imports)")
+    typer.echo(f"peak_rss_mb={report['peak_rss_mb']:.1f} (peak RSS, VmHWM, of a fresh "
+               f"subprocess running only the pipeline; {report['baseline_rss_mb']:.1f} "
+               f"after its imports)")
+    typer.echo(f"traced_peak_mb={report['traced_peak_mb']:.1f} (tracemalloc peak of the "
+               f"pipeline's own allocations, second subprocess)")

@@ -7,10 +7,16 @@ shifted by ``k * 1200``, so the copies are separate scenes and the file stays so
 vehicle then frame, like the public files.  Every whole copy yields the sample's cases.
 
 :func:`run_bench` then runs the pipeline (streaming read, compact store, case extraction,
-per-frame features) in a **fresh subprocess** and reports the rows per second of that run
-and its peak resident memory, measured with ``resource.getrusage(RUSAGE_SELF).ru_maxrss``
-in the subprocess (so the generator's memory is not counted); ``baseline_rss_mb`` is the
-same measure taken after the imports, before the pipeline starts.
+per-frame features) twice, each time in a **fresh subprocess**:
+
+1. timed, for ``rows_per_s``, and ``peak_rss_mb`` = the subprocess's peak resident set
+   size.  On Linux this is ``VmHWM`` of ``/proc/self/status``, the same counter as
+   ``resource.getrusage(RUSAGE_SELF).ru_maxrss`` except that ru_maxrss survives ``exec``
+   and so would include the parent's memory at fork time (the generator's); elsewhere
+   ru_maxrss is used.  ``baseline_rss_mb`` is the same measure after the imports.
+2. under ``tracemalloc``, for ``traced_peak_mb``: the peak of the memory allocated by the
+   pipeline itself (numpy and pandas buffers included), without the interpreter and
+   the imported modules.
 """
 
 from __future__ import annotations
@@ -91,25 +97,50 @@ def make_replicated_file(sample: Path, out: Path, rows: int) -> int:
     return written
 
 
-def _maxrss_mb() -> float:
-    """Peak RSS of this process so far (Linux: ru_maxrss is in KiB)."""
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+def _peak_rss_mb() -> float:
+    """Peak RSS of this process so far (MB): VmHWM on Linux, else ru_maxrss."""
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    scale = 1024.0 if sys.platform != "darwin" else 1024.0 * 1024.0
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / scale
 
 
-def child_main(path: Path, chunksize: int) -> dict[str, float]:
-    """Run the pipeline once in this process; return timings and memory."""
+def child_main(path: Path, chunksize: int, mode: str) -> dict[str, float]:
+    """Run the pipeline once in this process; ``mode`` is ``rss`` (timed) or ``trace``."""
+    import tracemalloc
+
     from socialdrive.ngsim.pipeline import run_pipeline
 
-    baseline = _maxrss_mb()
+    if mode == "trace":
+        tracemalloc.start()
+        result = run_pipeline(path, with_frames=True, chunksize=chunksize)
+        _, peak = tracemalloc.get_traced_memory()
+        tracemalloc.stop()
+        return {"traced_peak_mb": peak / 2**20, "rows": result.stats.rows}
+    baseline = _peak_rss_mb()
     t0 = time.perf_counter()
     result = run_pipeline(path, with_frames=True, chunksize=chunksize)
     elapsed = time.perf_counter() - t0
     counts = result.counts()
     return {"rows": result.stats.rows, "elapsed_s": elapsed,
-            "rows_per_s": result.stats.rows / elapsed, "peak_rss_mb": _maxrss_mb(),
+            "rows_per_s": result.stats.rows / elapsed, "peak_rss_mb": _peak_rss_mb(),
             "baseline_rss_mb": baseline, "cases": counts["cases"],
             "yielding": counts["yielding"], "passing": counts["passing"],
             "frames": 0 if result.frames is None else len(result.frames)}
+
+
+def _child(path: Path, chunksize: int, mode: str) -> dict[str, float]:
+    proc = subprocess.run(
+        [sys.executable, "-m", "socialdrive.ngsim.bench", str(path), str(chunksize), mode],
+        capture_output=True, text=True, check=False)
+    if proc.returncode != 0:
+        raise RuntimeError(f"benchmark subprocess failed:\n{proc.stderr}")
+    return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
 def run_bench(rows: int, sample: Path, chunksize: int = DEFAULT_CHUNKSIZE) -> dict[str, float]:
@@ -125,15 +156,11 @@ def run_bench(rows: int, sample: Path, chunksize: int = DEFAULT_CHUNKSIZE) -> di
         make_replicated_file(sample, big, rows)
         generate_s = time.perf_counter() - t0
         size_mb = big.stat().st_size / 2**20
-        proc = subprocess.run(
-            [sys.executable, "-m", "socialdrive.ngsim.bench", str(big), str(chunksize)],
-            capture_output=True, text=True, check=False)
-        if proc.returncode != 0:
-            raise RuntimeError(f"benchmark subprocess failed:\n{proc.stderr}")
-    report = json.loads(proc.stdout.strip().splitlines()[-1])
+        report = _child(big, chunksize, "rss")
+        report.update(_child(big, chunksize, "trace"))
     report.update(generate_s=generate_s, file_mb=size_mb, chunksize=chunksize)
     return report
 
 
 if __name__ == "__main__":
-    print(json.dumps(child_main(Path(sys.argv[1]), int(sys.argv[2]))))
+    print(json.dumps(child_main(Path(sys.argv[1]), int(sys.argv[2]), sys.argv[3])))
