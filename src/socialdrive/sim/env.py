@@ -103,9 +103,8 @@ class LaneChangeEnv(AbstractEnv):
             np_random=self.np_random,
             record_history=c["show_trajectories"],
         )
-        intention = c["tv_intention"] or (
-            cfg.YIELDING if self.np_random.uniform() < c["p_yield"] else cfg.PASSING
-        )
+        u = self.np_random.uniform()  # always drawn: forcing the intention shifts no other draw
+        intention = c["tv_intention"] or (cfg.YIELDING if u < c["p_yield"] else cfg.PASSING)
         svo = self._sample_svo(intention)
         av_speed = self._sample("av_speed")
         fv_gap, fv_speed = self._sample("fv_gap"), self._sample("fv_speed")
