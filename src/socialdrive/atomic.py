@@ -16,7 +16,8 @@ def atomic_write(path: str | Path, write: Callable[[Path], None]) -> Path:
     path = Path(path)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+        # keep the suffix: some writers (pyAgrum's saveBN) choose the format by it
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
     except OSError as exc:
         raise ValueError(f"cannot write to {path.parent}: {exc.strerror or exc}") from exc
     os.close(fd)

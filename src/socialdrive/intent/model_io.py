@@ -27,13 +27,13 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pyagrum as gum
 
+from socialdrive.atomic import atomic_write
 from socialdrive.intent.bayesnet import to_bayesnet
 from socialdrive.intent.discretise import Gaussian
 from socialdrive.intent.features import FEATURES
@@ -72,19 +72,6 @@ def bifxml_path(json_path: str | os.PathLike[str]) -> Path:
     return Path(json_path).with_suffix(".bifxml")
 
 
-def _atomic_write(path: Path, write: Any) -> None:
-    """Call ``write(tmp_path)`` on a temp file in path's folder, then os.replace onto path."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix)
-    os.close(fd)
-    try:
-        write(Path(tmp))
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def save_model(model: IntentModel, path: str | os.PathLike[str]) -> tuple[Path, Path]:
     """Write ``path`` (JSON) and ``path`` with suffix .bifxml, atomically. Returns both."""
     json_path = Path(path)
@@ -92,8 +79,8 @@ def save_model(model: IntentModel, path: str | os.PathLike[str]) -> tuple[Path, 
         raise ValueError(f"{json_path}: the model path is the JSON file, not the .bifxml")
     bif = bifxml_path(json_path)
     text = json.dumps(model_to_dict(model), indent=2) + "\n"
-    _atomic_write(bif, lambda tmp: gum.saveBN(to_bayesnet(model), str(tmp)))
-    _atomic_write(json_path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
+    atomic_write(bif, lambda tmp: gum.saveBN(to_bayesnet(model), str(tmp)))
+    atomic_write(json_path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
     return json_path, bif
 
 
