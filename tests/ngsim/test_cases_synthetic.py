@@ -158,3 +158,16 @@ def test_frames_are_the_shared_features_over_the_window(tmp_path):
     assert frames["RD"].iloc[0] == pytest.approx(20 * FT_TO_M, abs=1e-6)
     assert frames["RD"].iloc[-1] == pytest.approx(-40 * FT_TO_M, abs=1e-6)
     assert frames["RV"].iloc[0] == pytest.approx(-10 * FT_TO_M, abs=1e-6)
+
+
+def test_two_recording_periods_with_the_same_ids_stay_apart(tmp_path):
+    # The combined public CSV holds three US-101 periods whose vehicle ids and frames
+    # restart; Global_Time - 100 * Frame_ID (the recording) keeps them apart.
+    first = basic_scene()
+    second = basic_scene(y0_ft=390.0, v_ftps=60.0)
+    second["Global_Time"] += 15 * 60 * 1000
+    both = pd.concat([first, second], ignore_index=True)
+    result = _run(tmp_path, both)
+    assert result.stats.recordings == {1118846978900, 1118846978900 + 900_000}
+    assert result.cases[["recording", "ego_id", "label"]].values.tolist() == [
+        [1118846978900, 10, "yielding"], [1118846978900 + 900_000, 10, "passing"]]
