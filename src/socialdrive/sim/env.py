@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 from highway_env.envs.common.abstract import AbstractEnv
+from highway_env.envs.common.action import action_factory
 from highway_env.envs.common.observation import observation_factory
 from highway_env.road.road import Road, RoadNetwork
 
@@ -72,8 +73,6 @@ class LaneChangeEnv(AbstractEnv):
             self.observation_type = FastKinematicObservation(self, **obs_config)
         else:
             self.observation_type = observation_factory(self, self.config["observation"])
-        from highway_env.envs.common.action import action_factory
-
         self.action_type = action_factory(self, self.config["action"])
         self.observation_space = self.observation_type.space()
         self.action_space = self.action_type.space()
