@@ -7,6 +7,7 @@ import pytest
 
 from socialdrive.intent.features import interaction_features
 from socialdrive.sim import tv_model
+from socialdrive.sim.config import make_config
 from socialdrive.sim.episodes import run_episode
 from socialdrive.sim.policies import make_policy
 from tests.sim.helpers import make_env
@@ -77,10 +78,10 @@ def test_svo_acceleration_is_the_utility_maximiser():
 
 
 def test_tv_keeps_idm_safety_and_ignores_av_without_need():
-    kw = dict(vehicle_length=5.0, yield_gap=10.0, horizon=2.0, max_decel=6.0, other_weight=2.0,
-              engage_ahead=15.0)
+    config = make_config()
     a_idm = np.array([-3.0, 0.5, 2.0])
     for phi in (0.0, 45.0, 90.0):
-        a = tv_model.tv_acceleration(phi, a_idm, 1.0, -5.0, -10.0, **kw)
+        p = tv_model.TVParams.from_config(config, "yielding", phi, 0.5)
+        a = tv_model.tv_acceleration(p, a_idm, 1.0, -5.0, -10.0, 5.0)
         assert np.all(a <= a_idm + 1e-12)
-        np.testing.assert_allclose(tv_model.tv_acceleration(phi, a_idm, 0.0, 3.0, -10.0, **kw), a_idm)
+        np.testing.assert_allclose(tv_model.tv_acceleration(p, a_idm, 0.0, 3.0, -10.0, 5.0), a_idm)

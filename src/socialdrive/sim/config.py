@@ -138,6 +138,8 @@ _BOUNDS: dict[str, tuple[float, float]] = {
     "scaling": (0.1, 100),
 }
 
+_NULLABLE = {"tv_svo_deg"}  # None: sampled from the class-conditional distribution
+
 _OBS_KEYS = {
     "type",
     "features",
@@ -210,14 +212,11 @@ def validate_config(config: Mapping[str, Any]) -> None:
     lanes = config["lanes_count"]
     if isinstance(lanes, bool) or not isinstance(lanes, int) or not 2 <= lanes <= 10:
         raise ValueError(f"config key 'lanes_count' = {lanes!r}; allowed integers [2, 10]")
-    for key in RANGE_KEYS:
-        range_of(key, config[key])
-    for key in ("simulation_frequency", "policy_frequency", "duration", "destination", "av_x",
-                "p_yield", "svo_yielding_mean", "svo_yielding_std", "svo_passing_mean",
-                "svo_passing_std", "tv_other_weight", "tv_engage_ahead", "tv_max_yield_decel", "tv_yield_gap",
-                "tv_yield_horizon", "tv_anticipation", "tv_constrained_headway",
-                "tv_signal_offset", "tv_signal_lateral_speed", "scaling"):
-        _check_number(key, config[key])
+    for key in _BOUNDS:  # every bounded key: a range, a nullable number, or a number
+        if key in RANGE_KEYS:
+            range_of(key, config[key])
+        elif key not in _NULLABLE or config[key] is not None:
+            _check_number(key, config[key])
     sim_f, pol_f = config["simulation_frequency"], config["policy_frequency"]
     ratio = sim_f / pol_f
     if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
@@ -229,8 +228,6 @@ def validate_config(config: Mapping[str, Any]) -> None:
         raise ValueError(
             f"config key 'tv_intention' = {config['tv_intention']!r}; allowed: None, {list(INTENTIONS)}"
         )
-    if config["tv_svo_deg"] is not None:
-        _check_number("tv_svo_deg", config["tv_svo_deg"])
     speeds = config["av_target_speeds"]
     if (not isinstance(speeds, list | tuple) or len(speeds) < 2
             or any(not isinstance(s, int | float) or isinstance(s, bool) for s in speeds)

@@ -19,7 +19,8 @@ from highway_env.road.road import Road, RoadNetwork
 from socialdrive.sim import config as cfg
 from socialdrive.sim.observation import FastKinematicObservation
 from socialdrive.sim.reward import reward_terms, total_reward
-from socialdrive.sim.vehicles import ForwardVehicle, TargetVehicle, TVParams
+from socialdrive.sim.tv_model import TVParams
+from socialdrive.sim.vehicles import ForwardVehicle, TargetVehicle
 
 ENV_ID = "socialdrive/LaneChange-v0"
 
@@ -47,6 +48,7 @@ class LaneChangeEnv(AbstractEnv):
         self.scenario: dict[str, Any] = {}
         self.trace: list[tuple] = []
         self.frame_callback = None  # called after every simulation frame (e.g. to capture video)
+        self._last_terms: dict[str, float] | None = None
         super().__init__(config, render_mode)
 
     # ------------------------------------------------------------------ configuration
@@ -120,14 +122,7 @@ class LaneChangeEnv(AbstractEnv):
         tv = TargetVehicle(self.road, tv_lane.position(x0 - tv_gap, 0), 0.0, tv_speed)
         fv.randomize_behavior()
         tv.randomize_behavior()
-        params = TVParams(
-            intention=intention, svo_deg=svo, reaction_time=reaction,
-            other_weight=c["tv_other_weight"], engage_ahead=c["tv_engage_ahead"],
-            max_yield_decel=c["tv_max_yield_decel"],
-            yield_gap=c["tv_yield_gap"], yield_horizon=c["tv_yield_horizon"],
-            anticipation=c["tv_anticipation"], constrained_headway=c["tv_constrained_headway"],
-            signal_offset=c["tv_signal_offset"], signal_lateral_speed=c["tv_signal_lateral_speed"],
-        )
+        params = TVParams.from_config(c, intention, svo, reaction)
         tv.attach(av, params, c["simulation_frequency"])
         tv.color = (160, 90, 220)
         self.road.vehicles.extend([av, fv, tv])
@@ -142,6 +137,7 @@ class LaneChangeEnv(AbstractEnv):
             "fv_delta": float(fv.DELTA), "tv_delta": float(tv.DELTA),
         }
         self.trace = []
+        self._last_terms = None  # set by _reward at every step
         self._record_frame()
         if self.frame_callback is not None:
             self.frame_callback()
@@ -197,7 +193,8 @@ class LaneChangeEnv(AbstractEnv):
         )
 
     def _reward(self, action) -> float:
-        return total_reward(self._reward_terms())
+        self._last_terms = self._reward_terms()  # _info, called next in the same step, reuses them
+        return total_reward(self._last_terms)
 
     def _rewards(self, action) -> dict[str, float]:
         return self._reward_terms()
@@ -221,6 +218,6 @@ class LaneChangeEnv(AbstractEnv):
             "tv_intention": self.scenario["tv_intention"],
             "tv_ahead": bool(self.tv.position[0] > av.position[0]),
             "reached_destination": bool(self._reached_destination()),
-            "reward_terms": self._reward_terms(),
+            "reward_terms": self._last_terms or self._reward_terms(),
             "action": None if action is None else int(action),
         }

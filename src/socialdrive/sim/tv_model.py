@@ -25,7 +25,42 @@ See docs/DESIGN.md, "Target vehicle".
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
+from typing import Any
+
 import numpy as np
+
+Scalar = float | np.ndarray  # a float for one TV, an array for a batch of them
+
+
+@dataclass(frozen=True)
+class TVParams:
+    """One TV's driver parameters; each field a float, or an array for a batch of TVs.
+
+    The behaviour fields are the config keys ``tv_<field>`` (see `socialdrive.sim.config`).
+    """
+
+    intention: Any
+    svo_deg: Scalar
+    reaction_time: Scalar
+    other_weight: Scalar
+    engage_ahead: Scalar
+    max_yield_decel: Scalar
+    yield_gap: Scalar
+    yield_horizon: Scalar
+    anticipation: Scalar
+    constrained_headway: Scalar
+    signal_offset: Scalar
+    signal_lateral_speed: Scalar
+
+    @classmethod
+    def from_config(cls, config: Mapping[str, Any], intention: Any, svo_deg: Scalar,
+                    reaction_time: Scalar) -> TVParams:
+        """The sampled quantities given, the behaviour fields read from the ``tv_*`` keys."""
+        sampled = {"intention": intention, "svo_deg": svo_deg, "reaction_time": reaction_time}
+        rest = {f.name: config[f"tv_{f.name}"] for f in fields(cls) if f.name not in sampled}
+        return cls(**sampled, **rest)
 
 
 def merge_pressure(
@@ -33,10 +68,7 @@ def merge_pressure(
     lateral_speed_toward: np.ndarray | float,
     constrained: np.ndarray | bool,
     in_tv_lane: np.ndarray | bool,
-    *,
-    signal_offset: float,
-    signal_lateral_speed: float,
-    anticipation: float,
+    p: TVParams,
 ) -> np.ndarray:
     """How strongly the TV perceives the AV's wish to enter its lane, in [0, 1].
 
@@ -44,10 +76,10 @@ def merge_pressure(
     thresholds); `anticipation` when it is merely stuck behind a slower leader; 0 otherwise,
     and 0 once the AV is in the TV's lane (then the TV's IDM treats it as its leader).
     """
-    signal = (np.asarray(lateral_offset_toward) >= signal_offset) | (
-        np.asarray(lateral_speed_toward) >= signal_lateral_speed
+    signal = (np.asarray(lateral_offset_toward) >= p.signal_offset) | (
+        np.asarray(lateral_speed_toward) >= p.signal_lateral_speed
     )
-    need = np.where(signal, 1.0, np.where(constrained, anticipation, 0.0))
+    need = np.where(signal, 1.0, np.where(constrained, p.anticipation, 0.0))
     return np.where(in_tv_lane, 0.0, need)
 
 
@@ -56,13 +88,12 @@ def is_constrained(
     av_speed: np.ndarray | float,
     leader_speed: np.ndarray | float,
     has_leader: np.ndarray | bool,
-    *,
-    headway: float,
+    p: TVParams,
 ) -> np.ndarray:
-    """The AV is stuck: a leader in its lane no faster than it, within `headway` seconds."""
+    """The AV is stuck: a leader in its lane no faster than it, within `p.constrained_headway` s."""
     gap = np.asarray(gap_to_leader, dtype=float)
     time_gap = gap / np.maximum(np.asarray(av_speed, dtype=float), 1.0)
-    return np.asarray(has_leader) & (time_gap < headway) & (
+    return np.asarray(has_leader) & (time_gap < p.constrained_headway) & (
         np.asarray(leader_speed) <= np.asarray(av_speed) + 1.0
     )
 
@@ -99,31 +130,25 @@ def svo_acceleration(
 
 
 def tv_acceleration(
-    phi_deg: np.ndarray | float,
+    p: TVParams,
     a_idm: np.ndarray | float,
     need: np.ndarray | float,
     dx: np.ndarray | float,
     dv: np.ndarray | float,
-    *,
     vehicle_length: float,
-    yield_gap: float,
-    horizon: float,
-    max_decel: float,
-    other_weight: float,
-    engage_ahead: float,
 ) -> np.ndarray:
     """The TV's acceleration: the SVO-weighted compromise between its IDM wish and the AV's need.
 
-    Engaged only while the TV has not gone well past the AV (its centre at most `engage_ahead`
-    metres ahead of the AV's: dx >= -engage_ahead); past that the AV would merge behind it and
+    Engaged only while the TV has not gone well past the AV (its centre at most
+    `p.engage_ahead` metres ahead of the AV's: dx >= -engage_ahead); past that the AV would merge behind it and
     needs nothing from it.
     """
     a_idm = np.asarray(a_idm, dtype=float)
     a_gap = gap_opening_acceleration(
-        dx, dv, vehicle_length=vehicle_length, yield_gap=yield_gap, horizon=horizon,
-        max_decel=max_decel,
+        dx, dv, vehicle_length=vehicle_length, yield_gap=p.yield_gap, horizon=p.yield_horizon,
+        max_decel=p.max_yield_decel,
     )
-    engaged = np.asarray(dx) >= -engage_ahead
+    engaged = np.asarray(dx) >= -p.engage_ahead
     need = np.where(engaged, np.asarray(need, dtype=float), 0.0)
     a_other = need * np.minimum(a_gap, a_idm) + (1.0 - need) * a_idm
-    return svo_acceleration(phi_deg, a_idm, a_other, other_weight=other_weight)
+    return svo_acceleration(p.svo_deg, a_idm, a_other, other_weight=p.other_weight)

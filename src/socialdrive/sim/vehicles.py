@@ -7,31 +7,13 @@ only gathers its inputs from the road (with the TV's perception delay) and appli
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import dataclass
 
 import numpy as np
 from highway_env.vehicle.behavior import IDMVehicle
 from highway_env.vehicle.kinematics import Vehicle
 
 from socialdrive.sim import tv_model
-
-
-@dataclass(frozen=True)
-class TVParams:
-    """The TV driver's parameters (config keys `tv_*`)."""
-
-    intention: str
-    svo_deg: float
-    reaction_time: float
-    other_weight: float
-    engage_ahead: float
-    max_yield_decel: float
-    yield_gap: float
-    yield_horizon: float
-    anticipation: float
-    constrained_headway: float
-    signal_offset: float
-    signal_lateral_speed: float
+from socialdrive.sim.tv_model import TVParams
 
 
 class ForwardVehicle(IDMVehicle):
@@ -75,14 +57,10 @@ class TargetVehicle(IDMVehicle):
         has_leader = front is not None
         gap = av.lane_distance_to(front) if has_leader else np.inf
         leader_speed = front.speed if has_leader else 0.0
-        constrained = tv_model.is_constrained(
-            gap, av.speed, leader_speed, has_leader, headway=p.constrained_headway
-        )
+        constrained = tv_model.is_constrained(gap, av.speed, leader_speed, has_leader, p)
         in_tv_lane = av.lane_index == self.lane_index
         need = tv_model.merge_pressure(
-            lateral_offset_toward, lateral_speed_toward, constrained, in_tv_lane,
-            signal_offset=p.signal_offset, signal_lateral_speed=p.signal_lateral_speed,
-            anticipation=p.anticipation,
+            lateral_offset_toward, lateral_speed_toward, constrained, in_tv_lane, p
         )
         dx = self.lane_distance_to(av)
         dv = float(np.dot(av.velocity, lane.direction) - np.dot(self.velocity, lane.direction))
@@ -102,13 +80,7 @@ class TargetVehicle(IDMVehicle):
         if self.av is not None and self.params is not None:
             need, dx, dv = self._perceive()
             self.need = need
-            p = self.params
-            a = float(tv_model.tv_acceleration(
-                p.svo_deg, a_idm, need, dx, dv, vehicle_length=self.LENGTH,
-                yield_gap=p.yield_gap, horizon=p.yield_horizon,
-                max_decel=p.max_yield_decel, other_weight=p.other_weight,
-                engage_ahead=p.engage_ahead,
-            ))
+            a = float(tv_model.tv_acceleration(self.params, a_idm, need, dx, dv, self.LENGTH))
         else:
             a = float(a_idm)
         Vehicle.act(self, {"steering": steering,
