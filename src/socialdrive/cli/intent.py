@@ -7,6 +7,7 @@ from typing import Annotated
 
 import typer
 
+from socialdrive.atomic import atomic_write_text
 from socialdrive.cli.apps import bench_app, intent_app
 from socialdrive.cli.errors import exits_2_on_bad_input
 from socialdrive.intent.model import DEFAULT_K, DEFAULT_P1, DEFAULT_P2
@@ -83,8 +84,7 @@ def evaluate_cmd(
     text = render_markdown(result)
     typer.echo(text)
     if out is not None:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(text, encoding="utf-8")
+        atomic_write_text(out, text)
         typer.echo(f"wrote {out}")
 
 

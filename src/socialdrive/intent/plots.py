@@ -23,6 +23,7 @@ from matplotlib.figure import Figure
 from numpy.typing import ArrayLike
 from scipy.stats import norm
 
+from socialdrive.atomic import atomic_write
 from socialdrive.intent.labels import CLASSES
 from socialdrive.intent.model import IntentModel, fit_model
 
@@ -35,10 +36,8 @@ _STATE_COLOURS = {"accelerating": "tab:green", "decelerating": "tab:red", "const
 
 def _save(fig: Figure, out: str | os.PathLike[str]) -> Path:
     """Write the figure as PNG (matplotlib's object API: no pyplot, no global backend)."""
-    p = Path(out)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(p, dpi=120, bbox_inches="tight", format="png")
-    return p
+    return atomic_write(out, lambda tmp: fig.savefig(tmp, dpi=120, bbox_inches="tight",
+                                                      format="png"))
 
 
 def plot_svo_density(frames: pd.DataFrame, out: str | os.PathLike[str],
