@@ -37,6 +37,12 @@ _RENDER_KEYS = {
 TRACE_FIELDS = ("x", "y", "vx", "vy", "heading", "speed", "acc", "lane")
 ROLES = ("av", "fv", "tv")
 
+#: column of each `<role>_<field>` in a trace tuple (column 0 is t)
+_TRACE_INDEX = {f"{r}_{f}": 1 + k * len(TRACE_FIELDS) + j
+                for k, r in enumerate(ROLES) for j, f in enumerate(TRACE_FIELDS)}
+
+NO_ACTION = -1  # info["action"] after a reset (an int, so vector envs can stack it)
+
 LANE_CHANGE_DONE_OFFSET = 1.0  # m: lateral offset from the new lane's centre that counts as done
 
 
@@ -81,7 +87,7 @@ class LaneChangeEnv(AbstractEnv):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         obs, info = super().reset(seed=seed, options=options)
-        info["action"] = None  # highway-env puts a randomly sampled action here
+        info["action"] = NO_ACTION  # highway-env puts a randomly sampled action here
         return obs, info
 
     # ------------------------------------------------------------------ scene
@@ -176,6 +182,21 @@ class LaneChangeEnv(AbstractEnv):
         row.append(self.tv.need)
         self.trace.append(tuple(row))
 
+    def interaction_state(self) -> dict[str, float]:
+        """The AV's and TV's longitudinal position at the last two simulation frames, and their
+        current speed and acceleration: the inputs of `socialdrive.intent.features.step_features`.
+
+        Right after a reset there is one frame only, and prev = current.
+        """
+        last = self.trace[-1]
+        prev = self.trace[-2] if len(self.trace) > 1 else last
+        i = _TRACE_INDEX
+        state = {"av_x_prev": prev[i["av_x"]], "av_x": last[i["av_x"]],
+                 "tv_x_prev": prev[i["tv_x"]], "tv_x": last[i["tv_x"]],
+                 "av_v": last[i["av_speed"]], "tv_v": last[i["tv_speed"]],
+                 "av_a": last[i["av_acc"]], "tv_a": last[i["tv_acc"]]}
+        return {k: float(v) for k, v in state.items()}
+
     def frame_log(self) -> list[dict[str, float]]:
         """Every simulation frame of the episode so far: t, `<role>_<field>` and tv_need."""
         names = ["t"] + [f"{r}_{f}" for r in ROLES for f in TRACE_FIELDS] + ["tv_need"]
@@ -219,5 +240,6 @@ class LaneChangeEnv(AbstractEnv):
             "tv_ahead": bool(self.tv.position[0] > av.position[0]),
             "reached_destination": bool(self._reached_destination()),
             "reward_terms": self._last_terms or self._reward_terms(),
-            "action": None if action is None else int(action),
+            "interaction": self.interaction_state(),
+            "action": NO_ACTION if action is None else int(action),
         }

@@ -1,0 +1,77 @@
+"""The methods of Table II (and the ablations) as configurations of two algorithms.
+
+A method is an algorithm (`dqn` or `a2c`), its flags, and the observation it sees
+(`observation`: "kinematics" for the baselines, "intention" for DQN-YI: the same kinematics plus
+P(yield); the ablations add "history" and "oracle").
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from typing import Any
+
+from socialdrive.agents.a2c import A2CAgent
+from socialdrive.agents.base import Agent
+from socialdrive.agents.dqn import DQNAgent
+from socialdrive.agents.hyperparams import TABLE_I, Hyperparams
+from socialdrive.agents.persistence import load_payload, require
+
+ALGORITHMS: dict[str, type[Agent]] = {"dqn": DQNAgent, "a2c": A2CAgent}
+
+
+@dataclass(frozen=True)
+class Method:
+    name: str
+    algo: str
+    flags: dict[str, Any] = field(default_factory=dict)
+    observation: str = "kinematics"
+
+
+#: Table II's six methods, in the paper's order
+PAPER_METHODS: tuple[Method, ...] = (
+    Method("A2C", "a2c"),
+    Method("DQN", "dqn"),
+    Method("D3QN", "dqn", {"double": True, "dueling": True}),
+    Method("Double DQN", "dqn", {"double": True}),
+    Method("Dueling DQN", "dqn", {"dueling": True}),
+    Method("DQN-YI", "dqn", observation="intention"),
+)
+#: beyond the paper (results/ablations.md)
+ABLATIONS: tuple[Method, ...] = (
+    Method("DQN-history", "dqn", observation="history"),
+    Method("DQN-oracle", "dqn", observation="oracle"),
+    Method("DQN-YI-ngsim", "dqn", observation="intention-ngsim"),
+)
+METHODS: dict[str, Method] = {m.name: m for m in PAPER_METHODS + ABLATIONS}
+
+
+def get_method(name: str) -> Method:
+    if name not in METHODS:
+        raise ValueError(f"unknown method {name!r}; known: {', '.join(METHODS)}")
+    return METHODS[name]
+
+
+def make_agent(method: str | Method, obs_shape: tuple[int, ...], n_actions: int,
+               hp: Hyperparams = TABLE_I, seed: int = 0) -> Agent:
+    m = get_method(method) if isinstance(method, str) else method
+    return ALGORITHMS[m.algo](obs_shape, n_actions, hp, seed, **m.flags)
+
+
+def load_agent(path: str | os.PathLike[str]) -> Agent:
+    """Rebuild the agent saved by `Agent.save` or `Agent.checkpoint` (its policy only)."""
+    data = load_payload(path)
+    algo = require(data, "algo", path)
+    if algo not in ALGORITHMS:
+        raise ValueError(f"{path}: unknown algorithm {algo!r}; known: {', '.join(ALGORITHMS)}")
+    hp = Hyperparams.from_dict(require(data, "hyperparams", path), source=str(path))
+    flags = dict(require(data, "flags", path))
+    agent = ALGORITHMS[algo](tuple(require(data, "obs_shape", path)),
+                             int(require(data, "n_actions", path)), hp,
+                             int(data.get("seed", 0)), **flags)
+    agent._check_header(data, str(path))
+    try:
+        agent._load_policy_state(require(data, "policy", path))
+    except (RuntimeError, KeyError) as exc:
+        raise ValueError(f"{path}: the policy does not fit its header ({exc})") from exc
+    return agent

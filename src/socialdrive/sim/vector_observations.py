@@ -1,0 +1,188 @@
+"""What each method sees: vector-env wrappers that extend the Kinematics observation.
+
+* `IntentionObservation` (DQN-YI): the flat Kinematics observation plus P(yield) of the TV,
+  computed online at every step, for every environment of the batch in one call, from the AV's
+  and TV's last two simulation frames (`info["interaction"]`) with the feature function and the
+  numpy posterior of `socialdrive.intent` (the very functions the NGSIM evaluation uses).
+* `OracleObservation` (ablation, the upper bound): plus the TV's true intention (1 = yielding).
+* `HistoryObservation` (ablation): the last `k` Kinematics observations, newest first, zeros
+  before the episode's first step: does the Bayesian network add anything beyond history?
+* `FlatObservation` (the baselines): the same Kinematics observation, flattened.
+
+All expect Gymnasium's SAME_STEP autoreset: where an episode ended, `infos["final_obs"]` and
+`infos["final_info"]` hold its last observation and info, and the returned observation and
+`infos` already belong to the next episode. The wrappers rewrite `final_obs` the same way, so
+a learner bootstraps a truncated episode from the observation it would have seen.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv, VectorWrapper
+
+from socialdrive.intent.features import step_features
+from socialdrive.intent.model import IntentModel
+from socialdrive.intent.posterior import posterior_yield
+
+INTERACTION_KEYS = ("av_x_prev", "av_x", "tv_x_prev", "tv_x", "av_v", "tv_v", "av_a", "tv_a")
+
+
+def _require_same_step(env: VectorEnv) -> None:
+    mode = env.metadata.get("autoreset_mode")
+    if mode not in (AutoresetMode.SAME_STEP, "same-step", "SAME_STEP"):
+        raise ValueError(f"observation wrappers need autoreset mode SAME_STEP, the env has {mode!r}")
+
+
+def _interaction(info: dict[str, Any], n: int, where: str) -> dict[str, np.ndarray]:
+    inter = info.get("interaction")
+    if not isinstance(inter, dict):
+        raise ValueError(f"{where}: the env's info has no 'interaction' entry")
+    missing = [k for k in INTERACTION_KEYS if k not in inter]
+    if missing:
+        raise ValueError(f"{where}: info['interaction'] lacks {missing}")
+    return {k: np.asarray(inter[k], dtype=np.float64).reshape(n) for k in INTERACTION_KEYS}
+
+
+def yield_probability(model: IntentModel, state: dict[str, np.ndarray]) -> np.ndarray:
+    """P(yield) of the TV for a batch of interaction states (keys `INTERACTION_KEYS`)."""
+    ev = step_features(*(state[k] for k in INTERACTION_KEYS))
+    return posterior_yield(model, ev)
+
+
+class _ExtendedObservation(VectorWrapper):
+    """Base: a flat observation of `extra_dim` more numbers than the Kinematics matrix."""
+
+    extra_dim = 0
+    low, high = -np.inf, np.inf
+
+    def __init__(self, env: VectorEnv) -> None:
+        super().__init__(env)
+        _require_same_step(env)
+        base = env.single_observation_space
+        self.base_dim = int(np.prod(base.shape))
+        dim = self.flat_dim()
+        self.single_observation_space = gym.spaces.Box(self.low, self.high, (dim,), np.float32)
+        self.observation_space = gym.spaces.Box(self.low, self.high, (self.num_envs, dim),
+                                                np.float32)
+
+    def flat_dim(self) -> int:
+        return self.base_dim + self.extra_dim
+
+    # subclasses: the new observation of every env, and of the envs whose episode just ended
+    def _current(self, obs: np.ndarray, infos: dict[str, Any]) -> np.ndarray:
+        raise NotImplementedError
+
+    def _final(self, final_obs: np.ndarray, final_info: dict[str, Any],
+               done: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def _flat(self, obs) -> np.ndarray:
+        return np.asarray(obs, dtype=np.float32).reshape(self.num_envs, self.base_dim)
+
+    def reset(self, *, seed=None, options=None):
+        obs, infos = self.env.reset(seed=seed, options=options)
+        self._on_reset(np.ones(self.num_envs, dtype=bool))
+        return self._current(self._flat(obs), infos), infos
+
+    def _on_reset(self, done: np.ndarray) -> None:
+        """Forget per-episode memory of the envs in `done`."""
+
+    def step(self, actions):
+        obs, rewards, terminated, truncated, infos = self.env.step(actions)
+        done = np.logical_or(terminated, truncated)
+        if done.any():
+            final = np.zeros((self.num_envs, self.base_dim), dtype=np.float32)
+            for i in np.flatnonzero(done):
+                final[i] = np.asarray(infos["final_obs"][i], dtype=np.float32).reshape(-1)
+            new_final = self._final(final, infos["final_info"], done)
+            infos = dict(infos)
+            final_obs = np.empty(self.num_envs, dtype=object)
+            for i in range(self.num_envs):
+                final_obs[i] = new_final[i] if done[i] else None
+            infos["final_obs"] = final_obs
+            self._on_reset(done)
+        return self._current(self._flat(obs), infos), rewards, terminated, truncated, infos
+
+
+class FlatObservation(_ExtendedObservation):
+    """The Kinematics observation, flattened: what the baselines see."""
+
+    def _current(self, obs, infos):
+        return obs
+
+    def _final(self, final_obs, final_info, done):
+        return final_obs
+
+
+class IntentionObservation(_ExtendedObservation):
+    """DQN-YI's state: the flat Kinematics observation and P(yield) of the TV, in [0, 1]."""
+
+    extra_dim = 1
+
+    def __init__(self, env: VectorEnv, model: IntentModel) -> None:
+        if not isinstance(model, IntentModel):
+            raise ValueError(f"IntentionObservation needs an IntentModel, got {type(model).__name__}")
+        self.model = model
+        super().__init__(env)
+
+    def _p(self, info: dict[str, Any], where: str) -> np.ndarray:
+        return yield_probability(self.model, _interaction(info, self.num_envs, where))
+
+    def _current(self, obs, infos):
+        p = self._p(infos, "IntentionObservation")
+        return np.concatenate([obs, p[:, None].astype(np.float32)], axis=1)
+
+    def _final(self, final_obs, final_info, done):
+        p = self._p(final_info, "IntentionObservation (final_info)")
+        return np.concatenate([final_obs, np.where(done, p, 0.0)[:, None].astype(np.float32)],
+                              axis=1)
+
+
+def _intention_flag(info: dict[str, Any], n: int, where: str) -> np.ndarray:
+    if "tv_intention" not in info:
+        raise ValueError(f"{where}: the env's info has no 'tv_intention'")
+    labels = np.asarray(info["tv_intention"], dtype=object).reshape(n)
+    return np.array([1.0 if lab == "yielding" else 0.0 for lab in labels], dtype=np.float32)
+
+
+class OracleObservation(_ExtendedObservation):
+    """Ablation: the flat Kinematics observation and the TV's true intention (1 = yielding)."""
+
+    extra_dim = 1
+
+    def _current(self, obs, infos):
+        return np.concatenate([obs, _intention_flag(infos, self.num_envs, "Oracle")[:, None]], 1)
+
+    def _final(self, final_obs, final_info, done):
+        flag = _intention_flag(final_info, self.num_envs, "Oracle (final_info)")
+        return np.concatenate([final_obs, np.where(done, flag, 0.0)[:, None]], axis=1)
+
+
+class HistoryObservation(_ExtendedObservation):
+    """Ablation: the last `k` flat Kinematics observations, newest first (zeros before start)."""
+
+    def __init__(self, env: VectorEnv, k: int = 4) -> None:
+        if isinstance(k, bool) or not isinstance(k, int) or k < 1:
+            raise ValueError(f"HistoryObservation: k must be a positive integer, got {k!r}")
+        self.k = k
+        super().__init__(env)
+        self._hist = np.zeros((self.num_envs, k, self.base_dim), dtype=np.float32)
+
+    def flat_dim(self) -> int:
+        return self.base_dim * self.k
+
+    def _on_reset(self, done):
+        self._hist[done] = 0.0
+
+    def _current(self, obs, infos):
+        self._hist = np.roll(self._hist, 1, axis=1)
+        self._hist[:, 0] = obs
+        return self._hist.reshape(self.num_envs, -1).copy()
+
+    def _final(self, final_obs, final_info, done):
+        h = np.roll(self._hist, 1, axis=1)
+        h[:, 0] = final_obs
+        return h.reshape(self.num_envs, -1)
