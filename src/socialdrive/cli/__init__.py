@@ -3,7 +3,8 @@
 Each command group lives in its own module and registers on the apps of `apps.py`.
 """
 
-from socialdrive.cli import intent as _intent  # noqa: F401  (registers commands)
+from socialdrive.cli import experiments as _experiments  # noqa: F401  (registers commands)
+from socialdrive.cli import intent as _intent  # noqa: F401
 from socialdrive.cli import ngsim as _ngsim  # noqa: F401
 from socialdrive.cli import sim as _sim  # noqa: F401
 from socialdrive.cli.apps import app

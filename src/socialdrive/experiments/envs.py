@@ -25,7 +25,8 @@ HISTORY_K = 4  # policy steps (2 s) the history ablation sees
 
 
 def make_vector_env(num_envs: int, backend: str = "highway",
-                    config: dict[str, Any] | None = None) -> VectorEnv:
+                    config: dict[str, Any] | None = None,
+                    render_mode: str | None = None) -> VectorEnv:
     """`num_envs` scenarios in lockstep with SAME_STEP autoreset; reset(seed=s) seeds env i with s+i."""
     if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
         raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
@@ -33,7 +34,8 @@ def make_vector_env(num_envs: int, backend: str = "highway",
         raise ValueError(f"unknown backend {backend!r}; known: {', '.join(BACKENDS)}")
     cfg = dict(config or {})
     sim_config.make_config(cfg)  # validate once, with a clear error, before building N envs
-    return SyncVectorEnv([lambda: gym.make(ENV_ID, config=cfg) for _ in range(num_envs)],
+    return SyncVectorEnv([lambda: gym.make(ENV_ID, config=cfg, render_mode=render_mode)
+                          for _ in range(num_envs)],
                          autoreset_mode=AutoresetMode.SAME_STEP)
 
 
@@ -68,6 +70,7 @@ def wrap_observation(env: VectorEnv, method: Method, model: IntentModel | None) 
 
 def make_method_env(method: Method, num_envs: int, backend: str = "highway",
                     config: dict[str, Any] | None = None,
-                    model: str | os.PathLike[str] | IntentModel | None = None) -> VectorEnv:
-    return wrap_observation(make_vector_env(num_envs, backend, config), method,
+                    model: str | os.PathLike[str] | IntentModel | None = None,
+                    render_mode: str | None = None) -> VectorEnv:
+    return wrap_observation(make_vector_env(num_envs, backend, config, render_mode), method,
                             resolve_model(method, model))

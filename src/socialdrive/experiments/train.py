@@ -110,8 +110,12 @@ def train(s: TrainSettings, out: str | Path, resume: bool = False, progress: boo
     if files.checkpoint.exists() and not resume:
         raise ValueError(f"{files.dir} already holds a run of {method.name} seed {s.seed}: "
                          f"pass --resume to continue it, or another --out")
-    if resume and files.manifest.exists() and files.read_manifest().get("status") == "done":
-        return files
+    if resume and files.manifest.exists():
+        before = files.read_manifest()
+        _check_same_run(before.get("settings", {}), s.to_dict(), files)
+        if before.get("status") == "done" and before.get("episodes", 0) >= s.episodes:
+            files.timing = {k: before.get(k) for k in _TIMING_KEYS}  # type: ignore[attr-defined]
+            return files
     env = make_method_env(method, s.num_envs, s.backend, s.env_config, s.model)
     agent = make_agent(method, env.single_observation_space.shape,
                        int(env.single_action_space.n), s.hp, seed=s.seed)
@@ -195,6 +199,21 @@ def train(s: TrainSettings, out: str | Path, resume: bool = False, progress: boo
         files.write_manifest({**manifest, "status": "stopped", "episodes": len(rows), **timing})
     files.timing = timing  # type: ignore[attr-defined]
     return files
+
+
+_TIMING_KEYS = ("wall_s", "env_s", "agent_s", "transitions", "updates")
+#: settings a resumed run may change (a longer run continues a shorter one)
+_RESUMABLE_CHANGES = {"episodes", "checkpoint_every", "tensorboard"}
+
+
+def _check_same_run(before: dict[str, Any], now: dict[str, Any], files: RunFiles) -> None:
+    """A resumed run must be the same experiment: say which settings contradict the one on disk."""
+    differ = sorted(k for k in set(before) | set(now)
+                    if k not in _RESUMABLE_CHANGES and before.get(k) != now.get(k))
+    if differ:
+        detail = ", ".join(f"{k}: {before.get(k)!r} on disk, {now.get(k)!r} now" for k in differ)
+        raise ValueError(f"{files.manifest}: cannot resume with different settings ({detail}); "
+                         f"use another --out to start a new run")
 
 
 def _checkpoint(agent, files: RunFiles, rows: list[dict[str, Any]], wall: float) -> None:

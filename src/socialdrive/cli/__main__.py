@@ -1,0 +1,5 @@
+"""`python -m socialdrive.cli` runs the `socialdrive` command."""
+
+from socialdrive.cli import main
+
+main()

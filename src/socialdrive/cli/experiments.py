@@ -1,0 +1,139 @@
+"""CLI commands of the experiment: train, evaluate, reproduce, bench train (thin)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from socialdrive.cli.apps import app, bench_app
+from socialdrive.cli.errors import exits_2_on_bad_input
+from socialdrive.cli.sim import _config
+
+MethodOpt = Annotated[str, typer.Option("--method", help="A2C, DQN, Double DQN, Dueling DQN, D3QN, "
+                                                        "DQN-YI (ablations: DQN-history, "
+                                                        "DQN-oracle, DQN-YI-ngsim)")]
+BackendOpt = Annotated[str, typer.Option("--backend", help="simulator backend")]
+ModelOpt = Annotated[Path | None, typer.Option("--model", help="intention model JSON for "
+                                                               "DQN-YI (default: packaged)")]
+HpOpt = Annotated[str | None, typer.Option("--hp", help="JSON object of hyperparameter "
+                                                        "overrides (Table I is the default)")]
+
+
+def _hp(hp_json: str | None):
+    from socialdrive.agents.hyperparams import TABLE_I
+
+    if not hp_json:
+        return TABLE_I
+    try:
+        changes = json.loads(hp_json)
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"--hp is not valid JSON: {exc.msg}") from exc
+    if not isinstance(changes, dict):
+        raise ValueError("--hp must be a JSON object, e.g. '{\"learning_starts\": 500}'")
+    if "hidden" in changes:
+        changes["hidden"] = tuple(changes["hidden"])
+    return TABLE_I.replace(**changes)
+
+
+@app.command("train")
+@exits_2_on_bad_input
+def train_cmd(
+    method: MethodOpt,
+    seed: Annotated[int, typer.Option(help="training seed")] = 0,
+    episodes: Annotated[int, typer.Option(help="training episodes")] = 5000,
+    num_envs: Annotated[int, typer.Option("--num-envs", help="environments in lockstep")] = 1,
+    backend: BackendOpt = "highway",
+    out: Annotated[Path, typer.Option(help="runs folder")] = Path("runs"),
+    checkpoint_every: Annotated[int, typer.Option("--checkpoint-every", help="episodes")] = 250,
+    resume: Annotated[bool, typer.Option("--resume", help="continue from the checkpoint")] = False,
+    model: ModelOpt = None,
+    hp: HpOpt = None,
+    config: Annotated[str | None, typer.Option(help="JSON object of env config overrides")] = None,
+) -> None:
+    """Train one method with one seed; checkpoints, episode CSV, TensorBoard scalars."""
+    from socialdrive.experiments.train import TrainSettings, train
+
+    s = TrainSettings(method, seed=seed, episodes=episodes, num_envs=num_envs, backend=backend,
+                      checkpoint_every=checkpoint_every, env_config=_config(None, config),
+                      hp=_hp(hp), model=str(model) if model else None)
+    files = train(s, out, resume=resume)
+    typer.echo(f"wrote {files.policy}")
+    typer.echo(f"episode log {files.episodes}")
+
+
+@app.command("evaluate")
+@exits_2_on_bad_input
+def evaluate_cmd(
+    policy: Annotated[Path, typer.Option("--policy", help="policy.pt or checkpoint.pt")],
+    method: MethodOpt,
+    episodes: Annotated[int, typer.Option(help="greedy evaluation episodes")] = 5000,
+    num_envs: Annotated[int, typer.Option("--num-envs")] = 16,
+    backend: BackendOpt = "highway",
+    model: ModelOpt = None,
+    out: Annotated[Path | None, typer.Option(help="write the summary as JSON")] = None,
+) -> None:
+    """Evaluate a saved policy on the evaluation seeds; print the metrics with 95 % intervals."""
+    from socialdrive.agents.methods import load_agent
+    from socialdrive.atomic import atomic_write_text
+    from socialdrive.experiments.evaluate import evaluate_policy, summarise
+
+    agent = load_agent(policy)
+    rows = evaluate_policy(agent, method, episodes, num_envs, backend, None,
+                           str(model) if model else None, progress=True)
+    s = summarise(rows)
+    for m in ("collision_rate", "success_rate", "neither_rate"):
+        typer.echo(f"{m}={s[m]:.4f} [{s[m + '_lo']:.4f}, {s[m + '_hi']:.4f}]")
+    for m in ("avg_reward", "avg_speed"):
+        typer.echo(f"{m}={s[m]:.3f} [{s[m + '_lo']:.3f}, {s[m + '_hi']:.3f}]")
+    if out:
+        atomic_write_text(out, json.dumps(s, indent=1) + "\n")
+        typer.echo(f"wrote {out}")
+
+
+@app.command("reproduce")
+@exits_2_on_bad_input
+def reproduce_cmd(
+    quick: Annotated[bool, typer.Option("--quick", help="small budgets: minutes, not hours")] = False,
+    seeds: Annotated[int | None, typer.Option(help="training seeds per method")] = None,
+    jobs: Annotated[int, typer.Option(help="runs in parallel processes")] = 2,
+    out: Annotated[Path, typer.Option(help="results folder")] = Path("results"),
+    methods: Annotated[str | None, typer.Option(help="comma-separated subset of methods")] = None,
+    train_episodes: Annotated[int | None, typer.Option("--train-episodes")] = None,
+    eval_episodes: Annotated[int | None, typer.Option("--eval-episodes")] = None,
+    backend: BackendOpt = "highway",
+    num_envs: Annotated[int, typer.Option("--num-envs", help="training envs in lockstep")] = 1,
+    model: ModelOpt = None,
+) -> None:
+    """Train and evaluate every method over seeds; write Table II, reward curves, case studies."""
+    from socialdrive.experiments.reproduce import QUICK, ReproduceSettings, reproduce
+
+    kw = dict(QUICK) if quick else {}
+    for name, v in (("seeds", seeds), ("train_episodes", train_episodes),
+                    ("eval_episodes", eval_episodes)):
+        if v is not None:
+            kw[name] = v
+    if methods:
+        kw["methods"] = tuple(m.strip() for m in methods.split(",") if m.strip())
+    s = ReproduceSettings(out=out, jobs=jobs, backend=backend, num_envs=num_envs,
+                          model=str(model) if model else None, **kw)
+    reproduce(s, log=typer.echo)
+
+
+@bench_app.command("train")
+@exits_2_on_bad_input
+def bench_train_cmd(
+    method: Annotated[str, typer.Option("--method")] = "DQN",
+    transitions: Annotated[int, typer.Option(help="transitions to train for")] = 3000,
+    num_envs: Annotated[int, typer.Option("--num-envs")] = 1,
+    backend: BackendOpt = "highway",
+    model: ModelOpt = None,
+) -> None:
+    """A short training run: env steps/s and gradient updates/s, measured in one run."""
+    from socialdrive.experiments.bench_train import bench_train
+
+    for line in bench_train(method, transitions, num_envs, backend,
+                            str(model) if model else None):
+        typer.echo(line)

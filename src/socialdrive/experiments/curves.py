@@ -1,0 +1,56 @@
+"""Fig. 12: training return per episode, mean and band over seeds, one line per method."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from socialdrive.atomic import atomic_write
+
+
+def smooth(x: np.ndarray, window: int) -> np.ndarray:
+    """Trailing moving average (shorter at the start, never shifted into the future)."""
+    c = np.cumsum(np.insert(np.asarray(x, float), 0, 0.0))
+    idx = np.arange(1, x.size + 1)
+    lo = np.maximum(0, idx - window)
+    return (c[idx] - c[lo]) / (idx - lo)
+
+
+def plot_reward_curves(returns: Mapping[str, Sequence[np.ndarray]], path: str | Path,
+                       window: int = 100) -> Path:
+    """`returns[method]` = one array of episode returns per seed (truncated to the shortest)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    for method, runs in returns.items():
+        runs = [np.asarray(r, float) for r in runs if len(r)]
+        if not runs:
+            continue
+        n = min(r.size for r in runs)
+        curves = np.stack([smooth(r[:n], window) for r in runs])
+        mean = curves.mean(axis=0)
+        ep = np.arange(n)
+        (line,) = ax.plot(ep, mean, label=f"{method} ({len(runs)} seed{'s' * (len(runs) > 1)})",
+                          lw=1.5)
+        if len(runs) > 1:
+            ax.fill_between(ep, curves.min(axis=0), curves.max(axis=0), color=line.get_color(),
+                            alpha=0.15, lw=0)
+    ax.set_xlabel("training episode")
+    ax.set_ylabel(f"episode return (trailing mean of {window})")
+    ax.set_title("Reward curves: mean over seeds, band = min..max over seeds")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="lower right")
+    fig.tight_layout()
+
+    def write(tmp: Path) -> None:
+        fig.savefig(tmp, dpi=120, format="png")
+
+    try:
+        return atomic_write(path, write)
+    finally:
+        plt.close(fig)

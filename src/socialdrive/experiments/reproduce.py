@@ -1,0 +1,154 @@
+"""`socialdrive reproduce`: train and evaluate every method over seeds; write Table II, the
+reward curves and the case studies. Resumable: finished runs and evaluations are reused.
+
+Outputs in `out/`: `table2.csv`, `table2.md`, `reward_curves.png`, `case1.png`, `case2.png`,
+`case1.gif`, `case2.gif`, `protocol.json` (settings, revision, wall times), and `runs/` with one
+folder per (method, seed) (episode logs, evaluations, policies, checkpoints).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from socialdrive.agents.hyperparams import TABLE_I, Hyperparams
+from socialdrive.agents.methods import PAPER_METHODS, get_method, load_agent
+from socialdrive.atomic import atomic_write_text
+from socialdrive.experiments.cases import CASE_PRESETS, plot_case, run_case
+from socialdrive.experiments.curves import plot_reward_curves
+from socialdrive.experiments.run_files import RunFiles
+from socialdrive.experiments.runs import EvalSettings, evaluate_run, run_jobs
+from socialdrive.experiments.table2 import render_markdown, table_rows, write_csv
+from socialdrive.experiments.train import TrainSettings
+from socialdrive.provenance import command_line, git_revision
+
+
+@dataclass
+class ReproduceSettings:
+    out: Path = Path("results")
+    methods: tuple[str, ...] = tuple(m.name for m in PAPER_METHODS)
+    seeds: int = 5
+    train_episodes: int = 5000
+    eval_episodes: int = 5000
+    backend: str = "highway"
+    num_envs: int = 1
+    eval_num_envs: int = 16
+    jobs: int = 2
+    checkpoint_every: int = 250
+    highway_check: bool = True  # re-evaluate the best and worst seed on highway-env
+    cases: bool = True
+    hp: Hyperparams = TABLE_I
+    model: str | None = None
+    env_config: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for name in self.methods:
+            get_method(name)
+        for name in ("seeds", "train_episodes", "eval_episodes", "num_envs", "eval_num_envs",
+                     "jobs", "checkpoint_every"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ValueError(f"{name} must be a positive integer, got {v!r}")
+        self.out = Path(self.out)
+
+    def to_dict(self) -> dict[str, Any]:
+        d = dataclasses.asdict(self)
+        d["out"], d["hp"], d["methods"] = str(self.out), self.hp.to_dict(), list(self.methods)
+        return d
+
+
+#: `--quick`: small budgets, the README's main job (minutes on 2 cores)
+QUICK = {"seeds": 1, "train_episodes": 150, "eval_episodes": 100, "checkpoint_every": 50}
+
+
+def reproduce(s: ReproduceSettings, log=print) -> dict[str, Any]:
+    t0 = time.perf_counter()
+    runs_dir = s.out / "runs"
+    jobs = []
+    for name in s.methods:
+        for seed in range(s.seeds):
+            ts = TrainSettings(name, seed=seed, episodes=s.train_episodes, num_envs=s.num_envs,
+                               backend=s.backend, checkpoint_every=s.checkpoint_every,
+                               env_config=dict(s.env_config), hp=s.hp, model=s.model)
+            ev = EvalSettings(s.eval_episodes, s.eval_num_envs, s.backend,
+                              env_config=dict(s.env_config))
+            jobs.append((ts, ev))
+    log(f"{len(jobs)} runs ({len(s.methods)} methods x {s.seeds} seeds), {s.jobs} at a time; "
+        f"{s.train_episodes} training and {s.eval_episodes} evaluation episodes each, "
+        f"backend {s.backend}")
+
+    def done(r: dict[str, Any]) -> None:
+        e = r["eval"]["summary"]
+        log(f"  {r['method']} seed {r['seed']}: collision {e['collision_rate']:.1%}, success "
+            f"{e['success_rate']:.1%}, avg reward {e['avg_reward']:.2f}")
+
+    results = run_jobs(jobs, str(runs_dir), s.jobs, on_done=done)
+    t_runs = time.perf_counter() - t0
+    per_run: dict[str, dict[int, dict[str, float]]] = {m: {} for m in s.methods}
+    for r in results:
+        per_run[r["method"]][r["seed"]] = r["eval"]["summary"]
+    rows = table_rows(per_run)
+    notes = [f"{s.train_episodes} training episodes per run, {s.eval_episodes} greedy evaluation "
+             f"episodes per run on the {s.backend} backend, evaluation seeds disjoint from "
+             f"training seeds (docs/DESIGN.md, 'Evaluation')."]
+    if s.highway_check and s.backend != "highway":
+        notes += _highway_check(s, per_run, runs_dir, log)
+    header = (f"# Table II, reproduced\n\ncommand: `{command_line()}`  \nrevision: "
+              f"`{git_revision()}`  \nwall time of the protocol: {time.perf_counter() - t0:.0f} s")
+    write_csv(s.out / "table2.csv", rows)
+    atomic_write_text(s.out / "table2.md", render_markdown(rows, header, notes))
+    curves = {m: [_returns(RunFiles(runs_dir, m, seed)) for seed in range(s.seeds)]
+              for m in s.methods}
+    plot_reward_curves(curves, s.out / "reward_curves.png",
+                       window=max(1, min(100, s.train_episodes // 10)))
+    cases = _cases(s, runs_dir, log) if s.cases and "DQN-YI" in s.methods else {}
+    protocol = {"settings": s.to_dict(), "revision": git_revision(), "command": command_line(),
+                "wall_s_runs": round(t_runs, 1),
+                "wall_s_total": round(time.perf_counter() - t0, 1), "cases": cases}
+    atomic_write_text(s.out / "protocol.json", json.dumps(protocol, indent=2) + "\n")
+    log(f"wrote {s.out / 'table2.csv'}, {s.out / 'table2.md'}, {s.out / 'reward_curves.png'}")
+    return protocol
+
+
+def _returns(files: RunFiles) -> np.ndarray:
+    return np.array([float(r["return"]) for r in files.read_episodes()])
+
+
+def _highway_check(s: ReproduceSettings, per_run, runs_dir: Path, log) -> list[str]:
+    """Best and worst seed (by success rate) of each method, evaluated again on highway-env."""
+    notes = []
+    ev = EvalSettings(s.eval_episodes, s.eval_num_envs, "highway", env_config=dict(s.env_config))
+    for method, seeds in per_run.items():
+        ranked = sorted(seeds, key=lambda k: seeds[k]["success_rate"])
+        for seed in sorted({ranked[0], ranked[-1]}):
+            r = evaluate_run(RunFiles(runs_dir, method, seed), method, ev, s.model)["summary"]
+            b = seeds[seed]
+            agree = all(_overlap(b, r, m) for m in ("collision_rate", "success_rate"))
+            notes.append(f"highway-env check, {method} seed {seed}: collision "
+                         f"{r['collision_rate']:.2%} vs {b['collision_rate']:.2%} ({s.backend}), "
+                         f"success {r['success_rate']:.2%} vs {b['success_rate']:.2%}: "
+                         f"{'intervals overlap' if agree else 'INTERVALS DO NOT OVERLAP'}")
+            log("  " + notes[-1])
+    return notes
+
+
+def _overlap(a: dict[str, float], b: dict[str, float], m: str) -> bool:
+    return a[f"{m}_lo"] <= b[f"{m}_hi"] and b[f"{m}_lo"] <= a[f"{m}_hi"]
+
+
+def _cases(s: ReproduceSettings, runs_dir: Path, log) -> dict[str, Any]:
+    agent = load_agent(RunFiles(runs_dir, "DQN-YI", 0).policy)
+    out = {}
+    for name, preset in CASE_PRESETS.items():
+        case = run_case(agent, "DQN-YI", preset, seed=0, model=s.model,
+                        video=s.out / f"{name}.gif")
+        plot_case(case, s.out / f"{name}.png", f"DQN-YI (seed 0), {name}")
+        out[name] = {k: (v if isinstance(v, str) else bool(v)) for k, v in case["outcome"].items()}
+        log(f"  {name} ({preset}): {out[name]}")
+    return out

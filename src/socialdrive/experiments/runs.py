@@ -1,0 +1,96 @@
+"""One job of the protocol: train a (method, seed) and evaluate it; many jobs in parallel.
+
+A job is resumable at both stages: training resumes from its checkpoint, and an evaluation
+already written (`eval_<backend>.json` beside the run, atomic) is read instead of rerun.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing as mp
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from socialdrive.agents.methods import load_agent
+from socialdrive.atomic import atomic_write_text
+from socialdrive.experiments.evaluate import EVAL_SEED, evaluate_policy, summarise
+from socialdrive.experiments.run_files import RunFiles
+from socialdrive.experiments.train import TrainSettings, train
+from socialdrive.provenance import git_revision
+
+
+@dataclass
+class EvalSettings:
+    episodes: int = 5000
+    num_envs: int = 16
+    backend: str = "highway"
+    seed: int = EVAL_SEED
+    env_config: dict[str, Any] = field(default_factory=dict)
+
+
+def eval_path(files: RunFiles, backend: str) -> Path:
+    return files.dir / f"eval_{backend}.json"
+
+
+def evaluate_run(files: RunFiles, method: str, ev: EvalSettings, model: str | None = None,
+                 progress: bool = False) -> dict[str, Any]:
+    """Evaluate the run's final policy (cached in eval_<backend>.json when the settings match)."""
+    path = eval_path(files, ev.backend)
+    want = {"episodes": ev.episodes, "num_envs": ev.num_envs, "seed": ev.seed,
+            "env_config": ev.env_config, "model": model}
+    if path.is_file():
+        try:
+            cached = json.loads(path.read_text())
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"{path}: not valid JSON (line {exc.lineno}); delete it to "
+                             f"re-evaluate") from exc
+        if cached.get("settings") == want:
+            return cached
+    agent = load_agent(files.policy)
+    rows = evaluate_policy(agent, method, ev.episodes, ev.num_envs, ev.backend, ev.env_config,
+                           model, ev.seed, progress)
+    result = {"method": method, "settings": want, "summary": summarise(rows),
+              "revision": git_revision(),
+              "by_intention": {lab: summarise([r for r in rows if r["tv_intention"] == lab])
+                               for lab in ("yielding", "passing")
+                               if any(r["tv_intention"] == lab for r in rows)}}
+    atomic_write_text(path, json.dumps(result, indent=1, sort_keys=True) + "\n")
+    return result
+
+
+def run_job(settings: TrainSettings, out: str, ev: EvalSettings | None,
+            progress: bool = False) -> dict[str, Any]:
+    """Train (or resume) then evaluate one (method, seed); returns the evaluation summary."""
+    files = train(settings, out, resume=True, progress=progress)
+    result = {"method": settings.method, "seed": settings.seed, "run_dir": str(files.dir)}
+    if ev is not None:
+        result["eval"] = evaluate_run(files, settings.method, ev, settings.model, progress)
+    return result
+
+
+def run_jobs(jobs: Sequence[tuple[TrainSettings, EvalSettings | None]], out: str,
+             n_procs: int = 1, on_done: Callable[[dict[str, Any]], None] | None = None
+             ) -> list[dict[str, Any]]:
+    """Run jobs, `n_procs` at a time in separate processes (1: in this process, with bars)."""
+    if isinstance(n_procs, bool) or not isinstance(n_procs, int) or n_procs < 1:
+        raise ValueError(f"jobs must be a positive integer, got {n_procs!r}")
+    results: list[dict[str, Any]] = []
+    if n_procs == 1:
+        for s, ev in jobs:
+            r = run_job(s, out, ev, progress=True)
+            results.append(r)
+            if on_done:
+                on_done(r)
+        return results
+    ctx = mp.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=n_procs, mp_context=ctx) as pool:
+        futures = [pool.submit(run_job, s, out, ev, False) for s, ev in jobs]
+        for fut in as_completed(futures):
+            r = fut.result()
+            results.append(r)
+            if on_done:
+                on_done(r)
+    return results

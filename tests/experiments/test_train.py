@@ -1,0 +1,85 @@
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from socialdrive.agents.persistence import load_payload
+from socialdrive.experiments.run_files import EPISODE_FIELDS, RunFiles
+from socialdrive.experiments.train import TrainSettings, train
+from tests.experiments.conftest import FAST_ENV
+
+TINY = {"episodes": 6, "checkpoint_every": 2, "env_config": FAST_ENV, "tensorboard": False}
+
+
+def test_a_run_writes_its_files(tmp_path):
+    files = train(TrainSettings("DQN", seed=1, num_envs=2, **TINY), tmp_path, progress=False)
+    rows = files.read_episodes()
+    assert len(rows) == 6 and list(rows[0]) == list(EPISODE_FIELDS)
+    assert [int(r["episode"]) for r in rows] == list(range(6))
+    assert files.policy.is_file() and files.checkpoint.is_file()
+    m = files.read_manifest()
+    assert m["status"] == "done" and m["episodes"] == 6 and m["settings"]["seed"] == 1
+    assert m["transitions"] >= sum(int(r["length"]) for r in rows)
+
+
+def test_an_existing_run_needs_resume_and_the_same_settings(tmp_path):
+    s = TrainSettings("DQN", **TINY)
+    train(s, tmp_path, progress=False)
+    with pytest.raises(ValueError, match="--resume"):
+        train(s, tmp_path, progress=False)
+    again = train(s, tmp_path, resume=True, progress=False)  # done: nothing to do
+    assert len(again.read_episodes()) == 6
+    with pytest.raises(ValueError, match="num_envs"):
+        train(TrainSettings("DQN", num_envs=3, **TINY), tmp_path, resume=True, progress=False)
+
+
+def test_a_resumed_run_extends_to_more_episodes(tmp_path):
+    train(TrainSettings("A2C", **TINY), tmp_path, progress=False)
+    files = train(TrainSettings("A2C", **{**TINY, "episodes": 9}), tmp_path, resume=True,
+                  progress=False)
+    assert len(files.read_episodes()) == 9
+
+
+@pytest.mark.parametrize("bad", [{"method": "DQN-XL"}, {"seed": -1}, {"episodes": 0},
+                                 {"num_envs": 0}, {"backend": "carla"}])
+def test_bad_settings_are_refused(tmp_path, bad):
+    with pytest.raises(ValueError):
+        train(TrainSettings(**{"method": "DQN", **TINY, **bad}), tmp_path, progress=False)
+
+
+def test_sigkill_loses_at_most_one_checkpoint_interval(tmp_path):
+    """Kill a training process with SIGKILL after a checkpoint; --resume finishes the run."""
+    out = tmp_path / "runs"
+    cmd = [sys.executable, "-m", "socialdrive.cli", "train", "--method", "DQN", "--episodes",
+           "30", "--checkpoint-every", "4", "--out", str(out), "--config", json.dumps(FAST_ENV)]
+    files = RunFiles(out, "DQN", 0)
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    try:
+        deadline = time.time() + 120
+        while time.time() < deadline:
+            if files.checkpoint.exists() and load_payload(files.checkpoint)["extra"].get(
+                    "episodes", 0) >= 8:
+                break
+            time.sleep(0.2)
+        else:
+            pytest.fail("no checkpoint within 120 s")
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    saved = load_payload(files.checkpoint)["extra"]["episodes"]
+    assert saved % 4 == 0 and 8 <= saved < 30
+    before = files.read_episodes()
+    assert len(before) == saved  # the log and the checkpoint agree after the kill
+    assert files.read_manifest()["status"] == "running"
+    done = subprocess.run(cmd + ["--resume"], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    after = files.read_episodes()
+    assert len(after) == 30 and after[:saved] == before
+    assert files.read_manifest()["status"] == "done"
