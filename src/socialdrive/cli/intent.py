@@ -37,6 +37,46 @@ def fit_cmd(frames: FramesOpt, out: Annotated[Path, typer.Option("--out")] = Pat
     typer.echo(f"wrote {bif}")
 
 
+@intent_app.command("record")
+@exits_2_on_bad_input
+def record_cmd(
+    out: Annotated[Path, typer.Option("--out", help="frames CSV (the `ngsim cases --frames` "
+                                                     "columns plus lc_frame)")],
+    episodes: Annotated[int, typer.Option("--episodes", help="episodes; episode i uses seed "
+                                                             "SEED + i")] = 400,
+    policy: Annotated[str, typer.Option("--policy", help="scripted AV policy: merge, keep, "
+                                                         "random")] = "merge",
+    seed: Annotated[int, typer.Option("--seed", help="seed of the first episode")] = 0,
+    cases: Annotated[Path | None, typer.Option(
+        "--cases", help="cases CSV: one row per case with seed, window and outcome")] = None,
+    preset: Annotated[str | None, typer.Option("--preset", help="scenario preset")] = None,
+    config: Annotated[str | None, typer.Option("--config", help="JSON object of config "
+                                                                "overrides")] = None,
+    progress: Annotated[bool | None, typer.Option(
+        "--progress/--no-progress", help="progress bar (default: on a terminal)")] = None,
+) -> None:
+    """Record labelled simulator interactions (label = the TV's hidden intention)."""
+    import json
+
+    from socialdrive.sim.interactions import check_writable, record_interactions, write_table
+
+    overrides = json.loads(config) if config else {}
+    if not isinstance(overrides, dict):
+        raise ValueError("--config must be a JSON object, e.g. '{\"tv_speed\": [38, 42]}'")
+    if preset:
+        overrides["preset"] = preset
+    for path in (out, cases):
+        if path is not None:
+            check_writable(path)
+    result = record_interactions(episodes, policy, seed, overrides, progress=progress)
+    typer.echo(result.summary())
+    if len(result.frames) == 0:
+        raise ValueError("no episode had a lane change: nothing to write")
+    typer.echo(f"wrote {write_table(result.frames, out)} ({len(result.frames)} frames)")
+    if cases is not None:
+        typer.echo(f"wrote {write_table(result.cases, cases)} ({len(result.cases)} cases)")
+
+
 @intent_app.command("posterior")
 @exits_2_on_bad_input
 def posterior_cmd(

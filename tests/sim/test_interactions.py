@@ -1,0 +1,166 @@
+"""`socialdrive.sim.interactions` and `socialdrive intent record`: labelled sim interactions."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+import socialdrive  # noqa: F401  (registers the environment)
+from socialdrive.cli import app
+from socialdrive.intent.frames_table import lane_change_frames, read_frames
+from socialdrive.ngsim.frames import FRAME_COLUMNS as NGSIM_FRAME_COLUMNS
+from socialdrive.sim.env import ENV_ID
+from socialdrive.sim.interactions import (
+    CASE_COLUMNS,
+    FRAME_COLUMNS,
+    case_from_log,
+    interaction_window,
+    lane_change_frame,
+    record_interactions,
+)
+
+runner = CliRunner()
+N_EPISODES = 6
+
+
+@pytest.fixture(scope="module")
+def recorded():
+    return record_interactions(N_EPISODES, "merge", seed=3)
+
+
+def test_columns_are_the_ngsim_frames_columns_plus_lc_frame(recorded) -> None:
+    assert list(recorded.frames.columns) == [*NGSIM_FRAME_COLUMNS, "lc_frame"]
+    assert list(recorded.cases.columns) == list(CASE_COLUMNS)
+
+
+def test_same_seed_same_tables(recorded) -> None:
+    again = record_interactions(N_EPISODES, "merge", seed=3)
+    pd.testing.assert_frame_equal(recorded.frames, again.frames)
+    pd.testing.assert_frame_equal(recorded.cases, again.cases)
+    other = record_interactions(2, "merge", seed=50)
+    assert not np.array_equal(other.frames["RD"].to_numpy()[:20],
+                              recorded.frames["RD"].to_numpy()[:20])
+
+
+def test_labels_are_the_env_ground_truth(recorded) -> None:
+    env = gym.make(ENV_ID)
+    for case in recorded.cases.itertuples():
+        _, info = env.reset(seed=int(case.seed))
+        assert case.label == info["tv_intention"] == env.unwrapped.scenario["tv_intention"]
+        rows = recorded.frames[recorded.frames["case_id"] == case.case_id]
+        assert (rows["label"] == case.label).all()
+    assert list(recorded.cases["seed"]) == list(range(3, 3 + N_EPISODES))
+
+
+def test_window_is_the_lane_change_point_plus_minus_30_clipped(recorded) -> None:
+    for case in recorded.cases.itertuples():
+        rows = recorded.frames[recorded.frames["case_id"] == case.case_id]
+        assert rows["frame"].tolist() == list(range(case.start_frame, case.end_frame + 1))
+        assert case.start_frame == max(0, case.lc_frame - 30)
+        assert case.end_frame == min(case.episode_frames - 1, case.lc_frame + 30)
+    # the reader finds the lane-change point of a clipped window from the lc_frame column
+    lc = lane_change_frames(recorded.frames)
+    assert lc.to_dict() == recorded.cases.set_index("case_id")["lc_frame"].astype(float).to_dict()
+
+
+def test_window_helpers() -> None:
+    assert lane_change_frame(np.array([2, 2, 2, 1, 2, 1])) == 3
+    assert lane_change_frame(np.array([2, 2, 2])) is None
+    assert interaction_window(100, 10) == (0, 40)
+    assert interaction_window(100, 80) == (50, 99)
+    assert interaction_window(100, 50) == (20, 80)
+    with pytest.raises(ValueError, match="outside"):
+        interaction_window(10, 10)
+
+
+def _log(n: int, lc: int | None) -> pd.DataFrame:
+    t = np.arange(n) * 0.1
+    lane = np.full(n, 2)
+    if lc is not None:
+        lane[lc:] = 1
+    return pd.DataFrame({"av_x": 30 * t, "av_speed": 30.0, "av_acc": 0.0, "av_lane": lane,
+                         "tv_x": 40 * t - 10, "tv_speed": 40.0, "tv_acc": 0.0})
+
+
+def test_case_from_log_features_and_outcome_label() -> None:
+    rows, facts = case_from_log(_log(50, 12), case_id=7, label="yielding")
+    assert (facts["start_frame"], facts["end_frame"], facts["n_frames"]) == (0, 42, 43)
+    assert np.allclose(rows["RV"], -10.0) and np.allclose(rows["RA"], 0.0)
+    assert np.allclose(rows["RD"], 30 * 0.1 * rows["frame"] - 40 * 0.1 * rows["frame"] + 10)
+    assert np.allclose(rows["SVO"], np.degrees(np.arctan2(3.0, 4.0)))
+    # the TV (faster) is ahead at frame 42: the NGSIM outcome rule says passing
+    assert facts["outcome_label"] == "passing" and facts["tv_behind_at_start"]
+    assert case_from_log(_log(50, None), 0, "passing") is None
+    with pytest.raises(ValueError, match="tv_speed"):
+        case_from_log(_log(50, 12).drop(columns="tv_speed"), 0, "passing")
+
+
+def test_keep_policy_drops_every_episode() -> None:
+    r = record_interactions(2, "keep", seed=0)
+    assert r.dropped_seeds == [0, 1] and len(r.cases) == 0 and len(r.frames) == 0
+    assert "dropped (no lane change): 2" in r.summary()
+
+
+def test_env_factory_is_a_parameter() -> None:
+    made = []
+
+    def factory(config):
+        made.append(config)
+        return gym.make(ENV_ID, config=config)
+
+    r = record_interactions(1, "merge", seed=0, config={"preset": "paper-case-2"},
+                            env_factory=factory)
+    assert made == [{"preset": "paper-case-2"}]
+    assert r.cases["label"].tolist() == ["passing"]
+
+
+@pytest.mark.parametrize("episodes", [0, -3])
+def test_bad_episode_count(episodes: int) -> None:
+    with pytest.raises(ValueError, match="episodes must be an integer >= 1"):
+        record_interactions(episodes)
+
+
+def test_cli_record_then_fit(tmp_path) -> None:
+    frames, cases = tmp_path / "f.csv", tmp_path / "sub" / "c.csv"
+    res = runner.invoke(app, ["intent", "record", "--episodes", "3", "--seed", "3",
+                              "--out", str(frames), "--cases", str(cases), "--no-progress"])
+    assert res.exit_code == 0, res.output
+    assert "dropped (no lane change): 0" in res.output
+    df = read_frames(frames)
+    assert df["case_id"].nunique() == 3 and list(pd.read_csv(frames).columns) == list(FRAME_COLUMNS)
+    assert pd.read_csv(cases)["seed"].tolist() == [3, 4, 5]
+    fit = runner.invoke(app, ["intent", "fit", "--frames", str(frames), "--out",
+                              str(tmp_path / "m.json")])
+    assert fit.exit_code == 0, fit.output
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--policy", "nope"], "unknown policy 'nope'"),
+    (["--episodes", "0"], "episodes must be an integer >= 1"),
+    (["--preset", "nope"], "unknown preset 'nope'"),
+    (["--config", "[1]"], "--config must be a JSON object"),
+    (["--policy", "keep", "--episodes", "1"], "no episode had a lane change"),
+])
+def test_cli_bad_input_exits_2(tmp_path, args, message) -> None:
+    out = tmp_path / "f.csv"
+    res = runner.invoke(app, ["intent", "record", "--out", str(out), *args])
+    assert res.exit_code == 2, res.output
+    assert message in res.output
+    assert not out.exists()
+
+
+def test_cli_unwritable_output_exits_2_before_running(tmp_path) -> None:
+    blocker = tmp_path / "a_file"
+    blocker.write_text("x")
+    for flag in ("--out", "--cases"):
+        other = ["--out", str(tmp_path / "ok.csv")] if flag == "--cases" else []
+        res = runner.invoke(app, ["intent", "record", "--episodes", "1", *other,
+                                  flag, str(blocker / "x.csv")])
+        assert res.exit_code == 2, res.output
+        assert "a_file is a file, not a folder" in res.output
+    res = runner.invoke(app, ["intent", "record", "--episodes", "1", "--out", str(tmp_path)])
+    assert res.exit_code == 2 and "is a folder" in res.output
+    assert not (tmp_path / "ok.csv").exists()
