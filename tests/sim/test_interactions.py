@@ -11,6 +11,8 @@ from typer.testing import CliRunner
 import socialdrive  # noqa: F401  (registers the environment)
 from socialdrive.cli import app
 from socialdrive.intent.frames_table import lane_change_frames, read_frames
+from socialdrive.intent.model import fit_model
+from socialdrive.intent.model_io import model_to_dict
 from socialdrive.ngsim.frames import FRAME_COLUMNS as NGSIM_FRAME_COLUMNS
 from socialdrive.sim.env import ENV_ID
 from socialdrive.sim.interactions import (
@@ -164,3 +166,12 @@ def test_cli_unwritable_output_exits_2_before_running(tmp_path) -> None:
     res = runner.invoke(app, ["intent", "record", "--episodes", "1", "--out", str(tmp_path)])
     assert res.exit_code == 2 and "is a folder" in res.output
     assert not (tmp_path / "ok.csv").exists()
+
+
+def test_record_and_fit_are_deterministic() -> None:
+    a = record_interactions(3, "merge", seed=11).frames
+    b = record_interactions(3, "merge", seed=11).frames
+    assert a.equals(b)
+    ma, mb = (model_to_dict(fit_model(t, t["label"])) for t in (a, b))
+    assert ma == mb
+    assert np.isfinite(a[["SVO", "RA", "RV", "RD"]].to_numpy()).all()
