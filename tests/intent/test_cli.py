@@ -150,3 +150,19 @@ def test_bench_last_line() -> None:
     assert any(line.startswith("pyagrum_posteriors_per_s=") for line in lines)
     diff = next(line for line in lines if line.startswith("max_abs_diff="))
     assert float(diff.split("=")[1].split()[0]) < 1e-9
+
+
+def test_evaluate_scores_per_group(frames_csv: Path, tmp_path: Path) -> None:
+    ids = sorted(pd.read_csv(frames_csv)["case_id"].unique())
+    groups = tmp_path / "groups.csv"
+    pd.DataFrame({"case_id": ids, "g": ["a" if i % 2 else "b" for i in range(len(ids))]}
+                 ).to_csv(groups, index=False)
+    args = ["intent", "evaluate", "--frames", str(frames_csv)]
+    res = runner.invoke(app, [*args, "--groups", str(groups), "--group-by", "g"])
+    assert res.exit_code == 0, res.output
+    assert "| g | method | cases |" in res.output
+    assert "| a | `bn_frame` | 4 |" in res.output and "| b | `logreg_frame` | 4 |" in res.output
+    lone = runner.invoke(app, [*args, "--groups", str(groups)])
+    assert lone.exit_code == 2 and "--groups and --group-by go together" in lone.output
+    bad = runner.invoke(app, [*args, "--groups", str(groups), "--group-by", "zz"])
+    assert bad.exit_code == 2 and "no column 'zz'" in bad.output

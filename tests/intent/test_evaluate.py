@@ -160,3 +160,28 @@ def test_before_lc_keeps_the_lane_change_point_without_lc_column() -> None:
     result = evaluate_frames(df, settings=EvalSettings(before_lc=True))
     bn = next(s for s in result.scores if s.method == "bn_frame")
     assert bn.median_settle_s == pytest.approx(2.0)  # settled from the first frame, 20 before
+
+
+# ---- scores per group of test cases -------------------------------------------------------
+
+def test_scores_by_group(tmp_path: Path) -> None:
+    from socialdrive.intent.group_scores import read_case_groups, scores_by_group
+
+    df = _table(2.0, n_cases=6)
+    result = evaluate_frames(df)
+    ids = sorted(pd.unique(df["case_id"]))
+    p = tmp_path / "cases.csv"
+    pd.DataFrame({"case_id": ids, "half": [i < 3 for i in range(6)]}).to_csv(p, index=False)
+    table = scores_by_group(result.predictions, read_case_groups(p, "half"))
+    assert set(table["group"]) == {"True", "False"}
+    assert (table.groupby("group")["cases"].first() == 3).all()
+    pred = result.predictions
+    first = pred[pred["case_id"].isin(ids[:3])]
+    row = table[(table["group"] == "True") & (table["method"] == "bn_frame")].iloc[0]
+    assert row["frames"] == len(first)
+    assert row["accuracy"] == pytest.approx(((first["bn_frame"] > 0.5) == (first["label"] == 1)).mean())
+    with pytest.raises(ValueError, match="no column 'nope'"):
+        read_case_groups(p, "nope")
+    pd.DataFrame({"case_id": ids[:2], "half": [1, 2]}).to_csv(p, index=False)
+    with pytest.raises(ValueError, match="no group for case"):
+        scores_by_group(result.predictions, read_case_groups(p, "half"))

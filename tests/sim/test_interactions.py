@@ -36,6 +36,8 @@ def recorded():
 def test_columns_are_the_ngsim_frames_columns_plus_lc_frame(recorded) -> None:
     assert list(recorded.frames.columns) == [*NGSIM_FRAME_COLUMNS, "lc_frame"]
     assert list(recorded.cases.columns) == list(CASE_COLUMNS)
+    c = recorded.cases
+    assert (c["label_matches_outcome"] == (c["label"] == c["outcome_label"])).all()
 
 
 def test_same_seed_same_tables(recorded) -> None:

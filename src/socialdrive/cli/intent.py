@@ -110,18 +110,35 @@ def evaluate_cmd(
     eps: Annotated[float, typer.Option(help="filter posterior clip")] = DEFAULT_EPS,
     before_lc: Annotated[bool, typer.Option(
         "--before-lc", help="fit and score only frames up to each lane-change point")] = False,
+    groups: Annotated[Path | None, typer.Option(
+        "--groups", help="per-case CSV (case_id + --group-by column) of the test cases: "
+                         "also score per group")] = None,
+    group_by: Annotated[str | None, typer.Option(
+        "--group-by", help="column of --groups to split the test cases by")] = None,
 ) -> None:
     """Leave-one-case-out (or cross-domain) evaluation against the baselines."""
     from socialdrive.intent.evaluate import EvalSettings, evaluate_frames
     from socialdrive.intent.frames_table import read_frames
+    from socialdrive.intent.group_scores import (
+        group_table_markdown,
+        read_case_groups,
+        scores_by_group,
+    )
     from socialdrive.intent.report import render_markdown
 
+    if (groups is None) != (group_by is None):
+        raise ValueError("--groups and --group-by go together")
+    case_groups = read_case_groups(groups, group_by) if groups and group_by else None
     train = read_frames(frames)
     test = read_frames(test_frames) if test_frames is not None else None
     settings = EvalSettings(k=k, p1=p1, p2=p2, temper=temper, forget=forget, eps=eps,
                             before_lc=before_lc)
     result = evaluate_frames(train, test, settings)
     text = render_markdown(result)
+    if case_groups is not None and group_by is not None:
+        table = scores_by_group(result.predictions, case_groups)
+        text += (f"\nScores per `{group_by}` of the test cases ({groups.name}):\n\n"
+                 + group_table_markdown(table, group_by) + "\n")
     typer.echo(text)
     if out is not None:
         atomic_write_text(out, text)

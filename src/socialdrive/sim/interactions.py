@@ -8,7 +8,8 @@ unchanged.  The choices, mirrored on the NGSIM pipeline (docs/DESIGN.md, section
 * **Label** = the TV's hidden intention, the env's ground truth ``info["tv_intention"]``;
   not the outcome.  The outcome is recorded beside it in the cases table
   (``outcome_label``: the NGSIM rule, passing if the TV's front is ahead of the AV's at the
-  window's last frame; ``tv_ahead_at_end``, ``merged_ahead_of_tv``, ``crashed``, ...).
+  window's last frame; ``label_matches_outcome``; ``tv_ahead_at_end``,
+  ``merged_ahead_of_tv``, ``crashed``, ...).
 * **Frames** are the *simulation* frames (`frame_log()`, 10 Hz, 0.1 s apart like NGSIM's),
   not the 2 Hz policy steps.  ``frame`` is the frame's index in the episode (0 = reset).
 * **Features** come from :func:`socialdrive.intent.features.interaction_features`, fed the
@@ -55,8 +56,8 @@ FRAME_COLUMNS: tuple[str, ...] = ("case_id", "frame", "label", *FEATURES, "lc_fr
 #: Columns of the cases table, one row per recorded case.
 CASE_COLUMNS: tuple[str, ...] = (
     "case_id", "seed", "label", "lc_frame", "start_frame", "end_frame", "n_frames",
-    "outcome_label", "tv_behind_at_start", "tv_ahead_at_end", "merged_ahead_of_tv",
-    "crashed", "success", "outcome", "episode_frames", "tv_svo_deg",
+    "outcome_label", "label_matches_outcome", "tv_behind_at_start", "tv_ahead_at_end",
+    "merged_ahead_of_tv", "crashed", "success", "outcome", "episode_frames", "tv_svo_deg",
 )
 
 #: ``config -> env``: makes the environment the episodes run in (one env for all episodes).
@@ -176,6 +177,7 @@ def record_interactions(
         rows, facts = got
         frames.append(rows)
         cases.append({"case_id": case_id, "seed": s, "label": outcome.tv_intention, **facts,
+                      "label_matches_outcome": outcome.tv_intention == facts["outcome_label"],
                       **_outcome_facts(outcome, env.unwrapped.scenario)})
     env.close()
     frame_df = (pd.concat(frames, ignore_index=True) if frames
