@@ -37,6 +37,46 @@ def fit_cmd(frames: FramesOpt, out: Annotated[Path, typer.Option("--out")] = Pat
     typer.echo(f"wrote {bif}")
 
 
+@intent_app.command("record")
+@exits_2_on_bad_input
+def record_cmd(
+    out: Annotated[Path, typer.Option("--out", help="frames CSV (the `ngsim cases --frames` "
+                                                     "columns plus lc_frame)")],
+    episodes: Annotated[int, typer.Option("--episodes", help="episodes; episode i uses seed "
+                                                             "SEED + i")] = 400,
+    policy: Annotated[str, typer.Option("--policy", help="scripted AV policy: merge, keep, "
+                                                         "random")] = "merge",
+    seed: Annotated[int, typer.Option("--seed", help="seed of the first episode")] = 0,
+    cases: Annotated[Path | None, typer.Option(
+        "--cases", help="cases CSV: one row per case with seed, window and outcome")] = None,
+    preset: Annotated[str | None, typer.Option("--preset", help="scenario preset")] = None,
+    config: Annotated[str | None, typer.Option("--config", help="JSON object of config "
+                                                                "overrides")] = None,
+    progress: Annotated[bool | None, typer.Option(
+        "--progress/--no-progress", help="progress bar (default: on a terminal)")] = None,
+) -> None:
+    """Record labelled simulator interactions (label = the TV's hidden intention)."""
+    import json
+
+    from socialdrive.sim.interactions import check_writable, record_interactions, write_table
+
+    overrides = json.loads(config) if config else {}
+    if not isinstance(overrides, dict):
+        raise ValueError("--config must be a JSON object, e.g. '{\"tv_speed\": [38, 42]}'")
+    if preset:
+        overrides["preset"] = preset
+    for path in (out, cases):
+        if path is not None:
+            check_writable(path)
+    result = record_interactions(episodes, policy, seed, overrides, progress=progress)
+    typer.echo(result.summary())
+    if len(result.frames) == 0:
+        raise ValueError("no episode had a lane change: nothing to write")
+    typer.echo(f"wrote {write_table(result.frames, out)} ({len(result.frames)} frames)")
+    if cases is not None:
+        typer.echo(f"wrote {write_table(result.cases, cases)} ({len(result.cases)} cases)")
+
+
 @intent_app.command("posterior")
 @exits_2_on_bad_input
 def posterior_cmd(
@@ -70,18 +110,35 @@ def evaluate_cmd(
     eps: Annotated[float, typer.Option(help="filter posterior clip")] = DEFAULT_EPS,
     before_lc: Annotated[bool, typer.Option(
         "--before-lc", help="fit and score only frames up to each lane-change point")] = False,
+    groups: Annotated[Path | None, typer.Option(
+        "--groups", help="per-case CSV (case_id + --group-by column) of the test cases: "
+                         "also score per group")] = None,
+    group_by: Annotated[str | None, typer.Option(
+        "--group-by", help="column of --groups to split the test cases by")] = None,
 ) -> None:
     """Leave-one-case-out (or cross-domain) evaluation against the baselines."""
     from socialdrive.intent.evaluate import EvalSettings, evaluate_frames
     from socialdrive.intent.frames_table import read_frames
+    from socialdrive.intent.group_scores import (
+        group_table_markdown,
+        read_case_groups,
+        scores_by_group,
+    )
     from socialdrive.intent.report import render_markdown
 
+    if (groups is None) != (group_by is None):
+        raise ValueError("--groups and --group-by go together")
+    case_groups = read_case_groups(groups, group_by) if groups and group_by else None
     train = read_frames(frames)
     test = read_frames(test_frames) if test_frames is not None else None
     settings = EvalSettings(k=k, p1=p1, p2=p2, temper=temper, forget=forget, eps=eps,
                             before_lc=before_lc)
     result = evaluate_frames(train, test, settings)
     text = render_markdown(result)
+    if case_groups is not None and group_by is not None:
+        table = scores_by_group(result.predictions, case_groups)
+        text += (f"\nScores per `{group_by}` of the test cases ({groups.name}):\n\n"
+                 + group_table_markdown(table, group_by) + "\n")
     typer.echo(text)
     if out is not None:
         atomic_write_text(out, text)
