@@ -23,7 +23,7 @@ def test_reproduce_writes_every_output_and_resumes(tmp_path, intent_model_path):
         rows = list(csv.DictReader(f))
     assert [(r["method"], r["seed"]) for r in rows] == [
         ("DQN", "0"), ("DQN", "1"), ("DQN", "all"), ("DQN-YI", "0"), ("DQN-YI", "1"),
-        ("DQN-YI", "all")]
+        ("DQN-YI", "all"), ("SB3 DQN", "0"), ("SB3 DQN", "1"), ("SB3 DQN", "all")]
     assert all(int(float(r["episodes"])) == 4 for r in rows if r["seed"] != "all")
     assert set(protocol["cases"]) == {"case1", "case2"}
     before = (tmp_path / "runs" / "dqn" / "seed0" / "eval_highway.json").read_text()

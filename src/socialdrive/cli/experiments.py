@@ -106,6 +106,9 @@ def reproduce_cmd(
     backend: BackendOpt = "highway",
     num_envs: Annotated[int, typer.Option("--num-envs", help="training envs in lockstep")] = 1,
     model: ModelOpt = None,
+    ablations: Annotated[bool, typer.Option("--ablations", help="also DQN-history, DQN-oracle, "
+                                                              "DQN-YI-ngsim")] = False,
+    sb3: Annotated[bool, typer.Option("--sb3/--no-sb3", help="the SB3 DQN check row")] = True,
 ) -> None:
     """Train and evaluate every method over seeds; write Table II, reward curves, case studies."""
     from socialdrive.experiments.reproduce import QUICK, ReproduceSettings, reproduce
@@ -118,7 +121,7 @@ def reproduce_cmd(
     if methods:
         kw["methods"] = tuple(m.strip() for m in methods.split(",") if m.strip())
     s = ReproduceSettings(out=out, jobs=jobs, backend=backend, num_envs=num_envs,
-                          model=str(model) if model else None, **kw)
+                          model=str(model) if model else None, ablations=ablations, sb3=sb3, **kw)
     reproduce(s, log=typer.echo)
 
 

@@ -12,18 +12,21 @@ import dataclasses
 import json
 import time
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from socialdrive.agents.hyperparams import TABLE_I, Hyperparams
-from socialdrive.agents.methods import PAPER_METHODS, get_method, load_agent
+from socialdrive.agents.methods import ABLATIONS, PAPER_METHODS, get_method, load_agent
 from socialdrive.atomic import atomic_write_text
 from socialdrive.experiments.cases import CASE_PRESETS, plot_case, run_case
 from socialdrive.experiments.curves import plot_reward_curves
 from socialdrive.experiments.run_files import RunFiles
-from socialdrive.experiments.runs import EvalSettings, evaluate_run, run_jobs
+from socialdrive.experiments.runs import EvalSettings, evaluate_run, run_job, run_jobs
+from socialdrive.experiments.sb3_check import METHOD as SB3_METHOD
+from socialdrive.experiments.sb3_check import sb3_job
 from socialdrive.experiments.table2 import render_markdown, table_rows, write_csv
 from socialdrive.experiments.train import TrainSettings
 from socialdrive.provenance import command_line, git_revision
@@ -43,6 +46,8 @@ class ReproduceSettings:
     checkpoint_every: int = 250
     highway_check: bool = True  # re-evaluate the best and worst seed on highway-env
     cases: bool = True
+    sb3: bool = True  # the Stable-Baselines3 DQN check row
+    ablations: bool = False  # DQN-history, DQN-oracle, DQN-YI-ngsim -> ablations.md
     hp: Hyperparams = TABLE_I
     model: str | None = None
     env_config: dict[str, Any] = field(default_factory=dict)
@@ -70,16 +75,24 @@ QUICK = {"seeds": 1, "train_episodes": 150, "eval_episodes": 100, "checkpoint_ev
 def reproduce(s: ReproduceSettings, log=print) -> dict[str, Any]:
     t0 = time.perf_counter()
     runs_dir = s.out / "runs"
-    jobs = []
-    for name in s.methods:
+    jobs: list = []
+    methods = s.methods + (tuple(m.name for m in ABLATIONS if m.name not in s.methods)
+                           if s.ablations else ())
+    for name in methods:
         for seed in range(s.seeds):
             ts = TrainSettings(name, seed=seed, episodes=s.train_episodes, num_envs=s.num_envs,
                                backend=s.backend, checkpoint_every=s.checkpoint_every,
                                env_config=dict(s.env_config), hp=s.hp, model=s.model)
             ev = EvalSettings(s.eval_episodes, s.eval_num_envs, s.backend,
                               env_config=dict(s.env_config))
-            jobs.append((ts, ev))
-    log(f"{len(jobs)} runs ({len(s.methods)} methods x {s.seeds} seeds), {s.jobs} at a time; "
+            jobs.append(partial(run_job, ts, str(runs_dir), ev, s.jobs == 1))
+    if s.sb3:
+        for seed in range(s.seeds):
+            ev = EvalSettings(s.eval_episodes, s.eval_num_envs, s.backend,
+                              env_config=dict(s.env_config))
+            jobs.append(partial(sb3_job, str(runs_dir), seed, s.train_episodes, ev, s.hp,
+                                dict(s.env_config)))
+    log(f"{len(jobs)} runs ({len(s.methods) + s.sb3} methods x {s.seeds} seeds), {s.jobs} at a time; "
         f"{s.train_episodes} training and {s.eval_episodes} evaluation episodes each, "
         f"backend {s.backend}")
 
@@ -88,20 +101,36 @@ def reproduce(s: ReproduceSettings, log=print) -> dict[str, Any]:
         log(f"  {r['method']} seed {r['seed']}: collision {e['collision_rate']:.1%}, success "
             f"{e['success_rate']:.1%}, avg reward {e['avg_reward']:.2f}")
 
-    results = run_jobs(jobs, str(runs_dir), s.jobs, on_done=done)
+    results = run_jobs(jobs, s.jobs, on_done=done)
     t_runs = time.perf_counter() - t0
-    per_run: dict[str, dict[int, dict[str, float]]] = {m: {} for m in s.methods}
+    per_run: dict[str, dict[int, dict[str, float]]] = {
+        m: {} for m in methods + ((SB3_METHOD,) if s.sb3 else ())}
     for r in results:
         per_run[r["method"]][r["seed"]] = r["eval"]["summary"]
-    rows = table_rows(per_run)
+    ablation_names = {m.name for m in ABLATIONS} - set(s.methods)
+    rows = table_rows({m: v for m, v in per_run.items() if m not in ablation_names})
     notes = [f"{s.train_episodes} training episodes per run, {s.eval_episodes} greedy evaluation "
              f"episodes per run on the {s.backend} backend, evaluation seeds disjoint from "
              f"training seeds (docs/DESIGN.md, 'Evaluation')."]
+    if s.sb3:
+        notes.append(f"{SB3_METHOD}: Stable-Baselines3's DQN with Table I's hyperparameters on "
+                     f"the highway-env backend (a check on our DQN; its loss is Huber, ours the "
+                     f"paper's squared error).")
     if s.highway_check and s.backend != "highway":
-        notes += _highway_check(s, per_run, runs_dir, log)
+        notes += _highway_check(s, {m: v for m, v in per_run.items() if m != SB3_METHOD},
+                                runs_dir, log)
     header = (f"# Table II, reproduced\n\ncommand: `{command_line()}`  \nrevision: "
               f"`{git_revision()}`  \nwall time of the protocol: {time.perf_counter() - t0:.0f} s")
     write_csv(s.out / "table2.csv", rows)
+    if s.ablations:
+        keep = [m for m in ("DQN", "DQN-YI") if m in per_run] + sorted(ablation_names)
+        ab_rows = table_rows({m: per_run[m] for m in keep})
+        write_csv(s.out / "ablations.csv", ab_rows)
+        atomic_write_text(s.out / "ablations.md", render_markdown(
+            ab_rows, header.replace("# Table II, reproduced", "# Ablations"), notes + [
+                "DQN-history: the last 4 policy steps (2 s) of Kinematics observations; "
+                "DQN-oracle: the TV's true intention appended; DQN-YI-ngsim: P(yield) from "
+                "the NGSIM-fit model instead of the simulator-fit one."]))
     atomic_write_text(s.out / "table2.md", render_markdown(rows, header, notes))
     curves = {m: [_returns(RunFiles(runs_dir, m, seed)) for seed in range(s.seeds)]
               for m in s.methods}

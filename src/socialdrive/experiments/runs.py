@@ -71,23 +71,23 @@ def run_job(settings: TrainSettings, out: str, ev: EvalSettings | None,
     return result
 
 
-def run_jobs(jobs: Sequence[tuple[TrainSettings, EvalSettings | None]], out: str,
-             n_procs: int = 1, on_done: Callable[[dict[str, Any]], None] | None = None
-             ) -> list[dict[str, Any]]:
-    """Run jobs, `n_procs` at a time in separate processes (1: in this process, with bars)."""
+def run_jobs(jobs: Sequence[Callable[[], dict[str, Any]]], n_procs: int = 1,
+             on_done: Callable[[dict[str, Any]], None] | None = None) -> list[dict[str, Any]]:
+    """Run zero-argument jobs (picklable: `functools.partial` of module functions), `n_procs`
+    at a time in separate processes (1: in this process)."""
     if isinstance(n_procs, bool) or not isinstance(n_procs, int) or n_procs < 1:
         raise ValueError(f"jobs must be a positive integer, got {n_procs!r}")
     results: list[dict[str, Any]] = []
     if n_procs == 1:
-        for s, ev in jobs:
-            r = run_job(s, out, ev, progress=True)
+        for job in jobs:
+            r = job()
             results.append(r)
             if on_done:
                 on_done(r)
         return results
     ctx = mp.get_context("spawn")
     with ProcessPoolExecutor(max_workers=n_procs, mp_context=ctx) as pool:
-        futures = [pool.submit(run_job, s, out, ev, False) for s, ev in jobs]
+        futures = [pool.submit(job) for job in jobs]
         for fut in as_completed(futures):
             r = fut.result()
             results.append(r)
