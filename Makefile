@@ -16,7 +16,7 @@ $(STAMP): pyproject.toml
 install: $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/socialdrive demo --out results/demo
+	$(BIN)/socialdrive reproduce --quick --out results/quick
 
 test: $(STAMP)
 	$(BIN)/ruff check .

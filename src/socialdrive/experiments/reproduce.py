@@ -92,7 +92,7 @@ def reproduce(s: ReproduceSettings, log=print) -> dict[str, Any]:
                               env_config=dict(s.env_config))
             jobs.append(partial(sb3_job, str(runs_dir), seed, s.train_episodes, ev, s.hp,
                                 dict(s.env_config)))
-    log(f"{len(jobs)} runs ({len(s.methods) + s.sb3} methods x {s.seeds} seeds), {s.jobs} at a time; "
+    log(f"{len(jobs)} runs ({len(methods) + s.sb3} methods x {s.seeds} seeds), {s.jobs} at a time; "
         f"{s.train_episodes} training and {s.eval_episodes} evaluation episodes each, "
         f"backend {s.backend}")
 
