@@ -26,7 +26,7 @@ class A2CAgent(Agent):
                  seed: int = 0) -> None:
         super().__init__(obs_shape, n_actions, hp, seed)
         self.net = ActorCritic(self.obs_dim, n_actions, hp.hidden)
-        self.optimizer = torch.optim.Adam(self.net.parameters(), lr=hp.learning_rate, foreach=True)
+        self.optimizer = torch.optim.Adam(self.net.parameters(), lr=hp.learning_rate, fused=True)
         self._rollout: list[tuple[np.ndarray, ...]] = []
 
     def _act(self, x: torch.Tensor, deterministic: bool) -> np.ndarray:

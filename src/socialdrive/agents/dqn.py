@@ -36,7 +36,7 @@ class DQNAgent(Agent):
         self.q_target = QNetwork(self.obs_dim, n_actions, hp.hidden, dueling=self.dueling)
         self.q_target.load_state_dict(self.q.state_dict())
         self.q_target.requires_grad_(False)
-        self.optimizer = torch.optim.Adam(self.q.parameters(), lr=hp.learning_rate, foreach=True)
+        self.optimizer = torch.optim.Adam(self.q.parameters(), lr=hp.learning_rate, fused=True)
         self.buffer = ReplayBuffer(hp.buffer_size, self.obs_dim)
 
     # ---------------------------------------------------------------- acting
