@@ -6,6 +6,11 @@ import os
 from pathlib import Path
 
 import pytest
+import torch
+
+# small networks: one thread is fastest, and torch's default (all cores) oversubscribes a
+# loaded 2-core machine by an order of magnitude
+torch.set_num_threads(1)
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 NGSIM_SAMPLE_NAME = "us101-0750am-0805am-first65535rows.csv.gz"

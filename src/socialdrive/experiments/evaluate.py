@@ -19,6 +19,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+import torch
 from scipy.stats import t as student_t
 
 from socialdrive.agents.base import Agent
@@ -43,6 +44,7 @@ def evaluate_policy(agent: Agent, method: str | Method, episodes: int = 5000,
     """Run `episodes` greedy episodes; one dict per episode (keys `EPISODE_KEYS`)."""
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
         raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
+    torch.set_num_threads(1)  # small networks: one thread is fastest (see train.py)
     m = get_method(method) if isinstance(method, str) else method
     num_envs = min(num_envs, episodes)
     env = make_method_env(m, num_envs, backend, env_config, model)
