@@ -64,14 +64,18 @@ def read_frames(path: str | os.PathLike[str]) -> pd.DataFrame:
     Raises:
         ValueError: missing or unreadable file, or any problem of :func:`validate_frames`.
     """
+    return validate_frames(read_csv_checked(path, "frames"), str(path))
+
+
+def read_csv_checked(path: str | os.PathLike[str], what: str) -> pd.DataFrame:
+    """A CSV as a DataFrame; ValueError naming the file when it is missing or unreadable."""
     p = Path(path)
     if not p.is_file():
-        raise ValueError(f"{p}: frames file not found")
+        raise ValueError(f"{p}: {what} file not found")
     try:
-        df = pd.read_csv(p)
+        return pd.read_csv(p)
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
         raise ValueError(f"{p}: cannot read as CSV: {exc}") from exc
-    return validate_frames(df, str(p))
 
 
 def lane_change_frames(df: pd.DataFrame) -> pd.Series:

@@ -13,6 +13,7 @@ from pathlib import Path
 import pandas as pd
 
 from socialdrive.intent.evaluate import METHODS
+from socialdrive.intent.frames_table import read_csv_checked
 from socialdrive.intent.metrics import accuracy, brier, roc_auc
 
 
@@ -24,12 +25,7 @@ def read_case_groups(path: str | os.PathLike[str], column: str) -> pd.Series:
             a case listed twice.
     """
     p = Path(path)
-    if not p.is_file():
-        raise ValueError(f"{p}: cases file not found")
-    try:
-        df = pd.read_csv(p)
-    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
-        raise ValueError(f"{p}: cannot read as CSV: {exc}") from exc
+    df = read_csv_checked(p, "cases")
     for col in ("case_id", column):
         if col not in df.columns:
             raise ValueError(f"{p}: no column {col!r}; columns: {list(df.columns)}")
