@@ -1,7 +1,8 @@
 """highway-env vehicle classes of the scenario: the target vehicle (TV) and the forward vehicle (FV).
 
-The TV's decision is the pure function `socialdrive.sim.tv_model.tv_acceleration`; this class
-only gathers its inputs from the road (with the TV's perception delay) and applies the result.
+Their decisions are pure functions shared with the batch backend: IDM and MOBIL in
+`socialdrive.sim.driver_models`, the TV's in `socialdrive.sim.tv_model`.  These classes only
+gather the inputs from the road (the TV with its perception delay) and apply the results.
 """
 
 from __future__ import annotations
@@ -12,15 +13,48 @@ import numpy as np
 from highway_env.vehicle.behavior import IDMVehicle
 from highway_env.vehicle.kinematics import Vehicle
 
+from socialdrive.sim import driver_models as dm
 from socialdrive.sim import tv_model
 from socialdrive.sim.tv_model import TVParams
 
 
-class ForwardVehicle(IDMVehicle):
-    """The FV: highway-env's IDM + MOBIL vehicle."""
+class PureIDMVehicle(IDMVehicle):
+    """highway-env's IDMVehicle whose IDM and MOBIL are the pure functions of `driver_models`."""
+
+    def acceleration(self, ego_vehicle, front_vehicle=None, rear_vehicle=None) -> float:
+        if not ego_vehicle or not isinstance(ego_vehicle, Vehicle):
+            return 0
+        target = getattr(ego_vehicle, "target_speed", 0)
+        if ego_vehicle.lane and ego_vehicle.lane.speed_limit is not None:
+            target = np.clip(target, 0, ego_vehicle.lane.speed_limit)
+        if not front_vehicle:
+            return float(dm.idm_acceleration(ego_vehicle.speed, target, self.DELTA))
+        return float(dm.idm_acceleration(
+            ego_vehicle.speed, target, self.DELTA, has_front=True,
+            gap=ego_vehicle.lane_distance_to(front_vehicle), ego_heading=ego_vehicle.heading,
+            front_speed=front_vehicle.speed, front_heading=front_vehicle.heading))
+
+    def mobil(self, lane_index) -> bool:
+        if self.route and self.route[0][2] is not None:
+            return super().mobil(lane_index)  # route-following branch: not used in this scenario
+        new_preceding, new_following = self.road.neighbour_vehicles(self, lane_index)
+        old_preceding, old_following = self.road.neighbour_vehicles(self)
+        return bool(dm.mobil_decision(
+            new_following_a=self.acceleration(new_following, new_preceding),
+            new_following_pred_a=self.acceleration(new_following, self),
+            self_a=self.acceleration(self, old_preceding),
+            self_pred_a=self.acceleration(self, new_preceding),
+            old_following_a=self.acceleration(old_following, self),
+            old_following_pred_a=self.acceleration(old_following, old_preceding),
+            politeness=self.POLITENESS, min_gain=self.LANE_CHANGE_MIN_ACC_GAIN,
+            max_braking=self.LANE_CHANGE_MAX_BRAKING_IMPOSED))
 
 
-class TargetVehicle(IDMVehicle):
+class ForwardVehicle(PureIDMVehicle):
+    """The FV: highway-env's IDM + MOBIL vehicle (its models from `driver_models`)."""
+
+
+class TargetVehicle(PureIDMVehicle):
     """The TV: keeps its lane; IDM toward its own leader, bent by its SVO toward a merging AV.
 
     Its intention and SVO are hidden: they show only in its acceleration.
