@@ -1,0 +1,8 @@
+"""The batch backend: N lane-change scenarios advanced in lockstep as numpy arrays.
+
+Same road, vehicles, models, reward, observation and episode end as the highway-env backend
+(`socialdrive.sim.env`), checked step by step by the `parity` tests.  Vehicle axis: 0 the AV,
+1 the FV, 2 the TV.  See docs/DESIGN.md, "4. The batch backend".
+"""
+
+AV, FV, TV = 0, 1, 2
