@@ -17,3 +17,11 @@ def _register_envs() -> None:
 
 
 _register_envs()
+
+
+def make_vec(num_envs: int, backend: str = "batch", config: dict | None = None,
+             seed: int | None = None):
+    """`num_envs` lane-change envs as a Gymnasium VectorEnv (see `socialdrive.sim.vector`)."""
+    from socialdrive.sim.vector import make_vec as _make_vec
+
+    return _make_vec(num_envs, backend=backend, config=config, seed=seed)

@@ -1,0 +1,130 @@
+"""`BatchVectorEnv`: the batch simulator behind Gymnasium's VectorEnv API (autoreset SAME_STEP).
+
+Infos follow Gymnasium's vector convention (an array per key with a boolean mask `_key`; nested
+dicts for `reward_terms`); an env that ends is reset in the same step, its last observation and
+info under `final_obs` / `final_info`, as `SyncVectorEnv(..., autoreset_mode=SAME_STEP)` does.
+`info["action"]` is the action taken, -1 after a reset (the highway-env vector env does the same).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from socialdrive.sim.batch import AV, TV
+from socialdrive.sim.batch.scenario import sample_scenarios
+from socialdrive.sim.batch.simulator import BatchSimulator
+
+NO_ACTION = -1  # info["action"] after a reset
+
+
+def vector_info(info: Mapping[str, Any], mask: np.ndarray) -> dict[str, Any]:
+    """Per-env arrays as Gymnasium's vector infos: every key with its `_key` mask."""
+    out: dict[str, Any] = {}
+    for key, value in info.items():
+        if isinstance(value, Mapping):
+            out[key] = vector_info(value, mask)
+        else:
+            out[key] = value
+        out[f"_{key}"] = mask.copy()
+    return out
+
+
+def _take(info: Mapping[str, Any], rows: np.ndarray, n: int) -> dict[str, Any]:
+    """The values of `rows` only (the others zero / None), as SyncVectorEnv builds final_info."""
+    out: dict[str, Any] = {}
+    for key, value in info.items():
+        if isinstance(value, Mapping):
+            out[key] = _take(value, rows, n)
+            continue
+        arr = np.zeros(n, dtype=value.dtype) if value.dtype != object else np.full(n, None, dtype=object)
+        arr[rows] = value[rows]
+        out[key] = arr
+    return out
+
+
+class BatchVectorEnv(VectorEnv):
+    """N lane-change envs in numpy; `interaction_state()` for the intention features."""
+
+    metadata = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}
+
+    def __init__(self, num_envs: int, config: Mapping[str, Any] | None = None,
+                 seed: int | None = None) -> None:
+        self.sim = BatchSimulator(num_envs, config)
+        self.num_envs = self.sim.n
+        self.config = self.sim.config
+        self.single_observation_space = spaces.Box(
+            low=-np.inf, high=np.inf, shape=self.sim.observer.shape, dtype=np.float32)
+        self.single_action_space = spaces.Discrete(5)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self._first_seed = seed
+        self._rng = np.random.default_rng(seed)
+        self._actions = np.full(self.num_envs, NO_ACTION, dtype=np.int64)
+
+    # ------------------------------------------------------------------ API
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        if seed is None and self._first_seed is not None:
+            seed = self._first_seed
+        self._first_seed = None
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+            self.action_space.seed(seed)
+        rows = np.arange(self.num_envs)
+        if options and "scenarios" in options:
+            scenarios = options["scenarios"]
+        else:
+            scenarios = sample_scenarios(self.config, self._rng, self.num_envs)
+        self.sim.reset(rows, scenarios)
+        self._actions[:] = NO_ACTION
+        obs = self.sim.observe()
+        return obs, vector_info(self._info(), np.ones(self.num_envs, dtype=bool))
+
+    def step(self, actions):
+        actions = np.asarray(actions, dtype=np.int64).reshape(self.num_envs)
+        self.sim.step(actions)
+        self._actions = actions.copy()
+        obs = self.sim.observe()
+        terms = self.sim.reward_terms()
+        reward = np.asarray(self.sim.reward(terms), dtype=np.float64)
+        terminated = self.sim.terminated()
+        truncated = self.sim.truncated()
+        info = self._info(terms)
+        done = terminated | truncated
+        all_envs = np.ones(self.num_envs, dtype=bool)
+        if done.any():
+            rows = np.flatnonzero(done)
+            final_obs = np.full(self.num_envs, None, dtype=object)
+            for r in rows:
+                final_obs[r] = obs[r]
+            final_info = vector_info(_take(info, rows, self.num_envs), done)
+            self.sim.reset(rows, sample_scenarios(self.config, self._rng, rows.size))
+            self._actions[rows] = NO_ACTION
+            obs = self.sim.observe()
+            info = self._info()
+            out = vector_info(info, all_envs)
+            out = {"final_obs": final_obs, "_final_obs": done.copy(),
+                   "final_info": final_info, "_final_info": done.copy(), **out}
+        else:
+            out = vector_info(info, all_envs)
+        return obs, reward, terminated, truncated, out
+
+    def _info(self, terms=None) -> dict[str, Any]:
+        info = self.sim.info(terms if terms is not None else self.sim.reward_terms())
+        info["action"] = self._actions.copy()
+        return info
+
+    def interaction_state(self) -> dict[str, np.ndarray]:
+        """The AV's and TV's x at the last two frames, speed and acceleration, (num_envs,) each."""
+        s = self.sim.s
+        return {
+            "av_x_prev": s.x_prev[:, AV].copy(), "av_x": s.x[:, AV].copy(),
+            "tv_x_prev": s.x_prev[:, TV].copy(), "tv_x": s.x[:, TV].copy(),
+            "av_v": s.v[:, AV].copy(), "tv_v": s.v[:, TV].copy(),
+            "av_a": s.acc[:, AV].copy(), "tv_a": s.acc[:, TV].copy(),
+        }

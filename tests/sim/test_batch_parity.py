@@ -1,0 +1,168 @@
+"""Step-by-step parity of the batch backend with the highway-env backend.
+
+From the same initial state (the highway-env episode's draws injected) and the same actions,
+every vehicle's position, heading and speed agree at every simulation frame, and so do the
+observations, rewards, terminated/truncated, infos, interaction states and scripted policies.
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from highway_env import utils as hwutils
+from highway_env.road.road import Road, RoadNetwork
+from highway_env.vehicle.kinematics import Vehicle
+
+import socialdrive  # noqa: F401
+from socialdrive.sim.batch.collisions import handle_collisions
+from socialdrive.sim.batch.from_highway import scenarios_of
+from socialdrive.sim.batch.policies import make_batch_policy
+from socialdrive.sim.batch.vector_env import BatchVectorEnv
+from socialdrive.sim.env import ENV_ID, ROLES
+from socialdrive.sim.policies import make_policy
+
+TOL = 1e-6
+EPISODES = 36
+FIELDS = ("x", "y", "heading", "speed", "acc")
+
+
+def _run_lockstep(policy: str, episodes: int, config=None, seed0: int = 0):
+    """Play `episodes` highway-env episodes and the batch replay side by side; assert parity."""
+    config = dict(config or {})
+    envs = [gym.make(ENV_ID, config=config).unwrapped for _ in range(episodes)]
+    for i, e in enumerate(envs):
+        e.reset(seed=seed0 + i)
+    vec = BatchVectorEnv(episodes, config)
+    obs_b, info_b = vec.reset(options={"scenarios": scenarios_of(envs)})
+    vec.sim.record = True
+    if callable(policy):  # a test-only highway-env policy: its actions drive both backends
+        hw_policies, batch_policy = [policy] * episodes, None
+    else:
+        hw_policies = [make_policy(policy, seed=seed0 + i) for i in range(episodes)]
+        batch_policy = None if policy == "random" else make_batch_policy(policy)
+    for i, e in enumerate(envs):
+        np.testing.assert_array_equal(obs_b[i], e.observation_type.observe())
+    live = np.ones(episodes, dtype=bool)
+    stats = {"collisions": 0, "lane_changes": 0, "fv_lane_changes": 0, "truncated": 0, "reached": 0,
+             "frames": 0}
+    while live.any():
+        actions = np.array([hw_policies[i](e) if live[i] else 1 for i, e in enumerate(envs)])
+        if batch_policy is not None:  # the vectorised policy decides the same on the same states
+            np.testing.assert_array_equal(batch_policy(vec.sim)[live], actions[live])
+        starts = [len(e.trace) for e in envs]
+        results = [e.step(int(a)) if live[i] else None for i, (e, a) in enumerate(zip(envs, actions, strict=True))]
+        obs_b, rew_b, term_b, trunc_b, info_b = vec.step(actions)
+        frames = vec.sim.frame_records
+        final = info_b.get("_final_obs", np.zeros(episodes, dtype=bool))
+        for i in np.flatnonzero(live):
+            e = envs[i]
+            log = e.frame_log()[starts[i]:]
+            assert len(log) == len(frames)
+            for f, row in enumerate(log):
+                for k, role in enumerate(ROLES):
+                    for field in FIELDS:
+                        got = frames[f]["heading" if field == "heading" else field][i, k]
+                        assert abs(got - row[f"{role}_{field}"]) <= TOL, (i, f, role, field)
+                    assert frames[f]["lane"][i, k] == row[f"{role}_lane"]
+                assert abs(frames[f]["tv_need"][i] - row["tv_need"]) <= TOL
+            stats["frames"] += len(log)
+            obs_h, rew_h, term_h, trunc_h, info_h = results[i]
+            ended = term_h or trunc_h
+            assert bool(final[i]) == ended
+            o = info_b["final_obs"][i] if ended else obs_b[i]
+            inf = info_b["final_info"] if ended else info_b
+            np.testing.assert_allclose(o, obs_h, rtol=0, atol=TOL)
+            assert rew_b[i] == pytest.approx(rew_h, abs=TOL)
+            assert (term_b[i], trunc_b[i]) == (term_h, trunc_h)
+            for key in ("crashed", "lane_change_completed", "success", "tv_intention", "tv_ahead",
+                        "reached_destination", "action"):
+                assert inf[key][i] == info_h[key], key
+            assert inf["speed"][i] == pytest.approx(info_h["speed"], abs=TOL)
+            for key, value in info_h["reward_terms"].items():
+                assert inf["reward_terms"][key][i] == pytest.approx(value, abs=TOL), key
+            if not ended:
+                state = vec.interaction_state()
+                last, prev = e.frame_log()[-1], e.frame_log()[-2]
+                for role in ("av", "tv"):
+                    assert state[f"{role}_x"][i] == pytest.approx(last[f"{role}_x"], abs=TOL)
+                    assert state[f"{role}_x_prev"][i] == pytest.approx(prev[f"{role}_x"], abs=TOL)
+                    assert state[f"{role}_v"][i] == pytest.approx(last[f"{role}_speed"], abs=TOL)
+                    assert state[f"{role}_a"][i] == pytest.approx(last[f"{role}_acc"], abs=TOL)
+            else:
+                live[i] = False
+                stats["collisions"] += info_h["crashed"]
+                stats["lane_changes"] += info_h["lane_change_completed"]
+                stats["truncated"] += trunc_h
+                stats["reached"] += info_h["reached_destination"]
+                stats["fv_lane_changes"] += any(r["fv_lane"] != e.frame_log()[0]["fv_lane"]
+                                                for r in e.frame_log())
+    return stats
+
+
+def test_step_parity_merge():
+    stats = _run_lockstep("merge", EPISODES)
+    assert stats["lane_changes"] > EPISODES // 2
+
+
+def test_step_parity_keep():
+    stats = _run_lockstep("keep", EPISODES)
+    assert stats["reached"] > 0 and stats["lane_changes"] == 0
+
+
+def test_step_parity_random_with_collisions_and_lane_changes():
+    stats = _run_lockstep("random", EPISODES)
+    assert stats["collisions"] > 0 and stats["lane_changes"] > 0
+
+
+def _cut_in(env) -> int:
+    """Overtake the FV on the left, cut back in 12 m ahead of it and brake: the FV's MOBIL reacts."""
+    av, fv = env.vehicle, env.fv
+    if av.target_lane_index[2] == env.start_lane and av.position[0] < fv.position[0]:
+        return 0
+    if av.position[0] < fv.position[0] + 12:
+        return 3
+    return 2 if av.target_lane_index[2] != env.start_lane else 4
+
+
+def test_step_parity_fv_lane_changes():
+    """An AV cutting in ahead of a slow FV makes the FV's MOBIL change lanes (and some collide)."""
+    config = {"fv_speed": [12.0, 20.0], "fv_gap": [10.0, 20.0], "tv_gap": [40.0, 60.0],
+              "tv_speed": [20.0, 30.0], "tv_reaction_time": [0.0, 1.5]}
+    stats = _run_lockstep(_cut_in, EPISODES, config=config, seed0=1000)
+    assert stats["fv_lane_changes"] > 0 and stats["collisions"] > 0
+
+
+def _hw_collide(states, dt):
+    road = Road(network=RoadNetwork.straight_road_network(3, speed_limit=None))
+    vs = [Vehicle(road, [x, y], h, v) for x, y, h, v in states]
+    road.vehicles.extend(vs)
+    for i, a in enumerate(vs):
+        for b in vs[i + 1:]:
+            a.handle_collisions(b, dt)
+    return vs
+
+
+def test_collision_parity_on_random_boxes():
+    """The separating-axis test and the impacts agree with highway-env on random close boxes."""
+    rng = np.random.default_rng(0)
+    n, dt = 400, 0.1
+    x = rng.uniform(0, 9, size=(n, 3))
+    y = rng.uniform(0, 4, size=(n, 3))
+    h = rng.normal(0, 0.4, size=(n, 3))
+    v = rng.uniform(0, 40, size=(n, 3))
+    crashed = np.zeros((n, 3), dtype=bool)
+    impact = np.zeros((n, 3, 2))
+    has_impact = np.zeros((n, 3), dtype=bool)
+    handle_collisions(x, y, h, v, crashed, impact, has_impact, dt)
+    kinds = set()
+    for r in range(n):
+        vs = _hw_collide(list(zip(x[r], y[r], h[r], v[r], strict=True)), dt)
+        for k, veh in enumerate(vs):
+            assert crashed[r, k] == veh.crashed
+            assert has_impact[r, k] == (veh.impact is not None)
+            if veh.impact is not None:
+                np.testing.assert_allclose(impact[r, k], veh.impact, rtol=0, atol=1e-12)
+            kinds.add((veh.crashed, veh.impact is not None))
+    assert kinds == {(False, False), (True, True), (False, True)}
+    assert hwutils.are_polygons_intersecting  # the function our port follows
