@@ -154,7 +154,7 @@ def test_collision_parity_on_random_boxes():
     crashed = np.zeros((n, 3), dtype=bool)
     impact = np.zeros((n, 3, 2))
     has_impact = np.zeros((n, 3), dtype=bool)
-    handle_collisions(x, y, h, v, crashed, impact, has_impact, dt)
+    handle_collisions(x, y, np.cos(h), np.sin(h), v, crashed, impact, has_impact, dt)
     kinds = set()
     for r in range(n):
         vs = _hw_collide(list(zip(x[r], y[r], h[r], v[r], strict=True)), dt)

@@ -46,11 +46,14 @@ def lane_change_due(timer, delay: float = LANE_CHANGE_DELAY):
     return delay < np.asarray(timer)
 
 
-def desired_gap(ego_speed, ego_heading, front_speed, front_heading):
-    """IDM's desired gap d* = d0 + v T + v dv / (2 sqrt(a b)), dv projected on the ego's heading."""
+def desired_gap(ego_speed, ego_direction, front_speed, front_direction):
+    """IDM's desired gap d* = d0 + v T + v dv / (2 sqrt(a b)), dv projected on the ego's heading.
+
+    The directions are (cos heading, sin heading) pairs (highway-env's `vehicle.direction`).
+    """
     ego_speed = np.asarray(ego_speed, dtype=float)
-    ce, se = np.cos(ego_heading), np.sin(ego_heading)
-    cf, sf = np.cos(front_heading), np.sin(front_heading)
+    ce, se = ego_direction
+    cf, sf = front_direction
     dvx = ego_speed * ce - front_speed * cf
     dvy = ego_speed * se - front_speed * sf
     dv = dvx * ce + dvy * se
@@ -59,11 +62,11 @@ def desired_gap(ego_speed, ego_heading, front_speed, front_heading):
 
 
 def idm_acceleration(ego_speed, ego_target_speed, delta, *, has_front=False, gap=np.inf,
-                     ego_heading=0.0, front_speed=0.0, front_heading=0.0):
+                     ego_direction=(1.0, 0.0), front_speed=0.0, front_direction=(1.0, 0.0)):
     """IDM acceleration of an ego (speed, target speed) with exponent `delta`.
 
     With a front vehicle (`has_front`), `gap` is its distance along the ego's lane (centre to
-    centre) and the interaction term uses `desired_gap`.  An absent ego is the caller's business
+    centre) and the interaction term uses `desired_gap` (directions: (cos, sin) of the headings).  An absent ego is the caller's business
     (highway-env returns 0: see `mobil_decision`).
     """
     ego_speed = np.asarray(ego_speed, dtype=float)
@@ -72,7 +75,7 @@ def idm_acceleration(ego_speed, ego_target_speed, delta, *, has_front=False, gap
     has_front = np.asarray(has_front, dtype=bool)
     if not has_front.any():
         return free
-    d_star = desired_gap(ego_speed, ego_heading, front_speed, front_heading)
+    d_star = desired_gap(ego_speed, ego_direction, front_speed, front_direction)
     safe_gap = np.where(has_front, gap, 1.0)
     interaction = COMFORT_ACC_MAX * np.power(d_star / not_zero(safe_gap), 2)
     return np.where(has_front, free - interaction, free)

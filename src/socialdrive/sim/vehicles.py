@@ -31,8 +31,8 @@ class PureIDMVehicle(IDMVehicle):
             return float(dm.idm_acceleration(ego_vehicle.speed, target, self.DELTA))
         return float(dm.idm_acceleration(
             ego_vehicle.speed, target, self.DELTA, has_front=True,
-            gap=ego_vehicle.lane_distance_to(front_vehicle), ego_heading=ego_vehicle.heading,
-            front_speed=front_vehicle.speed, front_heading=front_vehicle.heading))
+            gap=ego_vehicle.lane_distance_to(front_vehicle), ego_direction=ego_vehicle.direction,
+            front_speed=front_vehicle.speed, front_direction=front_vehicle.direction))
 
     def mobil(self, lane_index) -> bool:
         if self.route and self.route[0][2] is not None:

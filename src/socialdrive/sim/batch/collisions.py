@@ -18,9 +18,9 @@ _CORNERS = np.array([[-LENGTH / 2, -WIDTH / 2], [-LENGTH / 2, +WIDTH / 2],
                      [+LENGTH / 2, +WIDTH / 2], [+LENGTH / 2, -WIDTH / 2]])
 
 
-def polygons(x, y, heading):
+def polygons(x, y, cos_h, sin_h):
     """(M, 5, 2) corners of the boxes, closed (the first corner repeated), as RoadObject.polygon."""
-    c, s = np.cos(heading)[:, None], np.sin(heading)[:, None]
+    c, s = cos_h[:, None], sin_h[:, None]
     px, py = _CORNERS[:, 0], _CORNERS[:, 1]
     cx = c * px - s * py + x[:, None]
     cy = s * px + c * py + y[:, None]
@@ -56,24 +56,63 @@ def separating_axis(a, b, disp_a, disp_b):
     return intersecting, will, translation
 
 
-def handle_collisions(x, y, heading, speed, crashed, impact, has_impact, dt: float):
-    """All pairs in road order; updates `crashed`, `impact` (N, V, 2), `has_impact` in place."""
-    vx, vy = speed * np.cos(heading), speed * np.sin(heading)
+SEPARATION_MARGIN = 1e-6  # m, far above the rounding of highway-env's projections (~1e-13 m)
+
+
+def clearly_separated(xa, ya, ca, sa, xb, yb, cb, sb, da, db):
+    """Pairs that the separating-axis test is sure to call neither intersecting nor about to.
+
+    On box a's own two axes the projections have closed forms (half extents L/2 or W/2 for a,
+    L/2 |cos|+W/2 |sin| style for b); a gap there larger than both half extents plus the
+    displacement projection plus `SEPARATION_MARGIN` is a separating axis of
+    `utils.are_polygons_intersecting` too, so skipping these pairs changes no decision.
+    """
+    cd, sd = np.abs(cb * ca + sb * sa), np.abs(sb * ca - cb * sa)  # of hb - ha
+    dx, dy = xb - xa, yb - ya
+    rx, ry = da[:, 0] - db[:, 0], da[:, 1] - db[:, 1]
+    # a's longitudinal axis (ca, sa) and lateral axis (-sa, ca)
+    along = np.abs(dx * ca + dy * sa) - (LENGTH / 2 + LENGTH / 2 * cd + WIDTH / 2 * sd
+                                          + np.abs(rx * ca + ry * sa))
+    across = np.abs(-dx * sa + dy * ca) - (WIDTH / 2 + LENGTH / 2 * sd + WIDTH / 2 * cd
+                                           + np.abs(-rx * sa + ry * ca))
+    return (along > SEPARATION_MARGIN) | (across > SEPARATION_MARGIN)
+
+
+def handle_collisions(x, y, cos_h, sin_h, speed, crashed, impact, has_impact, dt: float):
+    """All pairs in road order; updates `crashed`, `impact` (N, V, 2), `has_impact` in place.
+
+    The separating-axis tests of all close pairs run in one call (they read positions only);
+    their effects are then applied pair by pair in road order (later impacts overwrite).
+    """
+    env_rows, firsts, seconds = [], [], []
     for i, j in PAIRS:
         dist = np.sqrt((x[:, j] - x[:, i]) ** 2 + (y[:, j] - y[:, i]) ** 2)
         close = np.flatnonzero(~(dist > DIAGONAL + speed[:, i] * dt))
-        if close.size == 0:
-            continue
-        pa = polygons(x[close, i], y[close, i], heading[close, i])
-        pb = polygons(x[close, j], y[close, j], heading[close, j])
-        da = np.stack([vx[close, i], vy[close, i]], axis=-1) * dt
-        db = np.stack([vx[close, j], vy[close, j]], axis=-1) * dt
-        hit, will, translation = separating_axis(pa, pb, da, db)
-        w = close[will]
-        impact[w, i] = translation[will] / 2
-        impact[w, j] = -translation[will] / 2
-        has_impact[w, i] = True
-        has_impact[w, j] = True
-        h = close[hit]
-        crashed[h, i] = True
-        crashed[h, j] = True
+        if close.size:
+            env_rows.append(close)
+            firsts.append(np.full(close.size, i))
+            seconds.append(np.full(close.size, j))
+    if not env_rows:
+        return
+    r, a, b = np.concatenate(env_rows), np.concatenate(firsts), np.concatenate(seconds)
+    ca, sa, cb, sb = cos_h[r, a], sin_h[r, a], cos_h[r, b], sin_h[r, b]
+    va, vb = speed[r, a], speed[r, b]
+    da = np.stack([va * ca * dt, va * sa * dt], axis=-1)  # Vehicle.velocity * dt
+    db = np.stack([vb * cb * dt, vb * sb * dt], axis=-1)
+    keep = ~clearly_separated(x[r, a], y[r, a], ca, sa, x[r, b], y[r, b], cb, sb, da, db)
+    if not keep.any():
+        return
+    r, a, b, da, db = r[keep], a[keep], b[keep], da[keep], db[keep]
+    pa = polygons(x[r, a], y[r, a], ca[keep], sa[keep])
+    pb = polygons(x[r, b], y[r, b], cb[keep], sb[keep])
+    hit, will, translation = separating_axis(pa, pb, da, db)
+    for i, j in PAIRS:  # road order: a later pair's impact overwrites an earlier one's
+        sel = (a == i) & (b == j)
+        w = sel & will
+        impact[r[w], i] = translation[w] / 2
+        impact[r[w], j] = -translation[w] / 2
+        has_impact[r[w], i] = True
+        has_impact[r[w], j] = True
+        h = sel & hit
+        crashed[r[h], i] = True
+        crashed[r[h], j] = True

@@ -4,6 +4,7 @@
 the target lane while changing lanes); `tv_act` is TargetVehicle.act (IDM toward its own leader,
 bent by its SVO toward the merging AV as it perceives it `reaction_time` earlier).  Both read the
 state `s` (a `BatchState`) and return the new values for the vehicles that are not crashed.
+Several neighbour searches and IDM evaluations are stacked into one call each (fewer numpy calls).
 """
 
 from __future__ import annotations
@@ -17,104 +18,99 @@ from socialdrive.sim.batch.dynamics import steering_control
 from socialdrive.sim.batch.road import LANE_WIDTH, neighbours, reachable
 
 
-def idm(s, delta, ego, front):
-    """IDMVehicle.acceleration(ego, front) with the caller's exponent `delta`; 0 without an ego.
+def idm(s, rows, delta, ego, front):
+    """IDMVehicle.acceleration(ego, front) in envs `rows` with the caller's exponent `delta`.
 
-    ego, front: vehicle indices, int or (N,) arrays, -1 for none.
+    ego, front: (M,) vehicle indices, -1 for none (no ego: 0, as highway-env).
     """
-    rows = s.rows
-    ego = np.broadcast_to(ego, rows.shape)
-    front = np.broadcast_to(front, rows.shape)
-    e, f = np.maximum(ego, 0), np.maximum(front, 0)
-    v, x, h = s.v, s.x, s.h
+    e, f = rows * 3 + np.maximum(ego, 0), rows * 3 + np.maximum(front, 0)
+    v, x, c, sn = s.v.ravel(), s.x.ravel(), s.cos_h.ravel(), s.sin_h.ravel()
     a = dm.idm_acceleration(
-        v[rows, e], s.target_speed[rows, e], delta, has_front=front >= 0,
-        gap=x[rows, f] - x[rows, e], ego_heading=h[rows, e], front_speed=v[rows, f],
-        front_heading=h[rows, f])
+        v.take(e), s.target_speed.ravel().take(e), delta, has_front=front >= 0,
+        gap=x.take(f) - x.take(e), ego_direction=(c.take(e), sn.take(e)), front_speed=v.take(f),
+        front_direction=(c.take(f), sn.take(f)))
     return np.where(ego >= 0, a, 0.0)
 
 
-def _mobil(s, i: int, lane, candidate):
-    new_preceding, new_following = neighbours(s.x, s.y, i, candidate)
-    old_preceding, old_following = neighbours(s.x, s.y, i, lane)
-    delta = s.delta[:, i]
-    return dm.mobil_decision(
-        new_following_a=idm(s, delta, new_following, new_preceding),
-        new_following_pred_a=idm(s, delta, new_following, i),
-        self_a=idm(s, delta, i, old_preceding),
-        self_pred_a=idm(s, delta, i, new_preceding),
-        old_following_a=idm(s, delta, old_following, i),
-        old_following_pred_a=idm(s, delta, old_following, old_preceding))
+def _mobil(s, rows, lane, candidate):
+    """IDMVehicle.mobil of the FV toward `candidate` lanes, in envs `rows`."""
+    m = rows.size
+    i = np.full(m, FV)
+    new_preceding, new_following = neighbours(s.x, s.y, FV, candidate, rows=rows)
+    old_preceding, old_following = neighbours(s.x, s.y, FV, lane, rows=rows)
+    egos = np.concatenate([new_following, new_following, i, i, old_following, old_following])
+    fronts = np.concatenate([new_preceding, i, old_preceding, new_preceding, i, old_preceding])
+    a = idm(s, np.tile(rows, 6), np.tile(s.delta[rows, FV], 6), egos, fronts).reshape(6, m)
+    return dm.mobil_decision(new_following_a=a[0], new_following_pred_a=a[1], self_a=a[2],
+                             self_pred_a=a[3], old_following_a=a[4], old_following_pred_a=a[5])
 
 
-def fv_act(s, lanes_count: int):
-    """(target_lane, timer, steering, acceleration) of the FV after IDMVehicle.act."""
+def fv_target_lane(s, lanes_count: int, own_front):
+    """(target_lane, timer) of the FV after IDMVehicle.change_lane_policy.
+
+    `own_front`: the FV's leader in its current lane (-1 if none).  Without one MOBIL cannot
+    recommend a change (its own gain is IDM with the new leader minus free-road IDM, never
+    positive), so it is evaluated only where the FV has a leader; the decisions are the same.
+    """
     i = FV
     alive = ~s.crashed[:, i]
-    x, y, h, v = s.x[:, i], s.y[:, i], s.h[:, i], s.v[:, i]
+    x, v = s.x[:, i], s.v[:, i]
     lane, target = s.lane[:, i], s.target_lane[:, i]
     timer = s.timer[:, i]
     changing = lane != target
+    new_target = target
     # a lane change under way: abort if another vehicle is already changing into that lane close ahead
-    abort = np.zeros_like(alive)
     if changing.any():
+        abort = np.zeros_like(alive)
         for j in (AV, TV):
             d = s.x[:, j] - x
-            d_star = dm.desired_gap(v, h, s.v[:, j], s.h[:, j])
+            d_star = dm.desired_gap(v, (s.cos_h[:, i], s.sin_h[:, i]), s.v[:, j],
+                                    (s.cos_h[:, j], s.sin_h[:, j]))
             abort |= ((s.lane[:, j] != target) & (s.target_lane[:, j] == target)
                       & (0 < d) & (d < d_star))
-    new_target = np.where(alive & changing & abort, lane, target)
+        new_target = np.where(alive & changing & abort, lane, target)
     # otherwise, every LANE_CHANGE_DELAY seconds, MOBIL on each side lane (the right one last)
     due = alive & ~changing & dm.lane_change_due(timer)
     new_timer = np.where(due, 0.0, timer)
-    if due.any():
+    if (due & (own_front >= 0)).any():
+        rows = np.flatnonzero(due & (own_front >= 0))
+        sub_lane, sub_target = lane[rows], new_target[rows].copy()
         for side in (-1, 1):
-            candidate = lane + side
-            valid = (due & (candidate >= 0) & (candidate < lanes_count) & reachable(x, y, candidate)
-                     & ~(np.abs(v) < 1))
+            candidate = sub_lane + side
+            valid = ((candidate >= 0) & (candidate < lanes_count)
+                     & reachable(s.x[rows, i], s.y[rows, i], candidate) & ~(np.abs(s.v[rows, i]) < 1))
             if valid.any():
-                go = valid & _mobil(s, i, lane, np.clip(candidate, 0, lanes_count - 1))
-                new_target = np.where(go, candidate, new_target)
-    steering = steering_control(y, h, v, new_target)
-    front, _ = neighbours(s.x, s.y, i, lane)
-    a = idm(s, s.delta[:, i], i, front)
-    if (lane != new_target).any():
-        front_t, _ = neighbours(s.x, s.y, i, new_target)
-        a = np.where(lane != new_target, np.minimum(a, idm(s, s.delta[:, i], i, front_t)), a)
-    a = np.clip(a, -dm.ACC_MAX, dm.ACC_MAX)
-    keep = ~alive
-    return (new_target, new_timer, np.where(keep, s.steer[:, i], steering),
-            np.where(keep, s.acc[:, i], a))
+                go = valid & _mobil(s, rows, sub_lane, np.clip(candidate, 0, lanes_count - 1))
+                sub_target = np.where(go, candidate, sub_target)
+        new_target = new_target.copy()
+        new_target[rows] = sub_target
+    return new_target, new_timer
 
 
-def perceive_now(s, p: tv_model.TVParams):
+def perceived_now(s, p: tv_model.TVParams, av_front):
     """(need, dx, dv) of the AV as the TV sees it at this frame (TargetVehicle._perceive)."""
     lane_av, lane_tv = s.lane[:, AV], s.lane[:, TV]
     toward = np.sign(LANE_WIDTH * lane_tv - LANE_WIDTH * lane_av)
     lateral = s.y[:, AV] - LANE_WIDTH * lane_av
-    lateral_speed = s.v[:, AV] * np.sin(s.h[:, AV])
-    front, _ = neighbours(s.x, s.y, AV, lane_av)
-    has_leader = front >= 0
-    f = np.maximum(front, 0)
+    lateral_speed = s.v[:, AV] * s.sin_h[:, AV]
+    has_leader = av_front >= 0
+    f = np.maximum(av_front, 0)
     gap = np.where(has_leader, s.x[s.rows, f] - s.x[:, AV], np.inf)
     leader_speed = np.where(has_leader, s.v[s.rows, f], 0.0)
     constrained = tv_model.is_constrained(gap, s.v[:, AV], leader_speed, has_leader, p)
     need = tv_model.merge_pressure(lateral * toward, lateral_speed * toward, constrained,
                                    lane_av == lane_tv, p)
     dx = s.x[:, AV] - s.x[:, TV]
-    dv = s.v[:, AV] * np.cos(s.h[:, AV]) - s.v[:, TV] * np.cos(s.h[:, TV])
+    dv = s.v[:, AV] * s.cos_h[:, AV] - s.v[:, TV] * s.cos_h[:, TV]
     return need, dx, dv
 
 
-def tv_act(s, p: tv_model.TVParams):
-    """(need, steering, acceleration) of the TV after TargetVehicle.act; pushes its percept."""
-    i = TV
-    alive = ~s.crashed[:, i]
-    steering = steering_control(s.y[:, i], s.h[:, i], s.v[:, i], s.target_lane[:, i])
-    front, _ = neighbours(s.x, s.y, i, s.lane[:, i])
-    a_idm = idm(s, s.delta[:, i], i, front)
-    need_now, dx, dv = perceive_now(s, p)
-    # the perception delay: a ring buffer of the last delay_frames + 1 percepts per env
+def delayed_percept(s, alive, need_now, dx, dv):
+    """Push this frame's percept (TVs not crashed) and read the one `delay_frames` frames old.
+
+    A ring buffer of the last delay_frames + 1 percepts per env, as the TV's deque; before it
+    is full the TV sees no merge pressure and the current dx, dv.
+    """
     size = s.percepts.shape[1]
     slot = s.percept_count % size
     rows = s.rows[alive]
@@ -122,11 +118,39 @@ def tv_act(s, p: tv_model.TVParams):
     s.percept_count = s.percept_count + alive
     full = s.percept_count >= s.delay_frames + 1
     old = s.percepts[s.rows, (s.percept_count - s.delay_frames - 1) % size]
-    need = np.where(full, old[:, 0], 0.0)
-    dx = np.where(full, old[:, 1], dx)
-    dv = np.where(full, old[:, 2], dv)
-    a = tv_model.tv_acceleration(p, a_idm, need, dx, dv, dm.VEHICLE_LENGTH)
-    a = np.clip(a, -dm.ACC_MAX, dm.ACC_MAX)
-    keep = ~alive
-    return (np.where(keep, s.need, need), np.where(keep, s.steer[:, i], steering),
-            np.where(keep, s.acc[:, i], a))
+    return (np.where(full, old[:, 0], 0.0), np.where(full, old[:, 1], dx),
+            np.where(full, old[:, 2], dv))
+
+
+def fv_tv_act(s, p: tv_model.TVParams, lanes_count: int):
+    """The FV's (target_lane, timer) and both vehicles' (steering, acceleration), and the TV's need.
+
+    Crashed vehicles keep their last action (highway-env's IDMVehicle.act returns at once).
+    """
+    n, rows = s.v.shape[0], s.rows
+    fv_front = neighbours(s.x, s.y, FV, s.lane[:, FV])[0]
+    fv_target, fv_timer = fv_target_lane(s, lanes_count, fv_front)
+    # IDM of the FV in its lane (and its target lane), of the TV in its lane
+    changing = s.lane[:, FV] != fv_target
+    fronts = [fv_front, neighbours(s.x, s.y, TV, s.lane[:, TV])[0]]
+    egos, deltas = [FV, TV], [s.delta[:, FV], s.delta[:, TV]]
+    if changing.any():
+        fronts.append(neighbours(s.x, s.y, FV, fv_target)[0])
+        egos.append(FV)
+        deltas.append(s.delta[:, FV])
+    k = len(egos)
+    a = idm(s, np.tile(rows, k), np.concatenate(deltas), np.repeat(np.array(egos), n),
+            np.concatenate(fronts)).reshape(k, n)
+    a_fv = np.where(changing, np.minimum(a[0], a[2]), a[0]) if k == 3 else a[0]
+    a_fv = np.clip(a_fv, -dm.ACC_MAX, dm.ACC_MAX)
+    need_now, dx, dv = perceived_now(s, p, neighbours(s.x, s.y, AV, s.lane[:, AV])[0])
+    alive_tv = ~s.crashed[:, TV]
+    need, dx, dv = delayed_percept(s, alive_tv, need_now, dx, dv)
+    a_tv = np.clip(tv_model.tv_acceleration(p, a[1], need, dx, dv, dm.VEHICLE_LENGTH),
+                   -dm.ACC_MAX, dm.ACC_MAX)
+    steering = steering_control(s.y[:, 1:], s.h[:, 1:], s.v[:, 1:],
+                                np.stack([fv_target, s.target_lane[:, TV]], axis=1))
+    alive = ~s.crashed[:, 1:]
+    steer = np.where(alive, steering, s.steer[:, 1:])
+    acc = np.where(alive, np.stack([a_fv, a_tv], axis=1), s.acc[:, 1:])
+    return fv_target, fv_timer, steer, acc, np.where(alive_tv, need, s.need)

@@ -40,9 +40,9 @@ class KinematicsObserver:
     def shape(self) -> tuple[int, int]:
         return (self.count, len(self.features))
 
-    def observe(self, x, y, h, v) -> np.ndarray:
+    def observe(self, x, y, cos_h, sin_h, v) -> np.ndarray:
         n = x.shape[0]
-        vx, vy = v * np.cos(h), v * np.sin(h)
+        vx, vy = v * cos_h, v * sin_h
         table = np.stack([np.ones_like(x), x, y, vx, vy], axis=-1)  # (N, 3, 5)
         dist = x - x[:, [AV]]
         dx, dy = x - x[:, [AV]], y - y[:, [AV]]

@@ -49,28 +49,23 @@ def reachable(x, y, lane):
         (0 <= x) & (x < LANE_LENGTH + VEHICLE_LENGTH))
 
 
-def neighbours(x, y, ego: int, lane):
+def neighbours(x, y, ego: int, lane, rows=None):
     """Road.neighbour_vehicles(vehicle `ego`, lane): indices of the front and rear vehicles, -1 if none.
 
-    x, y: (N, V); lane: (N,) the lane searched.  Candidates in road order; a candidate counts when
-    on that lane with a 1 m margin; front: the smallest x >= the ego's (the later one on ties),
-    rear: the largest x below it (the earlier one on ties).
+    x, y: (N, 3); `ego` a vehicle index; `lane` (M,) the lane searched in envs `rows` (default
+    all).  A candidate counts when on that lane with a 1 m margin; front: the smallest x >= the
+    ego's (the later one in road order on ties, as highway-env's `<=`), rear: the largest x below
+    it (the earlier one on ties, as its `>`).
     """
-    n, nv = x.shape
-    s = x[:, ego]
-    front = np.full(n, -1, dtype=np.int64)
-    rear = np.full(n, -1, dtype=np.int64)
-    s_front = np.full(n, np.inf)
-    s_rear = np.full(n, -np.inf)
-    for j in range(nv):
-        if j == ego:
-            continue
-        sj = x[:, j]
-        ok = on_lane(sj, y[:, j], lane, margin=1.0)
-        f = ok & (s <= sj) & ((front < 0) | (sj <= s_front))
-        front = np.where(f, j, front)
-        s_front = np.where(f, sj, s_front)
-        r = ok & (sj < s) & ((rear < 0) | (sj > s_rear))
-        rear = np.where(r, j, rear)
-        s_rear = np.where(r, sj, s_rear)
+    j1, j2 = (j for j in range(3) if j != ego)
+    if rows is None:
+        s, x1, x2, y1, y2 = x[:, ego], x[:, j1], x[:, j2], y[:, j1], y[:, j2]
+    else:
+        s, x1, x2, y1, y2 = x[rows, ego], x[rows, j1], x[rows, j2], y[rows, j1], y[rows, j2]
+    ok1 = on_lane(x1, y1, lane, margin=1.0)
+    ok2 = on_lane(x2, y2, lane, margin=1.0)
+    a1, a2 = ok1 & (s <= x1), ok2 & (s <= x2)
+    b1, b2 = ok1 & (x1 < s), ok2 & (x2 < s)
+    front = np.where(a1 & a2, np.where(x2 <= x1, j2, j1), np.where(a2, j2, np.where(a1, j1, -1)))
+    rear = np.where(b1 & b2, np.where(x2 > x1, j2, j1), np.where(b2, j2, np.where(b1, j1, -1)))
     return front, rear

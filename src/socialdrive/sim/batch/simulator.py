@@ -15,7 +15,7 @@ import numpy as np
 from socialdrive.sim import config as cfg
 from socialdrive.sim.batch import AV, FV, TV
 from socialdrive.sim.batch.collisions import handle_collisions
-from socialdrive.sim.batch.drivers import fv_act, tv_act
+from socialdrive.sim.batch.drivers import fv_tv_act
 from socialdrive.sim.batch.dynamics import (
     bicycle_step,
     meta_action,
@@ -74,6 +74,8 @@ class BatchSimulator:
         s.x[rows] = xs
         s.y[rows] = ys
         s.h[rows] = 0.0
+        s.cos_h[rows] = np.cos(0.0)
+        s.sin_h[rows] = np.sin(0.0)
         s.v[rows] = np.stack([sc["av_speed"], sc["fv_speed"], sc["tv_speed"]], axis=1)
         lanes = closest_lane(xs, np.broadcast_to(ys, xs.shape), 0.0, self.lanes)
         s.lane[rows] = lanes
@@ -128,13 +130,12 @@ class BatchSimulator:
             s.target_speed[:, AV] = self.target_speeds[s.speed_index]
         steer_av = steering_control(s.y[:, AV], s.h[:, AV], s.v[:, AV], s.target_lane[:, AV])
         acc_av = speed_control(s.v[:, AV], s.target_speed[:, AV])
-        fv_target, fv_timer, steer_fv, acc_fv = fv_act(s, self.lanes)
-        need, steer_tv, acc_tv = tv_act(s, self.tv_params)
+        fv_target, fv_timer, steer_others, acc_others, s.need = fv_tv_act(
+            s, self.tv_params, self.lanes)
         s.target_lane[:, FV] = fv_target
         s.timer[:, FV] = fv_timer
-        s.need = need
-        steer = np.stack([steer_av, steer_fv, steer_tv], axis=1)
-        acc = np.stack([acc_av, acc_fv, acc_tv], axis=1)
+        steer = np.concatenate([steer_av[:, None], steer_others], axis=1)
+        acc = np.concatenate([acc_av[:, None], acc_others], axis=1)
         # motion
         s.timer[:, 1:] += dt  # IDMVehicle.step
         s.x_prev = s.x.copy()
@@ -146,10 +147,11 @@ class BatchSimulator:
             s.crashed |= s.has_impact
             s.has_impact[:] = False
         s.x, s.y, s.h, s.v = x, y, h, v
+        s.cos_h, s.sin_h = np.cos(h), np.sin(h)
         if (x >= LANE_LENGTH - VEHICLE_LENGTH / 2).any():
             raise RuntimeError("a vehicle reached the end of the 10 km road (follow_road not modelled)")
         s.lane = closest_lane(x, y, h, self.lanes)
-        handle_collisions(s.x, s.y, s.h, s.v, s.crashed, s.impact, s.has_impact, dt)
+        handle_collisions(s.x, s.y, s.cos_h, s.sin_h, s.v, s.crashed, s.impact, s.has_impact, dt)
         s.steps += 1
         # the lane change counts as done within 1 m of the new lane's centre
         av_lane = s.lane[:, AV]
@@ -163,7 +165,7 @@ class BatchSimulator:
     # ------------------------------------------------------------------ MDP
     def observe(self) -> np.ndarray:
         s = self.s
-        return self.observer.observe(s.x, s.y, s.h, s.v)
+        return self.observer.observe(s.x, s.y, s.cos_h, s.sin_h, s.v)
 
     def reward_terms(self) -> dict[str, np.ndarray]:
         s = self.s
@@ -171,7 +173,7 @@ class BatchSimulator:
         return reward_terms(
             crashed=s.crashed[:, AV], lanes_moved=self.start_lane - lane, lanes_count=self.lanes,
             on_road=on_lane(s.x[:, AV], s.y[:, AV], lane),
-            forward_speed=s.v[:, AV] * np.cos(s.h[:, AV]))
+            forward_speed=s.v[:, AV] * s.cos_h[:, AV])
 
     def reward(self, terms: Mapping[str, np.ndarray]) -> np.ndarray:
         return total_reward(terms)

@@ -30,6 +30,8 @@ class BatchState:
     timer: np.ndarray  # MOBIL timer (FV, TV)
     delta: np.ndarray  # IDM exponent (FV, TV)
     x_prev: np.ndarray  # x at the previous simulation frame
+    cos_h: np.ndarray  # cos and sin of the heading (the vehicles' direction), kept with h
+    sin_h: np.ndarray
     # the AV
     speed_index: np.ndarray
     # the TV's perception delay
@@ -52,7 +54,7 @@ class BatchState:
         return cls(
             x=f(), y=f(), h=f(), v=f(), lane=i(), target_lane=i(), target_speed=f(), steer=f(),
             acc=f(), crashed=b(), impact=np.zeros((n, 3, 2)), has_impact=b(), timer=f(),
-            delta=f(), x_prev=f(), speed_index=np.zeros(n, dtype=np.int64),
+            delta=f(), x_prev=f(), cos_h=f(), sin_h=f(), speed_index=np.zeros(n, dtype=np.int64),
             delay_frames=np.zeros(n, dtype=np.int64), percepts=np.zeros((n, buffer, 3)),
             percept_count=np.zeros(n, dtype=np.int64), need=np.zeros(n), steps=np.zeros(n, dtype=np.int64),
             time=np.zeros(n), lane_change_completed=np.zeros(n, dtype=bool), x_start=np.zeros(n),
