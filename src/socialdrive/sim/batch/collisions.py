@@ -18,48 +18,53 @@ _CORNERS = np.array([[-LENGTH / 2, -WIDTH / 2], [-LENGTH / 2, +WIDTH / 2],
                      [+LENGTH / 2, +WIDTH / 2], [+LENGTH / 2, -WIDTH / 2]])
 
 
-def polygons(x, y, cos_h, sin_h):
-    """(M, 5, 2) corners of the boxes, closed (the first corner repeated), as RoadObject.polygon."""
+def corners(x, y, cos_h, sin_h):
+    """(M, 4) x and y of the boxes' corners, in RoadObject.polygon's order (rotation, then shift)."""
     c, s = cos_h[:, None], sin_h[:, None]
     px, py = _CORNERS[:, 0], _CORNERS[:, 1]
-    cx = c * px - s * py + x[:, None]
-    cy = s * px + c * py + y[:, None]
-    pts = np.stack([cx, cy], axis=-1)
-    return np.concatenate([pts, pts[:, :1]], axis=1)
+    return c * px - s * py + x[:, None], s * px + c * py + y[:, None]
 
 
-def separating_axis(a, b, disp_a, disp_b):
-    """utils.are_polygons_intersecting for M pairs: (intersecting, will_intersect, translation)."""
-    normals = []
-    for poly in (a, b):
-        p1, p2 = poly[:, :-1], poly[:, 1:]
-        nrm = np.stack([-p2[..., 1] + p1[..., 1], p2[..., 0] - p1[..., 0]], axis=-1)
-        normals.append(nrm / np.linalg.norm(nrm, axis=-1, keepdims=True))
-    axes = np.concatenate(normals, axis=1)  # (M, 8, 2)
-    proj_a = np.einsum("mpk,mak->map", a, axes)  # (M, 8, 5)
-    proj_b = np.einsum("mpk,mak->map", b, axes)
+_NEXT = np.array([1, 2, 3, 0, 5, 6, 7, 4])  # each edge's second corner, for a's and b's corners
+
+
+def separating_axis(ax, ay, bx, by, da, db):
+    """utils.are_polygons_intersecting for M pairs of boxes given by their corners (M, 4):
+    (intersecting, will_intersect, translation (M, 2)).
+
+    The axes are the normals of a's then b's edges; `will_intersect` extends a's interval by the
+    projection of the relative displacement; the translation is along the axis of least overlap
+    (the first one on ties), pointing from b to a.
+    """
+    cx, cy = np.concatenate([ax, bx], axis=1), np.concatenate([ay, by], axis=1)  # (M, 8)
+    nx, ny = -cy[:, _NEXT] + cy, cx[:, _NEXT] - cx
+    norm = np.sqrt(nx * nx + ny * ny)
+    nx, ny = nx / norm, ny / norm
+    proj_a = ax[:, None, :] * nx[:, :, None] + ay[:, None, :] * ny[:, :, None]  # (M, 8, 4)
+    proj_b = bx[:, None, :] * nx[:, :, None] + by[:, None, :] * ny[:, :, None]
     min_a, max_a = proj_a.min(axis=-1), proj_a.max(axis=-1)
     min_b, max_b = proj_b.min(axis=-1), proj_b.max(axis=-1)
     now = np.where(min_a < min_b, min_b - max_a, min_a - max_b)
-    vp = np.einsum("mak,mk->ma", axes, disp_a - disp_b)
+    vp = nx * (da[:, :1] - db[:, :1]) + ny * (da[:, 1:] - db[:, 1:])
     min_a = np.where(vp < 0, min_a + vp, min_a)
     max_a = np.where(vp < 0, max_a, max_a + vp)
     soon = np.where(min_a < min_b, min_b - max_a, min_a - max_b)
     intersecting = ~(now > 0).any(axis=1)
     will = ~(soon > 0).any(axis=1)
+    m = np.arange(nx.shape[0])
     k = np.argmin(np.abs(soon), axis=1)
-    m = np.arange(len(k))
-    axis = axes[m, k]
-    d = a[:, :-1].mean(axis=1) - b[:, :-1].mean(axis=1)
-    sign = np.where(np.einsum("mk,mk->m", d, axis) > 0, 1.0, -1.0)
-    translation = np.abs(soon[m, k])[:, None] * axis * sign[:, None]
-    return intersecting, will, translation
+    axis_x, axis_y = nx[m, k], ny[m, k]
+    dx = ax.mean(axis=1) - bx.mean(axis=1)  # centre difference
+    dy = ay.mean(axis=1) - by.mean(axis=1)
+    sign = np.where(dx * axis_x + dy * axis_y > 0, 1.0, -1.0)
+    dist = np.abs(soon[m, k])
+    return intersecting, will, np.stack([dist * (axis_x * sign), dist * (axis_y * sign)], axis=-1)
 
 
 SEPARATION_MARGIN = 1e-6  # m, far above the rounding of highway-env's projections (~1e-13 m)
 
 
-def clearly_separated(xa, ya, ca, sa, xb, yb, cb, sb, da, db):
+def clearly_separated(dx, dy, ca, sa, cb, sb, rx, ry):
     """Pairs that the separating-axis test is sure to call neither intersecting nor about to.
 
     On box a's own two axes the projections have closed forms (half extents L/2 or W/2 for a,
@@ -68,8 +73,7 @@ def clearly_separated(xa, ya, ca, sa, xb, yb, cb, sb, da, db):
     `utils.are_polygons_intersecting` too, so skipping these pairs changes no decision.
     """
     cd, sd = np.abs(cb * ca + sb * sa), np.abs(sb * ca - cb * sa)  # of hb - ha
-    dx, dy = xb - xa, yb - ya
-    rx, ry = da[:, 0] - db[:, 0], da[:, 1] - db[:, 1]
+    # dx, dy: centre of b minus centre of a; rx, ry: displacement of a minus that of b
     # a's longitudinal axis (ca, sa) and lateral axis (-sa, ca)
     along = np.abs(dx * ca + dy * sa) - (LENGTH / 2 + LENGTH / 2 * cd + WIDTH / 2 * sd
                                           + np.abs(rx * ca + ry * sa))
@@ -78,36 +82,36 @@ def clearly_separated(xa, ya, ca, sa, xb, yb, cb, sb, da, db):
     return (along > SEPARATION_MARGIN) | (across > SEPARATION_MARGIN)
 
 
+_I, _J = np.array([i for i, _ in PAIRS]), np.array([j for _, j in PAIRS])
+
+
 def handle_collisions(x, y, cos_h, sin_h, speed, crashed, impact, has_impact, dt: float):
     """All pairs in road order; updates `crashed`, `impact` (N, V, 2), `has_impact` in place.
 
-    The separating-axis tests of all close pairs run in one call (they read positions only);
-    their effects are then applied pair by pair in road order (later impacts overwrite).
+    The pre-checks run on all (N, 3) pairs at once; the separating-axis tests of the pairs left
+    run in one call (they read positions only); their effects are then applied pair by pair in
+    road order (a later impact overwrites an earlier one).
     """
-    env_rows, firsts, seconds = [], [], []
-    for i, j in PAIRS:
-        dist = np.sqrt((x[:, j] - x[:, i]) ** 2 + (y[:, j] - y[:, i]) ** 2)
-        close = np.flatnonzero(~(dist > DIAGONAL + speed[:, i] * dt))
-        if close.size:
-            env_rows.append(close)
-            firsts.append(np.full(close.size, i))
-            seconds.append(np.full(close.size, j))
-    if not env_rows:
+    dx, dy = x[:, _J] - x[:, _I], y[:, _J] - y[:, _I]
+    close = ~(np.sqrt(dx ** 2 + dy ** 2) > DIAGONAL + speed[:, _I] * dt)  # RoadObject._is_colliding
+    if not close.any():
         return
-    r, a, b = np.concatenate(env_rows), np.concatenate(firsts), np.concatenate(seconds)
-    ca, sa, cb, sb = cos_h[r, a], sin_h[r, a], cos_h[r, b], sin_h[r, b]
-    va, vb = speed[r, a], speed[r, b]
-    da = np.stack([va * ca * dt, va * sa * dt], axis=-1)  # Vehicle.velocity * dt
-    db = np.stack([vb * cb * dt, vb * sb * dt], axis=-1)
-    keep = ~clearly_separated(x[r, a], y[r, a], ca, sa, x[r, b], y[r, b], cb, sb, da, db)
-    if not keep.any():
+    ca, sa, cb, sb = cos_h[:, _I], sin_h[:, _I], cos_h[:, _J], sin_h[:, _J]
+    va, vb = speed[:, _I], speed[:, _J]
+    dax, day = va * ca * dt, va * sa * dt  # Vehicle.velocity * dt
+    dbx, dby = vb * cb * dt, vb * sb * dt
+    test = close & ~clearly_separated(dx, dy, ca, sa, cb, sb, dax - dbx, day - dby)
+    if not test.any():
         return
-    r, a, b, da, db = r[keep], a[keep], b[keep], da[keep], db[keep]
-    pa = polygons(x[r, a], y[r, a], ca[keep], sa[keep])
-    pb = polygons(x[r, b], y[r, b], cb[keep], sb[keep])
-    hit, will, translation = separating_axis(pa, pb, da, db)
-    for i, j in PAIRS:  # road order: a later pair's impact overwrites an earlier one's
-        sel = (a == i) & (b == j)
+    r, k = np.nonzero(test)
+    a, b = _I[k], _J[k]
+    ax, ay = corners(x[r, a], y[r, a], ca[r, k], sa[r, k])
+    bx, by = corners(x[r, b], y[r, b], cb[r, k], sb[r, k])
+    da = np.stack([dax[r, k], day[r, k]], axis=-1)
+    db = np.stack([dbx[r, k], dby[r, k]], axis=-1)
+    hit, will, translation = separating_axis(ax, ay, bx, by, da, db)
+    for p, (i, j) in enumerate(PAIRS):  # road order: a later pair's impact overwrites an earlier one's
+        sel = k == p
         w = sel & will
         impact[r[w], i] = translation[w] / 2
         impact[r[w], j] = -translation[w] / 2

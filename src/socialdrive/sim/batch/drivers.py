@@ -14,7 +14,6 @@ import numpy as np
 from socialdrive.sim import driver_models as dm
 from socialdrive.sim import tv_model
 from socialdrive.sim.batch import AV, FV, TV
-from socialdrive.sim.batch.dynamics import steering_control
 from socialdrive.sim.batch.road import LANE_WIDTH, neighbours, reachable
 
 
@@ -123,9 +122,10 @@ def delayed_percept(s, alive, need_now, dx, dv):
 
 
 def fv_tv_act(s, p: tv_model.TVParams, lanes_count: int):
-    """The FV's (target_lane, timer) and both vehicles' (steering, acceleration), and the TV's need.
+    """The FV's (target_lane, timer), the FV's and the TV's accelerations (N, 2), the TV's need.
 
-    Crashed vehicles keep their last action (highway-env's IDMVehicle.act returns at once).
+    A crashed vehicle decides nothing (IDMVehicle.act returns at once): its target lane, timer,
+    percepts and need stay; its steering and acceleration are overridden by `bicycle_step`.
     """
     n, rows = s.v.shape[0], s.rows
     fv_front = neighbours(s.x, s.y, FV, s.lane[:, FV])[0]
@@ -142,15 +142,9 @@ def fv_tv_act(s, p: tv_model.TVParams, lanes_count: int):
     a = idm(s, np.tile(rows, k), np.concatenate(deltas), np.repeat(np.array(egos), n),
             np.concatenate(fronts)).reshape(k, n)
     a_fv = np.where(changing, np.minimum(a[0], a[2]), a[0]) if k == 3 else a[0]
-    a_fv = np.clip(a_fv, -dm.ACC_MAX, dm.ACC_MAX)
     need_now, dx, dv = perceived_now(s, p, neighbours(s.x, s.y, AV, s.lane[:, AV])[0])
     alive_tv = ~s.crashed[:, TV]
     need, dx, dv = delayed_percept(s, alive_tv, need_now, dx, dv)
-    a_tv = np.clip(tv_model.tv_acceleration(p, a[1], need, dx, dv, dm.VEHICLE_LENGTH),
-                   -dm.ACC_MAX, dm.ACC_MAX)
-    steering = steering_control(s.y[:, 1:], s.h[:, 1:], s.v[:, 1:],
-                                np.stack([fv_target, s.target_lane[:, TV]], axis=1))
-    alive = ~s.crashed[:, 1:]
-    steer = np.where(alive, steering, s.steer[:, 1:])
-    acc = np.where(alive, np.stack([a_fv, a_tv], axis=1), s.acc[:, 1:])
-    return fv_target, fv_timer, steer, acc, np.where(alive_tv, need, s.need)
+    a_tv = tv_model.tv_acceleration(p, a[1], need, dx, dv, dm.VEHICLE_LENGTH)
+    acc = np.clip(np.stack([a_fv, a_tv], axis=1), -dm.ACC_MAX, dm.ACC_MAX)
+    return fv_target, fv_timer, acc, np.where(alive_tv, need, s.need)

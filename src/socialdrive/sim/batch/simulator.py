@@ -128,13 +128,11 @@ class BatchSimulator:
                 actions, s.x[:, AV], s.y[:, AV], s.v[:, AV], s.target_lane[:, AV],
                 s.speed_index, self.target_speeds, self.lanes)
             s.target_speed[:, AV] = self.target_speeds[s.speed_index]
-        steer_av = steering_control(s.y[:, AV], s.h[:, AV], s.v[:, AV], s.target_lane[:, AV])
         acc_av = speed_control(s.v[:, AV], s.target_speed[:, AV])
-        fv_target, fv_timer, steer_others, acc_others, s.need = fv_tv_act(
-            s, self.tv_params, self.lanes)
+        fv_target, fv_timer, acc_others, s.need = fv_tv_act(s, self.tv_params, self.lanes)
         s.target_lane[:, FV] = fv_target
         s.timer[:, FV] = fv_timer
-        steer = np.concatenate([steer_av[:, None], steer_others], axis=1)
+        steer = steering_control(s.y, s.h, s.v, s.target_lane)  # all three: toward their target lanes
         acc = np.concatenate([acc_av[:, None], acc_others], axis=1)
         # motion
         s.timer[:, 1:] += dt  # IDMVehicle.step
