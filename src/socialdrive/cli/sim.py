@@ -1,4 +1,4 @@
-"""CLI commands of the simulator: simulate, demo, bench env."""
+"""CLI commands of the simulator: simulate, demo, bench env, bench obs, bench parity."""
 
 from __future__ import annotations
 
@@ -101,7 +101,33 @@ def demo(
 
 @bench_app.command("env")
 @exits_2_on_bad_input
-def bench_env(steps: int = typer.Option(2000, min=10, help="env steps per variant")) -> None:
+def bench_env(
+    backends: str = typer.Option("highway,batch", help="comma-separated: highway, batch"),
+    num_envs: int = typer.Option(1024, min=1, help="environments per vector env"),
+    batch_steps: int = typer.Option(300, min=2, help="vector steps timed on the batch backend"),
+    highway_steps: int = typer.Option(3, min=2, help="vector steps timed on the highway backend"),
+    seed: int = typer.Option(0),
+) -> None:
+    """Env steps/s and memory per env of the backends; the last line is speedup=batch/highway."""
+    from socialdrive.sim.bench import bench_backends
+    from socialdrive.sim.vector import BACKENDS
+
+    names = [b.strip() for b in backends.split(",") if b.strip()]
+    bad = [b for b in names if b not in BACKENDS]
+    if bad or not names:
+        raise ValueError(f"--backends {backends!r}: allowed a comma-separated subset of {list(BACKENDS)}")
+    r = bench_backends(names, num_envs, {"batch": batch_steps, "highway": highway_steps}, seed=seed)
+    typer.echo(f"num_envs={num_envs}")
+    for name in names:
+        typer.echo(f"{name}_steps_per_s={r[name]['steps_per_s']:.1f}")
+        typer.echo(f"{name}_bytes_per_env={r[name]['bytes_per_env']:.0f}")
+    if "batch" in r and "highway" in r:
+        typer.echo(f"speedup={r['batch']['steps_per_s'] / r['highway']['steps_per_s']:.1f}")
+
+
+@bench_app.command("obs")
+@exits_2_on_bad_input
+def bench_obs(steps: int = typer.Option(2000, min=10, help="env steps per variant")) -> None:
     """Env steps/s with the numpy observation vs highway-env's stock (pandas) Kinematics."""
     import socialdrive  # noqa: F401
     from socialdrive.sim.bench import bench_observation

@@ -38,3 +38,47 @@ def bench_observation(steps: int) -> dict[str, float]:
     fast_rate = 2 * half / sum(half / r for r in fast)
     stock_rate = 2 * half / sum(half / r for r in stock)
     return {"fast": fast_rate, "stock": stock_rate, "speedup": fast_rate / stock_rate}
+
+
+def _vector_rate(backend: str, num_envs: int, steps: int, seed: int) -> float:
+    """Env steps/s of `steps` vector steps of seeded random actions (autoresets included)."""
+    from socialdrive.sim.vector import make_vec
+
+    env = make_vec(num_envs, backend=backend, seed=seed)
+    env.reset()
+    rng = np.random.default_rng(seed)
+    actions = rng.integers(0, 5, size=(steps, num_envs))
+    env.step(actions[0])  # warm-up
+    start = time.perf_counter()
+    for a in actions[1:]:
+        env.step(a)
+    return (steps - 1) * num_envs / (time.perf_counter() - start)
+
+
+def _bytes_per_env(backend: str, num_envs: int, seed: int) -> float:
+    """Python heap (tracemalloc) held by a reset and stepped vector env, per environment."""
+    import gc
+    import tracemalloc
+
+    from socialdrive.sim.vector import make_vec
+
+    gc.collect()
+    tracemalloc.start()
+    base = tracemalloc.get_traced_memory()[0]
+    env = make_vec(num_envs, backend=backend, seed=seed)
+    env.reset()
+    env.step(np.ones(num_envs, dtype=np.int64))
+    held = tracemalloc.get_traced_memory()[0] - base
+    tracemalloc.stop()
+    del env
+    return held / num_envs
+
+
+def bench_backends(backends: list[str], num_envs: int, steps: dict[str, int],
+                   seed: int = 0) -> dict[str, dict[str, float]]:
+    """Env steps/s and bytes per env of each backend, measured in one run."""
+    out = {}
+    for backend in backends:
+        out[backend] = {"steps_per_s": _vector_rate(backend, num_envs, steps[backend], seed),
+                        "bytes_per_env": _bytes_per_env(backend, num_envs, seed)}
+    return out
