@@ -136,3 +136,36 @@ def bench_obs(steps: int = typer.Option(2000, min=10, help="env steps per varian
     typer.echo(f"numpy_observation_steps_per_s={r['fast']:.1f}")
     typer.echo(f"stock_observation_steps_per_s={r['stock']:.1f}")
     typer.echo(f"speedup_vs_stock_observation={r['speedup']:.2f}")
+
+
+@bench_app.command("parity")
+@exits_2_on_bad_input
+def bench_parity(
+    episodes: int = typer.Option(2000, min=10, help="episodes per policy and backend"),
+    policies: str = typer.Option("merge,keep,random", help="comma-separated scripted policies"),
+    out: Path = typer.Option(Path("results/parity.md"), help="results file (Markdown)"),
+    seed: int = typer.Option(0, help="highway-env seeds seed..seed+episodes-1; the batch draws from seed"),
+) -> None:
+    """Collision, success and yield rates of both backends (Wilson 95 %); writes `out`."""
+    import socialdrive  # noqa: F401
+    from socialdrive.atomic import atomic_write_text
+    from socialdrive.provenance import provenance_header
+    from socialdrive.sim.backend_rates import compare_backends, format_markdown
+    from socialdrive.sim.policies import make_policy
+
+    header = provenance_header()  # the revision the run starts from
+    names = [p.strip() for p in policies.split(",") if p.strip()]
+    for name in names:
+        make_policy(name)
+    results = []
+    for name in names:
+        results.append(compare_backends(name, episodes, seed=seed, progress=True))
+        typer.echo(f"{name}: agree={results[-1]['agree']}")
+    table = format_markdown(results)
+    verdict = all(r["agree"] for r in results)
+    text = (f"# Statistical parity of the batch and highway-env backends\n\n```\n{header}```\n\n"
+            f"{episodes} episodes per policy and backend (default config). Two rates agree when "
+            f"their 95 % Wilson intervals overlap.\n\n{table}\n\nall agree: {'yes' if verdict else 'NO'}\n")
+    atomic_write_text(out, text)
+    typer.echo(table)
+    typer.echo(f"wrote {out}")

@@ -1,0 +1,54 @@
+"""Statistical parity of the two backends: outcome rates of many seeded episodes, side by side.
+
+The highway-env backend plays seeds 0..n-1 (`outcome_rates.run_many`); the batch backend draws
+its own n scenarios from one seed.  Two rates agree when their 95 % Wilson intervals overlap.
+
+The random policy's generator is seeded with [seed, 1] on both backends, never with the episode
+seed itself: `default_rng(s)` is the very stream the env draws its scenario from (Gymnasium seeds
+`np_random` with SeedSequence(s) too), and reusing it ties the first actions to the TV's
+intention and the initial speeds (measured: 38 % collisions instead of 57 % under `random`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from socialdrive.sim.batch.episodes import run_batch_episodes
+from socialdrive.sim.outcome_rates import run_many, summarise
+from socialdrive.sim.policies import make_policy
+
+COMPARED = ("collision", "success", "tv_yielded")
+
+
+def compare_backends(policy: str, episodes: int, config: Mapping[str, Any] | None = None,
+                     seed: int = 0, progress: bool = False) -> dict[str, Any]:
+    """The overall rates of both backends under `policy` and whether each pair agrees."""
+    make_policy(policy)  # validates the name
+    highway = summarise(run_many(lambda s: make_policy(policy, seed=np.random.SeedSequence([s, 1])),
+                                 range(seed, seed + episodes), config=config, progress=progress))[0]
+    batch = summarise(run_batch_episodes(policy, episodes, config=config, seed=seed))[0]
+    rows = []
+    for rate in COMPARED:
+        lo_h, hi_h = highway[f"{rate}_lo"], highway[f"{rate}_hi"]
+        lo_b, hi_b = batch[f"{rate}_lo"], batch[f"{rate}_hi"]
+        rows.append({"rate": rate, "highway": highway[rate], "highway_lo": lo_h, "highway_hi": hi_h,
+                     "batch": batch[rate], "batch_lo": lo_b, "batch_hi": hi_b,
+                     "overlap": bool(lo_h <= hi_b and lo_b <= hi_h)})
+    return {"policy": policy, "episodes": episodes, "rows": rows,
+            "agree": all(r["overlap"] for r in rows)}
+
+
+def format_markdown(results: list[dict[str, Any]]) -> str:
+    lines = ["| policy | rate | highway-env [95 % Wilson] | batch [95 % Wilson] | intervals overlap |",
+             "|---|---|---|---|---|"]
+    for res in results:
+        for r in res["rows"]:
+            lines.append(
+                f"| {res['policy']} | {r['rate']} | {100 * r['highway']:.1f} % "
+                f"[{100 * r['highway_lo']:.1f}, {100 * r['highway_hi']:.1f}] | "
+                f"{100 * r['batch']:.1f} % [{100 * r['batch_lo']:.1f}, {100 * r['batch_hi']:.1f}] | "
+                f"{'yes' if r['overlap'] else 'NO'} |")
+    return "\n".join(lines)
