@@ -30,6 +30,8 @@ def simulate(
     seed: int = typer.Option(0, help="episode seed (the first one with --episodes)"),
     episodes: int = typer.Option(1, min=1, help="more than 1: print outcome rates instead of a video"),
     config: str = typer.Option(None, help="JSON object of config overrides"),
+    backend: str = typer.Option(
+        None, help="batch or highway; default: batch for outcome rates, highway for one recorded episode"),
 ) -> None:
     """Play the lane change with a scripted policy; write a video and a CSV; print the outcome."""
     import gymnasium as gym
@@ -42,11 +44,25 @@ def simulate(
 
     overrides = _config(preset, config)
     make_policy(policy)  # validate the name before any work
+    if backend not in (None, "batch", "highway"):
+        raise ValueError(f"--backend {backend!r}; allowed: batch, highway")
+    if backend is None:
+        backend = "batch" if episodes > 1 else "highway"
+    if backend == "batch":
+        from socialdrive.sim.batch.episodes import run_batch_episodes
+
+        if out is not None or csv is not None:
+            raise ValueError("--out and --csv record one episode on --backend highway "
+                             "(the batch backend does not render)")
+        outcomes = run_batch_episodes(policy, episodes, config=overrides, seed=seed)
+        typer.echo(format_rates(summarise(outcomes),
+                                title=f"policy={policy} episodes={episodes} backend=batch seed={seed} (%, Wilson 95 %)"))
+        return
     if episodes > 1:
         outcomes = run_many(lambda s: make_policy(policy, seed=s), range(seed, seed + episodes),
                             config=overrides)
         typer.echo(format_rates(summarise(outcomes),
-                                title=f"policy={policy} episodes={episodes} seeds={seed}..{seed + episodes - 1} (%, Wilson 95 %)"))
+                                title=f"policy={policy} episodes={episodes} backend=highway seeds={seed}..{seed + episodes - 1} (%, Wilson 95 %)"))
         return
     env = gym.make(ENV_ID, config=overrides, render_mode="rgb_array" if out else None)
     if out is not None and csv is None:
