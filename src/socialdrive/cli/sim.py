@@ -185,3 +185,26 @@ def bench_parity(
     atomic_write_text(out, text)
     typer.echo(table)
     typer.echo(f"wrote {out}")
+
+
+@bench_app.command("episodes")
+@exits_2_on_bad_input
+def bench_episodes(
+    episodes: int = typer.Option(5000, min=1, help="episodes to finish"),
+    policy: str = typer.Option("random", help="scripted policy: merge, keep or random"),
+    backend: str = typer.Option("batch", help="batch or highway"),
+    num_envs: int = typer.Option(1024, min=1, help="environments stepped together"),
+    seed: int = typer.Option(0),
+) -> None:
+    """Wall time of `episodes` episodes with P(yield) computed at every step."""
+    from socialdrive.sim.policies import make_policy
+    from socialdrive.sim.posterior_timing import fit_timing_model, time_episodes
+    from socialdrive.sim.vector import BACKENDS
+
+    make_policy(policy)
+    if backend not in BACKENDS:
+        raise ValueError(f"--backend {backend!r}; allowed: {list(BACKENDS)}")
+    r = time_episodes(backend, policy, episodes, num_envs, fit_timing_model(), seed=seed)
+    typer.echo(f"backend={backend} policy={policy} num_envs={num_envs} episodes={r['episodes']} "
+               f"env_steps={r['env_steps']}")
+    typer.echo(f"seconds={r['seconds']:.1f}")
