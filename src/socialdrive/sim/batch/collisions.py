@@ -67,19 +67,20 @@ SEPARATION_MARGIN = 1e-6  # m, far above the rounding of highway-env's projectio
 def clearly_separated(dx, dy, ca, sa, cb, sb, rx, ry):
     """Pairs that the separating-axis test is sure to call neither intersecting nor about to.
 
-    On box a's own two axes the projections have closed forms (half extents L/2 or W/2 for a,
-    L/2 |cos|+W/2 |sin| style for b); a gap there larger than both half extents plus the
-    displacement projection plus `SEPARATION_MARGIN` is a separating axis of
+    dx, dy: centre of b minus centre of a; rx, ry: displacement of a minus that of b over the
+    frame.  On each box's own two axes the projections have closed forms (half extents L/2, W/2
+    of the box itself, L/2 |cos| + W/2 |sin| of the other); a gap there larger than both half
+    extents plus the displacement's projection plus `SEPARATION_MARGIN` is a separating axis of
     `utils.are_polygons_intersecting` too, so skipping these pairs changes no decision.
     """
     cd, sd = np.abs(cb * ca + sb * sa), np.abs(sb * ca - cb * sa)  # of hb - ha
-    # dx, dy: centre of b minus centre of a; rx, ry: displacement of a minus that of b
-    # a's longitudinal axis (ca, sa) and lateral axis (-sa, ca)
-    along = np.abs(dx * ca + dy * sa) - (LENGTH / 2 + LENGTH / 2 * cd + WIDTH / 2 * sd
-                                          + np.abs(rx * ca + ry * sa))
-    across = np.abs(-dx * sa + dy * ca) - (WIDTH / 2 + LENGTH / 2 * sd + WIDTH / 2 * cd
-                                           + np.abs(-rx * sa + ry * ca))
-    return (along > SEPARATION_MARGIN) | (across > SEPARATION_MARGIN)
+    long_extent = LENGTH / 2 + LENGTH / 2 * cd + WIDTH / 2 * sd  # on either box's long axis
+    lat_extent = WIDTH / 2 + LENGTH / 2 * sd + WIDTH / 2 * cd  # on either box's lateral axis
+    sep = np.abs(dx * ca + dy * sa) - long_extent - np.abs(rx * ca + ry * sa) > SEPARATION_MARGIN
+    sep |= np.abs(-dx * sa + dy * ca) - lat_extent - np.abs(-rx * sa + ry * ca) > SEPARATION_MARGIN
+    sep |= np.abs(dx * cb + dy * sb) - long_extent - np.abs(rx * cb + ry * sb) > SEPARATION_MARGIN
+    sep |= np.abs(-dx * sb + dy * cb) - lat_extent - np.abs(-rx * sb + ry * cb) > SEPARATION_MARGIN
+    return sep
 
 
 _I, _J = np.array([i for i, _ in PAIRS]), np.array([j for _, j in PAIRS])
