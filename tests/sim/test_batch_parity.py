@@ -166,3 +166,12 @@ def test_collision_parity_on_random_boxes():
             kinds.add((veh.crashed, veh.impact is not None))
     assert kinds == {(False, False), (True, True), (False, True)}
     assert hwutils.are_polygons_intersecting  # the function our port follows
+
+
+@pytest.mark.parametrize("obs", [
+    {"features": ["presence", "x", "y", "vx", "vy"], "vehicles_count": 5, "see_behind": False},
+    {"features": ["x", "vx"], "vehicles_count": 2, "absolute": True, "normalize": False},
+    {"vehicles_count": 1, "clip": False},
+])
+def test_step_parity_observation_options(obs):
+    _run_lockstep("random", 8, config={"observation": obs}, seed0=500)

@@ -42,37 +42,33 @@ class KinematicsObserver:
 
     def observe(self, x, y, cos_h, sin_h, v) -> np.ndarray:
         n = x.shape[0]
-        vx, vy = v * cos_h, v * sin_h
-        table = np.stack([np.ones_like(x), x, y, vx, vy], axis=-1)  # (N, 3, 5)
         dist = x - x[:, [AV]]
-        dx, dy = x - x[:, [AV]], y - y[:, [AV]]
-        close = np.sqrt(dx * dx + dy * dy) < PERCEPTION_DISTANCE
+        dy = y - y[:, [AV]]
+        close = np.sqrt(dist * dist + dy * dy) < PERCEPTION_DISTANCE
         if not self.see_behind:
             close &= dist > -2 * 5.0
         key = np.abs(dist)
         cf, ct = close[:, FV], close[:, TV]
         fv_first = cf & (~ct | (key[:, FV] <= key[:, TV]))
-        first = np.where(fv_first, FV, TV)
-        second = np.where(fv_first, TV, FV)
-        n_others = np.minimum(cf.astype(int) + ct, self.count - 1)
-        rows = np.zeros((n, 3, 5))
-        rows[:, 0] = table[:, AV]
-        r = np.arange(n)
-        rows[:, 1] = table[r, first]
-        rows[:, 2] = table[r, second]
-        if not self.absolute:
-            rows[:, 1:, 1:] -= rows[:, :1, 1:]
-        obs = rows[:, :, self.index]
-        if self.normalize:
-            for feature, (low, high) in self.ranges.items():
-                if feature in self.features:
-                    j = self.features.index(feature)
-                    obs[:, :, j] = -1.0 + 2.0 * (obs[:, :, j] - low) / (high - low)
-                    if self.clip:
-                        obs[:, :, j] = np.clip(obs[:, :, j], -1, 1)
-        present = np.arange(3)[None, :] <= n_others[:, None]
-        obs = np.where(present[:, :, None], obs, 0.0)
+        order = np.empty((n, 3), dtype=np.int64)
+        order[:, 0] = AV
+        order[:, 1] = np.where(fv_first, FV, TV)
+        order[:, 2] = np.where(fv_first, TV, FV)
+        present = np.arange(3)[None, :] <= np.minimum(cf.astype(np.int64) + ct, self.count - 1)[:, None]
+        columns = {"x": x, "y": y, "vx": v * cos_h, "vy": v * sin_h}
         out = np.zeros((n, self.count, len(self.features)))
         k = min(3, self.count)
-        out[:, :k] = obs[:, :k]
+        for j, feature in enumerate(self.features):
+            if feature == "presence":
+                col = np.ones((n, 3))
+            else:
+                col = np.take_along_axis(columns[feature], order, axis=1)
+                if not self.absolute:
+                    col[:, 1:] -= col[:, :1]
+                if self.normalize and feature in self.ranges:
+                    low, high = self.ranges[feature]
+                    col = -1.0 + 2.0 * (col - low) / (high - low)
+                    if self.clip:
+                        col = np.clip(col, -1, 1)
+            out[:, :k, j] = np.where(present, col, 0.0)[:, :k]
         return out.astype(np.float32)
