@@ -52,14 +52,21 @@ class HighwayVectorEnv(SyncVectorEnv):
         return super().reset(seed=seed, options=options)
 
     def interaction_state(self) -> dict[str, np.ndarray]:
+        """From the last two rows of each env's per-frame trace (what `frame_log()` returns)."""
+        from socialdrive.sim.env import ROLES, TRACE_FIELDS
+
+        def col(role: str, field: str) -> int:  # trace rows: t, then TRACE_FIELDS per role
+            return 1 + ROLES.index(role) * len(TRACE_FIELDS) + TRACE_FIELDS.index(field)
+
         out = {k: np.zeros(self.num_envs) for k in INTERACTION_KEYS}
         for i, env in enumerate(self.envs):
-            trace = env.unwrapped.frame_log()[-2:]
-            last, prev = trace[-1], trace[0]
-            out["av_x_prev"][i], out["av_x"][i] = prev["av_x"], last["av_x"]
-            out["tv_x_prev"][i], out["tv_x"][i] = prev["tv_x"], last["tv_x"]
-            out["av_v"][i], out["tv_v"][i] = last["av_speed"], last["tv_speed"]
-            out["av_a"][i], out["tv_a"][i] = last["av_acc"], last["tv_acc"]
+            trace = env.unwrapped.trace
+            last, prev = trace[-1], trace[-2] if len(trace) > 1 else trace[-1]
+            for role in ("av", "tv"):
+                out[f"{role}_x_prev"][i] = prev[col(role, "x")]
+                out[f"{role}_x"][i] = last[col(role, "x")]
+                out[f"{role}_v"][i] = last[col(role, "speed")]
+                out[f"{role}_a"][i] = last[col(role, "acc")]
         return out
 
 
