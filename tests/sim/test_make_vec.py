@@ -95,3 +95,18 @@ def test_bad_arguments():
     env = socialdrive.make_vec(2, seed=0)
     with pytest.raises(ValueError, match="tv_speed"):
         env.reset(options={"scenarios": {"tv_intention": ["yielding", "passing"]}})
+
+
+def test_highway_interaction_state_is_the_frame_log(envs):
+    env = envs["highway"]
+    env.reset(seed=7)
+    for _ in range(3):
+        env.step(np.ones(N, dtype=np.int64))
+    state = env.interaction_state()
+    for i, e in enumerate(env.envs):
+        log = e.unwrapped.frame_log()
+        for role in ("av", "tv"):
+            assert state[f"{role}_x"][i] == log[-1][f"{role}_x"]
+            assert state[f"{role}_x_prev"][i] == log[-2][f"{role}_x"]
+            assert state[f"{role}_v"][i] == log[-1][f"{role}_speed"]
+            assert state[f"{role}_a"][i] == log[-1][f"{role}_acc"]
