@@ -95,21 +95,24 @@ def handle_collisions(x, y, cos_h, sin_h, speed, crashed, impact, has_impact, dt
     """
     dx, dy = x[:, _J] - x[:, _I], y[:, _J] - y[:, _I]
     close = ~(np.sqrt(dx ** 2 + dy ** 2) > DIAGONAL + speed[:, _I] * dt)  # RoadObject._is_colliding
-    if not close.any():
+    r, k = np.nonzero(close)
+    if r.size == 0:
         return
-    ca, sa, cb, sb = cos_h[:, _I], sin_h[:, _I], cos_h[:, _J], sin_h[:, _J]
-    va, vb = speed[:, _I], speed[:, _J]
+    a, b = _I[k], _J[k]
+    fa, fb = r * 3 + a, r * 3 + b  # flat indices into the (N, 3) arrays
+    ca, sa = cos_h.ravel().take(fa), sin_h.ravel().take(fa)
+    cb, sb = cos_h.ravel().take(fb), sin_h.ravel().take(fb)
+    va, vb = speed.ravel().take(fa), speed.ravel().take(fb)
     dax, day = va * ca * dt, va * sa * dt  # Vehicle.velocity * dt
     dbx, dby = vb * cb * dt, vb * sb * dt
-    test = close & ~clearly_separated(dx, dy, ca, sa, cb, sb, dax - dbx, day - dby)
+    test = ~clearly_separated(dx[r, k], dy[r, k], ca, sa, cb, sb, dax - dbx, day - dby)
     if not test.any():
         return
-    r, k = np.nonzero(test)
-    a, b = _I[k], _J[k]
-    ax, ay = corners(x[r, a], y[r, a], ca[r, k], sa[r, k])
-    bx, by = corners(x[r, b], y[r, b], cb[r, k], sb[r, k])
-    da = np.stack([dax[r, k], day[r, k]], axis=-1)
-    db = np.stack([dbx[r, k], dby[r, k]], axis=-1)
+    r, k, a, b, fa, fb = r[test], k[test], a[test], b[test], fa[test], fb[test]
+    ax, ay = corners(x.ravel().take(fa), y.ravel().take(fa), ca[test], sa[test])
+    bx, by = corners(x.ravel().take(fb), y.ravel().take(fb), cb[test], sb[test])
+    da = np.stack([dax[test], day[test]], axis=-1)
+    db = np.stack([dbx[test], dby[test]], axis=-1)
     hit, will, translation = separating_axis(ax, ay, bx, by, da, db)
     for p, (i, j) in enumerate(PAIRS):  # road order: a later pair's impact overwrites an earlier one's
         sel = k == p

@@ -14,6 +14,7 @@ import numpy as np
 from socialdrive.sim import driver_models as dm
 from socialdrive.sim import tv_model
 from socialdrive.sim.batch import AV, FV, TV
+from socialdrive.sim.batch.dynamics import clip
 from socialdrive.sim.batch.road import LANE_WIDTH, neighbours, reachable
 
 
@@ -146,5 +147,5 @@ def fv_tv_act(s, p: tv_model.TVParams, lanes_count: int):
     alive_tv = ~s.crashed[:, TV]
     need, dx, dv = delayed_percept(s, alive_tv, need_now, dx, dv)
     a_tv = tv_model.tv_acceleration(p, a[1], need, dx, dv, dm.VEHICLE_LENGTH)
-    acc = np.clip(np.stack([a_fv, a_tv], axis=1), -dm.ACC_MAX, dm.ACC_MAX)
+    acc = clip(np.stack([a_fv, a_tv], axis=1), -dm.ACC_MAX, dm.ACC_MAX)
     return fv_target, fv_timer, acc, np.where(alive_tv, need, s.need)

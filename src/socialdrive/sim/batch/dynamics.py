@@ -28,16 +28,22 @@ MIN_SPEED = -40.0
 LANE_LEFT, IDLE, LANE_RIGHT, FASTER, SLOWER = range(5)
 
 
+def clip(x, low, high):
+    """np.clip(x, low, high) for float arrays, without np.clip's Python overhead (same values)."""
+    return np.minimum(np.maximum(x, low), high)
+
+
 def steering_control(y, heading, speed, target_lane):
     """ControlledVehicle.steering_control toward the centre of `target_lane` (heading 0)."""
     lateral = y - LANE_WIDTH * target_lane
     lateral_speed_command = -KP_LATERAL * lateral
-    heading_command = np.arcsin(np.clip(lateral_speed_command / not_zero(speed), -1, 1))
-    heading_ref = 0.0 + np.clip(heading_command, -np.pi / 4, np.pi / 4)
+    speed_nz = not_zero(speed)
+    heading_command = np.arcsin(clip(lateral_speed_command / speed_nz, -1, 1))
+    heading_ref = 0.0 + clip(heading_command, -np.pi / 4, np.pi / 4)
     heading_rate_command = KP_HEADING * wrap_to_pi(heading_ref - heading)
-    slip_angle = np.arcsin(np.clip(VEHICLE_LENGTH / 2 / not_zero(speed) * heading_rate_command, -1, 1))
+    slip_angle = np.arcsin(clip(VEHICLE_LENGTH / 2 / speed_nz * heading_rate_command, -1, 1))
     steering = np.arctan(2 * np.tan(slip_angle))
-    return np.clip(steering, -MAX_STEERING_ANGLE, MAX_STEERING_ANGLE)
+    return clip(steering, -MAX_STEERING_ANGLE, MAX_STEERING_ANGLE)
 
 
 def speed_control(speed, target_speed):

@@ -69,6 +69,6 @@ class KinematicsObserver:
                     low, high = self.ranges[feature]
                     col = -1.0 + 2.0 * (col - low) / (high - low)
                     if self.clip:
-                        col = np.clip(col, -1, 1)
+                        col = np.minimum(np.maximum(col, -1), 1)  # np.clip, faster
             out[:, :k, j] = np.where(present, col, 0.0)[:, :k]
         return out.astype(np.float32)
