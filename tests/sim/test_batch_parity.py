@@ -175,3 +175,9 @@ def test_collision_parity_on_random_boxes():
 ])
 def test_step_parity_observation_options(obs):
     _run_lockstep("random", 8, config={"observation": obs}, seed0=500)
+
+
+@pytest.mark.parametrize("lanes", [2, 4])
+def test_step_parity_other_lane_counts(lanes):
+    stats = _run_lockstep("random", 12, config={"lanes_count": lanes}, seed0=700)
+    assert stats["lane_changes"] > 0
