@@ -15,7 +15,7 @@ from socialdrive.sim import driver_models as dm
 from socialdrive.sim import tv_model
 from socialdrive.sim.batch import AV, FV, TV
 from socialdrive.sim.batch.dynamics import clip
-from socialdrive.sim.batch.road import LANE_WIDTH, neighbours, reachable
+from socialdrive.sim.batch.road import LANE_WIDTH, neighbours, own_lane_fronts, reachable
 
 
 def idm(s, rows, delta, ego, front):
@@ -129,11 +129,12 @@ def fv_tv_act(s, p: tv_model.TVParams, lanes_count: int):
     percepts and need stay; its steering and acceleration are overridden by `bicycle_step`.
     """
     n, rows = s.v.shape[0], s.rows
-    fv_front = neighbours(s.x, s.y, FV, s.lane[:, FV])[0]
+    own_fronts = own_lane_fronts(s.x, s.y, s.lane)
+    fv_front = own_fronts[:, FV]
     fv_target, fv_timer = fv_target_lane(s, lanes_count, fv_front)
     # IDM of the FV in its lane (and its target lane), of the TV in its lane
     changing = s.lane[:, FV] != fv_target
-    fronts = [fv_front, neighbours(s.x, s.y, TV, s.lane[:, TV])[0]]
+    fronts = [fv_front, own_fronts[:, TV]]
     egos, deltas = [FV, TV], [s.delta[:, FV], s.delta[:, TV]]
     if changing.any():
         fronts.append(neighbours(s.x, s.y, FV, fv_target)[0])
@@ -143,7 +144,7 @@ def fv_tv_act(s, p: tv_model.TVParams, lanes_count: int):
     a = idm(s, np.tile(rows, k), np.concatenate(deltas), np.repeat(np.array(egos), n),
             np.concatenate(fronts)).reshape(k, n)
     a_fv = np.where(changing, np.minimum(a[0], a[2]), a[0]) if k == 3 else a[0]
-    need_now, dx, dv = perceived_now(s, p, neighbours(s.x, s.y, AV, s.lane[:, AV])[0])
+    need_now, dx, dv = perceived_now(s, p, own_fronts[:, AV])
     alive_tv = ~s.crashed[:, TV]
     need, dx, dv = delayed_percept(s, alive_tv, need_now, dx, dv)
     a_tv = tv_model.tv_acceleration(p, a[1], need, dx, dv, dm.VEHICLE_LENGTH)

@@ -69,3 +69,15 @@ def neighbours(x, y, ego: int, lane, rows=None):
     front = np.where(a1 & a2, np.where(x2 <= x1, j2, j1), np.where(a2, j2, np.where(a1, j1, -1)))
     rear = np.where(b1 & b2, np.where(x2 > x1, j2, j1), np.where(b2, j2, np.where(b1, j1, -1)))
     return front, rear
+
+
+_OTHER1, _OTHER2 = np.array([1, 0, 0]), np.array([2, 2, 1])  # the other two, in road order
+
+
+def own_lane_fronts(x, y, lane):
+    """`neighbours(x, y, e, lane[:, e])[0]` for the three vehicles e at once: (N, 3) indices."""
+    x1, x2, y1, y2 = x[:, _OTHER1], x[:, _OTHER2], y[:, _OTHER1], y[:, _OTHER2]
+    a1 = on_lane(x1, y1, lane, margin=1.0) & (x <= x1)
+    a2 = on_lane(x2, y2, lane, margin=1.0) & (x <= x2)
+    return np.where(a1 & a2, np.where(x2 <= x1, _OTHER2, _OTHER1),
+                    np.where(a2, _OTHER2, np.where(a1, _OTHER1, -1)))
