@@ -93,3 +93,11 @@ def test_pure_functions_take_arrays():
               float(dm.idm_acceleration(v[1], 25.0, 4.0)),
               float(dm.idm_acceleration(v[2], 25.0, 4.5, has_front=True, gap=8.0, front_speed=35.0))]
     np.testing.assert_allclose(a, scalar, rtol=0, atol=0)
+
+
+def test_initial_timer_is_highway_envs():
+    road = Road(network=RoadNetwork.straight_road_network(3, speed_limit=None))
+    rng = np.random.default_rng(1)
+    for _ in range(50):
+        x, y = rng.uniform(-50, 500), 4.0 * rng.integers(3)
+        assert IDMVehicle(road, [x, y], 0.0, 20.0).timer == dm.initial_timer(x, y)

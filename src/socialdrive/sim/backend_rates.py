@@ -6,7 +6,8 @@ its own n scenarios from one seed.  Two rates agree when their 95 % Wilson inter
 The random policy's generator is seeded with [seed, 1] on both backends, never with the episode
 seed itself: `default_rng(s)` is the very stream the env draws its scenario from (Gymnasium seeds
 `np_random` with SeedSequence(s) too), and reusing it ties the first actions to the TV's
-intention and the initial speeds (measured: 38 % collisions instead of 57 % under `random`).
+intention and the initial speeds (measured on the highway backend under `random`: 38 % collisions
+in 100 episodes with the shared stream, 54 % in 2000 with independent ones).
 """
 
 from __future__ import annotations
