@@ -161,9 +161,12 @@ class BatchSimulator:
                                        "lane": s.lane.copy(), "tv_need": s.need.copy()})
 
     # ------------------------------------------------------------------ MDP
-    def observe(self) -> np.ndarray:
+    def observe(self, rows: np.ndarray | None = None) -> np.ndarray:
+        """Observations of all envs, or of envs `rows` only."""
         s = self.s
-        return self.observer.observe(s.x, s.y, s.cos_h, s.sin_h, s.v)
+        if rows is None:
+            return self.observer.observe(s.x, s.y, s.cos_h, s.sin_h, s.v)
+        return self.observer.observe(s.x[rows], s.y[rows], s.cos_h[rows], s.sin_h[rows], s.v[rows])
 
     def reward_terms(self) -> dict[str, np.ndarray]:
         s = self.s

@@ -105,7 +105,8 @@ class BatchVectorEnv(VectorEnv):
             final_info = vector_info(_take(info, rows, self.num_envs), done)
             self.sim.reset(rows, sample_scenarios(self.config, self._rng, rows.size))
             self._actions[rows] = NO_ACTION
-            obs = self.sim.observe()
+            obs = obs.copy()
+            obs[rows] = self.sim.observe(rows)
             info = self._info()
             out = vector_info(info, all_envs)
             out = {"final_obs": final_obs, "_final_obs": done.copy(),
