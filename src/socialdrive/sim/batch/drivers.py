@@ -112,12 +112,17 @@ def delayed_percept(s, alive, need_now, dx, dv):
     is full the TV sees no merge pressure and the current dx, dv.
     """
     size = s.percepts.shape[1]
-    slot = s.percept_count % size
-    rows = s.rows[alive]
-    s.percepts[rows, slot[alive]] = np.stack([need_now, dx, dv], axis=-1)[alive]
+    flat = s.percepts.reshape(-1, 3)  # a view: entry (env, slot) at env * size + slot
+    base = s.rows * size
+    where = base + s.percept_count % size
+    percept = np.stack([need_now, dx, dv], axis=-1)
+    if alive.all():
+        flat[where] = percept
+    else:
+        flat[where[alive]] = percept[alive]
     s.percept_count = s.percept_count + alive
     full = s.percept_count >= s.delay_frames + 1
-    old = s.percepts[s.rows, (s.percept_count - s.delay_frames - 1) % size]
+    old = flat[base + (s.percept_count - s.delay_frames - 1) % size]
     return (np.where(full, old[:, 0], 0.0), np.where(full, old[:, 1], dx),
             np.where(full, old[:, 2], dv))
 
