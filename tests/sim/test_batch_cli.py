@@ -43,3 +43,15 @@ def test_bench_parity_writes_results(tmp_path):
     assert res.exit_code == 0, res.output
     text = out.read_text()
     assert "revision:" in text and "| keep | collision |" in text
+
+
+def test_simulate_batch_writes_labelled_interactions(tmp_path):
+    from socialdrive.intent.frames_table import read_frames
+
+    out = tmp_path / "frames.csv"
+    res = runner.invoke(app, ["simulate", "--policy", "merge", "--episodes", "40", "--backend",
+                              "batch", "--frames", str(out)])
+    assert res.exit_code == 0, res.output
+    table = read_frames(out)
+    assert table["case_id"].nunique() > 20 and set(table["label"]) == {0, 1}
+    assert (table.groupby("case_id")["lc_frame"].nunique() == 1).all()

@@ -32,6 +32,8 @@ def simulate(
     config: str = typer.Option(None, help="JSON object of config overrides"),
     backend: str = typer.Option(
         None, help="batch or highway; default: batch for outcome rates, highway for one recorded episode"),
+    frames: Path = typer.Option(
+        None, help="batch: also write the labelled interactions (frames table for `intent fit`)"),
 ) -> None:
     """Play the lane change with a scripted policy; write a video and a CSV; print the outcome."""
     import gymnasium as gym
@@ -57,7 +59,16 @@ def simulate(
         outcomes = run_batch_episodes(policy, episodes, config=overrides, seed=seed)
         typer.echo(format_rates(summarise(outcomes),
                                 title=f"policy={policy} episodes={episodes} backend=batch seed={seed} (%, Wilson 95 %)"))
+        if frames is not None:
+            from socialdrive.atomic import atomic_write
+            from socialdrive.sim.batch.interactions import record_interactions
+
+            table = record_interactions(policy, episodes, config=overrides, seed=seed)
+            atomic_write(frames, lambda tmp: table.to_csv(tmp, index=False))
+            typer.echo(f"wrote {frames}: {table['case_id'].nunique()} lane-change cases, {len(table)} frames")
         return
+    if frames is not None:
+        raise ValueError("--frames (labelled interactions) needs --backend batch")
     if episodes > 1:
         outcomes = run_many(lambda s: make_policy(policy, seed=s), range(seed, seed + episodes),
                             config=overrides)

@@ -158,7 +158,9 @@ class BatchSimulator:
         if self.record:
             self.frame_records.append({"x": s.x.copy(), "y": s.y.copy(), "heading": s.h.copy(),
                                        "speed": s.v.copy(), "acc": s.acc.copy(),
-                                       "lane": s.lane.copy(), "tv_need": s.need.copy()})
+                                       "lane": s.lane.copy(), "tv_need": s.need.copy(),
+                                       "frame": s.steps.copy(),
+                                       "lane_change_completed": s.lane_change_completed.copy()})
 
     # ------------------------------------------------------------------ MDP
     def observe(self, rows: np.ndarray | None = None) -> np.ndarray:
