@@ -16,25 +16,29 @@ from socialdrive.sim.vector_observations import (
 from tests.sim.helpers import make_env
 
 
-def _p_from_env(sub, model):
-    s = sub.unwrapped.interaction_state()
-    return float(posterior_yield(model, step_features(*(s[k] for k in INTERACTION_KEYS))))
+def _p_from_env(venv, model):
+    s = venv.unwrapped.interaction_state()
+    return posterior_yield(model, step_features(*(s[k] for k in INTERACTION_KEYS)))
 
 
-def test_intention_observation_appends_the_posterior_of_each_env(intent_model_path):
+@pytest.mark.parametrize("backend", ["batch", "highway"])
+def test_intention_observation_appends_the_posterior_of_each_env(intent_model_path, backend):
     model = load_model(intent_model_path)
-    env = IntentionObservation(make_vector_env(3, config={"duration": 3}), model)
+    base = make_vector_env(3, backend, config={"duration": 3})
+    flat = FlatObservation(make_vector_env(3, backend, config={"duration": 3}))
+    env = IntentionObservation(base, model)
+    flat.reset(seed=5)
     obs, _ = env.reset(seed=5)
     assert obs.shape == (3, 13) and env.single_observation_space.shape == (13,)
     rng = np.random.default_rng(0)
     saw_done = False
     ps = []
     for _ in range(8):
-        obs, _, term, trunc, infos = env.step(rng.integers(0, 5, 3))
-        for i, sub in enumerate(env.unwrapped.envs):
-            assert obs[i, -1] == pytest.approx(_p_from_env(sub, model), abs=1e-6)
-            assert np.allclose(obs[i, :12], np.asarray(sub.unwrapped.observation_type.observe()
-                                                       ).reshape(-1), atol=1e-6)
+        actions = rng.integers(0, 5, 3)
+        obs, _, term, trunc, infos = env.step(actions)
+        flat_obs, *_ = flat.step(actions)
+        assert np.allclose(obs[:, -1], _p_from_env(env, model), atol=1e-6)
+        assert np.array_equal(obs[:, :12], flat_obs)  # the same Kinematics observation
         ps.extend(obs[:, -1])
         done = term | trunc
         if done.any():

@@ -15,7 +15,8 @@ from socialdrive.cli.sim import _config
 MethodOpt = Annotated[str, typer.Option("--method", help="A2C, DQN, Double DQN, Dueling DQN, D3QN, "
                                                         "DQN-YI (ablations: DQN-history, "
                                                         "DQN-oracle, DQN-YI-ngsim)")]
-BackendOpt = Annotated[str, typer.Option("--backend", help="simulator backend")]
+BackendOpt = Annotated[str, typer.Option("--backend", help="simulator backend: batch (numpy, "
+                                                         "fast) or highway (highway-env)")]
 ModelOpt = Annotated[Path | None, typer.Option("--model", help="intention model JSON for "
                                                                "DQN-YI (default: packaged)")]
 HpOpt = Annotated[str | None, typer.Option("--hp", help="JSON object of hyperparameter "
@@ -45,7 +46,7 @@ def train_cmd(
     seed: Annotated[int, typer.Option(help="training seed")] = 0,
     episodes: Annotated[int, typer.Option(help="training episodes")] = 5000,
     num_envs: Annotated[int, typer.Option("--num-envs", help="environments in lockstep")] = 1,
-    backend: BackendOpt = "highway",
+    backend: BackendOpt = "batch",
     out: Annotated[Path, typer.Option(help="runs folder")] = Path("runs"),
     checkpoint_every: Annotated[int, typer.Option("--checkpoint-every", help="episodes")] = 250,
     resume: Annotated[bool, typer.Option("--resume", help="continue from the checkpoint")] = False,
@@ -71,7 +72,7 @@ def evaluate_cmd(
     method: MethodOpt,
     episodes: Annotated[int, typer.Option(help="greedy evaluation episodes")] = 5000,
     num_envs: Annotated[int, typer.Option("--num-envs")] = 16,
-    backend: BackendOpt = "highway",
+    backend: BackendOpt = "batch",
     model: ModelOpt = None,
     out: Annotated[Path | None, typer.Option(help="write the summary as JSON")] = None,
 ) -> None:
@@ -103,7 +104,7 @@ def reproduce_cmd(
     methods: Annotated[str | None, typer.Option(help="comma-separated subset of methods")] = None,
     train_episodes: Annotated[int | None, typer.Option("--train-episodes")] = None,
     eval_episodes: Annotated[int | None, typer.Option("--eval-episodes")] = None,
-    backend: BackendOpt = "highway",
+    backend: BackendOpt = "batch",
     num_envs: Annotated[int, typer.Option("--num-envs", help="training envs in lockstep")] = 1,
     model: ModelOpt = None,
     ablations: Annotated[bool, typer.Option("--ablations", help="also DQN-history, DQN-oracle, "
@@ -131,7 +132,7 @@ def bench_train_cmd(
     method: Annotated[str, typer.Option("--method")] = "DQN",
     transitions: Annotated[int, typer.Option(help="transitions to train for")] = 3000,
     num_envs: Annotated[int, typer.Option("--num-envs")] = 1,
-    backend: BackendOpt = "highway",
+    backend: BackendOpt = "batch",
     model: ModelOpt = None,
 ) -> None:
     """A short training run: env steps/s and gradient updates/s, measured in one run."""

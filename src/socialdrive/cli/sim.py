@@ -1,4 +1,4 @@
-"""CLI commands of the simulator: simulate, demo, bench env."""
+"""CLI commands of the simulator: simulate, demo, bench env, bench obs, bench parity."""
 
 from __future__ import annotations
 
@@ -30,6 +30,10 @@ def simulate(
     seed: int = typer.Option(0, help="episode seed (the first one with --episodes)"),
     episodes: int = typer.Option(1, min=1, help="more than 1: print outcome rates instead of a video"),
     config: str = typer.Option(None, help="JSON object of config overrides"),
+    backend: str = typer.Option(
+        None, help="batch or highway; default: batch for outcome rates, highway for one recorded episode"),
+    frames: Path = typer.Option(
+        None, help="batch: also write the labelled interactions (frames table for `intent fit`)"),
 ) -> None:
     """Play the lane change with a scripted policy; write a video and a CSV; print the outcome."""
     import gymnasium as gym
@@ -42,11 +46,34 @@ def simulate(
 
     overrides = _config(preset, config)
     make_policy(policy)  # validate the name before any work
+    if backend not in (None, "batch", "highway"):
+        raise ValueError(f"--backend {backend!r}; allowed: batch, highway")
+    if backend is None:
+        backend = "batch" if episodes > 1 else "highway"
+    if backend == "batch":
+        from socialdrive.sim.batch.episodes import run_batch_episodes
+
+        if out is not None or csv is not None:
+            raise ValueError("--out and --csv record one episode on --backend highway "
+                             "(the batch backend does not render)")
+        outcomes = run_batch_episodes(policy, episodes, config=overrides, seed=seed)
+        typer.echo(format_rates(summarise(outcomes),
+                                title=f"policy={policy} episodes={episodes} backend=batch seed={seed} (%, Wilson 95 %)"))
+        if frames is not None:
+            from socialdrive.atomic import atomic_write
+            from socialdrive.sim.batch.interactions import record_interactions
+
+            table = record_interactions(policy, episodes, config=overrides, seed=seed)
+            atomic_write(frames, lambda tmp: table.to_csv(tmp, index=False))
+            typer.echo(f"wrote {frames}: {table['case_id'].nunique()} lane-change cases, {len(table)} frames")
+        return
+    if frames is not None:
+        raise ValueError("--frames (labelled interactions) needs --backend batch")
     if episodes > 1:
         outcomes = run_many(lambda s: make_policy(policy, seed=s), range(seed, seed + episodes),
                             config=overrides)
         typer.echo(format_rates(summarise(outcomes),
-                                title=f"policy={policy} episodes={episodes} seeds={seed}..{seed + episodes - 1} (%, Wilson 95 %)"))
+                                title=f"policy={policy} episodes={episodes} backend=highway seeds={seed}..{seed + episodes - 1} (%, Wilson 95 %)"))
         return
     env = gym.make(ENV_ID, config=overrides, render_mode="rgb_array" if out else None)
     if out is not None and csv is None:
@@ -101,7 +128,33 @@ def demo(
 
 @bench_app.command("env")
 @exits_2_on_bad_input
-def bench_env(steps: int = typer.Option(2000, min=10, help="env steps per variant")) -> None:
+def bench_env(
+    backends: str = typer.Option("highway,batch", help="comma-separated: highway, batch"),
+    num_envs: int = typer.Option(1024, min=1, help="environments per vector env"),
+    batch_steps: int = typer.Option(300, min=2, help="vector steps timed on the batch backend"),
+    highway_steps: int = typer.Option(3, min=2, help="vector steps timed on the highway backend"),
+    seed: int = typer.Option(0),
+) -> None:
+    """Env steps/s and memory per env of the backends; the last line is speedup=batch/highway."""
+    from socialdrive.sim.bench import bench_backends
+    from socialdrive.sim.vector import BACKENDS
+
+    names = [b.strip() for b in backends.split(",") if b.strip()]
+    bad = [b for b in names if b not in BACKENDS]
+    if bad or not names:
+        raise ValueError(f"--backends {backends!r}: allowed a comma-separated subset of {list(BACKENDS)}")
+    r = bench_backends(names, num_envs, {"batch": batch_steps, "highway": highway_steps}, seed=seed)
+    typer.echo(f"num_envs={num_envs}")
+    for name in names:
+        typer.echo(f"{name}_steps_per_s={r[name]['steps_per_s']:.1f}")
+        typer.echo(f"{name}_bytes_per_env={r[name]['bytes_per_env']:.0f}")
+    if "batch" in r and "highway" in r:
+        typer.echo(f"speedup={r['batch']['steps_per_s'] / r['highway']['steps_per_s']:.1f}")
+
+
+@bench_app.command("obs")
+@exits_2_on_bad_input
+def bench_obs(steps: int = typer.Option(2000, min=10, help="env steps per variant")) -> None:
     """Env steps/s with the numpy observation vs highway-env's stock (pandas) Kinematics."""
     import socialdrive  # noqa: F401
     from socialdrive.sim.bench import bench_observation
@@ -110,3 +163,59 @@ def bench_env(steps: int = typer.Option(2000, min=10, help="env steps per varian
     typer.echo(f"numpy_observation_steps_per_s={r['fast']:.1f}")
     typer.echo(f"stock_observation_steps_per_s={r['stock']:.1f}")
     typer.echo(f"speedup_vs_stock_observation={r['speedup']:.2f}")
+
+
+@bench_app.command("parity")
+@exits_2_on_bad_input
+def bench_parity(
+    episodes: int = typer.Option(2000, min=10, help="episodes per policy and backend"),
+    policies: str = typer.Option("merge,keep,random", help="comma-separated scripted policies"),
+    out: Path = typer.Option(Path("results/parity.md"), help="results file (Markdown)"),
+    seed: int = typer.Option(0, help="highway-env seeds seed..seed+episodes-1; the batch draws from seed"),
+) -> None:
+    """Collision, success and yield rates of both backends (Wilson 95 %); writes `out`."""
+    import socialdrive  # noqa: F401
+    from socialdrive.atomic import atomic_write_text
+    from socialdrive.provenance import provenance_header
+    from socialdrive.sim.backend_rates import compare_backends, format_markdown
+    from socialdrive.sim.policies import make_policy
+
+    header = provenance_header()  # the revision the run starts from
+    names = [p.strip() for p in policies.split(",") if p.strip()]
+    for name in names:
+        make_policy(name)
+    results = []
+    for name in names:
+        results.append(compare_backends(name, episodes, seed=seed, progress=True))
+        typer.echo(f"{name}: agree={results[-1]['agree']}")
+    table = format_markdown(results)
+    verdict = all(r["agree"] for r in results)
+    text = (f"# Statistical parity of the batch and highway-env backends\n\n```\n{header}```\n\n"
+            f"{episodes} episodes per policy and backend (default config). Two rates agree when "
+            f"their 95 % Wilson intervals overlap.\n\n{table}\n\nall agree: {'yes' if verdict else 'NO'}\n")
+    atomic_write_text(out, text)
+    typer.echo(table)
+    typer.echo(f"wrote {out}")
+
+
+@bench_app.command("episodes")
+@exits_2_on_bad_input
+def bench_episodes(
+    episodes: int = typer.Option(5000, min=1, help="episodes to finish"),
+    policy: str = typer.Option("random", help="scripted policy: merge, keep or random"),
+    backend: str = typer.Option("batch", help="batch or highway"),
+    num_envs: int = typer.Option(1024, min=1, help="environments stepped together"),
+    seed: int = typer.Option(0),
+) -> None:
+    """Wall time of `episodes` episodes with P(yield) computed at every step."""
+    from socialdrive.sim.policies import make_policy
+    from socialdrive.sim.posterior_timing import fit_timing_model, time_episodes
+    from socialdrive.sim.vector import BACKENDS
+
+    make_policy(policy)
+    if backend not in BACKENDS:
+        raise ValueError(f"--backend {backend!r}; allowed: {list(BACKENDS)}")
+    r = time_episodes(backend, policy, episodes, num_envs, fit_timing_model(), seed=seed)
+    typer.echo(f"backend={backend} policy={policy} num_envs={num_envs} episodes={r['episodes']} "
+               f"env_steps={r['env_steps']}")
+    typer.echo(f"seconds={r['seconds']:.1f}")

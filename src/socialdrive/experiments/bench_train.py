@@ -7,7 +7,7 @@ import tempfile
 from socialdrive.experiments.train import TrainSettings, train
 
 
-def bench_train(method: str, transitions: int, num_envs: int = 1, backend: str = "highway",
+def bench_train(method: str, transitions: int, num_envs: int = 1, backend: str = "batch",
                 model: str | None = None) -> list[str]:
     """Train `method` for `transitions` environment transitions (after the random warm-up)."""
     if transitions < 1:

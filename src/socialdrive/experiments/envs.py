@@ -5,14 +5,13 @@ from __future__ import annotations
 import os
 from typing import Any
 
-import gymnasium as gym
-from gymnasium.vector import AutoresetMode, SyncVectorEnv, VectorEnv
+from gymnasium.vector import VectorEnv
 
 from socialdrive.agents.methods import Method
 from socialdrive.intent.model import IntentModel
 from socialdrive.intent.model_io import load_model
 from socialdrive.sim import config as sim_config
-from socialdrive.sim.env import ENV_ID
+from socialdrive.sim.vector import BACKENDS, make_vec
 from socialdrive.sim.vector_observations import (
     FlatObservation,
     HistoryObservation,
@@ -20,23 +19,20 @@ from socialdrive.sim.vector_observations import (
     OracleObservation,
 )
 
-BACKENDS = ("highway",)
 HISTORY_K = 4  # policy steps (2 s) the history ablation sees
 
 
-def make_vector_env(num_envs: int, backend: str = "highway",
+def make_vector_env(num_envs: int, backend: str = "batch",
                     config: dict[str, Any] | None = None,
                     render_mode: str | None = None) -> VectorEnv:
-    """`num_envs` scenarios in lockstep with SAME_STEP autoreset; reset(seed=s) seeds env i with s+i."""
+    """`num_envs` scenarios in lockstep (SAME_STEP autoreset): `socialdrive.make_vec`."""
     if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
         raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}; known: {', '.join(BACKENDS)}")
     cfg = dict(config or {})
     sim_config.make_config(cfg)  # validate once, with a clear error, before building N envs
-    return SyncVectorEnv([lambda: gym.make(ENV_ID, config=cfg, render_mode=render_mode)
-                          for _ in range(num_envs)],
-                         autoreset_mode=AutoresetMode.SAME_STEP)
+    return make_vec(num_envs, backend, cfg, render_mode=render_mode)
 
 
 def resolve_model(method: Method, model: str | os.PathLike[str] | IntentModel | None
@@ -68,7 +64,7 @@ def wrap_observation(env: VectorEnv, method: Method, model: IntentModel | None) 
     raise ValueError(f"method {method.name}: unknown observation {kind!r}")
 
 
-def make_method_env(method: Method, num_envs: int, backend: str = "highway",
+def make_method_env(method: Method, num_envs: int, backend: str = "batch",
                     config: dict[str, Any] | None = None,
                     model: str | os.PathLike[str] | IntentModel | None = None,
                     render_mode: str | None = None) -> VectorEnv:

@@ -38,7 +38,7 @@ def quotas(episodes: int, num_envs: int) -> np.ndarray:
 
 
 def evaluate_policy(agent: Agent, method: str | Method, episodes: int = 5000,
-                    num_envs: int = 16, backend: str = "highway",
+                    num_envs: int = 16, backend: str = "batch",
                     env_config: dict[str, Any] | None = None, model=None,
                     seed: int = EVAL_SEED, progress: bool = False) -> list[dict[str, Any]]:
     """Run `episodes` greedy episodes; one dict per episode (keys `EPISODE_KEYS`)."""

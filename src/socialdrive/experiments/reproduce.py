@@ -39,7 +39,7 @@ class ReproduceSettings:
     seeds: int = 5
     train_episodes: int = 5000
     eval_episodes: int = 5000
-    backend: str = "highway"
+    backend: str = "batch"
     num_envs: int = 1
     eval_num_envs: int = 16
     jobs: int = 2

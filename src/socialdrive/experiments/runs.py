@@ -26,7 +26,7 @@ from socialdrive.provenance import git_revision
 class EvalSettings:
     episodes: int = 5000
     num_envs: int = 16
-    backend: str = "highway"
+    backend: str = "batch"
     seed: int = EVAL_SEED
     env_config: dict[str, Any] = field(default_factory=dict)
 

@@ -45,7 +45,7 @@ class TrainSettings:
     seed: int = 0
     episodes: int = 5000
     num_envs: int = 1
-    backend: str = "highway"
+    backend: str = "batch"
     checkpoint_every: int = 250  # episodes
     env_config: dict[str, Any] = field(default_factory=dict)
     hp: Hyperparams = TABLE_I

@@ -26,8 +26,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv, VectorWrapper
 from socialdrive.intent.features import step_features
 from socialdrive.intent.model import IntentModel
 from socialdrive.intent.posterior import posterior_yield
-
-INTERACTION_KEYS = ("av_x_prev", "av_x", "tv_x_prev", "tv_x", "av_v", "tv_v", "av_a", "tv_a")
+from socialdrive.sim.vector import INTERACTION_KEYS
 
 
 def _require_same_step(env: VectorEnv) -> None:

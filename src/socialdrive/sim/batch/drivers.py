@@ -1,0 +1,157 @@
+"""The FV's and the TV's decisions on arrays, from the pure models of `driver_models` and `tv_model`.
+
+`fv_act` is IDMVehicle.act (MOBIL's change_lane_policy, then IDM, the minimum over the current and
+the target lane while changing lanes); `tv_act` is TargetVehicle.act (IDM toward its own leader,
+bent by its SVO toward the merging AV as it perceives it `reaction_time` earlier).  Both read the
+state `s` (a `BatchState`) and return the new values for the vehicles that are not crashed.
+Several neighbour searches and IDM evaluations are stacked into one call each (fewer numpy calls).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from socialdrive.sim import driver_models as dm
+from socialdrive.sim import tv_model
+from socialdrive.sim.batch import AV, FV, TV
+from socialdrive.sim.batch.dynamics import clip
+from socialdrive.sim.batch.road import LANE_WIDTH, neighbours, own_lane_fronts, reachable
+
+
+def idm(s, rows, delta, ego, front):
+    """IDMVehicle.acceleration(ego, front) in envs `rows` with the caller's exponent `delta`.
+
+    ego, front: (M,) vehicle indices, -1 for none (no ego: 0, as highway-env).
+    """
+    e, f = rows * 3 + np.maximum(ego, 0), rows * 3 + np.maximum(front, 0)
+    v, x, c, sn = s.v.ravel(), s.x.ravel(), s.cos_h.ravel(), s.sin_h.ravel()
+    a = dm.idm_acceleration(
+        v.take(e), s.target_speed.ravel().take(e), delta, has_front=front >= 0,
+        gap=x.take(f) - x.take(e), ego_direction=(c.take(e), sn.take(e)), front_speed=v.take(f),
+        front_direction=(c.take(f), sn.take(f)))
+    return np.where(ego >= 0, a, 0.0)
+
+
+def _mobil(s, rows, lane, candidate):
+    """IDMVehicle.mobil of the FV toward `candidate` lanes, in envs `rows`."""
+    m = rows.size
+    i = np.full(m, FV)
+    new_preceding, new_following = neighbours(s.x, s.y, FV, candidate, rows=rows)
+    old_preceding, old_following = neighbours(s.x, s.y, FV, lane, rows=rows)
+    egos = np.concatenate([new_following, new_following, i, i, old_following, old_following])
+    fronts = np.concatenate([new_preceding, i, old_preceding, new_preceding, i, old_preceding])
+    a = idm(s, np.tile(rows, 6), np.tile(s.delta[rows, FV], 6), egos, fronts).reshape(6, m)
+    return dm.mobil_decision(new_following_a=a[0], new_following_pred_a=a[1], self_a=a[2],
+                             self_pred_a=a[3], old_following_a=a[4], old_following_pred_a=a[5])
+
+
+def fv_target_lane(s, lanes_count: int, own_front):
+    """(target_lane, timer) of the FV after IDMVehicle.change_lane_policy.
+
+    `own_front`: the FV's leader in its current lane (-1 if none).  Without one MOBIL cannot
+    recommend a change (its own gain is IDM with the new leader minus free-road IDM, never
+    positive), so it is evaluated only where the FV has a leader; the decisions are the same.
+    """
+    i = FV
+    alive = ~s.crashed[:, i]
+    x, v = s.x[:, i], s.v[:, i]
+    lane, target = s.lane[:, i], s.target_lane[:, i]
+    timer = s.timer[:, i]
+    changing = lane != target
+    new_target = target
+    # a lane change under way: abort if another vehicle is already changing into that lane close ahead
+    if changing.any():
+        abort = np.zeros_like(alive)
+        for j in (AV, TV):
+            d = s.x[:, j] - x
+            d_star = dm.desired_gap(v, (s.cos_h[:, i], s.sin_h[:, i]), s.v[:, j],
+                                    (s.cos_h[:, j], s.sin_h[:, j]))
+            abort |= ((s.lane[:, j] != target) & (s.target_lane[:, j] == target)
+                      & (0 < d) & (d < d_star))
+        new_target = np.where(alive & changing & abort, lane, target)
+    # otherwise, every LANE_CHANGE_DELAY seconds, MOBIL on each side lane (the right one last)
+    due = alive & ~changing & dm.lane_change_due(timer)
+    new_timer = np.where(due, 0.0, timer)
+    if (due & (own_front >= 0)).any():
+        rows = np.flatnonzero(due & (own_front >= 0))
+        sub_lane, sub_target = lane[rows], new_target[rows].copy()
+        for side in (-1, 1):
+            candidate = sub_lane + side
+            valid = ((candidate >= 0) & (candidate < lanes_count)
+                     & reachable(s.x[rows, i], s.y[rows, i], candidate) & ~(np.abs(s.v[rows, i]) < 1))
+            if valid.any():
+                go = valid & _mobil(s, rows, sub_lane, np.clip(candidate, 0, lanes_count - 1))
+                sub_target = np.where(go, candidate, sub_target)
+        new_target = new_target.copy()
+        new_target[rows] = sub_target
+    return new_target, new_timer
+
+
+def perceived_now(s, p: tv_model.TVParams, av_front):
+    """(need, dx, dv) of the AV as the TV sees it at this frame (TargetVehicle._perceive)."""
+    lane_av, lane_tv = s.lane[:, AV], s.lane[:, TV]
+    toward = np.sign(LANE_WIDTH * lane_tv - LANE_WIDTH * lane_av)
+    lateral = s.y[:, AV] - LANE_WIDTH * lane_av
+    lateral_speed = s.v[:, AV] * s.sin_h[:, AV]
+    has_leader = av_front >= 0
+    f = np.maximum(av_front, 0)
+    gap = np.where(has_leader, s.x[s.rows, f] - s.x[:, AV], np.inf)
+    leader_speed = np.where(has_leader, s.v[s.rows, f], 0.0)
+    constrained = tv_model.is_constrained(gap, s.v[:, AV], leader_speed, has_leader, p)
+    need = tv_model.merge_pressure(lateral * toward, lateral_speed * toward, constrained,
+                                   lane_av == lane_tv, p)
+    dx = s.x[:, AV] - s.x[:, TV]
+    dv = s.v[:, AV] * s.cos_h[:, AV] - s.v[:, TV] * s.cos_h[:, TV]
+    return need, dx, dv
+
+
+def delayed_percept(s, alive, need_now, dx, dv):
+    """Push this frame's percept (TVs not crashed) and read the one `delay_frames` frames old.
+
+    A ring buffer of the last delay_frames + 1 percepts per env, as the TV's deque; before it
+    is full the TV sees no merge pressure and the current dx, dv.
+    """
+    size = s.percepts.shape[1]
+    flat = s.percepts.reshape(-1, 3)  # a view: entry (env, slot) at env * size + slot
+    base = s.rows * size
+    where = base + s.percept_count % size
+    percept = np.stack([need_now, dx, dv], axis=-1)
+    if alive.all():
+        flat[where] = percept
+    else:
+        flat[where[alive]] = percept[alive]
+    s.percept_count = s.percept_count + alive
+    full = s.percept_count >= s.delay_frames + 1
+    old = flat[base + (s.percept_count - s.delay_frames - 1) % size]
+    return (np.where(full, old[:, 0], 0.0), np.where(full, old[:, 1], dx),
+            np.where(full, old[:, 2], dv))
+
+
+def fv_tv_act(s, p: tv_model.TVParams, lanes_count: int):
+    """The FV's (target_lane, timer), the FV's and the TV's accelerations (N, 2), the TV's need.
+
+    A crashed vehicle decides nothing (IDMVehicle.act returns at once): its target lane, timer,
+    percepts and need stay; its steering and acceleration are overridden by `bicycle_step`.
+    """
+    n, rows = s.v.shape[0], s.rows
+    own_fronts = own_lane_fronts(s.x, s.y, s.lane)
+    fv_front = own_fronts[:, FV]
+    fv_target, fv_timer = fv_target_lane(s, lanes_count, fv_front)
+    # IDM of the FV in its lane (and its target lane), of the TV in its lane
+    changing = s.lane[:, FV] != fv_target
+    fronts = [fv_front, own_fronts[:, TV]]
+    egos, deltas = [FV, TV], [s.delta[:, FV], s.delta[:, TV]]
+    if changing.any():
+        fronts.append(neighbours(s.x, s.y, FV, fv_target)[0])
+        egos.append(FV)
+        deltas.append(s.delta[:, FV])
+    k = len(egos)
+    a = idm(s, np.tile(rows, k), np.concatenate(deltas), np.repeat(np.array(egos), n),
+            np.concatenate(fronts)).reshape(k, n)
+    a_fv = np.where(changing, np.minimum(a[0], a[2]), a[0]) if k == 3 else a[0]
+    need_now, dx, dv = perceived_now(s, p, own_fronts[:, AV])
+    alive_tv = ~s.crashed[:, TV]
+    need, dx, dv = delayed_percept(s, alive_tv, need_now, dx, dv)
+    a_tv = tv_model.tv_acceleration(p, a[1], need, dx, dv, dm.VEHICLE_LENGTH)
+    acc = clip(np.stack([a_fv, a_tv], axis=1), -dm.ACC_MAX, dm.ACC_MAX)
+    return fv_target, fv_timer, acc, np.where(alive_tv, need, s.need)

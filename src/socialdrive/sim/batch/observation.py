@@ -1,0 +1,74 @@
+"""highway-env's Kinematics observation of the AV on arrays (as `FastKinematicObservation`).
+
+Row 0: the AV (absolute); then the other vehicles within PERCEPTION_DISTANCE, nearest first along
+the AV's lane (stable: the FV before the TV on ties), relative to the AV; normalised by lmap to
+[-1, 1] with the same ranges, clipped, zero rows for missing vehicles; float32.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from socialdrive.sim.batch import AV, FV, TV
+from socialdrive.sim.batch.road import LANE_WIDTH
+
+MAX_SPEED = 40.0  # highway_env Vehicle.MAX_SPEED: the default feature ranges
+PERCEPTION_DISTANCE = 5.0 * MAX_SPEED  # AbstractEnv.PERCEPTION_DISTANCE
+_COLUMNS = {"presence": 0, "x": 1, "y": 2, "vx": 3, "vy": 4}
+
+
+class KinematicsObserver:
+    """Observations of N AVs from the config's `observation` dict."""
+
+    def __init__(self, obs_config: Mapping[str, Any], lanes_count: int) -> None:
+        self.features = list(obs_config.get("features") or ["presence", "x", "y", "vx", "vy"])
+        self.count = int(obs_config.get("vehicles_count", 5))
+        self.see_behind = bool(obs_config.get("see_behind", False))
+        self.absolute = bool(obs_config.get("absolute", False))
+        self.normalize = bool(obs_config.get("normalize", True))
+        self.clip = bool(obs_config.get("clip", True))
+        width = LANE_WIDTH * lanes_count
+        self.ranges = dict(obs_config.get("features_range") or {
+            "x": [-5.0 * MAX_SPEED, 5.0 * MAX_SPEED], "y": [-width, width],
+            "vx": [-2 * MAX_SPEED, 2 * MAX_SPEED], "vy": [-2 * MAX_SPEED, 2 * MAX_SPEED]})
+        self.index = [_COLUMNS[f] for f in self.features]
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return (self.count, len(self.features))
+
+    def observe(self, x, y, cos_h, sin_h, v) -> np.ndarray:
+        n = x.shape[0]
+        dist = x - x[:, [AV]]
+        dy = y - y[:, [AV]]
+        close = np.sqrt(dist * dist + dy * dy) < PERCEPTION_DISTANCE
+        if not self.see_behind:
+            close &= dist > -2 * 5.0
+        key = np.abs(dist)
+        cf, ct = close[:, FV], close[:, TV]
+        fv_first = cf & (~ct | (key[:, FV] <= key[:, TV]))
+        order = np.empty((n, 3), dtype=np.int64)
+        order[:, 0] = AV
+        order[:, 1] = np.where(fv_first, FV, TV)
+        order[:, 2] = np.where(fv_first, TV, FV)
+        present = np.arange(3)[None, :] <= np.minimum(cf.astype(np.int64) + ct, self.count - 1)[:, None]
+        columns = {"x": x, "y": y, "vx": v * cos_h, "vy": v * sin_h}
+        out = np.zeros((n, self.count, len(self.features)))
+        k = min(3, self.count)
+        for j, feature in enumerate(self.features):
+            if feature == "presence":
+                col = np.ones((n, 3))
+            else:
+                col = np.take_along_axis(columns[feature], order, axis=1)
+                if not self.absolute:
+                    col[:, 1:] -= col[:, :1]
+                if self.normalize and feature in self.ranges:
+                    low, high = self.ranges[feature]
+                    col = -1.0 + 2.0 * (col - low) / (high - low)
+                    if self.clip:
+                        col = np.minimum(np.maximum(col, -1), 1)  # np.clip, faster
+            out[:, :k, j] = np.where(present, col, 0.0)[:, :k]
+        return out.astype(np.float32)
