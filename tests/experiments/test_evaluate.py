@@ -11,11 +11,14 @@ from tests.experiments.conftest import FAST_ENV
 HP = TABLE_I.replace(hidden=(8,))
 
 
-def test_the_episode_set_does_not_depend_on_the_policy():
+@pytest.mark.parametrize("backend", ["batch", "highway"])
+def test_the_episode_set_does_not_depend_on_the_policy(backend):
     runs = []
     for seed in (0, 1):
         agent = make_agent("DQN", (12,), 5, HP, seed=seed)
-        runs.append(evaluate_policy(agent, "DQN", episodes=10, num_envs=3, env_config=FAST_ENV))
+        runs.append(evaluate_policy(agent, "DQN", episodes=10, num_envs=3, backend=backend,
+                                    env_config={"duration": 6}))
+    assert [r["return"] for r in runs[0]] != [r["return"] for r in runs[1]]  # policies differ
     keys = [[(r["env"], r["index"], r["tv_intention"]) for r in rows] for rows in runs]
     assert keys[0] == keys[1] and len(keys[0]) == 10
     assert [len([r for r in runs[0] if r["env"] == e]) for e in range(3)] == [4, 3, 3]

@@ -74,7 +74,7 @@ def test_sigkill_loses_at_most_one_checkpoint_interval(tmp_path):
         if proc.poll() is None:
             proc.kill()
     saved = load_payload(files.checkpoint)["extra"]["episodes"]
-    assert saved % 4 == 0 and 8 <= saved < 30
+    assert 8 <= saved < 30  # with 8 envs several episodes may end at the crossing step
     before = files.read_episodes()
     assert len(before) == saved  # the log and the checkpoint agree after the kill
     assert files.read_manifest()["status"] == "running"

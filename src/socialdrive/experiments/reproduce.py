@@ -40,8 +40,8 @@ class ReproduceSettings:
     train_episodes: int = 5000
     eval_episodes: int = 5000
     backend: str = "batch"
-    num_envs: int = 1
-    eval_num_envs: int = 16
+    num_envs: int = 8
+    eval_num_envs: int = 100
     jobs: int = 2
     checkpoint_every: int = 250
     highway_check: bool = True  # re-evaluate the best and worst seed on highway-env
@@ -67,6 +67,8 @@ class ReproduceSettings:
         d["out"], d["hp"], d["methods"] = str(self.out), self.hp.to_dict(), list(self.methods)
         return d
 
+
+HIGHWAY_CHECK_ENVS = 16  # highway-env steps its envs one by one: more envs buy nothing
 
 #: `--quick`: small budgets, the README's main job (minutes on 2 cores)
 QUICK = {"seeds": 1, "train_episodes": 150, "eval_episodes": 100, "checkpoint_every": 50}
@@ -114,8 +116,8 @@ def reproduce(s: ReproduceSettings, log=print) -> dict[str, Any]:
              f"training seeds (docs/DESIGN.md, 'Evaluation')."]
     if s.sb3:
         notes.append(f"{SB3_METHOD}: Stable-Baselines3's DQN with Table I's hyperparameters on "
-                     f"the highway-env backend (a check on our DQN; its loss is Huber, ours the "
-                     f"paper's squared error).")
+                     f"one env of the {s.backend} backend (a check on our DQN; its loss is Huber, "
+                     f"ours the paper's squared error).")
     if s.highway_check and s.backend != "highway":
         notes += _highway_check(s, {m: v for m, v in per_run.items() if m != SB3_METHOD},
                                 runs_dir, log)
@@ -150,21 +152,34 @@ def _returns(files: RunFiles) -> np.ndarray:
 
 
 def _highway_check(s: ReproduceSettings, per_run, runs_dir: Path, log) -> list[str]:
-    """Best and worst seed (by success rate) of each method, evaluated again on highway-env."""
-    notes = []
-    ev = EvalSettings(s.eval_episodes, s.eval_num_envs, "highway", env_config=dict(s.env_config))
+    """Best and worst seed (by success rate) of each method, evaluated again on highway-env
+    (in parallel processes, `s.jobs` at a time; each evaluation is cached beside its run)."""
+    ev = EvalSettings(s.eval_episodes, HIGHWAY_CHECK_ENVS, "highway",
+                      env_config=dict(s.env_config))
+    picks = []
     for method, seeds in per_run.items():
         ranked = sorted(seeds, key=lambda k: seeds[k]["success_rate"])
-        for seed in sorted({ranked[0], ranked[-1]}):
-            r = evaluate_run(RunFiles(runs_dir, method, seed), method, ev, s.model)["summary"]
-            b = seeds[seed]
-            agree = all(_overlap(b, r, m) for m in ("collision_rate", "success_rate"))
-            notes.append(f"highway-env check, {method} seed {seed}: collision "
-                         f"{r['collision_rate']:.2%} vs {b['collision_rate']:.2%} ({s.backend}), "
-                         f"success {r['success_rate']:.2%} vs {b['success_rate']:.2%}: "
-                         f"{'intervals overlap' if agree else 'INTERVALS DO NOT OVERLAP'}")
-            log("  " + notes[-1])
+        picks += [(method, seed) for seed in sorted({ranked[0], ranked[-1]})]
+    log(f"highway-env check: {len(picks)} evaluations of {s.eval_episodes} episodes")
+    jobs = [partial(_evaluate_job, str(runs_dir), method, seed, ev, s.model)
+            for method, seed in picks]
+    checked = {(r["method"], r["seed"]): r["summary"] for r in run_jobs(jobs, s.jobs)}
+    notes = []
+    for method, seed in picks:
+        r, b = checked[(method, seed)], per_run[method][seed]
+        agree = all(_overlap(b, r, m) for m in ("collision_rate", "success_rate"))
+        notes.append(f"highway-env check, {method} seed {seed}: collision "
+                     f"{r['collision_rate']:.2%} vs {b['collision_rate']:.2%} ({s.backend}), "
+                     f"success {r['success_rate']:.2%} vs {b['success_rate']:.2%}: "
+                     f"{'intervals overlap' if agree else 'INTERVALS DO NOT OVERLAP'}")
+        log("  " + notes[-1])
     return notes
+
+
+def _evaluate_job(runs_dir: str, method: str, seed: int, ev: EvalSettings,
+                  model: str | None) -> dict[str, Any]:
+    r = evaluate_run(RunFiles(runs_dir, method, seed), method, ev, model)
+    return {"method": method, "seed": seed, "summary": r["summary"]}
 
 
 def _overlap(a: dict[str, float], b: dict[str, float], m: str) -> bool:

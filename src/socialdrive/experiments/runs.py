@@ -25,7 +25,7 @@ from socialdrive.provenance import git_revision
 @dataclass
 class EvalSettings:
     episodes: int = 5000
-    num_envs: int = 16
+    num_envs: int = 100
     backend: str = "batch"
     seed: int = EVAL_SEED
     env_config: dict[str, Any] = field(default_factory=dict)

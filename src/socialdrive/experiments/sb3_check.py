@@ -6,7 +6,8 @@ fixed at 0.1 (initial = final = 0.1), one gradient step per transition, target c
 gradient norm 10. One difference cannot be configured: SB3's loss is Huber (smooth L1), ours
 the paper's squared error. Training stops after `episodes` episodes (SB3's
 `StopTrainingOnMaxEpisodes`). A finished run (`model.zip`) is reused; an interrupted one
-restarts (SB3 runs are short beside the protocol, and this row is a check, not a result).
+restarts (SB3 runs are short beside the protocol, and this row is a check, not a result). It trains on
+one env of the same backend as the other methods (`BatchSingleEnv` for the batch backend).
 """
 
 from __future__ import annotations
@@ -55,29 +56,40 @@ def _make_model(env, hp: Hyperparams, seed: int):
                seed=seed, device="cpu", verbose=0)
 
 
-def train_sb3(out: str | Path, seed: int, episodes: int, hp: Hyperparams = TABLE_I,
-              env_config: dict[str, Any] | None = None) -> Path:
-    """Train (or reuse) SB3's DQN; returns the model file."""
+def _single_env(backend: str, env_config: dict[str, Any]):
     import gymnasium as gym
+
+    from socialdrive.sim.batch.single_env import BatchSingleEnv
+    from socialdrive.sim.env import ENV_ID
+
+    if backend == "batch":
+        return BatchSingleEnv(env_config)
+    if backend == "highway":
+        return gym.make(ENV_ID, config=env_config)
+    raise ValueError(f"unknown backend {backend!r}; known: batch, highway")
+
+
+def train_sb3(out: str | Path, seed: int, episodes: int, hp: Hyperparams = TABLE_I,
+              env_config: dict[str, Any] | None = None, backend: str = "batch") -> Path:
+    """Train (or reuse) SB3's DQN on one env of `backend`; returns the model file."""
     import torch
     from gymnasium.wrappers import FlattenObservation
     from stable_baselines3.common.callbacks import StopTrainingOnMaxEpisodes
-
-    from socialdrive.sim.env import ENV_ID
 
     files = RunFiles(out, METHOD, seed)
     model_path = files.dir / "model.zip"
     if model_path.is_file():
         return model_path
     torch.set_num_threads(1)
-    env = FlattenObservation(gym.make(ENV_ID, config=dict(env_config or {})))
+    env = FlattenObservation(_single_env(backend, dict(env_config or {})))
     env.reset(seed=train_env_seed(seed, 0))
     model = _make_model(env, hp, seed)
     model.learn(total_timesteps=10**9, callback=StopTrainingOnMaxEpisodes(episodes))
     returns = [float(e["r"]) for e in model.ep_info_buffer]  # SB3 keeps the last 100
     atomic_write(model_path, lambda tmp: model.save(tmp))
     atomic_write_text(files.dir / "run.json", json.dumps(
-        {"method": METHOD, "seed": seed, "episodes": episodes, "revision": git_revision(),
+        {"method": METHOD, "seed": seed, "episodes": episodes, "backend": backend,
+         "revision": git_revision(),
          "hyperparams": hp.to_dict(), "last_returns": returns,
          "timesteps": int(model.num_timesteps)}, indent=1) + "\n")
     env.close()
@@ -87,7 +99,7 @@ def train_sb3(out: str | Path, seed: int, episodes: int, hp: Hyperparams = TABLE
 def sb3_job(out: str, seed: int, episodes: int, ev: EvalSettings, hp: Hyperparams = TABLE_I,
             env_config: dict[str, Any] | None = None) -> dict[str, Any]:
     """Train then evaluate one SB3 seed (a job for `runs.run_jobs`)."""
-    model_path = train_sb3(out, seed, episodes, hp, env_config)
+    model_path = train_sb3(out, seed, episodes, hp, env_config, ev.backend)
     return {"method": METHOD, "seed": seed, "run_dir": str(model_path.parent),
             "eval": evaluate_sb3(model_path, ev)}
 
