@@ -54,6 +54,10 @@ def record_cmd(
                                                                 "overrides")] = None,
     progress: Annotated[bool | None, typer.Option(
         "--progress/--no-progress", help="progress bar (default: on a terminal)")] = None,
+    backend: Annotated[str, typer.Option("--backend", help="highway (highway-env, episode i "
+                                                           "seeded SEED + i) or batch (numpy, "
+                                                           "episode i from stream SEED + i)")]
+    = "highway",
 ) -> None:
     """Record labelled simulator interactions (label = the TV's hidden intention)."""
     import json
@@ -68,7 +72,14 @@ def record_cmd(
     for path in (out, cases):
         if path is not None:
             check_writable(path)
-    result = record_interactions(episodes, policy, seed, overrides, progress=progress)
+    if backend == "batch":
+        from socialdrive.sim.batch.interactions import record_batch_interactions
+
+        result = record_batch_interactions(episodes, policy, seed, overrides)
+    elif backend == "highway":
+        result = record_interactions(episodes, policy, seed, overrides, progress=progress)
+    else:
+        raise ValueError(f"--backend {backend!r}; allowed: highway, batch")
     typer.echo(result.summary())
     if len(result.frames) == 0:
         raise ValueError("no episode had a lane change: nothing to write")

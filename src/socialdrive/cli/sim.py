@@ -60,11 +60,11 @@ def simulate(
         typer.echo(format_rates(summarise(outcomes),
                                 title=f"policy={policy} episodes={episodes} backend=batch seed={seed} (%, Wilson 95 %)"))
         if frames is not None:
-            from socialdrive.atomic import atomic_write
-            from socialdrive.sim.batch.interactions import record_interactions
+            from socialdrive.sim.batch.interactions import record_batch_interactions
+            from socialdrive.sim.interactions import write_table
 
-            table = record_interactions(policy, episodes, config=overrides, seed=seed)
-            atomic_write(frames, lambda tmp: table.to_csv(tmp, index=False))
+            table = record_batch_interactions(episodes, policy, seed, overrides).frames
+            write_table(table, frames)
             typer.echo(f"wrote {frames}: {table['case_id'].nunique()} lane-change cases, {len(table)} frames")
         return
     if frames is not None:

@@ -1,10 +1,11 @@
-"""Labelled interactions from the batch backend: a frames table for the intention model.
+"""Labelled interactions from the batch backend, cut exactly as on the highway-env backend.
 
-One case per episode in which the AV completed its lane change: every simulation frame from the
-first to the end of the episode, the TV's true intention as the label, the evidence of
-`intent.features.step_features` (AV minus TV, SVO from the two displacements over the frame),
-and `lc_frame`, the frame at which the lane change completed.  The columns are those of
-`socialdrive.intent.frames_table` (`intent fit --frames` reads it).
+All episodes run at once; each episode's per-frame log (the `LaneChangeEnv.frame_log()` columns
+the cut needs) goes through the same `socialdrive.sim.interactions.case_from_log`, so the
+window (30 frames each side of the frame where the AV's lane first changes), the features, the
+label (the TV's hidden intention) and the cases table are those of `intent record` on
+highway-env. Episode i draws its scenario from the stream `default_rng(seed + i)`
+(`EnvStreams`), so the cases table's `seed` is that stream's seed on this backend.
 """
 
 from __future__ import annotations
@@ -15,39 +16,76 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from socialdrive.intent.features import FEATURES, step_features
 from socialdrive.sim.batch import AV, TV
 from socialdrive.sim.batch.policies import make_batch_policy
-from socialdrive.sim.batch.scenario import sample_scenarios
+from socialdrive.sim.batch.scenario import EnvStreams, scenarios_from_uniforms
 from socialdrive.sim.batch.simulator import BatchSimulator
+from socialdrive.sim.interactions import (
+    CASE_COLUMNS,
+    FRAME_COLUMNS,
+    RecordResult,
+    case_from_log,
+)
+
+_LOG_FIELDS = ("x", "speed", "acc", "lane")
 
 
-def record_interactions(policy: str, episodes: int, config: Mapping[str, Any] | None = None,
-                        seed: int = 0) -> pd.DataFrame:
-    """The frames table of `episodes` batch episodes under `policy` (lane changes only)."""
-    sim = BatchSimulator(episodes, config)
-    sim.reset(np.arange(episodes), sample_scenarios(sim.config, np.random.default_rng(seed), episodes))
-    sim.record = True
+def _frame(s) -> dict[str, np.ndarray]:
+    return {"x": s.x.copy(), "speed": s.v.copy(), "acc": s.acc.copy(), "lane": s.lane.copy()}
+
+
+def record_batch_interactions(episodes: int, policy: str = "merge", seed: int = 0,
+                              config: Mapping[str, Any] | None = None) -> RecordResult:
+    """`episodes` batch episodes under a scripted policy; one case per lane change."""
+    if isinstance(episodes, bool) or not isinstance(episodes, int | np.integer) or episodes < 1:
+        raise ValueError(f"episodes must be an integer >= 1, got {episodes!r}")
     act = make_batch_policy(policy, seed=np.random.SeedSequence([seed, 1]))
+    sim = BatchSimulator(episodes, config)
+    rows = np.arange(episodes)
+    sim.reset(rows, scenarios_from_uniforms(sim.config, EnvStreams(episodes, seed).draw(rows)))
+    sim.record = True
+    frames = [_frame(sim.s)]
     live = np.ones(episodes, dtype=bool)
-    lc_frame = np.full(episodes, -1, dtype=np.int64)
-    x_prev = sim.s.x.copy()
-    chunks = []
+    n_frames = np.zeros(episodes, dtype=np.int64)
+    final: dict[str, np.ndarray] = {}
+    merged_ahead = np.zeros(episodes, dtype=bool)
+    completed = np.zeros(episodes, dtype=bool)
     while live.any():
         sim.step(act(sim))
         for rec in sim.frame_records:
-            f = step_features(x_prev[:, AV], rec["x"][:, AV],
-                              x_prev[:, TV], rec["x"][:, TV], rec["speed"][:, AV],
-                              rec["speed"][:, TV], rec["acc"][:, AV], rec["acc"][:, TV])
-            x_prev = rec["x"].copy()
-            rows = np.flatnonzero(live)
-            chunks.append(pd.DataFrame({"case_id": rows, "frame": rec["frame"][rows],
-                                        **{k: f[k][rows] for k in FEATURES}}))
-            newly = live & rec["lane_change_completed"] & (lc_frame < 0)
-            lc_frame[newly] = rec["frame"][newly]
-        live &= ~(sim.terminated() | sim.truncated())
-    table = pd.concat(chunks, ignore_index=True)
-    table["label"] = np.where(sim.intention[table["case_id"]] == "yielding", 1, 0)
-    table["lc_frame"] = lc_frame[table["case_id"]]
-    table = table[table["lc_frame"] >= 0]
-    return table[["case_id", "frame", "label", *FEATURES, "lc_frame"]].reset_index(drop=True)
+            frames.append({k: rec[k] for k in _LOG_FIELDS})
+        info = sim.info(sim.reward_terms())
+        newly = live & info["lane_change_completed"] & ~completed
+        merged_ahead[newly] = ~info["tv_ahead"][newly]
+        completed |= info["lane_change_completed"]
+        ended = live & (sim.terminated() | sim.truncated())
+        n_frames[ended] = len(frames)
+        for key in ("crashed", "success", "tv_ahead"):
+            final.setdefault(key, np.zeros(episodes, dtype=bool))[ended] = info[key][ended]
+        live &= ~ended
+    stack = {k: np.stack([f[k] for f in frames]) for k in _LOG_FIELDS}  # (T, N, 3)
+    out_frames, cases, dropped = [], [], []
+    for i in range(episodes):
+        t = slice(0, int(n_frames[i]))
+        log = pd.DataFrame({f"{role}_{k}": stack[k][t, i, v] for role, v in (("av", AV),
+                                                                             ("tv", TV))
+                            for k in _LOG_FIELDS})
+        label = str(sim.intention[i])
+        got = case_from_log(log, i, label)
+        if got is None:
+            dropped.append(seed + i)
+            continue
+        rows_i, facts = got
+        out_frames.append(rows_i)
+        crashed, success = bool(final["crashed"][i]), bool(final["success"][i])
+        cases.append({"case_id": i, "seed": seed + i, "label": label, **facts,
+                      "label_matches_outcome": label == facts["outcome_label"],
+                      "tv_ahead_at_end": bool(final["tv_ahead"][i]),
+                      "merged_ahead_of_tv": bool(merged_ahead[i]), "crashed": crashed,
+                      "success": success,
+                      "outcome": "collision" if crashed else ("success" if success else "neither"),
+                      "tv_svo_deg": float(sim.svo[i])})
+    frame_df = (pd.concat(out_frames, ignore_index=True) if out_frames
+                else pd.DataFrame({c: pd.Series(dtype="float64") for c in FRAME_COLUMNS}))
+    return RecordResult(frame_df[list(FRAME_COLUMNS)], pd.DataFrame(cases, columns=list(CASE_COLUMNS)),
+                        episodes, dropped)
