@@ -110,6 +110,9 @@ def reproduce_cmd(
     ablations: Annotated[bool, typer.Option("--ablations", help="also DQN-history, DQN-oracle, "
                                                               "DQN-YI-ngsim")] = False,
     sb3: Annotated[bool, typer.Option("--sb3/--no-sb3", help="the SB3 DQN check row")] = True,
+    highway_check: Annotated[bool, typer.Option(
+        "--highway-check/--no-highway-check",
+        help="re-evaluate each method's best and worst seed on highway-env")] = True,
 ) -> None:
     """Train and evaluate every method over seeds; write Table II, reward curves, case studies."""
     from socialdrive.experiments.reproduce import QUICK, ReproduceSettings, reproduce
@@ -122,7 +125,8 @@ def reproduce_cmd(
     if methods:
         kw["methods"] = tuple(m.strip() for m in methods.split(",") if m.strip())
     s = ReproduceSettings(out=out, jobs=jobs, backend=backend, num_envs=num_envs,
-                          model=str(model) if model else None, ablations=ablations, sb3=sb3, **kw)
+                          model=str(model) if model else None, ablations=ablations, sb3=sb3,
+                          highway_check=highway_check, **kw)
     reproduce(s, log=typer.echo)
 
 

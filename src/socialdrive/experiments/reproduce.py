@@ -121,8 +121,12 @@ def reproduce(s: ReproduceSettings, log=print) -> dict[str, Any]:
     if s.highway_check and s.backend != "highway":
         notes += _highway_check(s, {m: v for m, v in per_run.items() if m != SB3_METHOD},
                                 runs_dir, log)
+    train_sum = sum(_train_wall(runs_dir, m, k) for m in methods for k in range(s.seeds))
     header = (f"# Table II, reproduced\n\ncommand: `{command_line()}`  \nrevision: "
-              f"`{git_revision()}`  \nwall time of the protocol: {time.perf_counter() - t0:.0f} s")
+              f"`{git_revision()}`  \nwall time of this command: "
+              f"{time.perf_counter() - t0:.0f} s (finished runs and evaluations are reused); "
+              f"training wall time summed over the runs (all sessions): {train_sum / 60:.0f} min "
+              f"({s.jobs} at a time)")
     write_csv(s.out / "table2.csv", rows)
     if s.ablations:
         keep = [m for m in ("DQN", "DQN-YI") if m in per_run] + sorted(ablation_names)
@@ -141,10 +145,16 @@ def reproduce(s: ReproduceSettings, log=print) -> dict[str, Any]:
     cases = _cases(s, runs_dir, log) if s.cases and "DQN-YI" in s.methods else {}
     protocol = {"settings": s.to_dict(), "revision": git_revision(), "command": command_line(),
                 "wall_s_runs": round(t_runs, 1),
+                "wall_s_training_all_runs": round(train_sum, 1),
                 "wall_s_total": round(time.perf_counter() - t0, 1), "cases": cases}
     atomic_write_text(s.out / "protocol.json", json.dumps(protocol, indent=2) + "\n")
     log(f"wrote {s.out / 'table2.csv'}, {s.out / 'table2.md'}, {s.out / 'reward_curves.png'}")
     return protocol
+
+
+def _train_wall(runs_dir: Path, method: str, seed: int) -> float:
+    """Training wall time of a run over all its sessions (resumes included), from run.json."""
+    return float(RunFiles(runs_dir, method, seed).read_manifest().get("wall_s", 0.0))
 
 
 def _returns(files: RunFiles) -> np.ndarray:
