@@ -24,7 +24,13 @@ from socialdrive.atomic import atomic_write_text
 from socialdrive.experiments.cases import CASE_PRESETS, plot_case, run_case
 from socialdrive.experiments.curves import plot_reward_curves
 from socialdrive.experiments.run_files import RunFiles
-from socialdrive.experiments.runs import EvalSettings, evaluate_run, run_job, run_jobs
+from socialdrive.experiments.runs import (
+    EvalSettings,
+    ensure_policy,
+    evaluate_run,
+    run_job,
+    run_jobs,
+)
 from socialdrive.experiments.sb3_check import METHOD as SB3_METHOD
 from socialdrive.experiments.sb3_check import sb3_job
 from socialdrive.experiments.table2 import render_markdown, table_rows, write_csv
@@ -82,12 +88,8 @@ def reproduce(s: ReproduceSettings, log=print) -> dict[str, Any]:
                            if s.ablations else ())
     for name in methods:
         for seed in range(s.seeds):
-            ts = TrainSettings(name, seed=seed, episodes=s.train_episodes, num_envs=s.num_envs,
-                               backend=s.backend, checkpoint_every=s.checkpoint_every,
-                               env_config=dict(s.env_config), hp=s.hp, model=s.model)
-            ev = EvalSettings(s.eval_episodes, s.eval_num_envs, s.backend,
-                              env_config=dict(s.env_config))
-            jobs.append(partial(run_job, ts, str(runs_dir), ev, s.jobs == 1))
+            jobs.append(partial(run_job, _train_settings(s, name, seed), str(runs_dir),
+                                _eval_settings(s), s.jobs == 1))
     if s.sb3:
         for seed in range(s.seeds):
             ev = EvalSettings(s.eval_episodes, s.eval_num_envs, s.backend,
@@ -152,6 +154,29 @@ def reproduce(s: ReproduceSettings, log=print) -> dict[str, Any]:
     return protocol
 
 
+def _train_settings(s: ReproduceSettings, method: str, seed: int) -> TrainSettings:
+    return TrainSettings(method, seed=seed, episodes=s.train_episodes, num_envs=s.num_envs,
+                         backend=s.backend, checkpoint_every=s.checkpoint_every,
+                         env_config=dict(s.env_config), hp=s.hp, model=s.model)
+
+
+def _eval_settings(s: ReproduceSettings) -> EvalSettings:
+    return EvalSettings(s.eval_episodes, s.eval_num_envs, s.backend,
+                        env_config=dict(s.env_config))
+
+
+def _retrain_note(check: dict[str, Any] | None) -> list[str]:
+    """A policy that had to be trained again (its file was not kept): did it come out the same?"""
+    if check is None:
+        return []
+    b, a = check["before"], check["after"]
+    return [f"{check['method']} seed {check['seed']}: its policy file was not kept and it was "
+            f"trained again; its {'evaluation is identical' if check['identical'] else 'evaluation DIFFERS'} "
+            f"(collision {b['collision_rate']:.2%} -> {a['collision_rate']:.2%}, success "
+            f"{b['success_rate']:.2%} -> {a['success_rate']:.2%}, avg reward "
+            f"{b['avg_reward']:.3f} -> {a['avg_reward']:.3f})"]
+
+
 def _train_wall(runs_dir: Path, method: str, seed: int) -> float:
     """Training wall time of a run over all its sessions (resumes included), from run.json."""
     return float(RunFiles(runs_dir, method, seed).read_manifest().get("wall_s", 0.0))
@@ -171,10 +196,13 @@ def _highway_check(s: ReproduceSettings, per_run, runs_dir: Path, log) -> list[s
         ranked = sorted(seeds, key=lambda k: seeds[k]["success_rate"])
         picks += [(method, seed) for seed in sorted({ranked[0], ranked[-1]})]
     log(f"highway-env check: {len(picks)} evaluations of {s.eval_episodes} episodes")
-    jobs = [partial(_evaluate_job, str(runs_dir), method, seed, ev, s.model)
-            for method, seed in picks]
-    checked = {(r["method"], r["seed"]): r["summary"] for r in run_jobs(jobs, s.jobs)}
-    notes = []
+    jobs = [partial(_evaluate_job, str(runs_dir), _train_settings(s, method, seed),
+                    _eval_settings(s), ev) for method, seed in picks]
+    done = run_jobs(jobs, s.jobs)
+    checked = {(r["method"], r["seed"]): r["summary"] for r in done}
+    notes = [n for r in done for n in _retrain_note(r["retrain"])]
+    for n in notes:
+        log("  " + n)
     for method, seed in picks:
         r, b = checked[(method, seed)], per_run[method][seed]
         agree = all(_overlap(b, r, m) for m in ("collision_rate", "success_rate"))
@@ -186,10 +214,11 @@ def _highway_check(s: ReproduceSettings, per_run, runs_dir: Path, log) -> list[s
     return notes
 
 
-def _evaluate_job(runs_dir: str, method: str, seed: int, ev: EvalSettings,
-                  model: str | None) -> dict[str, Any]:
-    r = evaluate_run(RunFiles(runs_dir, method, seed), method, ev, model)
-    return {"method": method, "seed": seed, "summary": r["summary"]}
+def _evaluate_job(runs_dir: str, ts: TrainSettings, ev_train: EvalSettings,
+                  ev: EvalSettings) -> dict[str, Any]:
+    retrain = ensure_policy(ts, runs_dir, ev_train)
+    r = evaluate_run(RunFiles(runs_dir, ts.method, ts.seed), ts.method, ev, ts.model)
+    return {"method": ts.method, "seed": ts.seed, "summary": r["summary"], "retrain": retrain}
 
 
 def _overlap(a: dict[str, float], b: dict[str, float], m: str) -> bool:
@@ -197,6 +226,9 @@ def _overlap(a: dict[str, float], b: dict[str, float], m: str) -> bool:
 
 
 def _cases(s: ReproduceSettings, runs_dir: Path, log) -> dict[str, Any]:
+    for n in _retrain_note(ensure_policy(_train_settings(s, "DQN-YI", 0), str(runs_dir),
+                                         _eval_settings(s))):
+        log("  " + n)
     agent = load_agent(RunFiles(runs_dir, "DQN-YI", 0).policy)
     out = {}
     for name, preset in CASE_PRESETS.items():

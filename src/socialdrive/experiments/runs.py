@@ -35,20 +35,41 @@ def eval_path(files: RunFiles, backend: str) -> Path:
     return files.dir / f"eval_{backend}.json"
 
 
+def _eval_key(ev: EvalSettings, model: str | None) -> dict[str, Any]:
+    return {"episodes": ev.episodes, "num_envs": ev.num_envs, "seed": ev.seed,
+            "env_config": ev.env_config, "model": model}
+
+
+def cached_evaluation(files: RunFiles, ev: EvalSettings,
+                      model: str | None = None) -> dict[str, Any] | None:
+    """The evaluation written beside the run with these settings, or None."""
+    path = eval_path(files, ev.backend)
+    if not path.is_file():
+        return None
+    try:
+        cached = json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{path}: not valid JSON (line {exc.lineno}); delete it to "
+                         f"re-evaluate") from exc
+    return cached if cached.get("settings") == _eval_key(ev, model) else None
+
+
+def _finished(files: RunFiles, settings: TrainSettings) -> bool:
+    if not files.manifest.is_file():
+        return False
+    m = files.read_manifest()
+    return (m.get("status") == "done" and m.get("episodes", 0) >= settings.episodes
+            and m.get("settings") == settings.to_dict())
+
+
 def evaluate_run(files: RunFiles, method: str, ev: EvalSettings, model: str | None = None,
                  progress: bool = False) -> dict[str, Any]:
     """Evaluate the run's final policy (cached in eval_<backend>.json when the settings match)."""
     path = eval_path(files, ev.backend)
-    want = {"episodes": ev.episodes, "num_envs": ev.num_envs, "seed": ev.seed,
-            "env_config": ev.env_config, "model": model}
-    if path.is_file():
-        try:
-            cached = json.loads(path.read_text())
-        except json.JSONDecodeError as exc:
-            raise ValueError(f"{path}: not valid JSON (line {exc.lineno}); delete it to "
-                             f"re-evaluate") from exc
-        if cached.get("settings") == want:
-            return cached
+    want = _eval_key(ev, model)
+    cached = cached_evaluation(files, ev, model)
+    if cached is not None:
+        return cached
     agent = load_agent(files.policy)
     rows = evaluate_policy(agent, method, ev.episodes, ev.num_envs, ev.backend, ev.env_config,
                            model, ev.seed, progress)
@@ -63,12 +84,41 @@ def evaluate_run(files: RunFiles, method: str, ev: EvalSettings, model: str | No
 
 def run_job(settings: TrainSettings, out: str, ev: EvalSettings | None,
             progress: bool = False) -> dict[str, Any]:
-    """Train (or resume) then evaluate one (method, seed); returns the evaluation summary."""
+    """Train (or resume) then evaluate one (method, seed); returns the evaluation summary.
+
+    A finished run whose policy file is gone but whose evaluation is kept is not trained again
+    (its evaluation stands); `ensure_policy` retrains it when the policy itself is needed."""
+    files = RunFiles(out, settings.method, settings.seed)
+    if ev is not None and not files.policy.is_file() and _finished(files, settings):
+        cached = cached_evaluation(files, ev, settings.model)
+        if cached is not None:
+            return {"method": settings.method, "seed": settings.seed, "run_dir": str(files.dir),
+                    "eval": cached}
     files = train(settings, out, resume=True, progress=progress)
     result = {"method": settings.method, "seed": settings.seed, "run_dir": str(files.dir)}
     if ev is not None:
         result["eval"] = evaluate_run(files, settings.method, ev, settings.model, progress)
     return result
+
+
+def ensure_policy(settings: TrainSettings, out: str, ev: EvalSettings) -> dict[str, Any] | None:
+    """Make sure the run's policy file exists. When it has to be trained again, the retrained
+    policy is evaluated with `ev` and compared with the evaluation it replaces; returns that
+    comparison (None when nothing was retrained)."""
+    files = RunFiles(out, settings.method, settings.seed)
+    if files.policy.is_file():
+        return None
+    train(settings, out, resume=True, progress=False)
+    new = evaluate_run(files, settings.method, ev, settings.model)["summary"]
+    old_path = eval_path(files, ev.backend)
+    old_path = old_path.with_name(old_path.stem + ".before-retrain.json")
+    if not old_path.is_file():
+        return None
+    old = json.loads(old_path.read_text())["summary"]
+    keys = ("collision_rate", "success_rate", "avg_reward", "avg_speed")
+    return {"method": settings.method, "seed": settings.seed,
+            "identical": all(old[k] == new[k] for k in keys),
+            "before": {k: old[k] for k in keys}, "after": {k: new[k] for k in keys}}
 
 
 def run_jobs(jobs: Sequence[Callable[[], dict[str, Any]]], n_procs: int = 1,

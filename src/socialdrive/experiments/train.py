@@ -98,6 +98,19 @@ def _step_speeds(infos: dict[str, Any], done: np.ndarray) -> np.ndarray:
     return speeds
 
 
+def _retrain_notice(files: RunFiles) -> None:
+    """A finished run whose policy file is gone (not kept by a fresh checkout) is trained again
+    from scratch: training is deterministic given the seed, so the new policy should be the old
+    one. Its evaluations are moved aside (`eval_<backend>.before-retrain.json`) so that they are
+    redone and can be compared."""
+    for ev in files.dir.glob("eval_*.json"):
+        if not ev.name.endswith(".before-retrain.json"):
+            ev.replace(ev.with_name(ev.stem + ".before-retrain.json"))
+    files.checkpoint.unlink(missing_ok=True)
+    print(f"{files.dir}: finished, but {files.policy.name} is missing: training it again "
+          f"(deterministic given the seed)", flush=True)
+
+
 def train(s: TrainSettings, out: str | Path, resume: bool = False, progress: bool = True,
           max_transitions: int | None = None) -> RunFiles:
     """Train `s.method` for `s.episodes` episodes; returns the run's files.
@@ -114,8 +127,10 @@ def train(s: TrainSettings, out: str | Path, resume: bool = False, progress: boo
         before = files.read_manifest()
         _check_same_run(before.get("settings", {}), s.to_dict(), files)
         if before.get("status") == "done" and before.get("episodes", 0) >= s.episodes:
-            files.timing = {k: before.get(k) for k in _TIMING_KEYS}  # type: ignore[attr-defined]
-            return files
+            if files.policy.is_file():
+                files.timing = {k: before.get(k) for k in _TIMING_KEYS}  # type: ignore[attr-defined]
+                return files
+            _retrain_notice(files)
     env = make_method_env(method, s.num_envs, s.backend, s.env_config, s.model)
     agent = make_agent(method, env.single_observation_space.shape,
                        int(env.single_action_space.n), s.hp, seed=s.seed)
