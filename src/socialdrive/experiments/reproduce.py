@@ -95,7 +95,7 @@ def reproduce(s: ReproduceSettings, log=print) -> dict[str, Any]:
             ev = EvalSettings(s.eval_episodes, s.eval_num_envs, s.backend,
                               env_config=dict(s.env_config))
             jobs.append(partial(sb3_job, str(runs_dir), seed, s.train_episodes, ev, s.hp,
-                                dict(s.env_config)))
+                                dict(s.env_config), s.num_envs))
     log(f"{len(jobs)} runs ({len(methods) + s.sb3} methods x {s.seeds} seeds), {s.jobs} at a time; "
         f"{s.train_episodes} training and {s.eval_episodes} evaluation episodes each, "
         f"backend {s.backend}")
@@ -118,8 +118,8 @@ def reproduce(s: ReproduceSettings, log=print) -> dict[str, Any]:
              f"training seeds (docs/DESIGN.md, 'Evaluation')."]
     if s.sb3:
         notes.append(f"{SB3_METHOD}: Stable-Baselines3's DQN with Table I's hyperparameters on "
-                     f"one env of the {s.backend} backend (a check on our DQN; its loss is Huber, "
-                     f"ours the paper's squared error).")
+                     f"the same {s.num_envs} envs of the {s.backend} backend (a check on our DQN; "
+                     f"its loss is Huber, ours the paper's squared error).")
     if s.highway_check and s.backend != "highway":
         notes += _highway_check(s, {m: v for m, v in per_run.items() if m != SB3_METHOD},
                                 runs_dir, log)

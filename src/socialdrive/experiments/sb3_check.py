@@ -3,11 +3,14 @@
 SB3 is configured to do what ours does: `learning_starts` random transitions, then epsilon
 fixed at 0.1 (initial = final = 0.1), one gradient step per transition, target copy every
 1000 steps, replay memory 2000, batch 32, gamma 0.9, Adam at 1e-3, a 2 x 256 ReLU MLP,
-gradient norm 10. One difference cannot be configured: SB3's loss is Huber (smooth L1), ours
+gradient norm 10, and the same N training envs (`SB3VecEnv` over our vector env;
+`gradient_steps=-1` gives one gradient step per transition at any N, and SB3 counts its target
+interval in transitions, as we do). One difference cannot be configured: SB3's loss is Huber (smooth L1), ours
 the paper's squared error. Training stops after `episodes` episodes (SB3's
 `StopTrainingOnMaxEpisodes`). A finished run (`model.zip`) is reused; an interrupted one
-restarts (SB3 runs are short beside the protocol, and this row is a check, not a result). It trains on
-one env of the same backend as the other methods (`BatchSingleEnv` for the batch backend).
+restarts (SB3 runs are short beside the protocol, and this row is a check, not a result).
+SB3 stops after `ceil(episodes / N)` episodes per env (its callback counts per env); ours stops
+at the first `episodes` episodes over all envs.
 """
 
 from __future__ import annotations
@@ -49,57 +52,51 @@ def _make_model(env, hp: Hyperparams, seed: int):
 
     return DQN("MlpPolicy", env, learning_rate=hp.learning_rate, buffer_size=hp.buffer_size,
                learning_starts=hp.learning_starts, batch_size=hp.batch_size, gamma=hp.gamma,
-               train_freq=1, gradient_steps=1, target_update_interval=hp.target_update,
+               train_freq=1, gradient_steps=-1, target_update_interval=hp.target_update,
                exploration_fraction=1e-9, exploration_initial_eps=hp.epsilon,
                exploration_final_eps=hp.epsilon, max_grad_norm=hp.max_grad_norm,
                policy_kwargs={"net_arch": list(hp.hidden), "activation_fn": torch.nn.ReLU},
                seed=seed, device="cpu", verbose=0)
 
 
-def _single_env(backend: str, env_config: dict[str, Any]):
-    import gymnasium as gym
-
-    from socialdrive.sim.batch.single_env import BatchSingleEnv
-    from socialdrive.sim.env import ENV_ID
-
-    if backend == "batch":
-        return BatchSingleEnv(env_config)
-    if backend == "highway":
-        return gym.make(ENV_ID, config=env_config)
-    raise ValueError(f"unknown backend {backend!r}; known: batch, highway")
-
-
 def train_sb3(out: str | Path, seed: int, episodes: int, hp: Hyperparams = TABLE_I,
-              env_config: dict[str, Any] | None = None, backend: str = "batch") -> Path:
-    """Train (or reuse) SB3's DQN on one env of `backend`; returns the model file."""
+              env_config: dict[str, Any] | None = None, backend: str = "batch",
+              num_envs: int = 8) -> Path:
+    """Train (or reuse) SB3's DQN on `num_envs` envs of `backend`; returns the model file."""
+    import time
+
     import torch
-    from gymnasium.wrappers import FlattenObservation
     from stable_baselines3.common.callbacks import StopTrainingOnMaxEpisodes
+
+    from socialdrive.agents.methods import get_method
+    from socialdrive.experiments.envs import make_method_env
+    from socialdrive.experiments.sb3_vec_env import SB3VecEnv
 
     files = RunFiles(out, METHOD, seed)
     model_path = files.dir / "model.zip"
     if model_path.is_file():
         return model_path
     torch.set_num_threads(1)
-    env = FlattenObservation(_single_env(backend, dict(env_config or {})))
-    env.reset(seed=train_env_seed(seed, 0))
+    t0 = time.perf_counter()
+    env = SB3VecEnv(make_method_env(get_method("DQN"), num_envs, backend, dict(env_config or {})),
+                    seed=train_env_seed(seed, 0))
     model = _make_model(env, hp, seed)
-    model.learn(total_timesteps=10**9, callback=StopTrainingOnMaxEpisodes(episodes))
-    returns = [float(e["r"]) for e in model.ep_info_buffer]  # SB3 keeps the last 100
+    model.learn(total_timesteps=10**9,
+                callback=StopTrainingOnMaxEpisodes(-(-episodes // num_envs)))
     atomic_write(model_path, lambda tmp: model.save(tmp))
     atomic_write_text(files.dir / "run.json", json.dumps(
-        {"method": METHOD, "seed": seed, "episodes": episodes, "backend": backend,
-         "revision": git_revision(),
-         "hyperparams": hp.to_dict(), "last_returns": returns,
-         "timesteps": int(model.num_timesteps)}, indent=1) + "\n")
+        {"method": METHOD, "seed": seed, "episodes": len(env.returns), "backend": backend,
+         "num_envs": num_envs, "revision": git_revision(), "hyperparams": hp.to_dict(),
+         "timesteps": int(model.num_timesteps), "wall_s": round(time.perf_counter() - t0, 1),
+         "returns": [round(r, 4) for r in env.returns]}, indent=1) + "\n")
     env.close()
     return model_path
 
 
 def sb3_job(out: str, seed: int, episodes: int, ev: EvalSettings, hp: Hyperparams = TABLE_I,
-            env_config: dict[str, Any] | None = None) -> dict[str, Any]:
+            env_config: dict[str, Any] | None = None, num_envs: int = 8) -> dict[str, Any]:
     """Train then evaluate one SB3 seed (a job for `runs.run_jobs`)."""
-    model_path = train_sb3(out, seed, episodes, hp, env_config, ev.backend)
+    model_path = train_sb3(out, seed, episodes, hp, env_config, ev.backend, num_envs)
     return {"method": METHOD, "seed": seed, "run_dir": str(model_path.parent),
             "eval": evaluate_sb3(model_path, ev)}
 
