@@ -26,6 +26,10 @@ def test_reproduce_writes_every_output_and_resumes(tmp_path, intent_model_path):
         ("DQN-YI", "all"), ("SB3 DQN", "0"), ("SB3 DQN", "1"), ("SB3 DQN", "all")]
     assert all(int(float(r["episodes"])) == 4 for r in rows if r["seed"] != "all")
     assert set(protocol["cases"]) == {"case1", "case2"}
+    md = (tmp_path / "table2.md").read_text()
+    assert "| DQN-YI | " in md.split("Difference from DQN")[1]
+    assert "| SB3 DQN | " in md.split("By the TV's hidden intention")[0]
+    assert "highway-env check, SB3 DQN" not in md  # the check covers the table's methods
     before = (tmp_path / "runs" / "dqn" / "seed0" / "eval_highway.json").read_text()
     reproduce(s, log=lambda *_: None)  # everything is reused
     assert (tmp_path / "runs" / "dqn" / "seed0" / "eval_highway.json").read_text() == before

@@ -22,6 +22,7 @@ from socialdrive.agents.hyperparams import TABLE_I, Hyperparams
 from socialdrive.agents.methods import ABLATIONS, PAPER_METHODS, get_method, load_agent
 from socialdrive.atomic import atomic_write_text
 from socialdrive.experiments.cases import CASE_PRESETS, plot_case, run_case
+from socialdrive.experiments.comparisons import render_by_intention, render_differences
 from socialdrive.experiments.curves import plot_reward_curves
 from socialdrive.experiments.run_files import RunFiles
 from socialdrive.experiments.runs import (
@@ -109,8 +110,11 @@ def reproduce(s: ReproduceSettings, log=print) -> dict[str, Any]:
     t_runs = time.perf_counter() - t0
     per_run: dict[str, dict[int, dict[str, float]]] = {
         m: {} for m in methods + ((SB3_METHOD,) if s.sb3 else ())}
+    per_intent: dict[str, dict[int, dict[str, Any]]] = {}
     for r in results:
         per_run[r["method"]][r["seed"]] = r["eval"]["summary"]
+        if r["eval"].get("by_intention"):
+            per_intent.setdefault(r["method"], {})[r["seed"]] = r["eval"]["by_intention"]
     ablation_names = {m.name for m in ABLATIONS} - set(s.methods)
     rows = table_rows({m: v for m, v in per_run.items() if m not in ablation_names})
     notes = [f"{s.train_episodes} training episodes per run, {s.eval_episodes} greedy evaluation "
@@ -121,8 +125,7 @@ def reproduce(s: ReproduceSettings, log=print) -> dict[str, Any]:
                      f"the same {s.num_envs} envs of the {s.backend} backend (a check on our DQN; "
                      f"its loss is Huber, ours the paper's squared error).")
     if s.highway_check and s.backend != "highway":
-        notes += _highway_check(s, {m: v for m, v in per_run.items() if m != SB3_METHOD},
-                                runs_dir, log)
+        notes += _highway_check(s, {m: per_run[m] for m in s.methods}, runs_dir, log)
     train_sum = sum(_train_wall(runs_dir, m, k) for m in methods for k in range(s.seeds))
     header = (f"# Table II, reproduced\n\ncommand: `{command_line()}`  \nrevision: "
               f"`{git_revision()}`  \nwall time of this command: "
@@ -135,11 +138,17 @@ def reproduce(s: ReproduceSettings, log=print) -> dict[str, Any]:
         ab_rows = table_rows({m: per_run[m] for m in keep})
         write_csv(s.out / "ablations.csv", ab_rows)
         atomic_write_text(s.out / "ablations.md", render_markdown(
-            ab_rows, header.replace("# Table II, reproduced", "# Ablations"), notes + [
+            ab_rows, header.replace("# Table II, reproduced", "# Ablations"), sections=[
+                render_differences({m: per_run[m] for m in keep}),
+                render_by_intention({m: per_intent[m] for m in keep if m in per_intent})],
+            notes=notes + [
                 "DQN-history: the last 4 policy steps (2 s) of Kinematics observations; "
                 "DQN-oracle: the TV's true intention appended; DQN-YI-ngsim: P(yield) from "
                 "the NGSIM-fit model instead of the simulator-fit one."]))
-    atomic_write_text(s.out / "table2.md", render_markdown(rows, header, notes))
+    table_methods = [m for m in per_run if m not in ablation_names]
+    atomic_write_text(s.out / "table2.md", render_markdown(rows, header, notes, sections=[
+        render_differences({m: per_run[m] for m in table_methods}),
+        render_by_intention({m: per_intent[m] for m in table_methods if m in per_intent})]))
     curves = {m: [_returns(RunFiles(runs_dir, m, seed)) for seed in range(s.seeds)]
               for m in s.methods}
     plot_reward_curves(curves, s.out / "reward_curves.png",

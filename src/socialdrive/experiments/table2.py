@@ -58,8 +58,10 @@ def _num(r: Mapping[str, Any], m: str) -> str:
     return f"{r[m]:.2f} [{r[m + '_lo']:.2f}, {r[m + '_hi']:.2f}]"
 
 
-def render_markdown(rows: Sequence[dict[str, Any]], header: str, notes: Sequence[str] = ()
-                    ) -> str:
+def render_markdown(rows: Sequence[dict[str, Any]], header: str, notes: Sequence[str] = (),
+                    sections: Sequence[Sequence[str]] = ()) -> str:
+    """The table (pooled rows beside the paper's), the per-seed rows, then each of `sections`
+    (markdown lines) and the notes."""
     pooled = [r for r in rows if r["seed"] == "all"]
     seeds = {r["method"]: sum(1 for x in rows if x["method"] == r["method"] and x["seed"] != "all")
              for r in pooled}
@@ -87,6 +89,9 @@ def render_markdown(rows: Sequence[dict[str, Any]], header: str, notes: Sequence
         lines.append(f"| {r['method']} | {r['seed']} | {_pct(r, 'collision_rate')} | "
                      f"{_pct(r, 'success_rate')} | {_pct(r, 'neither_rate')} | "
                      f"{_num(r, 'avg_reward')} | {_num(r, 'avg_speed')} |")
+    for sec in sections:
+        if sec:
+            lines += [""] + list(sec)
     if notes:
         lines += [""] + [f"- {n}" for n in notes]
     return "\n".join(lines) + "\n"
