@@ -119,7 +119,10 @@ def reproduce(s: ReproduceSettings, log=print) -> dict[str, Any]:
     rows = table_rows({m: v for m, v in per_run.items() if m not in ablation_names})
     notes = [f"{s.train_episodes} training episodes per run, {s.eval_episodes} greedy evaluation "
              f"episodes per run on the {s.backend} backend, evaluation seeds disjoint from "
-             f"training seeds (docs/DESIGN.md, 'Evaluation')."]
+             f"training seeds (docs/DESIGN.md, 'Evaluation').",
+             "Average reward is the episode return of eq. (20) unnormalised (up to 3 per policy "
+             "step, docs/DESIGN.md 'Reward'); the paper's 6.7-10.6 imply a scaling or episode "
+             "length it does not state, so compare rewards within our columns only."]
     if s.sb3:
         notes.append(f"{SB3_METHOD}: Stable-Baselines3's DQN with Table I's hyperparameters on "
                      f"the same {s.num_envs} envs of the {s.backend} backend (a check on our DQN; "
