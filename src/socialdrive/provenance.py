@@ -28,3 +28,27 @@ def command_line() -> str:
 
 def provenance_header() -> str:
     return f"command: {command_line()}\nrevision: {git_revision()}\n"
+
+
+def machine() -> dict[str, str]:
+    """What a floating-point result depends on beyond the code: training on another CPU (other
+    SIMD kernels) is not bit-identical (docs/DESIGN.md, 'Seeds, resumption')."""
+    import platform
+
+    import torch
+
+    return {"machine": platform.machine(), "cpu": _cpu_model(),
+            "torch": torch.__version__, "torch_cpu_capability":
+            str(torch.backends.cpu.get_cpu_capability())}
+
+
+def _cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    import platform
+
+    return platform.processor() or "unknown"

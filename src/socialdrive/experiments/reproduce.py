@@ -25,13 +25,7 @@ from socialdrive.experiments.cases import CASE_PRESETS, plot_case, run_case
 from socialdrive.experiments.comparisons import render_by_intention, render_differences
 from socialdrive.experiments.curves import plot_reward_curves
 from socialdrive.experiments.run_files import RunFiles
-from socialdrive.experiments.runs import (
-    EvalSettings,
-    ensure_policy,
-    evaluate_run,
-    run_job,
-    run_jobs,
-)
+from socialdrive.experiments.runs import EvalSettings, evaluate_run, run_job, run_jobs
 from socialdrive.experiments.sb3_check import METHOD as SB3_METHOD
 from socialdrive.experiments.sb3_check import sb3_job
 from socialdrive.experiments.table2 import render_markdown, table_rows, write_csv
@@ -111,6 +105,8 @@ def reproduce(s: ReproduceSettings, log=print) -> dict[str, Any]:
     per_run: dict[str, dict[int, dict[str, float]]] = {
         m: {} for m in methods + ((SB3_METHOD,) if s.sb3 else ())}
     per_intent: dict[str, dict[int, dict[str, Any]]] = {}
+    retrains = sorted((r["retrain"] for r in results if r.get("retrain")),
+                      key=lambda c: (c["method"], c["seed"]))
     for r in results:
         per_run[r["method"]][r["seed"]] = r["eval"]["summary"]
         if r["eval"].get("by_intention"):
@@ -148,6 +144,8 @@ def reproduce(s: ReproduceSettings, log=print) -> dict[str, Any]:
                 "DQN-history: the last 4 policy steps (2 s) of Kinematics observations; "
                 "DQN-oracle: the TV's true intention appended; DQN-YI-ngsim: P(yield) from "
                 "the NGSIM-fit model instead of the simulator-fit one."]))
+    if retrains:
+        notes.append(_retrain_summary(retrains))
     table_methods = [m for m in per_run if m not in ablation_names]
     atomic_write_text(s.out / "table2.md", render_markdown(rows, header, notes, sections=[
         render_differences({m: per_run[m] for m in table_methods}),
@@ -177,16 +175,17 @@ def _eval_settings(s: ReproduceSettings) -> EvalSettings:
                         env_config=dict(s.env_config))
 
 
-def _retrain_note(check: dict[str, Any] | None) -> list[str]:
-    """A policy that had to be trained again (its file was not kept): did it come out the same?"""
-    if check is None:
-        return []
-    b, a = check["before"], check["after"]
-    return [f"{check['method']} seed {check['seed']}: its policy file was not kept and it was "
-            f"trained again; its {'evaluation is identical' if check['identical'] else 'evaluation DIFFERS'} "
-            f"(collision {b['collision_rate']:.2%} -> {a['collision_rate']:.2%}, success "
-            f"{b['success_rate']:.2%} -> {a['success_rate']:.2%}, avg reward "
-            f"{b['avg_reward']:.3f} -> {a['avg_reward']:.3f})"]
+def _retrain_summary(checks: list[dict[str, Any]]) -> str:
+    """One note on the runs trained again because their policy file was not kept: the table
+    holds the new evaluations; the old ones show how far a retrain moves a result."""
+    same = sum(c["identical"] for c in checks)
+    parts = [f"{c['method']} {c['seed']}: {100 * c['before']['collision_rate']:.1f} -> "
+             f"{100 * c['after']['collision_rate']:.1f}" for c in checks]
+    return (f"{len(checks)} runs were trained again from their seed because their policy files "
+            f"had not been kept (a new machine); {same} came out identical. The table holds the "
+            f"new evaluations (of the committed policies); the old ones are kept as "
+            f"`eval_batch.before-retrain.json`. Collision % before -> after: "
+            + "; ".join(parts) + ".")
 
 
 def _train_wall(runs_dir: Path, method: str, seed: int) -> float:
@@ -208,13 +207,10 @@ def _highway_check(s: ReproduceSettings, per_run, runs_dir: Path, log) -> list[s
         ranked = sorted(seeds, key=lambda k: seeds[k]["success_rate"])
         picks += [(method, seed) for seed in sorted({ranked[0], ranked[-1]})]
     log(f"highway-env check: {len(picks)} evaluations of {s.eval_episodes} episodes")
-    jobs = [partial(_evaluate_job, str(runs_dir), _train_settings(s, method, seed),
-                    _eval_settings(s), ev) for method, seed in picks]
-    done = run_jobs(jobs, s.jobs)
-    checked = {(r["method"], r["seed"]): r["summary"] for r in done}
-    notes = [n for r in done for n in _retrain_note(r["retrain"])]
-    for n in notes:
-        log("  " + n)
+    jobs = [partial(_evaluate_job, str(runs_dir), method, seed, ev, s.model)
+            for method, seed in picks]
+    checked = {(r["method"], r["seed"]): r["summary"] for r in run_jobs(jobs, s.jobs)}
+    notes = []
     for method, seed in picks:
         r, b = checked[(method, seed)], per_run[method][seed]
         agree = all(_overlap(b, r, m) for m in ("collision_rate", "success_rate"))
@@ -226,11 +222,10 @@ def _highway_check(s: ReproduceSettings, per_run, runs_dir: Path, log) -> list[s
     return notes
 
 
-def _evaluate_job(runs_dir: str, ts: TrainSettings, ev_train: EvalSettings,
-                  ev: EvalSettings) -> dict[str, Any]:
-    retrain = ensure_policy(ts, runs_dir, ev_train)
-    r = evaluate_run(RunFiles(runs_dir, ts.method, ts.seed), ts.method, ev, ts.model)
-    return {"method": ts.method, "seed": ts.seed, "summary": r["summary"], "retrain": retrain}
+def _evaluate_job(runs_dir: str, method: str, seed: int, ev: EvalSettings,
+                  model: str | None) -> dict[str, Any]:
+    r = evaluate_run(RunFiles(runs_dir, method, seed), method, ev, model)
+    return {"method": method, "seed": seed, "summary": r["summary"]}
 
 
 def _overlap(a: dict[str, float], b: dict[str, float], m: str) -> bool:
@@ -238,9 +233,6 @@ def _overlap(a: dict[str, float], b: dict[str, float], m: str) -> bool:
 
 
 def _cases(s: ReproduceSettings, runs_dir: Path, log) -> dict[str, Any]:
-    for n in _retrain_note(ensure_policy(_train_settings(s, "DQN-YI", 0), str(runs_dir),
-                                         _eval_settings(s))):
-        log("  " + n)
     agent = load_agent(RunFiles(runs_dir, "DQN-YI", 0).policy)
     out = {}
     for name, preset in CASE_PRESETS.items():

@@ -19,7 +19,7 @@ from socialdrive.atomic import atomic_write_text
 from socialdrive.experiments.evaluate import EVAL_SEED, evaluate_policy, summarise
 from socialdrive.experiments.run_files import RunFiles
 from socialdrive.experiments.train import TrainSettings, train
-from socialdrive.provenance import git_revision
+from socialdrive.provenance import git_revision, machine
 
 
 @dataclass
@@ -54,14 +54,6 @@ def cached_evaluation(files: RunFiles, ev: EvalSettings,
     return cached if cached.get("settings") == _eval_key(ev, model) else None
 
 
-def _finished(files: RunFiles, settings: TrainSettings) -> bool:
-    if not files.manifest.is_file():
-        return False
-    m = files.read_manifest()
-    return (m.get("status") == "done" and m.get("episodes", 0) >= settings.episodes
-            and m.get("settings") == settings.to_dict())
-
-
 def evaluate_run(files: RunFiles, method: str, ev: EvalSettings, model: str | None = None,
                  progress: bool = False) -> dict[str, Any]:
     """Evaluate the run's final policy (cached in eval_<backend>.json when the settings match)."""
@@ -74,7 +66,7 @@ def evaluate_run(files: RunFiles, method: str, ev: EvalSettings, model: str | No
     rows = evaluate_policy(agent, method, ev.episodes, ev.num_envs, ev.backend, ev.env_config,
                            model, ev.seed, progress)
     result = {"method": method, "settings": want, "summary": summarise(rows),
-              "revision": git_revision(),
+              "revision": git_revision(), "machine": machine(),
               "by_intention": {lab: summarise([r for r in rows if r["tv_intention"] == lab])
                                for lab in ("yielding", "passing")
                                if any(r["tv_intention"] == lab for r in rows)}}
@@ -86,39 +78,37 @@ def run_job(settings: TrainSettings, out: str, ev: EvalSettings | None,
             progress: bool = False) -> dict[str, Any]:
     """Train (or resume) then evaluate one (method, seed); returns the evaluation summary.
 
-    A finished run whose policy file is gone but whose evaluation is kept is not trained again
-    (its evaluation stands); `ensure_policy` retrains it when the policy itself is needed."""
-    files = RunFiles(out, settings.method, settings.seed)
-    if ev is not None and not files.policy.is_file() and _finished(files, settings):
-        cached = cached_evaluation(files, ev, settings.model)
-        if cached is not None:
-            return {"method": settings.method, "seed": settings.seed, "run_dir": str(files.dir),
-                    "eval": cached}
+    A finished run whose policy file is gone is trained again (`train`), so that every
+    evaluation in a table belongs to a policy on disk; `result["retrain"]` then compares the new
+    evaluation with the one it replaced (see `retrain_comparison`)."""
     files = train(settings, out, resume=True, progress=progress)
     result = {"method": settings.method, "seed": settings.seed, "run_dir": str(files.dir)}
     if ev is not None:
         result["eval"] = evaluate_run(files, settings.method, ev, settings.model, progress)
+        result["retrain"] = retrain_comparison(files, settings.method, settings.seed, ev.backend)
     return result
 
 
-def ensure_policy(settings: TrainSettings, out: str, ev: EvalSettings) -> dict[str, Any] | None:
-    """Make sure the run's policy file exists. When it has to be trained again, the retrained
-    policy is evaluated with `ev` and compared with the evaluation it replaces; returns that
-    comparison (None when nothing was retrained)."""
-    files = RunFiles(out, settings.method, settings.seed)
-    if files.policy.is_file():
+RETRAIN_KEYS = ("collision_rate", "success_rate", "avg_reward", "avg_speed")
+
+
+def retrain_comparison(files: RunFiles, method: str, seed: int,
+                       backend: str) -> dict[str, Any] | None:
+    """When the run was trained again, its evaluation before (`eval_<backend>.before-retrain.json`)
+    and now; None otherwise."""
+    path = eval_path(files, backend)
+    old_path = path.with_name(path.stem + ".before-retrain.json")
+    if not (old_path.is_file() and path.is_file()):
         return None
-    train(settings, out, resume=True, progress=False)
-    new = evaluate_run(files, settings.method, ev, settings.model)["summary"]
-    old_path = eval_path(files, ev.backend)
-    old_path = old_path.with_name(old_path.stem + ".before-retrain.json")
-    if not old_path.is_file():
+    old = json.loads(old_path.read_text())
+    new = json.loads(path.read_text())
+    if old.get("settings") != new.get("settings"):
         return None
-    old = json.loads(old_path.read_text())["summary"]
-    keys = ("collision_rate", "success_rate", "avg_reward", "avg_speed")
-    return {"method": settings.method, "seed": settings.seed,
-            "identical": all(old[k] == new[k] for k in keys),
-            "before": {k: old[k] for k in keys}, "after": {k: new[k] for k in keys}}
+    before = {k: old["summary"][k] for k in RETRAIN_KEYS}
+    after = {k: new["summary"][k] for k in RETRAIN_KEYS}
+    return {"method": method, "seed": seed, "identical": before == after,
+            "before": before, "after": after,
+            "before_revision": old.get("revision"), "after_revision": new.get("revision")}
 
 
 def run_jobs(jobs: Sequence[Callable[[], dict[str, Any]]], n_procs: int = 1,

@@ -28,7 +28,7 @@ from socialdrive.agents.methods import get_method, make_agent
 from socialdrive.agents.persistence import load_payload
 from socialdrive.experiments.envs import make_method_env
 from socialdrive.experiments.run_files import RunFiles
-from socialdrive.provenance import command_line, git_revision
+from socialdrive.provenance import command_line, git_revision, machine
 
 MAX_SEED = 899  # training env seeds stay below 1e9; evaluation seeds start at 2e9 (disjoint)
 TRAIN_SEED_STRIDE = 1_000_003
@@ -144,6 +144,7 @@ def train(s: TrainSettings, out: str | Path, resume: bool = False, progress: boo
             raise ValueError(f"{files.episodes}: {len(rows)} rows, the checkpoint has {done_eps}")
         wall_before = float(extra.get("wall_s", 0.0))
     manifest = {"settings": s.to_dict(), "method": method.name, "revision": git_revision(),
+                "machine": machine(),
                 "command": command_line(), "status": "running"}
     files.write_manifest(manifest)
     writer = _tensorboard(files, len(rows)) if s.tensorboard else None
