@@ -100,15 +100,15 @@ def _step_speeds(infos: dict[str, Any], done: np.ndarray) -> np.ndarray:
 
 def _retrain_notice(files: RunFiles) -> None:
     """A finished run whose policy file is gone (not kept by a fresh checkout) is trained again
-    from scratch: training is deterministic given the seed, so the new policy should be the old
-    one. Its evaluations are moved aside (`eval_<backend>.before-retrain.json`) so that they are
-    redone and can be compared."""
+    from its seed. Its evaluations are moved aside (`eval_<backend>.before-retrain.json`) so
+    that they are redone and can be compared: on the same machine the retrain is identical, on
+    another it need not be (docs/DESIGN.md, 'Seeds, resumption')."""
     for ev in files.dir.glob("eval_*.json"):
         if not ev.name.endswith(".before-retrain.json"):
             ev.replace(ev.with_name(ev.stem + ".before-retrain.json"))
     files.checkpoint.unlink(missing_ok=True)
-    print(f"{files.dir}: finished, but {files.policy.name} is missing: training it again "
-          f"(deterministic given the seed)", flush=True)
+    print(f"{files.dir}: finished, but {files.policy.name} is missing: training it again from "
+          f"its seed (identical on the same machine, not necessarily on another)", flush=True)
 
 
 def train(s: TrainSettings, out: str | Path, resume: bool = False, progress: bool = True,
