@@ -9,12 +9,14 @@ from pathlib import Path
 
 
 def git_revision() -> str:
-    """Short revision of the checkout holding this package, '+dirty' if it has changes."""
+    """Short revision of the checkout holding this package, '+dirty' if it has changes outside
+    `results/` (a protocol rewrites its own results files while it runs)."""
     root = Path(__file__).resolve().parents[2]
     try:
         rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, text=True,
                              capture_output=True, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--",
+                                ".", ":(exclude)results"],
                                cwd=root, text=True, capture_output=True, check=True).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
