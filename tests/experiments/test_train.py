@@ -54,8 +54,11 @@ def test_bad_settings_are_refused(tmp_path, bad):
 def test_sigkill_loses_at_most_one_checkpoint_interval(tmp_path):
     """Kill a training process with SIGKILL after a checkpoint; --resume finishes the run."""
     out = tmp_path / "runs"
+    # long enough that the kill (soon after episode 8) always lands before the end, even on an
+    # idle machine
+    n = 400
     cmd = [sys.executable, "-m", "socialdrive.cli", "train", "--method", "DQN", "--episodes",
-           "30", "--checkpoint-every", "4", "--out", str(out), "--config", json.dumps(FAST_ENV)]
+           str(n), "--checkpoint-every", "4", "--out", str(out), "--config", json.dumps(FAST_ENV)]
     files = RunFiles(out, "DQN", 0)
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             env={**os.environ, "PYTHONUNBUFFERED": "1"})
@@ -65,7 +68,7 @@ def test_sigkill_loses_at_most_one_checkpoint_interval(tmp_path):
             if files.checkpoint.exists() and load_payload(files.checkpoint)["extra"].get(
                     "episodes", 0) >= 8:
                 break
-            time.sleep(0.2)
+            time.sleep(0.05)
         else:
             pytest.fail("no checkpoint within 120 s")
         proc.send_signal(signal.SIGKILL)
@@ -74,12 +77,12 @@ def test_sigkill_loses_at_most_one_checkpoint_interval(tmp_path):
         if proc.poll() is None:
             proc.kill()
     saved = load_payload(files.checkpoint)["extra"]["episodes"]
-    assert 8 <= saved < 30  # with 8 envs several episodes may end at the crossing step
+    assert 8 <= saved < n  # several episodes may end at the step that crosses 8
     before = files.read_episodes()
     assert len(before) == saved  # the log and the checkpoint agree after the kill
     assert files.read_manifest()["status"] == "running"
     done = subprocess.run(cmd + ["--resume"], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     after = files.read_episodes()
-    assert len(after) == 30 and after[:saved] == before
+    assert len(after) == n and after[:saved] == before
     assert files.read_manifest()["status"] == "done"
