@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import platform
 import shlex
 import subprocess
 import sys
@@ -35,8 +36,6 @@ def provenance_header() -> str:
 def machine() -> dict[str, str]:
     """What a floating-point result depends on beyond the code: training on another CPU (other
     SIMD kernels) is not bit-identical (docs/DESIGN.md, 'Seeds, resumption')."""
-    import platform
-
     import torch
 
     return {"machine": platform.machine(), "cpu": _cpu_model(),
@@ -51,6 +50,4 @@ def _cpu_model() -> str:
                 return line.split(":", 1)[1].strip()
     except OSError:
         pass
-    import platform
-
     return platform.processor() or "unknown"

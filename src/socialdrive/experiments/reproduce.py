@@ -87,10 +87,8 @@ def reproduce(s: ReproduceSettings, log=print) -> dict[str, Any]:
                                 _eval_settings(s), s.jobs == 1))
     if s.sb3:
         for seed in range(s.seeds):
-            ev = EvalSettings(s.eval_episodes, s.eval_num_envs, s.backend,
-                              env_config=dict(s.env_config))
-            jobs.append(partial(sb3_job, str(runs_dir), seed, s.train_episodes, ev, s.hp,
-                                dict(s.env_config), s.num_envs))
+            jobs.append(partial(sb3_job, str(runs_dir), seed, s.train_episodes,
+                                _eval_settings(s), s.hp, dict(s.env_config), s.num_envs))
     log(f"{len(jobs)} runs ({len(methods) + s.sb3} methods x {s.seeds} seeds), {s.jobs} at a time; "
         f"{s.train_episodes} training and {s.eval_episodes} evaluation episodes each, "
         f"backend {s.backend}")

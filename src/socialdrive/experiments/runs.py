@@ -55,22 +55,25 @@ def cached_evaluation(files: RunFiles, ev: EvalSettings,
 
 
 def evaluate_run(files: RunFiles, method: str, ev: EvalSettings, model: str | None = None,
-                 progress: bool = False) -> dict[str, Any]:
-    """Evaluate the run's final policy (cached in eval_<backend>.json when the settings match)."""
-    path = eval_path(files, ev.backend)
-    want = _eval_key(ev, model)
+                 progress: bool = False, load: Callable[[], Any] | None = None,
+                 obs_method: str | None = None) -> dict[str, Any]:
+    """Evaluate the run's final policy (cached in eval_<backend>.json when the settings match).
+
+    `load` returns the policy (anything with `act`; default: `load_agent(files.policy)`), and
+    `obs_method` names the method whose observation it sees (default: `method`)."""
     cached = cached_evaluation(files, ev, model)
     if cached is not None:
         return cached
-    agent = load_agent(files.policy)
-    rows = evaluate_policy(agent, method, ev.episodes, ev.num_envs, ev.backend, ev.env_config,
-                           model, ev.seed, progress)
-    result = {"method": method, "settings": want, "summary": summarise(rows),
+    agent = load() if load is not None else load_agent(files.policy)
+    rows = evaluate_policy(agent, obs_method or method, ev.episodes, ev.num_envs, ev.backend,
+                           ev.env_config, model, ev.seed, progress)
+    result = {"method": method, "settings": _eval_key(ev, model), "summary": summarise(rows),
               "revision": git_revision(), "machine": machine(),
               "by_intention": {lab: summarise([r for r in rows if r["tv_intention"] == lab])
                                for lab in ("yielding", "passing")
                                if any(r["tv_intention"] == lab for r in rows)}}
-    atomic_write_text(path, json.dumps(result, indent=1, sort_keys=True) + "\n")
+    atomic_write_text(eval_path(files, ev.backend), json.dumps(result, indent=1, sort_keys=True)
+                      + "\n")
     return result
 
 
@@ -107,8 +110,7 @@ def retrain_comparison(files: RunFiles, method: str, seed: int,
     before = {k: old["summary"][k] for k in RETRAIN_KEYS}
     after = {k: new["summary"][k] for k in RETRAIN_KEYS}
     return {"method": method, "seed": seed, "identical": before == after,
-            "before": before, "after": after,
-            "before_revision": old.get("revision"), "after_revision": new.get("revision")}
+            "before": before, "after": after}
 
 
 def run_jobs(jobs: Sequence[Callable[[], dict[str, Any]]], n_procs: int = 1,

@@ -23,9 +23,8 @@ import numpy as np
 
 from socialdrive.agents.hyperparams import TABLE_I, Hyperparams
 from socialdrive.atomic import atomic_write, atomic_write_text
-from socialdrive.experiments.evaluate import evaluate_policy, summarise
 from socialdrive.experiments.run_files import RunFiles
-from socialdrive.experiments.runs import EvalSettings
+from socialdrive.experiments.runs import EvalSettings, evaluate_run
 from socialdrive.experiments.train import train_env_seed
 from socialdrive.provenance import git_revision
 
@@ -98,23 +97,13 @@ def sb3_job(out: str, seed: int, episodes: int, ev: EvalSettings, hp: Hyperparam
     """Train then evaluate one SB3 seed (a job for `runs.run_jobs`)."""
     model_path = train_sb3(out, seed, episodes, hp, env_config, ev.backend, num_envs)
     return {"method": METHOD, "seed": seed, "run_dir": str(model_path.parent),
-            "eval": evaluate_sb3(model_path, ev)}
+            "eval": evaluate_sb3(out, seed, ev)}
 
 
-def evaluate_sb3(model_path: Path, ev: EvalSettings) -> dict[str, Any]:
+def evaluate_sb3(out: str | Path, seed: int, ev: EvalSettings) -> dict[str, Any]:
+    """`runs.evaluate_run` on the SB3 model (cached beside it), on the DQN's observation."""
     from stable_baselines3 import DQN
 
-    path = model_path.parent / f"eval_{ev.backend}.json"
-    want = {"episodes": ev.episodes, "num_envs": ev.num_envs, "seed": ev.seed,
-            "env_config": ev.env_config}
-    if path.is_file():
-        cached = json.loads(path.read_text())
-        if cached.get("settings") == want:
-            return cached
-    policy = SB3Policy(DQN.load(model_path, device="cpu"))
-    rows = evaluate_policy(policy, "DQN", ev.episodes, ev.num_envs, ev.backend, ev.env_config,
-                           None, ev.seed)
-    result = {"method": METHOD, "settings": want, "summary": summarise(rows),
-              "revision": git_revision()}
-    atomic_write_text(path, json.dumps(result, indent=1, sort_keys=True) + "\n")
-    return result
+    files = RunFiles(out, METHOD, seed)
+    return evaluate_run(files, METHOD, ev, obs_method="DQN",
+                        load=lambda: SB3Policy(DQN.load(files.dir / "model.zip", device="cpu")))
