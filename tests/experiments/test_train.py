@@ -79,10 +79,13 @@ def test_sigkill_loses_at_most_one_checkpoint_interval(tmp_path):
     saved = load_payload(files.checkpoint)["extra"]["episodes"]
     assert 8 <= saved < n  # several episodes may end at the step that crosses 8
     before = files.read_episodes()
-    assert len(before) == saved  # the log and the checkpoint agree after the kill
+    # the log is written just before its checkpoint: a kill between the two leaves the log at
+    # most one interval (4 episodes, + up to 7 more ending on the same step of 8 envs) ahead;
+    # the resume keeps exactly the checkpoint's episodes of it
+    assert saved <= len(before) <= saved + 4 + 7
     assert files.read_manifest()["status"] == "running"
     done = subprocess.run(cmd + ["--resume"], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     after = files.read_episodes()
-    assert len(after) == n and after[:saved] == before
+    assert len(after) == n and after[:saved] == before[:saved]
     assert files.read_manifest()["status"] == "done"
