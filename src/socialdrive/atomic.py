@@ -25,6 +25,10 @@ def atomic_write(path: str | Path, write: Callable[[Path], None]) -> Path:
         write(Path(tmp))
         os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; results are ordinary files
         os.replace(tmp, path)
+    except OSError as exc:  # a full disk, a lost permission: the old file stays as it was
+        Path(tmp).unlink(missing_ok=True)
+        raise ValueError(f"cannot write {path}: {exc.strerror or exc}; nothing was "
+                         f"written") from exc
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise

@@ -10,14 +10,19 @@ import typer
 
 
 def exits_2_on_bad_input(fn: Callable[..., Any]) -> Callable[..., Any]:
-    """Decorate a command: a ValueError (bad input) prints `error: ...` and exits with code 2."""
+    """Decorate a command: a ValueError (bad input) or an OSError (a file that cannot be read
+    or written) prints `error: ...` naming it and exits with code 2."""
 
     @functools.wraps(fn)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         try:
             return fn(*args, **kwargs)
-        except (ValueError, FileNotFoundError) as exc:
+        except ValueError as exc:
             typer.echo(f"error: {exc}", err=True)
+            raise typer.Exit(code=2) from exc
+        except OSError as exc:  # a missing file, a permission, a full disk: name the file
+            where = f"{exc.filename}: " if exc.filename else ""
+            typer.echo(f"error: {where}{exc.strerror or exc}", err=True)
             raise typer.Exit(code=2) from exc
 
     return wrapper
