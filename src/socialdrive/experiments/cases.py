@@ -21,6 +21,12 @@ from socialdrive.experiments.envs import make_method_env, resolve_model
 from socialdrive.intent.features import interaction_features
 from socialdrive.intent.posterior import posterior_yield
 from socialdrive.sim.env import ROLES, TRACE_FIELDS
+from socialdrive.sim.recording import (
+    capture_frame,
+    check_video_path,
+    prepare_rendering,
+    write_video,
+)
 
 CASE_PRESETS = {"case1": "paper-case-1", "case2": "paper-case-2"}
 _NAMES = ["t"] + [f"{r}_{f}" for r in ROLES for f in TRACE_FIELDS] + ["tv_need"]
@@ -31,6 +37,9 @@ def run_case(agent: Agent, method: str, preset: str, seed: int = 0, model=None,
     """Play one episode of `preset`; returns the frame table, actions and the outcome."""
     m = get_method(method)
     intent_model = resolve_model(m, model)
+    if video is not None:
+        check_video_path(video)  # before any work
+        prepare_rendering("rgb_array")  # before the first render: not SDL's dummy driver
     env = make_method_env(m, 1, "highway", {"preset": preset}, intent_model,
                           render_mode="rgb_array" if video is not None else None)
     base = env.unwrapped.envs[0].unwrapped
@@ -40,7 +49,7 @@ def run_case(agent: Agent, method: str, preset: str, seed: int = 0, model=None,
     def capture() -> None:
         frames.append(base.trace[-1])
         if video is not None:
-            images.append(base.render())
+            capture_frame(base, images)
 
     try:
         obs, _ = env.reset(seed=seed)
@@ -68,9 +77,7 @@ def run_case(agent: Agent, method: str, preset: str, seed: int = 0, model=None,
         table[k] = v
     if intent_model is not None:
         table["p_yield"] = posterior_yield(intent_model, feats)
-    if video is not None and images:
-        from socialdrive.sim.recording import write_video
-
+    if video is not None:
         write_video(images, video, fps=base.config["simulation_frequency"])
     return {"frames": table, "actions": actions, "outcome": final, "preset": preset}
 
@@ -120,3 +127,18 @@ def plot_case(case: dict[str, Any], path: str | Path, title: str) -> Path:
         return atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
     finally:
         plt.close(fig)
+
+
+def write_cases(agent: Agent, out: str | Path, method: str = "DQN-YI", label: str = "DQN-YI (seed 0)",
+                model=None, seed: int = 0, log=print) -> dict[str, Any]:
+    """Fig. 13 and 14 as `reproduce` writes them: `out/caseN.gif` and `out/caseN.png` for each
+    of `CASE_PRESETS`, episode seed `seed`; returns each case's outcome."""
+    out = Path(out)
+    result = {}
+    for name, preset in CASE_PRESETS.items():
+        case = run_case(agent, method, preset, seed=seed, model=model, video=out / f"{name}.gif")
+        plot_case(case, out / f"{name}.png", f"{label}, {name}")
+        result[name] = {k: (v if isinstance(v, str) else bool(v)) for k, v in case["outcome"].items()}
+        log(f"  {name} ({preset}): {result[name]}; {len(case['frames'])} frames, wrote "
+            f"{out / (name + '.gif')}, {out / (name + '.png')}")
+    return result

@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import atexit
 import os
+import shutil
+import stat
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -13,9 +17,62 @@ from socialdrive.sim.episodes import EpisodeOutcome, run_episode
 
 VIDEO_SUFFIXES = (".gif", ".mp4")
 
-# headless rendering: no window, no sound device
-os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
-os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
+
+def prepare_rendering(render_mode: str | None = "rgb_array") -> None:
+    """Make SDL draw where highway-env can read the pixels back; call before the first render.
+
+    highway-env 1.12.1 draws nothing when ``SDL_VIDEODRIVER=dummy`` (its viewer is disabled),
+    so every frame of a recording would be black.  For off-screen rendering
+    (``render_mode != "human"``) this sets ``offscreen`` when the variable is ``dummy``, or
+    when it is unset and there is no display (``DISPLAY`` / ``WAYLAND_DISPLAY``): SDL then
+    does not probe Wayland, which prints "error: XDG_RUNTIME_DIR is invalid ..." on stderr.
+    A user's own choice of driver (x11, wayland, offscreen, ...) and on-screen rendering
+    (``render_mode="human"``) are left alone.  When ``XDG_RUNTIME_DIR`` is unset or not a
+    private folder of this user, SDL's video and audio probes complain about it: it is then
+    pointed at a private temporary folder.  Sound is never needed: ``SDL_AUDIODRIVER``
+    defaults to ``dummy``.  See docs/DESIGN.md, "Issue 9: recording".
+    """
+    os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
+    if not _valid_runtime_dir(os.environ.get("XDG_RUNTIME_DIR")):
+        runtime = tempfile.mkdtemp(prefix="socialdrive-xdg-")  # mode 0700, as SDL wants it
+        atexit.register(shutil.rmtree, runtime, ignore_errors=True)
+        os.environ["XDG_RUNTIME_DIR"] = runtime
+    if render_mode == "human":
+        return
+    driver = os.environ.get("SDL_VIDEODRIVER")
+    has_display = bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    if driver == "dummy" or (not driver and not has_display):
+        os.environ["SDL_VIDEODRIVER"] = "offscreen"
+
+
+def _valid_runtime_dir(path: str | None) -> bool:
+    """What libwayland accepts: an absolute folder owned by this user, mode 0700."""
+    if not path or not os.path.isabs(path):
+        return False
+    try:
+        st = os.stat(path)
+    except OSError:
+        return False
+    return (stat.S_ISDIR(st.st_mode) and st.st_uid == os.getuid()
+            and stat.S_IMODE(st.st_mode) & 0o077 == 0)
+
+
+def check_video_path(path: str | Path, option: str = "video file") -> Path:
+    """Refuse, before any work, a video path whose suffix or codec is not available."""
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in VIDEO_SUFFIXES:
+        raise ValueError(f"{option} {path}: suffix {path.suffix!r} is not a video format; "
+                         f"allowed: {list(VIDEO_SUFFIXES)}")
+    if suffix == ".mp4":
+        try:
+            import imageio_ffmpeg
+
+            imageio_ffmpeg.get_ffmpeg_exe()
+        except (ImportError, RuntimeError) as exc:
+            raise ValueError(f"{option} {path}: writing .mp4 needs ffmpeg through the "
+                             f"imageio-ffmpeg package ({exc}); install it or write a .gif") from exc
+    return path
 
 
 def frames_table(env) -> pd.DataFrame:
@@ -27,17 +84,31 @@ def write_video(frames: list[np.ndarray], path: str | Path, fps: float) -> Path:
     """Write RGB frames as a GIF or MP4 (by the suffix), atomically."""
     import imageio.v2 as imageio
 
-    path = Path(path)
-    if path.suffix.lower() not in VIDEO_SUFFIXES:
-        raise ValueError(f"video file {path} must end in one of {VIDEO_SUFFIXES}")
+    path = check_video_path(path)
+    if not frames:
+        raise ValueError(f"video file {path}: no frame was rendered; nothing was written")
 
     def write(tmp: Path) -> None:
         if path.suffix.lower() == ".gif":
             imageio.mimsave(tmp, frames, format="GIF", duration=1000.0 / fps, loop=0)
         else:
-            imageio.mimsave(tmp, frames, format="FFMPEG", fps=fps)
+            # macro_block_size=1: keep the frame size (800 x 200 is not a multiple of 16)
+            imageio.mimsave(tmp, frames, format="FFMPEG", fps=fps, codec="libx264",
+                            pixelformat="yuv420p", macro_block_size=1)
 
     return atomic_write(path, write)
+
+
+def capture_frame(base, frames: list[np.ndarray]) -> None:
+    """Append the rendered image of the (unwrapped) env `base`; refuse a viewer that draws
+    nothing (highway-env's under SDL's dummy driver): every frame would be black."""
+    frames.append(base.render())
+    viewer = getattr(base, "viewer", None)
+    if len(frames) == 1 and viewer is not None and not getattr(viewer, "enabled", True):
+        raise ValueError(
+            f"rendering is disabled (SDL_VIDEODRIVER={os.environ.get('SDL_VIDEODRIVER')!r}: "
+            "highway-env draws nothing under 'dummy'); the frames would be blank, nothing was "
+            "written. Unset it or set SDL_VIDEODRIVER=offscreen")
 
 
 def record_episode(env, policy, seed: int | None, video: str | Path | None = None,
@@ -46,12 +117,14 @@ def record_episode(env, policy, seed: int | None, video: str | Path | None = Non
     base = env.unwrapped
     frames: list[np.ndarray] = []
     if video is not None:
-        base.frame_callback = lambda: frames.append(base.render())
+        check_video_path(video)
+        prepare_rendering(base.render_mode)
+        base.frame_callback = lambda: capture_frame(base, frames)
     try:
         outcome = run_episode(env, policy, seed=seed)
     finally:
         base.frame_callback = None
-    if video is not None and frames:
+    if video is not None:
         write_video(frames, video, fps=base.config["simulation_frequency"])
     if csv is not None:
         table = frames_table(env)
