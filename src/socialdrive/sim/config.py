@@ -170,8 +170,7 @@ def make_config(overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
     config = {k: (dict(v) if isinstance(v, dict) else v) for k, v in DEFAULTS.items()}
     preset = overrides.get("preset")
     if preset is not None:
-        if preset not in PRESETS:
-            raise ValueError(f"unknown preset {preset!r} (key 'preset'); allowed: {preset_names()}")
+        _check_preset(preset)
         config.update(PRESETS[preset])
     for key, value in overrides.items():
         if key == "observation" and isinstance(value, Mapping):
@@ -237,9 +236,36 @@ def validate_config(config: Mapping[str, Any]) -> None:
             f"config key 'av_target_speeds' = {speeds!r}; allowed: an increasing list of at least "
             "two speeds in [0, 40] m/s"
         )
-    if config["preset"] is not None and config["preset"] not in PRESETS:
-        raise ValueError(f"unknown preset {config['preset']!r} (key 'preset'); allowed: {preset_names()}")
+    if config["preset"] is not None:
+        _check_preset(config["preset"])
+    _validate_rendering(config)
     _validate_observation(config["observation"])
+
+
+def _check_preset(preset: Any) -> None:
+    if not isinstance(preset, str) or preset not in PRESETS:
+        raise ValueError(f"unknown preset {preset!r} (key 'preset'); allowed: None or one name "
+                         f"of {preset_names()}")
+
+
+#: the picture's size in pixels: every frame is held in memory until the video is written
+SCREEN_SIZE = (16, 4096)
+
+
+def _validate_rendering(config: Mapping[str, Any]) -> None:
+    """The render keys fail here, not as a pygame error at the first render."""
+    low, high = SCREEN_SIZE
+    for key in ("screen_width", "screen_height"):
+        v = config[key]
+        if isinstance(v, bool) or not isinstance(v, int) or not low <= v <= high:
+            raise ValueError(f"config key {key!r} = {v!r}; allowed integers [{low}, {high}] "
+                             "(pixels)")
+    pos = config["centering_position"]
+    if (not isinstance(pos, list | tuple) or len(pos) != 2
+            or any(isinstance(p, bool) or not isinstance(p, int | float) or not math.isfinite(p)
+                   or not 0 <= p <= 1 for p in pos)):
+        raise ValueError(f"config key 'centering_position' = {pos!r}; allowed [x, y], two "
+                         "numbers in [0, 1] (fractions of the screen)")
 
 
 def _validate_observation(obs: Any) -> None:
