@@ -9,14 +9,27 @@ import typer
 
 from socialdrive.cli.apps import app, bench_app
 from socialdrive.cli.errors import exits_2_on_bad_input
+from socialdrive.outputs import check_outputs
 
 
 def _config(preset: str | None, config_json: str | None) -> dict:
-    config = json.loads(config_json) if config_json else {}
+    """The env config overrides of `--preset` and `--config`, validated before any work."""
+    from socialdrive.sim.config import make_config
+
+    try:
+        config = json.loads(config_json) if config_json else {}
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"--config {config_json!r} is not JSON ({exc}); give a JSON object, "
+                         "e.g. '{\"tv_speed\": [38, 42]}'") from exc
     if not isinstance(config, dict):
         raise ValueError("--config must be a JSON object, e.g. '{\"tv_speed\": [38, 42]}'")
     if preset:
         config["preset"] = preset
+    try:
+        make_config(config)
+    except ValueError as exc:
+        source = "--preset/--config" if preset else "--config"
+        raise ValueError(f"{source}: {exc}") from exc
     return config
 
 
@@ -42,14 +55,21 @@ def simulate(
     from socialdrive.sim.env import ENV_ID
     from socialdrive.sim.outcome_rates import format_rates, run_many, summarise
     from socialdrive.sim.policies import make_policy
-    from socialdrive.sim.recording import record_episode
+    from socialdrive.sim.recording import check_video_path, record_episode
 
     overrides = _config(preset, config)
     make_policy(policy)  # validate the name before any work
+    if seed < 0:
+        raise ValueError(f"--seed {seed}: allowed integers >= 0")
     if backend not in (None, "batch", "highway"):
         raise ValueError(f"--backend {backend!r}; allowed: batch, highway")
     if backend is None:
         backend = "batch" if episodes > 1 else "highway"
+    if out is not None:
+        check_video_path(out, "--out")
+        if csv is None and backend == "highway" and episodes == 1:
+            csv = out.with_suffix(".csv")  # the CSV goes beside the video
+    check_outputs({"--out": out, "--csv": csv, "--frames": frames})
     if backend == "batch":
         from socialdrive.sim.batch.episodes import run_batch_episodes
 
@@ -76,8 +96,6 @@ def simulate(
                                 title=f"policy={policy} episodes={episodes} backend=highway seeds={seed}..{seed + episodes - 1} (%, Wilson 95 %)"))
         return
     env = gym.make(ENV_ID, config=overrides, render_mode="rgb_array" if out else None)
-    if out is not None and csv is None:
-        csv = out.with_suffix(".csv")
     o = record_episode(env, make_policy(policy, seed=seed), seed=seed, video=out, csv=csv)
     scen = env.unwrapped.scenario
     typer.echo(f"TV: {scen['tv_intention']} (SVO {scen['tv_svo_deg']:.0f} deg), "
@@ -219,3 +237,28 @@ def bench_episodes(
     typer.echo(f"backend={backend} policy={policy} num_envs={num_envs} episodes={r['episodes']} "
                f"env_steps={r['env_steps']}")
     typer.echo(f"seconds={r['seconds']:.1f}")
+
+
+@app.command()
+@exits_2_on_bad_input
+def cases(
+    policy: Path = typer.Option(Path("results/runs/dqn-yi/seed0/policy.pt"),
+                                help="trained policy (policy.pt of a run)"),
+    out: Path = typer.Option(Path("results"), help="folder for case1/case2 .gif and .png"),
+    method: str = typer.Option("DQN-YI", help="the method the policy was trained with"),
+    label: str = typer.Option("DQN-YI (seed 0)", help="title of the plots"),
+    model: Path = typer.Option(None, help="intention model JSON for DQN-YI (default: packaged)"),
+) -> None:
+    """Fig. 13 and 14 again, as `reproduce` writes them: the policy on paper-case-1 and -2."""
+    from socialdrive.agents.methods import get_method, load_agent
+    from socialdrive.experiments.cases import CASE_PRESETS, write_cases
+
+    get_method(method)
+    names = [f"{n}.{ext}" for n in CASE_PRESETS for ext in ("gif", "png")]
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out} is a file; give a folder")
+    check_outputs({f"--out {out}/{n}": out / n for n in names},
+                  {"--policy": policy, **({"--model": model} if model else {})})
+    agent = load_agent(policy)
+    write_cases(agent, out, method=method, label=label, model=str(model) if model else None,
+                log=typer.echo)
