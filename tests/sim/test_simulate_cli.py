@@ -110,3 +110,10 @@ def test_cases_names_a_missing_policy(tmp_path):
     _refused(["cases", "--policy", str(tmp_path / "policy.pt"), "--out", str(tmp_path / "o")],
              "policy.pt")
     assert not (tmp_path / "o").exists()
+
+
+def test_demo_refuses_an_output_that_is_a_directory_before_any_work(tmp_path):
+    (tmp_path / "outcome_rates.txt").mkdir()
+    _refused(["demo", "--out", str(tmp_path), "--episodes", "2"],
+             "outcome_rates.txt", "directory")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["outcome_rates.txt"]

@@ -126,8 +126,14 @@ def demo(
     from socialdrive.sim.policies import POLICIES, make_policy
     from socialdrive.sim.recording import record_episode
 
+    cases = ("paper-case-1", "paper-case-2")
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out} is a file; give a folder")
+    check_outputs({f"--out {out}/{name}": out / name
+                   for name in [f"{c}.{ext}" for c in cases for ext in ("gif", "csv")]
+                   + ["outcome_rates.txt"]})
     out.mkdir(parents=True, exist_ok=True)
-    for case in ("paper-case-1", "paper-case-2"):
+    for case in cases:
         env = gym.make(ENV_ID, config={"preset": case}, render_mode="rgb_array")
         o = record_episode(env, make_policy("merge"), seed=0, video=out / f"{case}.gif",
                            csv=out / f"{case}.csv")
