@@ -27,7 +27,7 @@ def test_out_that_is_a_directory(tmp_path):
     folder = tmp_path / "videos"
     folder.mkdir()
     _refused(["simulate", "--preset", "paper-case-1", "--out", str(folder)],
-             "--out", str(folder), "directory")
+             "--out", str(folder), "is a directory")
     assert list(tmp_path.iterdir()) == [folder] and list(folder.iterdir()) == []
 
 
@@ -35,14 +35,14 @@ def test_out_named_gif_that_is_a_directory(tmp_path):
     folder = tmp_path / "run.gif"
     folder.mkdir()
     _refused(["simulate", "--preset", "paper-case-1", "--out", str(folder)],
-             "--out", "directory")
+             "--out", "is a directory")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.gif"]
 
 
 def test_default_csv_beside_the_video_that_is_a_directory(tmp_path):
     (tmp_path / "run.csv").mkdir()
     _refused(["simulate", "--preset", "paper-case-1", "--out", str(tmp_path / "run.gif")],
-             "--csv", "run.csv", "directory")
+             "--csv", "run.csv", "is a directory")
     assert not (tmp_path / "run.gif").exists()
 
 
@@ -103,7 +103,7 @@ def test_cases_refuses_an_out_that_is_a_file(tmp_path):
 def test_cases_refuses_a_gif_path_that_is_a_directory(tmp_path):
     (tmp_path / "case2.gif").mkdir()
     _refused(["cases", "--policy", str(tmp_path / "policy.pt"), "--out", str(tmp_path)],
-             "case2.gif", "directory")
+             "case2.gif", "is a directory")
 
 
 def test_cases_names_a_missing_policy(tmp_path):
@@ -115,5 +115,5 @@ def test_cases_names_a_missing_policy(tmp_path):
 def test_demo_refuses_an_output_that_is_a_directory_before_any_work(tmp_path):
     (tmp_path / "outcome_rates.txt").mkdir()
     _refused(["demo", "--out", str(tmp_path), "--episodes", "2"],
-             "outcome_rates.txt", "directory")
+             "outcome_rates.txt", "is a directory")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["outcome_rates.txt"]

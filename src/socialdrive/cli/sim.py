@@ -65,11 +65,11 @@ def simulate(
         raise ValueError(f"--backend {backend!r}; allowed: batch, highway")
     if backend is None:
         backend = "batch" if episodes > 1 else "highway"
+    if out is not None and csv is None and backend == "highway" and episodes == 1:
+        csv = out.with_suffix(".csv")  # the CSV goes beside the video
+    check_outputs({"--out": out, "--csv": csv, "--frames": frames})
     if out is not None:
         check_video_path(out, "--out")
-        if csv is None and backend == "highway" and episodes == 1:
-            csv = out.with_suffix(".csv")  # the CSV goes beside the video
-    check_outputs({"--out": out, "--csv": csv, "--frames": frames})
     if backend == "batch":
         from socialdrive.sim.batch.episodes import run_batch_episodes
 
