@@ -41,7 +41,9 @@ def cases_cmd(
     """Extract lane-change conflict cases (paper Section V) and label them."""
     from socialdrive.ngsim.output import write_csv_atomic
     from socialdrive.ngsim.pipeline import run_pipeline
+    from socialdrive.outputs import check_outputs
 
+    check_outputs({"--out": out, "--frames": frames, "--rejected": rejected}, {"PATH": path})
     result = run_pipeline(path, with_frames=frames is not None, chunksize=chunksize,
                           progress=progress)
     typer.echo(result.summary())

@@ -138,8 +138,16 @@ def _open_decompressed(path: Path, raw: BinaryIO, compression: str) -> BinaryIO:
 
 
 def open_ngsim(path: str | Path, compression: str | None = None) -> OpenedFile:
-    """Open an NGSIM file (any supported compression) as a latin-1 text stream."""
+    """Open an NGSIM file (any supported compression) as a latin-1 text stream.
+
+    Raises:
+        NgsimFormatError: ``path`` is a directory.
+        FileNotFoundError: no such file.
+    """
     path = Path(path)
+    if path.is_dir():
+        raise NgsimFormatError(path, "is a directory, not an NGSIM file; give the file's "
+                                     "path")
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no such file")
     compression = compression or detect_compression(path)
