@@ -12,6 +12,7 @@ from socialdrive.cli.apps import bench_app, intent_app
 from socialdrive.cli.errors import exits_2_on_bad_input
 from socialdrive.intent.model import DEFAULT_K, DEFAULT_P1, DEFAULT_P2
 from socialdrive.intent.temporal import DEFAULT_EPS, DEFAULT_FORGET, DEFAULT_TEMPER
+from socialdrive.outputs import check_outputs
 
 FramesOpt = Annotated[Path, typer.Option("--frames", help="frames CSV: case_id, frame, label, "
                                                            "SVO, RA, RV, RD")]
@@ -27,8 +28,9 @@ def fit_cmd(frames: FramesOpt, out: Annotated[Path, typer.Option("--out")] = Pat
     """Fit the Bayesian network on a frames table; write model.json and model.bifxml."""
     from socialdrive.intent.frames_table import read_frames
     from socialdrive.intent.model import fit_model
-    from socialdrive.intent.model_io import save_model
+    from socialdrive.intent.model_io import bifxml_path, save_model
 
+    check_outputs({"--out": out, "--out (its .bifxml)": bifxml_path(out)}, {"--frames": frames})
     df = read_frames(frames)
     model = fit_model(df, df["label"], k=k, p1=p1, p2=p2)
     json_path, bif = save_model(model, out)
@@ -69,6 +71,7 @@ def record_cmd(
         raise ValueError("--config must be a JSON object, e.g. '{\"tv_speed\": [38, 42]}'")
     if preset:
         overrides["preset"] = preset
+    check_outputs({"--out": out, "--cases": cases})
     for path in (out, cases):
         if path is not None:
             check_writable(path)
@@ -139,6 +142,8 @@ def evaluate_cmd(
 
     if (groups is None) != (group_by is None):
         raise ValueError("--groups and --group-by go together")
+    check_outputs({"--out": out}, {"--frames": frames, "--test-frames": test_frames,
+                                   "--groups": groups})
     case_groups = read_case_groups(groups, group_by) if groups and group_by else None
     train = read_frames(frames)
     test = read_frames(test_frames) if test_frames is not None else None
@@ -176,13 +181,19 @@ def plot_cmd(
     """SVO density per class (Fig. 11); per case posterior, time series, space-time."""
     from socialdrive.intent.frames_table import read_frames
     from socialdrive.intent.model_io import load_model
-    from socialdrive.intent.plot_cases import plot_all, read_series
+    from socialdrive.intent.plot_cases import PLOT_FILES, plot_all, read_series
 
-    df = read_frames(frames)
     if (ngsim is None) != (cases is None):
         raise ValueError("--ngsim and --cases go together")
     if series is not None and ngsim is not None:
         raise ValueError("give either --series or --ngsim/--cases, not both")
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out} is a file; give a folder (the plots are written "
+                         f"into it)")
+    check_outputs({f"--out ({name})": out / name for name in PLOT_FILES},
+                  {"--frames": frames, "--series": series, "--ngsim": ngsim,
+                   "--cases": cases, "--model": model})
+    df = read_frames(frames)
     s = read_series(series) if series is not None else None
     if ngsim is not None and cases is not None:
         from socialdrive.intent.ngsim_series import read_case_series

@@ -16,12 +16,12 @@ kept and ignored.
 from __future__ import annotations
 
 import os
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from socialdrive.intent.features import FEATURES
+from socialdrive.intent.input_files import existing_file
 from socialdrive.intent.labels import parse_labels
 
 REQUIRED = ("case_id", "frame", "label", *FEATURES)
@@ -69,9 +69,7 @@ def read_frames(path: str | os.PathLike[str]) -> pd.DataFrame:
 
 def read_csv_checked(path: str | os.PathLike[str], what: str) -> pd.DataFrame:
     """A CSV as a DataFrame; ValueError naming the file when it is missing or unreadable."""
-    p = Path(path)
-    if not p.is_file():
-        raise ValueError(f"{p}: {what} file not found")
+    p = existing_file(path, what)
     try:
         return pd.read_csv(p)
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:

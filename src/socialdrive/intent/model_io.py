@@ -37,6 +37,7 @@ from socialdrive.atomic import atomic_write
 from socialdrive.intent.bayesnet import to_bayesnet
 from socialdrive.intent.discretise import Gaussian
 from socialdrive.intent.features import FEATURES
+from socialdrive.intent.input_files import existing_file
 from socialdrive.intent.labels import CLASSES
 from socialdrive.intent.model import IntentModel, VariableModel
 
@@ -178,9 +179,7 @@ def load_model(path: str | os.PathLike[str]) -> IntentModel:
         ValueError: missing file, unreadable or corrupt JSON, or any invalid key (the
             message names the file and the key).
     """
-    p = Path(path)
-    if not p.is_file():
-        raise ValueError(f"{p}: model file not found")
+    p = existing_file(path, "model")
     try:
         data = json.loads(p.read_text(encoding="utf-8"))
     except json.JSONDecodeError as exc:
@@ -194,8 +193,7 @@ def load_bayesnet(path: str | os.PathLike[str]) -> gum.BayesNet:
     """Load the .bifxml beside a model JSON (or a .bifxml path) with ``gum.loadBN``."""
     p = Path(path)
     bif = p if p.suffix.lower() == ".bifxml" else bifxml_path(p)
-    if not bif.is_file():
-        raise ValueError(f"{bif}: bifxml file not found")
+    existing_file(bif, "bifxml")
     try:
         return gum.loadBN(str(bif))
     except Exception as exc:  # pyAgrum raises its own exception types

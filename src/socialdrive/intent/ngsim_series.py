@@ -9,9 +9,10 @@ way round (``Local_Y`` longitudinal, ``Local_X`` lateral), so ``ego_x = y`` and
 from __future__ import annotations
 
 import os
-from pathlib import Path
 
 import pandas as pd
+
+from socialdrive.intent.input_files import existing_file
 
 CASES_REQUIRED = ("case_id", "recording", "ego_id", "conflict_id", "start_frame", "end_frame")
 TRAJ_REQUIRED = ("recording", "vehicle_id", "frame", "x", "y", "v", "a")
@@ -63,11 +64,8 @@ def read_case_series(ngsim_path: str | os.PathLike[str],
     """
     from socialdrive.ngsim.reader import read_trajectories
 
-    cp = Path(cases_path)
-    if not cp.is_file():
-        raise ValueError(f"{cp}: cases file not found")
-    if not Path(ngsim_path).is_file():
-        raise ValueError(f"{ngsim_path}: NGSIM file not found")
+    cp = existing_file(cases_path, "cases")
+    existing_file(ngsim_path, "NGSIM")
     cases = pd.read_csv(cp)
     traj = read_trajectories(ngsim_path, columns=("recording", "vehicle_id", "frame", "x", "y",
                                                   "v", "a"))

@@ -13,6 +13,7 @@ from pathlib import Path
 import pandas as pd
 
 from socialdrive.intent.frames_table import lane_change_frames
+from socialdrive.intent.input_files import existing_file
 from socialdrive.intent.model import IntentModel, fit_model
 from socialdrive.intent.plots import (
     plot_case_timeseries,
@@ -23,13 +24,15 @@ from socialdrive.intent.plots import (
 from socialdrive.intent.temporal import posterior_sequence
 
 SERIES_REQUIRED = ("case_id", "frame", "ego_x", "ego_v", "ego_a", "tv_x", "tv_v", "tv_a")
+#: Every file :func:`plot_all` may write into its output folder.
+PLOT_FILES: tuple[str, ...] = ("svo_density.png", *(
+    f"{what}_{kind}.png" for what in ("posterior", "timeseries", "spacetime")
+    for kind in ("yielding", "passing")))
 
 
 def read_series(path: str | os.PathLike[str]) -> pd.DataFrame:
     """Read a per-vehicle series CSV; ValueError on a missing file or column."""
-    p = Path(path)
-    if not p.is_file():
-        raise ValueError(f"{p}: series file not found")
+    p = existing_file(path, "series")
     df = pd.read_csv(p)
     missing = [c for c in SERIES_REQUIRED if c not in df.columns]
     if missing:
