@@ -8,6 +8,9 @@ RV, RD``).  Bad input exits with code 2 and an ``error: <file>: line N: ...`` me
 
 from __future__ import annotations
 
+import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated
 
@@ -22,6 +25,24 @@ ChunkOpt = Annotated[int, typer.Option("--chunksize", min=1000,
                                        help="rows per chunk while streaming the file")]
 ProgressOpt = Annotated[bool | None, typer.Option("--progress/--no-progress",
                                                   help="progress bar (default: on a terminal)")]
+
+
+@contextmanager
+def _data_warnings() -> Iterator[None]:
+    """Print the NGSIM data warnings (kept rows that look wrong) as `warning: ...` lines."""
+    from socialdrive.ngsim.errors import NgsimDataWarning
+
+    caught: list[warnings.WarningMessage] = []
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", NgsimDataWarning)
+            yield
+    finally:
+        for w in caught:  # outside the block: other warnings go on as usual
+            if issubclass(w.category, NgsimDataWarning):
+                typer.echo(f"warning: {w.message}", err=True)
+            else:
+                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
 
 
 @ngsim_app.command("cases")
@@ -44,8 +65,9 @@ def cases_cmd(
     from socialdrive.outputs import check_outputs
 
     check_outputs({"--out": out, "--frames": frames, "--rejected": rejected}, {"PATH": path})
-    result = run_pipeline(path, with_frames=frames is not None, chunksize=chunksize,
-                          progress=progress)
+    with _data_warnings():
+        result = run_pipeline(path, with_frames=frames is not None, chunksize=chunksize,
+                              progress=progress)
     typer.echo(result.summary())
     typer.echo(f"wrote {write_csv_atomic(result.cases, out)}")
     if frames is not None and result.frames is not None:
@@ -67,7 +89,8 @@ def info_cmd(
     from socialdrive.ngsim.store import build_store
 
     layout = detect_layout(path)
-    store = build_store(path, chunksize=chunksize, progress=progress)
+    with _data_warnings():
+        store = build_store(path, chunksize=chunksize, progress=progress)
     typer.echo(store.stats.summary())
     typer.echo(f"layout={layout.name} compression={layout.compression}")
     if len(store):

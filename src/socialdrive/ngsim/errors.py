@@ -35,3 +35,9 @@ class NgsimFormatError(ValueError):
         if column is not None:
             where.append(f"column {column}")
         super().__init__(f"{': '.join(where)}: {message}")
+
+
+class NgsimDataWarning(UserWarning):
+    """Rows that real NGSIM data can hold but that look wrong (e.g. a few negative speeds):
+    kept, counted in :class:`~socialdrive.ngsim.validate.ReadStats` and reported once per
+    file, naming the file, the count and the first line."""

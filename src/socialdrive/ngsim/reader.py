@@ -29,6 +29,7 @@ from socialdrive.ngsim.columns import US101_LOCATION, native_columns_for, to_si
 from socialdrive.ngsim.errors import NgsimFormatError
 from socialdrive.ngsim.layouts import Layout, OpenedFile, detect_layout, open_ngsim
 from socialdrive.ngsim.validate import (
+    Plausibility,
     ReadStats,
     check_native_chunk,
     check_recordings,
@@ -98,6 +99,7 @@ def _blank_text_to_nan(raw: pd.DataFrame) -> pd.DataFrame:
 def _check_chunk(
     raw: pd.DataFrame, first_line: int, layout: Layout, natives: tuple[str, ...],
     si_columns: tuple[str, ...] | None, path: Path, stats: ReadStats,
+    plausibility: Plausibility,
 ) -> pd.DataFrame:
     """Blank lines and other locations out, cells checked, SI columns built."""
     raw = _blank_text_to_nan(raw)
@@ -115,6 +117,7 @@ def _check_chunk(
     native = pd.DataFrame({name: raw[layout.positions[name]] for name in natives})
     native["line"] = raw["line"]
     checked = check_native_chunk(native, natives, path)
+    plausibility.add(checked, stats)
     si = to_si(checked, si_columns)
     check_recordings(si["recording"].to_numpy(), si["line"].to_numpy(), stats, path)
     stats.rows += len(si)
@@ -160,6 +163,7 @@ def iter_chunks(
     natives = native_columns_for(None)
     opened = open_ngsim(path, layout.compression)
     bar = _progress(path, opened.size, progress)
+    plausibility = Plausibility()
     rows_before = 0
     try:
         for raw, is_last in _lookahead(_raw_chunks(opened, layout, path, chunksize)):
@@ -170,9 +174,11 @@ def iter_chunks(
                     path, "file ends mid-line (no final newline): the last row is "
                     "probably truncated; re-download the file, or add the newline if "
                     "the row is complete", line=layout.header_lines + rows_before)
-            chunk = _check_chunk(raw, first_line, layout, natives, columns, path, stats)
+            chunk = _check_chunk(raw, first_line, layout, natives, columns, path, stats,
+                                 plausibility)
             bar.update(opened.position() - bar.n)
             yield chunk
+        plausibility.check(path, stats)
     finally:
         bar.close()
         opened.close()
