@@ -3,7 +3,9 @@ repair (exact duplicates dropped, blank lines skipped, frame gaps split trajecto
 
 from __future__ import annotations
 
+import bz2
 import gzip
+import lzma
 import re
 from pathlib import Path
 
@@ -117,11 +119,14 @@ def test_file_that_ends_mid_line(tmp_path):
     _error(gz, rf"line {last}", r"ends mid-line")
 
 
-def test_truncated_compressed_stream(tmp_path):
-    data = gzip.compress(("\n".join(LINES) + "\n").encode())
-    path = tmp_path / "broken.csv.gz"
+@pytest.mark.parametrize("compress", [gzip.compress, bz2.compress, lzma.compress],
+                         ids=["gzip", "bz2", "xz"])
+def test_truncated_compressed_stream(tmp_path, compress):
+    data = compress(("\n".join(LINES) + "\n").encode())
+    path = tmp_path / "broken.csv.z"
     path.write_bytes(data[: len(data) // 2])
-    _error(path, r"compressed data ends early or is corrupt")
+    err = _error(path, r"data is truncated or corrupt", r"re-download")
+    assert "after line 1:" not in str(err) and "line 1:" not in str(err)
 
 
 def test_a_complete_file_without_final_newline_is_still_refused(tmp_path):

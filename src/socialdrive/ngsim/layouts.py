@@ -20,6 +20,7 @@ import gzip
 import io
 import lzma
 import zipfile
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import BinaryIO
@@ -59,26 +60,35 @@ class Layout:
     compression: str
 
 
-class _TailTracker(io.RawIOBase):
-    """A read-only binary stream that remembers the last byte it delivered.
+#: Largest read from the decompressor at once: when the compressed data is cut, the bytes of
+#: the failing read are lost, so this bounds how far before the cut the reported line lies.
+_MAX_READ = 1 << 16
 
-    Used to tell a file that ends mid-line (truncated download) from one that ends with a
-    newline, for any compression, without a second pass.
+
+class _TailTracker(io.RawIOBase):
+    """A read-only binary stream that remembers the last byte it delivered and counts the
+    newlines.
+
+    The last byte tells a file that ends mid-line (truncated download) from one that ends
+    with a newline, for any compression, without a second pass; the newline count says how
+    many complete lines were decompressed before the data turned out truncated or corrupt.
     """
 
     def __init__(self, inner: BinaryIO) -> None:
         self._inner = inner
         self.last_byte = b""
+        self.newlines = 0
 
     def readable(self) -> bool:
         return True
 
     def readinto(self, buffer: memoryview) -> int:  # type: ignore[override]
-        data = self._inner.read(len(buffer))
+        data = self._inner.read(min(len(buffer), _MAX_READ))
         n = len(data)
         buffer[:n] = data
         if n:
             self.last_byte = data[-1:]
+            self.newlines += data.count(b"\n")
         return n
 
     def close(self) -> None:
@@ -101,6 +111,17 @@ class OpenedFile:
             return self.raw.tell()
         except (OSError, ValueError):
             return 0
+
+    def corrupt_message(self, compression: str, exc: BaseException) -> str:
+        """Why reading stopped early: the file is cut or damaged, and after which line."""
+        lines = self.tail.newlines
+        where = (f"after line {lines} (lines 1..{lines} are intact)" if lines
+                 else "before the end of line 1")
+        if compression == "none":
+            return f"reading failed {where}, at byte {self.position()} of {self.size}: {exc}"
+        return (f"the {compression} data is truncated or corrupt: decompression failed "
+                f"{where}, {self.position()} of {self.size} compressed bytes read ({exc}); "
+                f"re-download the file")
 
     def ends_with_newline(self) -> bool:
         """After reading to the end: does the file end with a newline (or is it empty)?"""
@@ -178,8 +199,8 @@ def _first_line(path: Path, compression: str) -> tuple[int, str]:
         for index, line in enumerate(opened.text):
             if line.strip():
                 return index, line.strip()
-    except (OSError, EOFError, zipfile.BadZipFile) as exc:
-        raise NgsimFormatError(path, f"cannot decompress ({compression}): {exc}") from exc
+    except (OSError, EOFError, zipfile.BadZipFile, zlib.error, lzma.LZMAError) as exc:
+        raise NgsimFormatError(path, opened.corrupt_message(compression, exc)) from exc
     finally:
         opened.close()
     raise NgsimFormatError(path, "file is empty")

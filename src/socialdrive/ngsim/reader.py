@@ -67,24 +67,19 @@ def _raw_chunks(
     dtype: dict[int, Any] = {}
     if layout.location_pos is not None:
         dtype[layout.location_pos] = str
-    rows = 0
     try:
         reader = pd.read_csv(
             opened.text, sep=layout.sep, header=None, names=list(range(layout.n_fields)),
             index_col=False, skiprows=layout.header_lines, skip_blank_lines=False,
             chunksize=chunksize, dtype=dtype, engine="c")
         with reader:
-            for chunk in reader:
-                rows += len(chunk)
-                yield chunk
+            yield from reader
     except pd.errors.EmptyDataError:
         return
     except pd.errors.ParserError as exc:
         raise NgsimFormatError(path, f"malformed row: {exc}") from exc
     except (EOFError, OSError, zlib.error, lzma.LZMAError) as exc:
-        raise NgsimFormatError(
-            path, f"compressed data ends early or is corrupt after line "
-            f"{layout.header_lines + rows}: {exc}") from exc
+        raise NgsimFormatError(path, opened.corrupt_message(layout.compression, exc)) from exc
 
 
 def _blank_text_to_nan(raw: pd.DataFrame) -> pd.DataFrame:
