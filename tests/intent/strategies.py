@@ -32,13 +32,16 @@ def models(draw: st.DrawFn, max_k: int = 20) -> IntentModel:
 
 
 def evidence_for(model: IntentModel, n: int, seed: int, nan_frac: float = 0.1) -> np.ndarray:
-    """(n, 4) evidence spread well beyond each support, with some NaN (missing)."""
+    """(n, 4) evidence spread well beyond each support, with some NaN (missing); SVO
+    clipped to its physical range [0, 90] (the posterior refuses angles outside it)."""
     rng = np.random.default_rng(seed)
     cols = []
     for name in FEATURES:
         e = model.variables[name].edges
         pad = 0.5 * (e[-1] - e[0]) + 1.0
         col = rng.uniform(e[0] - pad, e[-1] + pad, n)
+        if name == "SVO":
+            col = np.clip(col, 0.0, 90.0)
         col[rng.random(n) < nan_frac] = np.nan
         cols.append(col)
     return np.column_stack(cols)

@@ -76,8 +76,11 @@ def test_out_of_support_evidence_equals_edge_bin_evidence() -> None:
 
     e = {n: model.variables[n].edges for n in ("SVO", "RA", "RV", "RD")}
     below = {n: [e[n][0] - 1e3] for n in e}
-    first_bin = {n: [0.5 * (e[n][0] + e[n][1])] for n in e}
     above = {n: [e[n][-1] + 1e3] for n in e}
+    # SVO beyond its support but inside its physical range [0, 90]
+    assert 0.0 < e["SVO"][0] and e["SVO"][-1] < 90.0
+    below["SVO"], above["SVO"] = [0.0], [90.0]
+    first_bin = {n: [0.5 * (e[n][0] + e[n][1])] for n in e}
     last_bin = {n: [0.5 * (e[n][-2] + e[n][-1])] for n in e}
     assert posterior_yield(model, below)[0] == posterior_yield(model, first_bin)[0]
     assert posterior_yield(model, above)[0] == posterior_yield(model, last_bin)[0]

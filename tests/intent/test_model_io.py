@@ -43,6 +43,7 @@ def test_json_round_trip_is_exact(model: IntentModel, tmp_path: Path) -> None:
         np.testing.assert_array_equal(a.cpt, b.cpt)
         assert a.gaussian == b.gaussian
     ev = np.random.default_rng(0).normal(size=(100, 4)) * [20, 1, 3, 8] + [45, 0, 0, 5]
+    ev[:, 0] = np.clip(ev[:, 0], 0.0, 90.0)  # an SVO angle lies in [0, 90]
     np.testing.assert_array_equal(posterior_yield(loaded, ev), posterior_yield(model, ev))
 
 

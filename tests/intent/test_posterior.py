@@ -84,7 +84,8 @@ def test_input_forms_agree_and_broadcast() -> None:
 def test_posterior_is_a_probability_at_extremes() -> None:
     df = synthetic_frames(8, separation=4.0)
     m = fit_model(df, df["label"])
-    ev = np.array([[1e300, 1e300, 1e300, 1e300], [-1e300, -1e300, -1e300, -1e300]])
+    # SVO at the ends of its range [0, 90], the others at the ends of the float range
+    ev = np.array([[90.0, 1e300, 1e300, 1e300], [0.0, -1e300, -1e300, -1e300]])
     p = posterior_yield(m, ev)
     assert np.all((p >= 0) & (p <= 1)) and np.isfinite(p).all()
     assert p[0] > 0.99 and p[1] < 0.01  # yielding is the high side of every synthetic feature

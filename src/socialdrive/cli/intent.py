@@ -10,13 +10,14 @@ import typer
 from socialdrive.atomic import atomic_write_text
 from socialdrive.cli.apps import bench_app, intent_app
 from socialdrive.cli.errors import exits_2_on_bad_input
+from socialdrive.intent.discretise import check_k
 from socialdrive.intent.model import DEFAULT_K, DEFAULT_P1, DEFAULT_P2
 from socialdrive.intent.temporal import DEFAULT_EPS, DEFAULT_FORGET, DEFAULT_TEMPER
 from socialdrive.outputs import check_outputs
 
 FramesOpt = Annotated[Path, typer.Option("--frames", help="frames CSV: case_id, frame, label, "
                                                            "SVO, RA, RV, RD")]
-KOpt = Annotated[int, typer.Option("--k", help="bins per evidence variable")]
+KOpt = Annotated[int, typer.Option("--k", help="bins per evidence variable (1..1000)")]
 P1Opt = Annotated[float, typer.Option("--p1", help="lower support percentile (eq. 7)")]
 P2Opt = Annotated[float, typer.Option("--p2", help="upper support percentile (eq. 7)")]
 
@@ -30,6 +31,7 @@ def fit_cmd(frames: FramesOpt, out: Annotated[Path, typer.Option("--out")] = Pat
     from socialdrive.intent.model import fit_model
     from socialdrive.intent.model_io import bifxml_path, save_model
 
+    check_k(k, "--k")
     check_outputs({"--out": out, "--out (its .bifxml)": bifxml_path(out)}, {"--frames": frames})
     df = read_frames(frames)
     model = fit_model(df, df["label"], k=k, p1=p1, p2=p2)
@@ -102,8 +104,11 @@ def posterior_cmd(
 ) -> None:
     """P(yielding | SVO, RA, RV, RD), printed as the last line."""
     from socialdrive.intent.model_io import load_model
-    from socialdrive.intent.posterior import bin_indices, posterior_yield
+    from socialdrive.intent.posterior import bin_indices, check_evidence_value, posterior_yield
 
+    for option, name, value in (("--svo", "SVO", svo), ("--ra", "RA", ra), ("--rv", "RV", rv),
+                                ("--rd", "RD", rd)):
+        check_evidence_value(name, value, option)
     m = load_model(model)
     ev = {"SVO": [svo], "RA": [ra], "RV": [rv], "RD": [rd]}
     bins = bin_indices(m, ev)[0]
@@ -142,6 +147,7 @@ def evaluate_cmd(
 
     if (groups is None) != (group_by is None):
         raise ValueError("--groups and --group-by go together")
+    check_k(k, "--k")
     check_outputs({"--out": out}, {"--frames": frames, "--test-frames": test_frames,
                                    "--groups": groups})
     case_groups = read_case_groups(groups, group_by) if groups and group_by else None

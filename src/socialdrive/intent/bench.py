@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from socialdrive.intent.bayesnet import PyAgrumPosterior
-from socialdrive.intent.features import FEATURES
+from socialdrive.intent.features import EVIDENCE_RANGE, FEATURES
 from socialdrive.intent.model import IntentModel, fit_model
 from socialdrive.intent.posterior import posterior_yield
 from socialdrive.intent.synthetic import synthetic_frames
@@ -31,13 +31,15 @@ class BenchResult:
 
 
 def random_evidence(model: IntentModel, n: int, seed: int = 0) -> dict[str, np.ndarray]:
-    """Evidence spread 20 % beyond each variable's support (so edge bins are exercised)."""
+    """Evidence spread 20 % beyond each variable's support (so edge bins are exercised),
+    within the physical range of each variable (SVO in [0, 90] degrees)."""
     rng = np.random.default_rng(seed)
     out = {}
     for name in FEATURES:
         e = model.variables[name].edges
         pad = 0.2 * (e[-1] - e[0])
-        out[name] = rng.uniform(e[0] - pad, e[-1] + pad, n)
+        lo, hi = EVIDENCE_RANGE[name]
+        out[name] = np.clip(rng.uniform(e[0] - pad, e[-1] + pad, n), lo, hi)
     return out
 
 

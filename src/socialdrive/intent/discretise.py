@@ -32,6 +32,11 @@ from scipy.special import log_ndtr, ndtri
 
 #: Lower bound on every bin mass before normalisation (see the module docstring).
 MASS_FLOOR = 1e-12
+#: Most bins per evidence variable.  The paper uses about 10; with bins narrower than a
+#: hundredth of the support the CPT only resolves the fitted Gaussian more finely (the
+#: masses come from it, not from counts), while the model file grows linearly (k = 10^6
+#: wrote 700 MB in 45 s).  1000 leaves two orders of magnitude of head room.
+MAX_K = 1000
 #: Lower bound on a fitted sigma, relative to max(1, |mu|): a constant feature would
 #: otherwise give sigma = 0 and a degenerate (zero-width) support.
 SIGMA_FLOOR_REL = 1e-6
@@ -83,10 +88,20 @@ def check_percentiles(p1: float, p2: float) -> None:
         raise ValueError(f"need 0 < p1 < p2 < 1, got p1={p1}, p2={p2}")
 
 
+def check_k(k: object, name: str = "k") -> int:
+    """``k`` as an int; ValueError naming ``name`` unless it is an integer in 1..MAX_K."""
+    number = isinstance(k, int | float | np.integer | np.floating) and not isinstance(k, bool)
+    whole = number and np.isfinite(k) and float(k).is_integer()  # type: ignore[arg-type]
+    if not whole or not 1 <= int(k) <= MAX_K:  # type: ignore[call-overload]
+        shown = (int(k) if whole else float(k)) if number else k  # type: ignore[arg-type]
+        raise ValueError(f"{name} (bins per evidence variable) must be an integer in "
+                         f"1..{MAX_K}, got {shown!r}")
+    return int(k)  # type: ignore[call-overload]
+
+
 def equal_width_edges(lo: float, hi: float, k: int) -> np.ndarray:
-    """k + 1 equally spaced bin edges from lo to hi (k >= 1)."""
-    if int(k) != k or k < 1:
-        raise ValueError(f"k (number of bins) must be an integer >= 1, got {k}")
+    """k + 1 equally spaced bin edges from lo to hi (1 <= k <= MAX_K)."""
+    k = check_k(k)
     if not (np.isfinite(lo) and np.isfinite(hi) and hi > lo):
         raise ValueError(f"support must be finite with hi > lo, got [{lo}, {hi}]")
     return np.linspace(lo, hi, int(k) + 1)

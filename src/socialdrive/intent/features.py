@@ -28,6 +28,12 @@ from socialdrive.intent.svo import svo_angle
 
 #: Names of the evidence variables, in the order used throughout the package.
 FEATURES: tuple[str, ...] = ("SVO", "RA", "RV", "RD")
+#: Physical range of each evidence variable: the SVO angle is limited to [0, 90] degrees
+#: (eq. 2, :mod:`socialdrive.intent.svo`); RA, RV, RD may be any finite number.
+EVIDENCE_RANGE: dict[str, tuple[float, float]] = {
+    "SVO": (0.0, 90.0), "RA": (-np.inf, np.inf), "RV": (-np.inf, np.inf),
+    "RD": (-np.inf, np.inf)}
+EVIDENCE_UNITS: dict[str, str] = {"SVO": "deg", "RA": "m/s^2", "RV": "m/s", "RD": "m"}
 
 #: Sampling interval of the NGSIM US-101 data (s); frames are 0.1 s apart.
 FRAME_DT_S = 0.1

@@ -20,7 +20,7 @@ import os
 import numpy as np
 import pandas as pd
 
-from socialdrive.intent.features import FEATURES
+from socialdrive.intent.features import EVIDENCE_RANGE, FEATURES
 from socialdrive.intent.input_files import existing_file
 from socialdrive.intent.labels import parse_labels
 
@@ -32,8 +32,8 @@ def validate_frames(df: pd.DataFrame, source: str = "<frames>") -> pd.DataFrame:
     """Check the columns and values; return a copy sorted by (case_id, frame), label as 0/1.
 
     Raises:
-        ValueError: a missing column, an empty table, non-numeric or non-finite evidence,
-            bad labels, a label that changes within a case, a duplicated (case_id, frame).
+        ValueError: a missing column, an empty table, non-numeric or non-finite evidence, an
+            SVO outside [0, 90] degrees, bad labels, a label that changes within a case, a duplicated (case_id, frame).
     """
     missing = [c for c in REQUIRED if c not in df.columns]
     if missing:
@@ -48,6 +48,14 @@ def validate_frames(df: pd.DataFrame, source: str = "<frames>") -> pd.DataFrame:
             raise ValueError(f"{source}: column {col!r} has {bad} non-numeric or non-finite "
                              f"value(s)")
         out[col] = vals.astype(np.float64)
+    lo, hi = EVIDENCE_RANGE["SVO"]
+    outside = (out["SVO"] < lo) | (out["SVO"] > hi)
+    if outside.any():
+        first = out.loc[outside].iloc[0]
+        raise ValueError(f"{source}: column 'SVO' has {int(outside.sum())} value(s) outside "
+                         f"[{lo:g}, {hi:g}] degrees, the first {float(first['SVO']):g} (case "
+                         f"{first['case_id']}, frame {float(first['frame']):g}); an SVO angle "
+                         f"lies in [{lo:g}, {hi:g}] (eq. 2)")
     out["label"] = parse_labels(out["label"].to_numpy(), f"{source}: column 'label'")
     per_case = out.groupby("case_id")["label"].nunique()
     if (per_case > 1).any():

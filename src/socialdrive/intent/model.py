@@ -22,6 +22,7 @@ from numpy.typing import ArrayLike
 from socialdrive.intent.discretise import (
     Gaussian,
     bin_masses,
+    check_k,
     check_percentiles,
     equal_width_edges,
     fit_gaussian,
@@ -101,8 +102,9 @@ def fit_model(features: Mapping[str, ArrayLike], labels: ArrayLike, k: int = DEF
 
     Raises:
         ValueError: a missing feature, lengths that differ, bad labels, a class with fewer
-            than 2 frames, bad k / p1 / p2.
+            than 2 frames, bad k (an integer in 1..MAX_K) / p1 / p2.
     """
+    k = check_k(k)
     check_percentiles(p1, p2)
     y = parse_labels(labels)
     n = y.shape[0]

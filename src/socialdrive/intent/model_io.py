@@ -19,7 +19,8 @@ The CPT is what inference uses; the Gaussians are kept for reference and plottin
 tables with 6 significant digits, so the JSON is the exact copy and the one that is loaded.
 
 Both files are written atomically (temporary file in the same folder, then ``os.replace``).
-Loading validates everything and raises ValueError naming the file and the key.
+Loading validates everything (``format`` and ``version`` first: exactly the two above) and
+raises ValueError naming the file, the key, the value found and what is allowed.
 """
 
 from __future__ import annotations
@@ -35,7 +36,7 @@ import pyagrum as gum
 
 from socialdrive.atomic import atomic_write
 from socialdrive.intent.bayesnet import to_bayesnet
-from socialdrive.intent.discretise import Gaussian
+from socialdrive.intent.discretise import MAX_K, Gaussian
 from socialdrive.intent.features import FEATURES
 from socialdrive.intent.input_files import existing_file
 from socialdrive.intent.labels import CLASSES
@@ -131,12 +132,20 @@ def model_from_dict(data: Any, source: str = "<model>") -> IntentModel:
     ck = _Checker(source)
     if not isinstance(data, dict):
         raise ck.fail("<top>", f"expected a JSON object, got {type(data).__name__}")
+    fmt = ck.get(data, "format", "")
+    if fmt != FORMAT:
+        raise ck.fail("format", f"found {fmt!r}, expected {FORMAT!r} (not a socialdrive "
+                                f"intention model file)")
+    version = ck.get(data, "version", "")
+    if isinstance(version, bool) or version != VERSION:
+        raise ck.fail("version", f"found {version!r}, expected {VERSION} (the model file "
+                                 f"version this socialdrive reads)")
     prior_obj = ck.get(data, "prior", "")
     prior = np.array([ck.number(ck.get(prior_obj, c, "prior"), f"prior.{c}") for c in CLASSES])
     ck.distribution(prior, "prior")
     k_raw = ck.get(data, "k", "")
-    if isinstance(k_raw, bool) or not isinstance(k_raw, int) or k_raw < 1:
-        raise ck.fail("k", f"expected an integer >= 1, got {k_raw!r}")
+    if isinstance(k_raw, bool) or not isinstance(k_raw, int) or not 1 <= k_raw <= MAX_K:
+        raise ck.fail("k", f"expected an integer in 1..{MAX_K}, got {k_raw!r}")
     p1 = ck.number(ck.get(data, "p1", ""), "p1")
     p2 = ck.number(ck.get(data, "p2", ""), "p2")
     if not 0.0 < p1 < p2 < 1.0:
@@ -151,7 +160,8 @@ def model_from_dict(data: Any, source: str = "<model>") -> IntentModel:
         if (steps <= 0).any():
             i = int(np.argmax(steps <= 0))
             raise ck.fail(f"{key}.edges", f"edges must be strictly increasing "
-                          f"(edge {i + 1} = {edges[i + 1]!r} <= edge {i} = {edges[i]!r})")
+                          f"(edge {i + 1} = {float(edges[i + 1])!r} <= edge {i} = "
+                          f"{float(edges[i])!r})")
         g_obj = ck.get(var, "gaussian", key)
         gaussians = {}
         for c in CLASSES:

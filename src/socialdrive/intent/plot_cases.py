@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from socialdrive.intent.frames_table import lane_change_frames
@@ -81,7 +82,8 @@ def plot_all(frames: pd.DataFrame, out_dir: str | os.PathLike[str],
             continue
         s = series[series["case_id"].astype(str) == str(case)]
         if s.empty:
-            raise ValueError(f"series table has no rows for case {case!r}")
+            plain = case.item() if isinstance(case, np.generic) else case
+            raise ValueError(f"series table has no rows for case {plain!r}")
         merged = s.merge(g[["frame", "SVO"]], on="frame", how="left")
         ego, tv = _vehicle(merged, "ego"), _vehicle(merged, "tv")
         written.append(plot_case_timeseries(

@@ -11,6 +11,11 @@ computes on the same network (checked to 1e-9 in the tests).
 
 Missing evidence: a NaN value means "not observed": the variable contributes nothing (it is
 marginalised out, as in pyAgrum when no evidence is set on the node).
+
+Impossible evidence is refused (ValueError naming the variable, the value and the range),
+not binned: an SVO angle outside [0, 90] degrees (eq. 2 limits it there; it would land in
+an edge bin and count as the most extreme SVO seen), and +-inf in any variable.  Values
+outside the fitted support but physically possible still go to the edge bins.
 """
 
 from __future__ import annotations
@@ -21,10 +26,40 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.special import expit
 
-from socialdrive.intent.features import FEATURES
+from socialdrive.intent.features import EVIDENCE_RANGE, EVIDENCE_UNITS, FEATURES
 from socialdrive.intent.model import IntentModel
 
 Evidence = Mapping[str, ArrayLike] | ArrayLike
+
+
+def _range_text(name: str) -> str:
+    lo, hi = EVIDENCE_RANGE[name]
+    if np.isinf(lo) and np.isinf(hi):
+        return "a finite number (NaN means not observed)"
+    return f"in [{lo:g}, {hi:g}] {EVIDENCE_UNITS[name]} (NaN means not observed)"
+
+
+def check_evidence_value(name: str, value: float, option: str | None = None) -> None:
+    """One evidence value; ValueError naming it (or the CLI ``option``) unless NaN or in
+    :data:`EVIDENCE_RANGE` (and finite)."""
+    x = float(value)
+    lo, hi = EVIDENCE_RANGE[name]
+    if not np.isnan(x) and (np.isinf(x) or not lo <= x <= hi):
+        label = option or f"evidence {name}"
+        raise ValueError(f"{label} {x:g}: outside the range of {name}; allowed: "
+                         f"{_range_text(name)}")
+
+
+def check_evidence(cols: list[np.ndarray]) -> None:
+    """Raise ValueError on a value outside :data:`EVIDENCE_RANGE` (NaN is allowed)."""
+    for name, x in zip(FEATURES, cols, strict=True):
+        lo, hi = EVIDENCE_RANGE[name]
+        bad = np.isinf(x) | (x < lo) | (x > hi)
+        if bad.any():
+            first = float(x[bad].flat[0])
+            where = f" (index {tuple(int(i) for i in np.argwhere(bad)[0])})" if x.ndim else ""
+            raise ValueError(f"evidence {name}: {int(bad.sum())} value(s) outside its range, "
+                             f"the first {first:g}{where}; allowed: {_range_text(name)}")
 
 
 def evidence_columns(evidence: Evidence) -> list[np.ndarray]:
@@ -34,7 +69,8 @@ def evidence_columns(evidence: Evidence) -> list[np.ndarray]:
     axis has length 4 in that order.
 
     Raises:
-        ValueError: a missing key, a wrong last axis, shapes that do not broadcast.
+        ValueError: a missing key, a wrong last axis, shapes that do not broadcast, a value
+            outside :data:`EVIDENCE_RANGE` (see :func:`check_evidence`).
     """
     if isinstance(evidence, Mapping) or hasattr(evidence, "columns"):
         missing = [n for n in FEATURES if n not in evidence]  # type: ignore[operator]
@@ -46,6 +82,7 @@ def evidence_columns(evidence: Evidence) -> list[np.ndarray]:
         if arr.ndim == 0 or arr.shape[-1] != len(FEATURES):
             raise ValueError(f"evidence: last axis must hold {FEATURES}, got shape {arr.shape}")
         cols = [arr[..., j] for j in range(len(FEATURES))]
+    check_evidence(cols)
     try:
         return list(np.broadcast_arrays(*cols))
     except ValueError as exc:
