@@ -73,10 +73,10 @@ def record_cmd(
         raise ValueError("--config must be a JSON object, e.g. '{\"tv_speed\": [38, 42]}'")
     if preset:
         overrides["preset"] = preset
-    check_outputs({"--out": out, "--cases": cases})
     for path in (out, cases):
         if path is not None:
-            check_writable(path)
+            check_writable(path)  # first: its "is a folder" / unwritable-folder messages
+    check_outputs({"--out": out, "--cases": cases})
     if backend == "batch":
         from socialdrive.sim.batch.interactions import record_batch_interactions
 
