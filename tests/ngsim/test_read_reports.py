@@ -109,3 +109,20 @@ def test_conflicting_duplicate_shows_plain_numbers(tmp_path):
     assert "np." not in message
     assert f"different v ({50 * 0.3048!r} at line 120, {51.5 * 0.3048!r} at line 121)" \
         in message, message
+
+
+def test_a_cut_zip_is_an_error_not_a_traceback(tmp_path):
+    import io
+    import zipfile
+
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as archive:
+        archive.writestr("us101.csv", "\n".join(LINES) + "\n")
+    data = buf.getvalue()
+    path = tmp_path / "cut.zip"
+    path.write_bytes(data[: len(data) // 2])  # the central directory (at the end) is gone
+    with pytest.raises(NgsimFormatError, match="the zip archive is truncated or corrupt"):
+        run_pipeline(path)
+    res = runner.invoke(app, ["ngsim", "info", str(path)])
+    assert res.exit_code == 2 and isinstance(res.exception, SystemExit)
+    assert f"error: {path}: the zip archive is truncated or corrupt" in res.output

@@ -150,7 +150,11 @@ def _open_decompressed(path: Path, raw: BinaryIO, compression: str) -> BinaryIO:
     if compression == "xz":
         return lzma.LZMAFile(raw, mode="rb")  # type: ignore[return-value]
     if compression == "zip":
-        archive = zipfile.ZipFile(raw)
+        try:
+            archive = zipfile.ZipFile(raw)
+        except (zipfile.BadZipFile, EOFError, OSError) as exc:  # the directory is at the end
+            raise NgsimFormatError(path, f"the zip archive is truncated or corrupt ({exc}); "
+                                         f"re-download the file") from exc
         members = [m for m in archive.namelist() if not m.endswith("/")]
         if len(members) != 1:
             raise NgsimFormatError(path, f"zip archive must hold exactly one file, holds {members}")

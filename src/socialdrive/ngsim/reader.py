@@ -16,6 +16,7 @@ See :mod:`socialdrive.ngsim.columns` for the SI columns and axes and
 from __future__ import annotations
 
 import lzma
+import zipfile
 import zlib
 from collections.abc import Iterator
 from pathlib import Path
@@ -78,7 +79,7 @@ def _raw_chunks(
         return
     except pd.errors.ParserError as exc:
         raise NgsimFormatError(path, f"malformed row: {exc}") from exc
-    except (EOFError, OSError, zlib.error, lzma.LZMAError) as exc:
+    except (EOFError, OSError, zlib.error, lzma.LZMAError, zipfile.BadZipFile) as exc:
         raise NgsimFormatError(path, opened.corrupt_message(layout.compression, exc)) from exc
 
 
