@@ -116,6 +116,7 @@ def test_the_ends_of_the_range_and_missing_values_are_accepted(model):
 @pytest.mark.parametrize(("option", "value", "message"), [
     ("--svo", "120", "error: --svo 120: outside the range of SVO; allowed: in [0, 90] deg"),
     ("--svo", "-3", "error: --svo -3: outside the range of SVO; allowed: in [0, 90] deg"),
+    ("--svo", "90.0000001", "error: --svo 90.0000001: outside the range of SVO"),  # not "90"
     ("--rd", "inf", "error: --rd inf: outside the range of RD; allowed: a finite number"),
 ])
 def test_cli_posterior_refuses_out_of_range_evidence(model_json, option, value, message):

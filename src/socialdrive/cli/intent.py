@@ -202,9 +202,11 @@ def plot_cmd(
     df = read_frames(frames)
     s = read_series(series) if series is not None else None
     if ngsim is not None and cases is not None:
+        from socialdrive.cli.ngsim import echo_data_warnings
         from socialdrive.intent.ngsim_series import read_case_series
 
-        s = read_case_series(ngsim, cases)
+        with echo_data_warnings():
+            s = read_case_series(ngsim, cases)
     m = load_model(model) if model is not None else None
     for p in plot_all(df, out, s, m, yield_case, pass_case):
         typer.echo(f"wrote {p}")

@@ -28,7 +28,7 @@ ProgressOpt = Annotated[bool | None, typer.Option("--progress/--no-progress",
 
 
 @contextmanager
-def _data_warnings() -> Iterator[None]:
+def echo_data_warnings() -> Iterator[None]:
     """Print the NGSIM data warnings (kept rows that look wrong) as `warning: ...` lines."""
     from socialdrive.ngsim.errors import NgsimDataWarning
 
@@ -65,7 +65,7 @@ def cases_cmd(
     from socialdrive.outputs import check_outputs
 
     check_outputs({"--out": out, "--frames": frames, "--rejected": rejected}, {"PATH": path})
-    with _data_warnings():
+    with echo_data_warnings():
         result = run_pipeline(path, with_frames=frames is not None, chunksize=chunksize,
                               progress=progress)
     typer.echo(result.summary())
@@ -89,7 +89,7 @@ def info_cmd(
     from socialdrive.ngsim.store import build_store
 
     layout = detect_layout(path)
-    with _data_warnings():
+    with echo_data_warnings():
         store = build_store(path, chunksize=chunksize, progress=progress)
     typer.echo(store.stats.summary())
     typer.echo(f"layout={layout.name} compression={layout.compression}")

@@ -20,7 +20,7 @@ import os
 import numpy as np
 import pandas as pd
 
-from socialdrive.intent.features import EVIDENCE_RANGE, FEATURES
+from socialdrive.intent.features import EVIDENCE_RANGE, FEATURES, plain_number
 from socialdrive.intent.input_files import existing_file
 from socialdrive.intent.labels import parse_labels
 
@@ -53,8 +53,9 @@ def validate_frames(df: pd.DataFrame, source: str = "<frames>") -> pd.DataFrame:
     if outside.any():
         first = out.loc[outside].iloc[0]
         raise ValueError(f"{source}: column 'SVO' has {int(outside.sum())} value(s) outside "
-                         f"[{lo:g}, {hi:g}] degrees, the first {float(first['SVO']):g} (case "
-                         f"{first['case_id']}, frame {float(first['frame']):g}); an SVO angle "
+                         f"[{lo:g}, {hi:g}] degrees, the first {plain_number(first['SVO'])} "
+                         f"(case {first['case_id']}, frame {plain_number(first['frame'])}); an "
+                         f"SVO angle "
                          f"lies in [{lo:g}, {hi:g}] (eq. 2)")
     out["label"] = parse_labels(out["label"].to_numpy(), f"{source}: column 'label'")
     per_case = out.groupby("case_id")["label"].nunique()

@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.special import expit
 
-from socialdrive.intent.features import EVIDENCE_RANGE, EVIDENCE_UNITS, FEATURES
+from socialdrive.intent.features import EVIDENCE_RANGE, EVIDENCE_UNITS, FEATURES, plain_number
 from socialdrive.intent.model import IntentModel
 
 Evidence = Mapping[str, ArrayLike] | ArrayLike
@@ -46,7 +46,7 @@ def check_evidence_value(name: str, value: float, option: str | None = None) -> 
     lo, hi = EVIDENCE_RANGE[name]
     if not np.isnan(x) and (np.isinf(x) or not lo <= x <= hi):
         label = option or f"evidence {name}"
-        raise ValueError(f"{label} {x:g}: outside the range of {name}; allowed: "
+        raise ValueError(f"{label} {plain_number(x)}: outside the range of {name}; allowed: "
                          f"{_range_text(name)}")
 
 
@@ -59,7 +59,8 @@ def check_evidence(cols: list[np.ndarray]) -> None:
             first = float(x[bad].flat[0])
             where = f" (index {tuple(int(i) for i in np.argwhere(bad)[0])})" if x.ndim else ""
             raise ValueError(f"evidence {name}: {int(bad.sum())} value(s) outside its range, "
-                             f"the first {first:g}{where}; allowed: {_range_text(name)}")
+                             f"the first {plain_number(first)}{where}; allowed: "
+                             f"{_range_text(name)}")
 
 
 def evidence_columns(evidence: Evidence) -> list[np.ndarray]:
