@@ -20,6 +20,7 @@ outside the fitted support but physically possible still go to the edge bins.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 
 import numpy as np
@@ -50,17 +51,30 @@ def check_evidence_value(name: str, value: float, option: str | None = None) -> 
                          f"{_range_text(name)}")
 
 
+#: (name, low, high, bounded) per variable in FEATURES order, for the per-call check.
+_LIMITS = tuple((n, *EVIDENCE_RANGE[n], not np.isinf(EVIDENCE_RANGE[n]).all()) for n in FEATURES)
+
+
 def check_evidence(cols: list[np.ndarray]) -> None:
     """Raise ValueError on a value outside :data:`EVIDENCE_RANGE` (NaN is allowed)."""
-    for name, x in zip(FEATURES, cols, strict=True):
-        lo, hi = EVIDENCE_RANGE[name]
+    for (name, lo, hi, bounded), x in zip(_LIMITS, cols, strict=True):
+        # fast path first (this runs at every simulator step); fmin/fmax skip NaN
+        if x.size == 0:
+            continue
+        if bounded:
+            low, high = np.fmin.reduce(x, axis=None), np.fmax.reduce(x, axis=None)
+            if not (low < lo or high > hi or math.isinf(low) or math.isinf(high)):
+                continue
+        elif not np.isinf(x).any():
+            continue
         bad = np.isinf(x) | (x < lo) | (x > hi)
-        if bad.any():
-            first = float(x[bad].flat[0])
-            where = f" (index {tuple(int(i) for i in np.argwhere(bad)[0])})" if x.ndim else ""
-            raise ValueError(f"evidence {name}: {int(bad.sum())} value(s) outside its range, "
-                             f"the first {plain_number(first)}{where}; allowed: "
-                             f"{_range_text(name)}")
+        if not bad.any():
+            continue
+        first = float(x[bad].flat[0])
+        where = f" (index {tuple(int(i) for i in np.argwhere(bad)[0])})" if x.ndim else ""
+        raise ValueError(f"evidence {name}: {int(bad.sum())} value(s) outside its range, "
+                         f"the first {plain_number(first)}{where}; allowed: "
+                         f"{_range_text(name)}")
 
 
 def evidence_columns(evidence: Evidence) -> list[np.ndarray]:
