@@ -10,12 +10,14 @@ import typer
 from socialdrive.atomic import atomic_write_text
 from socialdrive.cli.apps import bench_app, intent_app
 from socialdrive.cli.errors import exits_2_on_bad_input
+from socialdrive.intent.discretise import check_k
 from socialdrive.intent.model import DEFAULT_K, DEFAULT_P1, DEFAULT_P2
 from socialdrive.intent.temporal import DEFAULT_EPS, DEFAULT_FORGET, DEFAULT_TEMPER
+from socialdrive.outputs import check_outputs
 
 FramesOpt = Annotated[Path, typer.Option("--frames", help="frames CSV: case_id, frame, label, "
                                                            "SVO, RA, RV, RD")]
-KOpt = Annotated[int, typer.Option("--k", help="bins per evidence variable")]
+KOpt = Annotated[int, typer.Option("--k", help="bins per evidence variable (1..1000)")]
 P1Opt = Annotated[float, typer.Option("--p1", help="lower support percentile (eq. 7)")]
 P2Opt = Annotated[float, typer.Option("--p2", help="upper support percentile (eq. 7)")]
 
@@ -27,8 +29,10 @@ def fit_cmd(frames: FramesOpt, out: Annotated[Path, typer.Option("--out")] = Pat
     """Fit the Bayesian network on a frames table; write model.json and model.bifxml."""
     from socialdrive.intent.frames_table import read_frames
     from socialdrive.intent.model import fit_model
-    from socialdrive.intent.model_io import save_model
+    from socialdrive.intent.model_io import bifxml_path, save_model
 
+    check_k(k, "--k")
+    check_outputs({"--out": out, "--out (its .bifxml)": bifxml_path(out)}, {"--frames": frames})
     df = read_frames(frames)
     model = fit_model(df, df["label"], k=k, p1=p1, p2=p2)
     json_path, bif = save_model(model, out)
@@ -71,7 +75,8 @@ def record_cmd(
         overrides["preset"] = preset
     for path in (out, cases):
         if path is not None:
-            check_writable(path)
+            check_writable(path)  # first: its "is a folder" / unwritable-folder messages
+    check_outputs({"--out": out, "--cases": cases})
     if backend == "batch":
         from socialdrive.sim.batch.interactions import record_batch_interactions
 
@@ -99,8 +104,11 @@ def posterior_cmd(
 ) -> None:
     """P(yielding | SVO, RA, RV, RD), printed as the last line."""
     from socialdrive.intent.model_io import load_model
-    from socialdrive.intent.posterior import bin_indices, posterior_yield
+    from socialdrive.intent.posterior import bin_indices, check_evidence_value, posterior_yield
 
+    for option, name, value in (("--svo", "SVO", svo), ("--ra", "RA", ra), ("--rv", "RV", rv),
+                                ("--rd", "RD", rd)):
+        check_evidence_value(name, value, option)
     m = load_model(model)
     ev = {"SVO": [svo], "RA": [ra], "RV": [rv], "RD": [rd]}
     bins = bin_indices(m, ev)[0]
@@ -139,6 +147,9 @@ def evaluate_cmd(
 
     if (groups is None) != (group_by is None):
         raise ValueError("--groups and --group-by go together")
+    check_k(k, "--k")
+    check_outputs({"--out": out}, {"--frames": frames, "--test-frames": test_frames,
+                                   "--groups": groups})
     case_groups = read_case_groups(groups, group_by) if groups and group_by else None
     train = read_frames(frames)
     test = read_frames(test_frames) if test_frames is not None else None
@@ -176,18 +187,26 @@ def plot_cmd(
     """SVO density per class (Fig. 11); per case posterior, time series, space-time."""
     from socialdrive.intent.frames_table import read_frames
     from socialdrive.intent.model_io import load_model
-    from socialdrive.intent.plot_cases import plot_all, read_series
+    from socialdrive.intent.plot_cases import PLOT_FILES, plot_all, read_series
 
-    df = read_frames(frames)
     if (ngsim is None) != (cases is None):
         raise ValueError("--ngsim and --cases go together")
     if series is not None and ngsim is not None:
         raise ValueError("give either --series or --ngsim/--cases, not both")
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out} is a file; give a folder (the plots are written "
+                         f"into it)")
+    check_outputs({f"--out ({name})": out / name for name in PLOT_FILES},
+                  {"--frames": frames, "--series": series, "--ngsim": ngsim,
+                   "--cases": cases, "--model": model})
+    df = read_frames(frames)
     s = read_series(series) if series is not None else None
     if ngsim is not None and cases is not None:
+        from socialdrive.cli.ngsim import echo_data_warnings
         from socialdrive.intent.ngsim_series import read_case_series
 
-        s = read_case_series(ngsim, cases)
+        with echo_data_warnings():
+            s = read_case_series(ngsim, cases)
     m = load_model(model) if model is not None else None
     for p in plot_all(df, out, s, m, yield_case, pass_case):
         typer.echo(f"wrote {p}")

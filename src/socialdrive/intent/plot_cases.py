@@ -10,9 +10,11 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from socialdrive.intent.frames_table import lane_change_frames
+from socialdrive.intent.input_files import existing_file
 from socialdrive.intent.model import IntentModel, fit_model
 from socialdrive.intent.plots import (
     plot_case_timeseries,
@@ -23,13 +25,15 @@ from socialdrive.intent.plots import (
 from socialdrive.intent.temporal import posterior_sequence
 
 SERIES_REQUIRED = ("case_id", "frame", "ego_x", "ego_v", "ego_a", "tv_x", "tv_v", "tv_a")
+#: Every file :func:`plot_all` may write into its output folder.
+PLOT_FILES: tuple[str, ...] = ("svo_density.png", *(
+    f"{what}_{kind}.png" for what in ("posterior", "timeseries", "spacetime")
+    for kind in ("yielding", "passing")))
 
 
 def read_series(path: str | os.PathLike[str]) -> pd.DataFrame:
     """Read a per-vehicle series CSV; ValueError on a missing file or column."""
-    p = Path(path)
-    if not p.is_file():
-        raise ValueError(f"{p}: series file not found")
+    p = existing_file(path, "series")
     df = pd.read_csv(p)
     missing = [c for c in SERIES_REQUIRED if c not in df.columns]
     if missing:
@@ -78,7 +82,8 @@ def plot_all(frames: pd.DataFrame, out_dir: str | os.PathLike[str],
             continue
         s = series[series["case_id"].astype(str) == str(case)]
         if s.empty:
-            raise ValueError(f"series table has no rows for case {case!r}")
+            plain = case.item() if isinstance(case, np.generic) else case
+            raise ValueError(f"series table has no rows for case {plain!r}")
         merged = s.merge(g[["frame", "SVO"]], on="frame", how="left")
         ego, tv = _vehicle(merged, "ego"), _vehicle(merged, "tv")
         written.append(plot_case_timeseries(

@@ -16,6 +16,7 @@ See :mod:`socialdrive.ngsim.columns` for the SI columns and axes and
 from __future__ import annotations
 
 import lzma
+import zipfile
 import zlib
 from collections.abc import Iterator
 from pathlib import Path
@@ -29,6 +30,7 @@ from socialdrive.ngsim.columns import US101_LOCATION, native_columns_for, to_si
 from socialdrive.ngsim.errors import NgsimFormatError
 from socialdrive.ngsim.layouts import Layout, OpenedFile, detect_layout, open_ngsim
 from socialdrive.ngsim.validate import (
+    Plausibility,
     ReadStats,
     check_native_chunk,
     check_recordings,
@@ -66,24 +68,19 @@ def _raw_chunks(
     dtype: dict[int, Any] = {}
     if layout.location_pos is not None:
         dtype[layout.location_pos] = str
-    rows = 0
     try:
         reader = pd.read_csv(
             opened.text, sep=layout.sep, header=None, names=list(range(layout.n_fields)),
             index_col=False, skiprows=layout.header_lines, skip_blank_lines=False,
             chunksize=chunksize, dtype=dtype, engine="c")
         with reader:
-            for chunk in reader:
-                rows += len(chunk)
-                yield chunk
+            yield from reader
     except pd.errors.EmptyDataError:
         return
     except pd.errors.ParserError as exc:
         raise NgsimFormatError(path, f"malformed row: {exc}") from exc
-    except (EOFError, OSError, zlib.error, lzma.LZMAError) as exc:
-        raise NgsimFormatError(
-            path, f"compressed data ends early or is corrupt after line "
-            f"{layout.header_lines + rows}: {exc}") from exc
+    except (EOFError, OSError, zlib.error, lzma.LZMAError, zipfile.BadZipFile) as exc:
+        raise NgsimFormatError(path, opened.corrupt_message(layout.compression, exc)) from exc
 
 
 def _blank_text_to_nan(raw: pd.DataFrame) -> pd.DataFrame:
@@ -98,6 +95,7 @@ def _blank_text_to_nan(raw: pd.DataFrame) -> pd.DataFrame:
 def _check_chunk(
     raw: pd.DataFrame, first_line: int, layout: Layout, natives: tuple[str, ...],
     si_columns: tuple[str, ...] | None, path: Path, stats: ReadStats,
+    plausibility: Plausibility,
 ) -> pd.DataFrame:
     """Blank lines and other locations out, cells checked, SI columns built."""
     raw = _blank_text_to_nan(raw)
@@ -115,6 +113,7 @@ def _check_chunk(
     native = pd.DataFrame({name: raw[layout.positions[name]] for name in natives})
     native["line"] = raw["line"]
     checked = check_native_chunk(native, natives, path)
+    plausibility.add(checked, stats)
     si = to_si(checked, si_columns)
     check_recordings(si["recording"].to_numpy(), si["line"].to_numpy(), stats, path)
     stats.rows += len(si)
@@ -160,6 +159,7 @@ def iter_chunks(
     natives = native_columns_for(None)
     opened = open_ngsim(path, layout.compression)
     bar = _progress(path, opened.size, progress)
+    plausibility = Plausibility()
     rows_before = 0
     try:
         for raw, is_last in _lookahead(_raw_chunks(opened, layout, path, chunksize)):
@@ -170,9 +170,11 @@ def iter_chunks(
                     path, "file ends mid-line (no final newline): the last row is "
                     "probably truncated; re-download the file, or add the newline if "
                     "the row is complete", line=layout.header_lines + rows_before)
-            chunk = _check_chunk(raw, first_line, layout, natives, columns, path, stats)
+            chunk = _check_chunk(raw, first_line, layout, natives, columns, path, stats,
+                                 plausibility)
             bar.update(opened.position() - bar.n)
             yield chunk
+        plausibility.check(path, stats)
     finally:
         bar.close()
         opened.close()
