@@ -20,6 +20,7 @@ from socialdrive.sim import config as cfg
 from socialdrive.sim.observation import FastKinematicObservation
 from socialdrive.sim.reward import reward_terms, total_reward
 from socialdrive.sim.tv_model import TVParams
+from socialdrive.sim.vector import check_action
 from socialdrive.sim.vehicles import ForwardVehicle, TargetVehicle
 
 ENV_ID = "socialdrive/LaneChange-v0"
@@ -149,6 +150,10 @@ class LaneChangeEnv(AbstractEnv):
             self.frame_callback()
 
     # ------------------------------------------------------------------ dynamics
+    def step(self, action):
+        """highway-env's step, after `check_action` (an int in 0..4; ValueError otherwise)."""
+        return super().step(check_action(action))
+
     def _simulate(self, action=None) -> None:
         frames = int(round(self.config["simulation_frequency"] / self.config["policy_frequency"]))
         dt = 1.0 / self.config["simulation_frequency"]

@@ -36,6 +36,7 @@ from socialdrive.sim.batch.state import MAX_SPEED, BatchState
 from socialdrive.sim.driver_models import initial_timer
 from socialdrive.sim.reward import reward_terms, total_reward
 from socialdrive.sim.tv_model import TVParams
+from socialdrive.sim.vector import check_actions
 
 
 class BatchSimulator:
@@ -111,9 +112,7 @@ class BatchSimulator:
     # ------------------------------------------------------------------ dynamics
     def step(self, actions) -> None:
         """One policy step of every env with AV meta-actions `actions` (N,)."""
-        actions = np.asarray(actions, dtype=np.int64).reshape(self.n)
-        if ((actions < 0) | (actions > 4)).any():
-            raise ValueError("actions must be DiscreteMetaAction indices in 0..4")
+        actions = check_actions(actions, self.n)  # ValueError naming shape, dtype or value
         if self.record:
             self.frame_records = []
         for frame in range(self.frames):

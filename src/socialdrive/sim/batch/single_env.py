@@ -10,6 +10,7 @@ import gymnasium as gym
 import numpy as np
 
 from socialdrive.sim.batch.vector_env import BatchVectorEnv
+from socialdrive.sim.vector import check_action
 
 
 def unbatch_info(info: Mapping[str, Any], i: int = 0) -> dict[str, Any]:
@@ -44,7 +45,7 @@ class BatchSingleEnv(gym.Env):
         return obs[0], unbatch_info(info)
 
     def step(self, action):
-        obs, reward, terminated, truncated, info = self.venv.step(np.array([int(action)]))
+        obs, reward, terminated, truncated, info = self.venv.step(np.array([check_action(action)]))
         if terminated[0] or truncated[0]:
             self._pending = (obs, info)
             return (info["final_obs"][0], float(reward[0]), bool(terminated[0]),

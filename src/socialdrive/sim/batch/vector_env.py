@@ -19,6 +19,7 @@ from gymnasium.vector.utils import batch_space
 from socialdrive.sim.batch import AV, TV
 from socialdrive.sim.batch.scenario import EnvStreams, scenarios_from_uniforms
 from socialdrive.sim.batch.simulator import BatchSimulator
+from socialdrive.sim.vector import check_actions
 
 NO_ACTION = -1  # info["action"] after a reset
 
@@ -86,7 +87,7 @@ class BatchVectorEnv(VectorEnv):
         return obs, vector_info(self._info(), np.ones(self.num_envs, dtype=bool))
 
     def step(self, actions):
-        actions = np.asarray(actions, dtype=np.int64).reshape(self.num_envs)
+        actions = check_actions(actions, self.num_envs)  # ValueError naming shape, dtype or value
         self.sim.step(actions)
         self._actions = actions.copy()
         obs = self.sim.observe()
