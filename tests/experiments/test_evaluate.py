@@ -2,10 +2,10 @@ import math
 
 import numpy as np
 import pytest
+from scipy.stats import binomtest, bootstrap
 
 from socialdrive.agents import TABLE_I, make_agent
 from socialdrive.experiments.evaluate import evaluate_policy, pool_seeds, quotas, summarise
-from socialdrive.intervals import wilson
 from tests.experiments.conftest import FAST_ENV
 
 HP = TABLE_I.replace(hidden=(8,))
@@ -33,12 +33,21 @@ def test_outcomes_add_up_and_quotas_split_evenly():
 
 
 def test_summary_rates_and_intervals():
-    rows = [{"return": float(i), "avg_speed": 20.0 + i, "crashed": i < 3, "success": 3 <= i < 8,
-             "neither": i >= 8} for i in range(10)]
-    s = summarise(rows)
+    """Rates with scipy's Wilson 95 % intervals, means with scipy's percentile bootstrap 95 %
+    interval (same resamples: scipy draws `rng.integers(0, n, (n_resamples, n))` as we do)."""
+    rows = [{"return": float(i) ** 1.5, "avg_speed": 20.0 + i, "crashed": i < 3,
+             "success": 3 <= i < 8, "neither": i >= 8} for i in range(10)]
+    s = summarise(rows, boot_seed=4)
     assert (s["collision_rate"], s["success_rate"], s["neither_rate"]) == (0.3, 0.5, 0.2)
-    assert (s["collision_rate_lo"], s["collision_rate_hi"]) == pytest.approx(wilson(3, 10))
-    assert s["avg_reward"] == 4.5 and s["avg_reward_lo"] < 4.5 < s["avg_reward_hi"]
+    for name, k in (("collision_rate", 3), ("success_rate", 5), ("neither_rate", 2)):
+        ci = binomtest(k, 10).proportion_ci(confidence_level=0.95, method="wilson")
+        assert (s[f"{name}_lo"], s[f"{name}_hi"]) == pytest.approx((ci.low, ci.high), abs=1e-12)
+    for name, key in (("avg_reward", "return"), ("avg_speed", "avg_speed")):
+        x = np.array([r[key] for r in rows])
+        ci = bootstrap((x,), np.mean, n_resamples=2000, method="percentile", confidence_level=0.95,
+                       rng=np.random.default_rng(4), vectorized=True).confidence_interval
+        assert s[name] == pytest.approx(x.mean())
+        assert (s[f"{name}_lo"], s[f"{name}_hi"]) == pytest.approx((ci.low, ci.high), rel=1e-12)
     with pytest.raises(ValueError):
         summarise([])
 

@@ -1,0 +1,71 @@
+"""`socialdrive.intervals` against independent references: scipy's Wilson interval, scipy's
+percentile bootstrap on the same resamples, and the coverage of the bootstrap interval."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.stats import binomtest, bootstrap, norm
+
+from socialdrive.intervals import Z95, bootstrap_mean, wilson
+
+KN = [(0, 1), (1, 1), (0, 10), (10, 10), (3, 10), (1, 2), (7, 13), (50, 100), (0, 5000),
+      (1, 5000), (2500, 5000), (4999, 5000), (5000, 5000)]
+
+
+def test_z95_is_the_normal_quantile():
+    assert Z95 == pytest.approx(norm.ppf(0.975), abs=1e-15)
+
+
+@pytest.mark.parametrize("k, n", KN)
+def test_wilson_is_scipys(k, n):
+    ci = binomtest(k, n).proportion_ci(confidence_level=0.95, method="wilson")
+    assert wilson(k, n) == pytest.approx((ci.low, ci.high), abs=1e-12)
+
+
+@pytest.mark.parametrize("level", [0.9, 0.99])
+def test_wilson_at_other_levels_is_scipys(level):
+    z = float(norm.ppf(0.5 + level / 2))
+    for k, n in KN:
+        ci = binomtest(k, n).proportion_ci(confidence_level=level, method="wilson")
+        assert wilson(k, n, z=z) == pytest.approx((ci.low, ci.high), abs=1e-12)
+
+
+def test_wilson_by_hand():
+    # k = 3, n = 10: centre (0.3 + z^2/20) / (1 + z^2/10), half z sqrt(0.021 + z^2/400) / (1 + z^2/10)
+    z2 = 1.959963984540054 ** 2
+    centre = (0.3 + z2 / 20) / (1 + z2 / 10)
+    half = 1.959963984540054 * np.sqrt(0.021 + z2 / 400) / (1 + z2 / 10)
+    assert wilson(3, 10) == pytest.approx((centre - half, centre + half), abs=1e-15)
+    assert wilson(0, 0) == (0.0, 1.0)  # no episodes: no information
+
+
+@pytest.mark.parametrize("seed", [0, 1, 7])
+@pytest.mark.parametrize("n", [5, 40, 300])
+def test_bootstrap_is_scipys_percentile_bootstrap_on_the_same_resamples(seed, n):
+    """scipy draws its resamples as `rng.integers(0, n, (n_resamples, n))`, as we do: with the
+    same seed the intervals agree to rounding."""
+    x = np.random.default_rng(100 + n).gamma(2.0, 3.0, size=n)
+    ref = bootstrap((x,), np.mean, n_resamples=2000, method="percentile",
+                    confidence_level=0.95, rng=np.random.default_rng(seed), vectorized=True)
+    ci = ref.confidence_interval
+    assert bootstrap_mean(x, seed=seed) == pytest.approx((ci.low, ci.high), rel=1e-12, abs=1e-12)
+
+
+def test_bootstrap_covers_the_true_mean_95_percent_of_the_time():
+    """Over 3000 normal samples of 50 the default interval holds the true mean 92.5-96.5 % of
+    the time.  A 95 % percentile bootstrap covers about 94 % at n = 50 (it uses z, not t, and
+    the biased sd): 3.5 standard errors (0.43 %) above the band's floor; a 90 % one covers about
+    89 %, 6 standard errors below it.  Fixed seeds: the outcome is fixed (93.8 % today)."""
+    rng = np.random.default_rng(2024)
+    reps, n, mu = 3000, 50, 3.0
+    hits = 0
+    for r in range(reps):
+        x = rng.normal(mu, 2.0, size=n)
+        lo, hi = bootstrap_mean(x, n_boot=400, seed=r)
+        hits += lo <= mu <= hi
+    assert 0.925 <= hits / reps <= 0.965, hits / reps
+
+
+def test_bootstrap_of_nothing_is_nan():
+    assert all(np.isnan(bootstrap_mean([])))
