@@ -15,7 +15,12 @@ from highway_env.road.road import Road, RoadNetwork
 from highway_env.vehicle.kinematics import Vehicle
 
 import socialdrive  # noqa: F401
-from socialdrive.sim.batch.collisions import handle_collisions
+from socialdrive.sim.batch.collisions import (
+    clearly_separated,
+    corners,
+    handle_collisions,
+    separating_axis,
+)
 from socialdrive.sim.batch.from_highway import scenarios_of
 from socialdrive.sim.batch.policies import make_batch_policy
 from socialdrive.sim.batch.vector_env import BatchVectorEnv
@@ -165,7 +170,38 @@ def test_collision_parity_on_random_boxes():
                 np.testing.assert_allclose(impact[r, k], veh.impact, rtol=0, atol=1e-12)
             kinds.add((veh.crashed, veh.impact is not None))
     assert kinds == {(False, False), (True, True), (False, True)}
-    assert hwutils.are_polygons_intersecting  # the function our port follows
+
+
+def test_separating_axis_is_highway_envs_polygon_test():
+    """Our port against `utils.are_polygons_intersecting` itself, on highway-env's own polygons
+    (`RoadObject.polygon`) of random close boxes with random displacements; and the pre-filter
+    `clearly_separated` only ever skips pairs that the stock test calls apart."""
+    rng = np.random.default_rng(3)
+    m = 3000
+    road = Road(network=RoadNetwork.straight_road_network(3, speed_limit=None))
+    xa, ya, xb, yb = (rng.uniform(0, 8, m), rng.uniform(0, 4, m), rng.uniform(0, 8, m),
+                      rng.uniform(0, 4, m))
+    ha, hb = rng.normal(0, 0.5, m), rng.uniform(-np.pi, np.pi, m)
+    da, db = rng.normal(0, 1.5, (m, 2)), rng.normal(0, 1.5, (m, 2))
+    ax, ay = corners(xa, ya, np.cos(ha), np.sin(ha))
+    bx, by = corners(xb, yb, np.cos(hb), np.sin(hb))
+    hit, will, translation = separating_axis(ax, ay, bx, by, da, db)
+    skip = clearly_separated(xb - xa, yb - ya, np.cos(ha), np.sin(ha), np.cos(hb), np.sin(hb),
+                             da[:, 0] - db[:, 0], da[:, 1] - db[:, 1])
+    seen = set()
+    for i in range(m):
+        pa = Vehicle(road, [xa[i], ya[i]], ha[i], 0.0).polygon()
+        pb = Vehicle(road, [xb[i], yb[i]], hb[i], 0.0).polygon()
+        np.testing.assert_allclose(np.c_[ax[i], ay[i]], pa[:-1], rtol=0, atol=1e-12)
+        ref_hit, ref_will, ref_translation = hwutils.are_polygons_intersecting(pa, pb, da[i], db[i])
+        assert (hit[i], will[i]) == (ref_hit, ref_will), i
+        if ref_will:
+            np.testing.assert_allclose(translation[i], ref_translation, rtol=0, atol=1e-12)
+        if skip[i]:
+            assert not ref_hit and not ref_will, i
+        seen.add((bool(ref_hit), bool(ref_will), bool(skip[i])))
+    assert seen == {(True, True, False), (False, True, False), (False, False, False),
+                    (False, False, True)}
 
 
 @pytest.mark.parametrize("obs", [

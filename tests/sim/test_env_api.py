@@ -6,6 +6,7 @@ import warnings
 
 import gymnasium as gym
 import numpy as np
+import torch
 from gymnasium.utils.env_checker import check_env as gym_check_env
 
 from socialdrive.sim.env import ENV_ID, LaneChangeEnv
@@ -37,11 +38,26 @@ def test_sb3_check_env():
 
 
 def test_sb3_dqn_learns_200_steps():
+    """SB3's DQN runs 200 env steps on the env, stores them, and takes its gradient steps: one
+    per train_freq = 4 env steps once past learning_starts = 50 (at 52, 56, ..., 200: 38)."""
     from stable_baselines3 import DQN
 
     env = make_env()
     model = DQN("MlpPolicy", env, learning_starts=50, seed=0, verbose=0)
+    before = [p.detach().clone() for p in model.q_net.parameters()]
     model.learn(200)
+    assert model.num_timesteps == 200
+    assert model._n_updates == 38
+    buf = model.replay_buffer
+    assert buf.size() == 200
+    obs, rewards, actions = buf.observations[:200, 0], buf.rewards[:200, 0], buf.actions[:200, 0, 0]
+    assert all(env.observation_space.contains(o) for o in obs)
+    assert np.isfinite(rewards).all() and (-1.5 <= rewards).all() and (rewards <= 3.0).all()
+    assert set(actions.tolist()) == set(range(5))  # exploration visited every action
+    assert buf.dones[:200].sum() >= 1  # at least one episode ended inside the 200 steps
+    after = list(model.q_net.parameters())
+    assert all(torch.isfinite(p).all() for p in after)
+    assert all(not torch.equal(a, b.detach()) for a, b in zip(before, after, strict=True))
     obs, _ = env.reset(seed=1)
     action, _ = model.predict(obs, deterministic=True)
     assert env.action_space.contains(int(action))
