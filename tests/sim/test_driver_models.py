@@ -101,3 +101,58 @@ def test_initial_timer_is_highway_envs():
     for _ in range(50):
         x, y = rng.uniform(-50, 500), 4.0 * rng.integers(3)
         assert IDMVehicle(road, [x, y], 0.0, 20.0).timer == dm.initial_timer(x, y)
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_slow_and_reversing_vehicles_equal_stock_idm(seed):
+    """Speeds around 0 (a stopped or reversing vehicle: IDM's free term takes max(v, 0))."""
+    rng = np.random.default_rng(1000 + seed)
+    states = [(x, y, h, rng.uniform(-5, 5), tgt, d, t)
+              for x, y, h, _, tgt, d, t in _random_states(rng, 4)]
+    _, stock = _scene(IDMVehicle, states)
+    _, ours = _scene(ForwardVehicle, states)
+    for i in range(1, 4):
+        for j in [None, *range(4)]:
+            for e in range(4):
+                a_s = stock[i].acceleration(stock[e], None if j is None else stock[j])
+                a_o = ours[i].acceleration(ours[e], None if j is None else ours[j])
+                assert a_o == pytest.approx(a_s, rel=1e-12, abs=1e-12)
+
+
+def test_mobil_with_politeness_equals_stock():
+    """POLITENESS is 0 in highway-env (and here), which hides the followers' terms of MOBIL:
+    with 0.5 on both the decisions still agree, and some differ from the selfish ones."""
+    agree = differ = 0
+    for seed in range(40):
+        rng = np.random.default_rng(seed)
+        states = _random_states(rng, int(rng.integers(3, 6)))
+        road_s, stock = _scene(IDMVehicle, states)
+        _, ours = _scene(ForwardVehicle, states)
+        for s, o in zip(stock[1:], ours[1:], strict=True):
+            for lane in road_s.network.side_lanes(s.lane_index):
+                selfish = s.mobil(lane)
+                s.POLITENESS = o.POLITENESS = 0.5
+                assert o.mobil(lane) == s.mobil(lane)
+                agree += 1
+                differ += s.mobil(lane) != selfish
+                s.POLITENESS = o.POLITENESS = dm.POLITENESS
+    assert agree > 50 and differ > 0, (agree, differ)
+
+
+def test_mobil_thresholds_as_highway_env():
+    """At the thresholds: a new follower braking at exactly max_braking is still safe, a gain of
+    exactly min_gain is enough (highway-env rejects only `< -max_braking` and `< min_gain`)."""
+    base = dict(new_following_a=0.0, self_a=0.0, old_following_a=0.0, old_following_pred_a=0.0)
+    assert dm.mobil_decision(new_following_pred_a=-2.0, self_pred_a=1.0, **base)
+    assert not dm.mobil_decision(new_following_pred_a=-2.01, self_pred_a=1.0, **base)
+    assert dm.mobil_decision(new_following_pred_a=0.0, self_pred_a=0.2, **base)
+    assert not dm.mobil_decision(new_following_pred_a=0.0, self_pred_a=0.19, **base)
+
+
+def test_not_zero_and_the_lane_change_clock_are_highway_envs():
+    from highway_env import utils
+
+    for x in (-0.02, -0.01, -0.005, -0.0, 0.0, 0.005, 0.01, 0.02, 3.0):
+        assert float(dm.not_zero(x)) == utils.not_zero(x), x
+    for timer in (0.0, 0.5, 1.0, 1.0 + 1e-12, 1.5):
+        assert bool(dm.lane_change_due(timer)) == utils.do_every(dm.LANE_CHANGE_DELAY, timer)
