@@ -33,3 +33,25 @@ def test_dict_round_trip():
     assert Hyperparams.from_dict(h.to_dict()) == h
     with pytest.raises(ValueError, match="unknown"):
         Hyperparams.from_dict({**h.to_dict(), "bogus": 1})
+
+
+@pytest.mark.parametrize("field,value,allowed", [
+    ("learning_rate", "fast", "finite number > 0"),  # was a TypeError from `"fast" > 0`
+    ("gamma", "0.9", "finite number in [0.0, 1.0)"),
+    ("max_grad_norm", None, "finite number > 0"),
+    ("updates_per_transition", float("inf"), "finite number > 0"),  # was an endless loop
+    ("learning_rate", float("inf"), "finite number > 0"),
+    ("a2c_ent_coef", [0.01], "finite number >= 0"),
+])
+def test_values_of_a_wrong_type_name_the_field_the_value_and_what_is_allowed(field, value,
+                                                                              allowed):
+    with pytest.raises(ValueError) as err:
+        TABLE_I.replace(**{field: value})
+    msg = str(err.value)
+    assert f"{field}={value!r}" in msg and allowed in msg, msg
+
+
+def test_hidden_from_json_must_be_a_list():
+    with pytest.raises(ValueError, match=r"run\.json: hyperparameter hidden=5: must be a "
+                                         r"non-empty list"):
+        Hyperparams.from_dict({"hidden": 5}, source="run.json")  # was a TypeError

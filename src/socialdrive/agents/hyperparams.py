@@ -8,6 +8,7 @@ section "Agents").
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -61,50 +62,80 @@ class Hyperparams:
             raise ValueError(f"{source}: unknown hyperparameter(s) {unknown}")
         data = dict(data)
         if "hidden" in data:
-            data["hidden"] = tuple(data["hidden"])
-        return cls(**data)
+            data["hidden"] = hidden_tuple(data["hidden"], source)
+        try:
+            return cls(**data)
+        except ValueError as exc:
+            raise ValueError(f"{source}: {exc}") from exc
 
 
+def hidden_tuple(value: Any, source: str | None = None) -> tuple[Any, ...]:
+    """`hidden` as given in JSON (a list) as the tuple the dataclass holds; ValueError if not a list."""
+    if not isinstance(value, list | tuple):
+        raise ValueError(f"{source + ': ' if source else ''}hyperparameter hidden={value!r}: must "
+                         f"be a non-empty list of positive integers, e.g. [256, 256]")
+    return tuple(value)
 
-_POSITIVE_INT = ("buffer_size", "batch_size", "target_update", "a2c_n_steps")
-_NONNEG_INT = ("learning_starts",)
+
+#: every field's type and range, checked by `validate` (the message names the field, the
+#: value and what is allowed): (kind, lower, lower inclusive, upper, upper inclusive)
+_RANGES: dict[str, tuple[str, float | None, bool, float | None, bool]] = {
+    "gamma": ("number", 0.0, True, 1.0, False),
+    "buffer_size": ("integer", 1, True, None, False),
+    "batch_size": ("integer", 1, True, None, False),
+    "learning_rate": ("number", 0.0, False, None, False),
+    "epsilon": ("number", 0.0, True, 1.0, True),
+    "target_update": ("integer", 1, True, None, False),
+    "learning_starts": ("integer", 0, True, None, False),
+    "updates_per_transition": ("number", 0.0, False, None, False),
+    "max_grad_norm": ("number", 0.0, False, None, False),
+    "a2c_n_steps": ("integer", 1, True, None, False),
+    "a2c_ent_coef": ("number", 0.0, True, None, False),
+    "a2c_vf_coef": ("number", 0.0, True, None, False),
+    "a2c_max_grad_norm": ("number", 0.0, False, None, False),
+}
 _LOSSES = ("mse", "huber")
 
 
-def validate(h: Hyperparams) -> None:
-    """Raise ValueError naming the first bad field."""
-    def bad(name: str, why: str) -> ValueError:
-        return ValueError(f"hyperparameter {name}={getattr(h, name)!r}: {why}")
+def _allowed(kind: str, lo, lo_incl: bool, hi, hi_incl: bool) -> str:
+    what = "an integer" if kind == "integer" else "a finite number"
+    if lo is not None and hi is not None:
+        return f"{what} in {'[' if lo_incl else '('}{lo}, {hi}{']' if hi_incl else ')'}"
+    if lo is not None:
+        return f"{what} {'>=' if lo_incl else '>'} {lo}"
+    return what
 
-    if not 0.0 <= h.gamma < 1.0:
-        raise bad("gamma", "must be in [0, 1)")
-    for name in _POSITIVE_INT:
+
+def _in_range(v: Any, kind: str, lo, lo_incl: bool, hi, hi_incl: bool) -> bool:
+    if isinstance(v, bool) or not isinstance(v, int | float):
+        return False
+    if kind == "integer" and not isinstance(v, int):
+        return False
+    if not math.isfinite(v):
+        return False
+    if lo is not None and not (v >= lo if lo_incl else v > lo):
+        return False
+    return hi is None or (v <= hi if hi_incl else v < hi)
+
+
+def validate(h: Hyperparams) -> None:
+    """Raise ValueError naming the first bad field, its value and what is allowed."""
+    def bad(name: str, why: str) -> ValueError:
         v = getattr(h, name)
-        if isinstance(v, bool) or not isinstance(v, int) or v <= 0:
-            raise bad(name, "must be a positive integer")
-    for name in _NONNEG_INT:
-        v = getattr(h, name)
-        if isinstance(v, bool) or not isinstance(v, int) or v < 0:
-            raise bad(name, "must be a non-negative integer")
+        return ValueError(f"hyperparameter {name}={v!r}: {why}")
+
+    for name, (kind, lo, lo_incl, hi, hi_incl) in _RANGES.items():
+        if not _in_range(getattr(h, name), kind, lo, lo_incl, hi, hi_incl):
+            raise bad(name, f"must be {_allowed(kind, lo, lo_incl, hi, hi_incl)}")
     if h.batch_size > h.buffer_size:
         raise bad("batch_size", f"exceeds buffer_size={h.buffer_size}")
-    if not h.learning_rate > 0:
-        raise bad("learning_rate", "must be > 0")
-    if not 0.0 <= h.epsilon <= 1.0:
-        raise bad("epsilon", "must be in [0, 1]")
-    if not h.updates_per_transition > 0:
-        raise bad("updates_per_transition", "must be > 0")
-    if not h.hidden or any(isinstance(n, bool) or not isinstance(n, int) or n <= 0
-                           for n in h.hidden):
-        raise bad("hidden", "must be a non-empty sequence of positive integers")
-    if h.loss not in _LOSSES:
+    if not isinstance(h.hidden, tuple | list) or not h.hidden or any(
+            isinstance(n, bool) or not isinstance(n, int) or n <= 0 for n in h.hidden):
+        raise bad("hidden", "must be a non-empty list of positive integers, e.g. [256, 256]")
+    if not isinstance(h.loss, str) or h.loss not in _LOSSES:
         raise bad("loss", f"must be one of {_LOSSES}")
-    for name in ("max_grad_norm", "a2c_max_grad_norm"):
-        if not getattr(h, name) > 0:
-            raise bad(name, "must be > 0")
-    for name in ("a2c_ent_coef", "a2c_vf_coef"):
-        if not getattr(h, name) >= 0:
-            raise bad(name, "must be >= 0")
+    if not isinstance(h.extra, dict):
+        raise bad("extra", "must be a JSON object")
 
 
 #: the paper's Table I with this project's choices for what it leaves open
