@@ -16,7 +16,15 @@ FORMAT = "socialdrive-agent/1"
 def save_payload(path: str | os.PathLike[str], payload: dict[str, Any]) -> Path:
     """Write `payload` (tensors, numbers, strings, lists, dicts) to `path` atomically."""
     data = {"format": FORMAT, **payload}
-    return atomic_write(path, lambda tmp: torch.save(data, tmp))
+
+    def write(tmp: Path) -> None:
+        try:
+            torch.save(data, tmp)
+        except RuntimeError as exc:  # torch's zip writer: a full disk is "unexpected pos ..."
+            raise OSError(f"torch.save failed ({' '.join(str(exc).split())}); is the disk "
+                          f"full?") from exc
+
+    return atomic_write(path, write)
 
 
 def load_payload(path: str | os.PathLike[str]) -> dict[str, Any]:
