@@ -34,6 +34,7 @@ class Agent(ABC):
                              f"{n_actions}")
         self.n_actions, self.hp, self.seed = int(n_actions), hp, int(seed)
         self.flags = dict(flags)
+        self.method: str | None = None  # the method's name (set by `make_agent`, saved in files)
         self.rng = np.random.default_rng(seed)
         torch.manual_seed(seed)
         self.transitions = 0  # environment transitions observed
@@ -80,8 +81,12 @@ class Agent(ABC):
     def _load_training_state(self, state: dict[str, Any]) -> None: ...
 
     def _header(self) -> dict[str, Any]:
-        return {"algo": self.algo, "obs_shape": list(self.obs_shape), "n_actions": self.n_actions,
-                "hyperparams": self.hp.to_dict(), "flags": self.flags, "seed": self.seed}
+        header = {"algo": self.algo, "obs_shape": list(self.obs_shape),
+                  "n_actions": self.n_actions, "hyperparams": self.hp.to_dict(),
+                  "flags": self.flags, "seed": self.seed}
+        if self.method is not None:
+            header["method"] = self.method
+        return header
 
     def save(self, path: str | os.PathLike[str]) -> Path:
         return save_payload(path, {**self._header(), "policy": self._policy_state()})

@@ -55,7 +55,9 @@ def get_method(name: str) -> Method:
 def make_agent(method: str | Method, obs_shape: tuple[int, ...], n_actions: int,
                hp: Hyperparams = TABLE_I, seed: int = 0) -> Agent:
     m = get_method(method) if isinstance(method, str) else method
-    return ALGORITHMS[m.algo](obs_shape, n_actions, hp, seed, **m.flags)
+    agent = ALGORITHMS[m.algo](obs_shape, n_actions, hp, seed, **m.flags)
+    agent.method = m.name
+    return agent
 
 
 def load_agent(path: str | os.PathLike[str]) -> Agent:
@@ -70,8 +72,38 @@ def load_agent(path: str | os.PathLike[str]) -> Agent:
                              int(require(data, "n_actions", path)), hp,
                              int(data.get("seed", 0)), **flags)
     agent._check_header(data, str(path))
+    saved = data.get("method")
+    agent.method = saved if isinstance(saved, str) else None
     try:
         agent._load_policy_state(require(data, "policy", path))
     except (RuntimeError, KeyError) as exc:
         raise ValueError(f"{path}: the policy does not fit its header ({exc})") from exc
     return agent
+
+
+def check_policy_method(agent: Agent, method: str | Method, path: str | os.PathLike[str],
+                        obs_shape: tuple[int, ...] | None = None) -> None:
+    """ValueError naming `path` when the policy in it is not one of `method`: another method
+    recorded in the file (files written since issue 9), another algorithm or flags, or (given
+    `obs_shape`, the method's observation) another observation."""
+    m = get_method(method) if isinstance(method, str) else method
+    if agent.method is not None and agent.method != m.name:
+        raise ValueError(f"{path}: a policy of {agent.method}, not of --method {m.name}; pass "
+                         f"--method {agent.method!r}")
+    flags = {k: bool(agent.flags.get(k, False)) for k in set(agent.flags) | set(m.flags)}
+    want = {k: bool(m.flags.get(k, False)) for k in flags}
+    if agent.algo != m.algo or flags != want:
+        fits = [x.name for x in METHODS.values() if x.algo == agent.algo
+                and all(bool(x.flags.get(k, False)) == v for k, v in flags.items())]
+        raise ValueError(f"{path}: a {_describe(agent.algo, flags)} policy, but --method "
+                         f"{m.name} is {_describe(m.algo, want)}; this policy fits --method "
+                         f"{' or '.join(fits) or '(none)'}")
+    if obs_shape is not None and tuple(obs_shape) != agent.obs_shape:
+        raise ValueError(f"{path}: the policy sees observations of shape {agent.obs_shape}, "
+                         f"--method {m.name} gives {tuple(obs_shape)}: a policy of another "
+                         f"method")
+
+
+def _describe(algo: str, flags: dict[str, bool]) -> str:
+    on = [k for k, v in sorted(flags.items()) if v]
+    return algo + (f" ({', '.join(on)})" if on else "")
