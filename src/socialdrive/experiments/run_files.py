@@ -1,11 +1,23 @@
-"""Where a training run keeps its files, and the per-episode log written with each checkpoint."""
+"""Where a training run keeps its files, the per-episode log written with each checkpoint, and
+the run folder's lock (one writer per run folder).
+
+The lock is an OS lock (`fcntl.flock`, exclusive, non-blocking) on `<run dir>/.lock`, held by
+`train` for the run's whole life and by an evaluation while it writes `eval_*.json`. A second
+writer gets a ValueError naming the folder instead of mixing its files with the first's. The OS
+releases the lock when its process ends, however it ends (a SIGKILLed run can be resumed at
+once); a clean release also removes the file.
+"""
 
 from __future__ import annotations
 
 import csv
+import fcntl
 import io
 import json
+import os
 import re
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -30,6 +42,7 @@ class RunFiles:
         self.episodes = self.dir / "episodes.csv"
         self.manifest = self.dir / "run.json"
         self.tensorboard = self.dir / "tb"
+        self.lock_file = self.dir / ".lock"
 
     def write_episodes(self, rows: list[dict[str, Any]]) -> None:
         buf = io.StringIO()
@@ -53,9 +66,104 @@ class RunFiles:
 
     def read_manifest(self) -> dict[str, Any]:
         try:
-            return json.loads(self.manifest.read_text())
+            data = json.loads(self.manifest.read_text())
         except FileNotFoundError:
             raise
         except json.JSONDecodeError as exc:
             raise ValueError(f"{self.manifest}: not valid JSON (line {exc.lineno}): {exc.msg}"
                              ) from exc
+        except UnicodeDecodeError as exc:
+            raise ValueError(f"{self.manifest}: not a text file ({exc.reason})") from exc
+        if not isinstance(data, dict):
+            raise ValueError(f"{self.manifest}: a JSON {_json_kind(data)}, want a JSON object "
+                             f"(the run's settings and status); delete the file or the run "
+                             f"folder to start the run again")
+        for key, want in (("settings", dict), ("status", str), ("episodes", int)):
+            v = data.get(key)
+            if v is not None and (not isinstance(v, want) or isinstance(v, bool)):
+                raise ValueError(f"{self.manifest}: {key}={v!r} (a JSON {_json_kind(v)}), "
+                                 f"want a JSON {_json_kind(want())}")
+        return data
+
+    @contextmanager
+    def lock(self) -> Iterator[None]:
+        """Hold the run folder's lock; ValueError naming the folder when another process holds it.
+
+        Re-entrant within a process (a job holds it around training and evaluation, and each
+        holds it too)."""
+        key = str(self.lock_file.resolve())
+        held = _HELD.get(key)
+        if held is not None:
+            held[1] += 1
+            try:
+                yield
+            finally:
+                held[1] -= 1
+            return
+        fd = _acquire(self.lock_file, self.dir)
+        _HELD[key] = [fd, 1]
+        try:
+            yield
+        finally:
+            del _HELD[key]
+            try:  # unlink while still holding the lock: a waiter re-checks the inode (_acquire)
+                self.lock_file.unlink(missing_ok=True)
+            except OSError:
+                pass
+            os.close(fd)
+
+
+def _json_kind(v: Any) -> str:
+    for t, name in ((bool, "boolean"), (dict, "object"), (list, "array"), (str, "string"),
+                    (int, "integer"), (float, "number")):
+        if isinstance(v, t):
+            return name
+    return "null"
+
+
+#: lock file (resolved path) -> [file descriptor, depth], the locks this process holds
+_HELD: dict[str, list[int]] = {}
+
+
+def _acquire(path: Path, run_dir: Path) -> int:
+    try:
+        run_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ValueError(f"cannot write to {run_dir}: {exc.strerror or exc}") from exc
+    for _ in range(10):
+        try:
+            fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as exc:
+            raise ValueError(f"cannot lock the run folder {run_dir}: {path}: "
+                             f"{exc.strerror or exc}") from exc
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = _read_pid(fd)
+            os.close(fd)
+            raise ValueError(
+                f"{run_dir} is in use: another process{f' (pid {holder})' if holder else ''} "
+                f"is writing this run (it holds {path.name}); wait for it to end or stop it, "
+                f"or use another --out") from None
+        except OSError as exc:
+            os.close(fd)
+            raise ValueError(f"cannot lock the run folder {run_dir}: {exc.strerror or exc}"
+                             ) from exc
+        try:  # the file we locked may have been unlinked by its last holder: lock the new one
+            same = os.fstat(fd).st_ino == os.stat(path).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
+            os.ftruncate(fd, 0)
+            os.write(fd, f"{os.getpid()}\n".encode())
+            return fd
+        os.close(fd)
+    raise ValueError(f"cannot lock the run folder {run_dir}: {path} keeps changing")
+
+
+def _read_pid(fd: int) -> int | None:
+    try:
+        text = os.pread(fd, 32, 0).decode().strip()
+        return int(text) if text else None
+    except (OSError, ValueError):
+        return None
