@@ -5,9 +5,12 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
+import torch
 
 from socialdrive.agents.persistence import load_payload
+from socialdrive.experiments import train as train_module
 from socialdrive.experiments.run_files import EPISODE_FIELDS, RunFiles
 from socialdrive.experiments.train import TrainSettings, train
 from tests.experiments.conftest import FAST_ENV
@@ -51,7 +54,7 @@ def test_bad_settings_are_refused(tmp_path, bad):
         train(TrainSettings(**{"method": "DQN", **TINY, **bad}), tmp_path, progress=False)
 
 
-def test_sigkill_loses_at_most_one_checkpoint_interval(tmp_path):
+def test_sigkill_loses_at_most_one_checkpoint_interval(tmp_path, monkeypatch):
     """Kill a training process with SIGKILL after a checkpoint; --resume finishes the run."""
     out = tmp_path / "runs"
     # long enough that the kill (soon after episode 8) always lands before the end, even on an
@@ -65,8 +68,9 @@ def test_sigkill_loses_at_most_one_checkpoint_interval(tmp_path):
     try:
         deadline = time.time() + 120
         while time.time() < deadline:
-            if files.checkpoint.exists() and load_payload(files.checkpoint)["extra"].get(
-                    "episodes", 0) >= 8:
+            # a checkpoint after the first gradient updates (so that the optimiser has state)
+            ckpt = load_payload(files.checkpoint) if files.checkpoint.exists() else None
+            if ckpt and ckpt["extra"].get("episodes", 0) >= 8 and ckpt["counters"]["updates"]:
                 break
             time.sleep(0.05)
         else:
@@ -84,8 +88,61 @@ def test_sigkill_loses_at_most_one_checkpoint_interval(tmp_path):
     # the resume keeps exactly the checkpoint's episodes of it
     assert saved <= len(before) <= saved + 4 + 7
     assert files.read_manifest()["status"] == "running"
+    ckpt = load_payload(files.checkpoint)
+    agent = _restored_agent(out, n, monkeypatch)
+    _assert_agent_is_the_checkpoints(agent, ckpt)
     done = subprocess.run(cmd + ["--resume"], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     after = files.read_episodes()
     assert len(after) == n and after[:saved] == before[:saved]
     assert files.read_manifest()["status"] == "done"
+    # the counters continue from the checkpoint's: episode numbers, env steps, updates
+    assert [int(r["episode"]) for r in after] == list(range(n))
+    assert int(after[saved]["env_steps"]) > ckpt["counters"]["transitions"]
+    final = files.read_manifest()
+    assert final["transitions"] > ckpt["counters"]["transitions"]
+    assert final["updates"] > ckpt["counters"]["updates"]
+
+
+def _restored_agent(out, n, monkeypatch):
+    """The agent of a `--resume` as it stands when training restarts (before its first step):
+    the settings of the CLI command above, stopped at once (`max_transitions=0`)."""
+    captured = []
+    real = train_module.make_agent
+
+    def spy(*args, **kwargs):
+        captured.append(real(*args, **kwargs))
+        return captured[-1]
+
+    monkeypatch.setattr(train_module, "make_agent", spy)
+    s = TrainSettings("DQN", episodes=n, num_envs=8, checkpoint_every=4, env_config=FAST_ENV)
+    train(s, out, resume=True, progress=False, max_transitions=0)
+    monkeypatch.undo()
+    assert len(captured) == 1
+    return captured[0]
+
+
+def _assert_agent_is_the_checkpoints(agent, ckpt):
+    """Weights, optimiser, replay memory, counters and random state equal the checkpoint file's
+    (read with torch.load, not through the agent): a resume with fresh networks, optimiser or
+    memory fails here even when the episode log looks right."""
+    for name, net in (("q", agent.q), ("q_target", agent.q_target)):
+        saved = ckpt["policy"]["q"] if name == "q" else ckpt["training"]["q_target"]
+        mine = net.state_dict()
+        assert mine.keys() == saved.keys()
+        assert all(torch.equal(mine[k], saved[k]) for k in saved), name
+    opt, saved_opt = agent.optimizer.state_dict(), ckpt["training"]["optimizer"]
+    assert opt["state"].keys() == saved_opt["state"].keys() and opt["state"]  # Adam has moments
+    for i, st in saved_opt["state"].items():
+        for k, v in st.items():
+            assert torch.equal(torch.as_tensor(opt["state"][i][k]), torch.as_tensor(v)), (i, k)
+    buf, saved_buf = agent.buffer, ckpt["training"]["buffer"]
+    assert (buf.pos, buf.size) == (saved_buf["pos"], saved_buf["size"]) and buf.size > 0
+    for k in ("obs", "next_obs", "actions", "rewards", "terminated"):
+        assert np.array_equal(getattr(buf, k), saved_buf[k].numpy()), k
+    assert agent.transitions == ckpt["counters"]["transitions"] > 0
+    assert agent.updates == ckpt["counters"]["updates"] > 0
+    # epsilon schedule: uniform exploration only before learning_starts transitions
+    assert agent.exploring_uniformly == (ckpt["counters"]["transitions"] < agent.hp.learning_starts)
+    assert agent.rng.bit_generator.state == ckpt["rng"]
+    assert torch.equal(torch.get_rng_state(), ckpt["torch_rng"])

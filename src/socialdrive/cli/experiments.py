@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated
 
@@ -23,8 +25,20 @@ HpOpt = Annotated[str | None, typer.Option("--hp", help="JSON object of hyperpar
                                                         "overrides (Table I is the default)")]
 
 
+@contextmanager
+def _exits_130_on_ctrl_c(how_to_continue: str) -> Iterator[None]:
+    """Ctrl-C (SIGINT): `interrupted: ...` on stderr and exit code 130 (128 + SIGINT), no
+    traceback; the runs were left resumable (`train.Interrupted` says where it stopped)."""
+    try:
+        yield
+    except KeyboardInterrupt as exc:
+        where = f"{exc}; " if str(exc) else ""
+        typer.echo(f"interrupted: {where}{how_to_continue}", err=True)
+        raise typer.Exit(code=130) from None
+
+
 def _hp(hp_json: str | None):
-    from socialdrive.agents.hyperparams import TABLE_I
+    from socialdrive.agents.hyperparams import TABLE_I, hidden_tuple
 
     if not hp_json:
         return TABLE_I
@@ -34,9 +48,12 @@ def _hp(hp_json: str | None):
         raise ValueError(f"--hp is not valid JSON: {exc.msg}") from exc
     if not isinstance(changes, dict):
         raise ValueError("--hp must be a JSON object, e.g. '{\"learning_starts\": 500}'")
-    if "hidden" in changes:
-        changes["hidden"] = tuple(changes["hidden"])
-    return TABLE_I.replace(**changes)
+    try:
+        if "hidden" in changes:
+            changes["hidden"] = hidden_tuple(changes["hidden"])
+        return TABLE_I.replace(**changes)
+    except ValueError as exc:
+        raise ValueError(f"--hp: {exc}") from exc
 
 
 @app.command("train")
@@ -60,8 +77,12 @@ def train_cmd(
     s = TrainSettings(method, seed=seed, episodes=episodes, num_envs=num_envs, backend=backend,
                       checkpoint_every=checkpoint_every, env_config=_config(None, config),
                       hp=_hp(hp), model=str(model) if model else None)
-    files = train(s, out, resume=resume)
-    typer.echo(f"wrote {files.policy}")
+    with _exits_130_on_ctrl_c("rerun the same command with --resume to continue"):
+        files = train(s, out, resume=resume, require_run=resume)
+    if getattr(files, "status", None) == "done before":
+        typer.echo(f"{files.dir}: already trained ({episodes} episodes); policy {files.policy}")
+    else:
+        typer.echo(f"wrote {files.policy}")
     typer.echo(f"episode log {files.episodes}")
 
 
@@ -77,11 +98,21 @@ def evaluate_cmd(
     out: Annotated[Path | None, typer.Option(help="write the summary as JSON")] = None,
 ) -> None:
     """Evaluate a saved policy on the evaluation seeds; print the metrics with 95 % intervals."""
-    from socialdrive.agents.methods import load_agent
+    from socialdrive.agents.methods import check_policy_method, get_method, load_agent
     from socialdrive.atomic import atomic_write_text
+    from socialdrive.experiments.envs import make_method_env
     from socialdrive.experiments.evaluate import evaluate_policy, summarise
+    from socialdrive.outputs import check_outputs
 
+    check_outputs({"--out": out}, {"--policy": policy, "--model": model})
+    m = get_method(method)
     agent = load_agent(policy)
+    check_policy_method(agent, m, policy)
+    probe = make_method_env(m, 1, backend, None, str(model) if model else None)
+    try:  # the observation this method gives: a policy of another observation is refused
+        check_policy_method(agent, m, policy, probe.single_observation_space.shape)
+    finally:
+        probe.close()
     rows = evaluate_policy(agent, method, episodes, num_envs, backend, None,
                            str(model) if model else None, progress=True)
     s = summarise(rows)
@@ -113,6 +144,8 @@ def reproduce_cmd(
     highway_check: Annotated[bool, typer.Option(
         "--highway-check/--no-highway-check",
         help="re-evaluate each method's best and worst seed on highway-env")] = True,
+    config: Annotated[str | None, typer.Option(
+        help="JSON object of env config overrides, for training and evaluation")] = None,
 ) -> None:
     """Train and evaluate every method over seeds; write Table II, reward curves, case studies."""
     from socialdrive.experiments.reproduce import QUICK, ReproduceSettings, reproduce
@@ -126,8 +159,10 @@ def reproduce_cmd(
         kw["methods"] = tuple(m.strip() for m in methods.split(",") if m.strip())
     s = ReproduceSettings(out=out, jobs=jobs, backend=backend, num_envs=num_envs,
                           model=str(model) if model else None, ablations=ablations, sb3=sb3,
-                          highway_check=highway_check, **kw)
-    reproduce(s, log=typer.echo)
+                          highway_check=highway_check, env_config=_config(None, config), **kw)
+    with _exits_130_on_ctrl_c("rerun the same command to continue (finished runs and "
+                              "evaluations are reused, the others resume from their checkpoint)"):
+        reproduce(s, log=typer.echo)
 
 
 @bench_app.command("train")

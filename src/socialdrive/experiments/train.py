@@ -9,13 +9,27 @@ TensorBoard scalars in `tb/`, and `run.json` (settings, revision, status, timing
 Resuming (`resume=True`) restores the checkpoint (networks, optimiser, replay memory, random
 states, counters) and the episode log up to it, and starts fresh episodes from a seed derived
 from (seed, episodes done): a killed run loses at most one checkpoint interval.
+
+One writer per run folder: `train` holds the folder's OS lock (`RunFiles.lock`) for the run's
+life; a second writer gets a ValueError naming the folder.
+
+Ctrl-C (SIGINT) stops a run cleanly: the loop ends at the next vector step, the log and a
+checkpoint of the episodes finished so far are written, `run.json` says "stopped", and
+`Interrupted` (a KeyboardInterrupt) is raised; `--resume` continues from there.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import json
+import shutil
+import signal
+import sys
+import threading
 import time
 from collections import deque
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -24,14 +38,53 @@ import numpy as np
 import torch
 
 from socialdrive.agents.hyperparams import TABLE_I, Hyperparams
-from socialdrive.agents.methods import get_method, make_agent
-from socialdrive.agents.persistence import load_payload
+from socialdrive.agents.methods import check_policy_method, get_method, load_agent, make_agent
+from socialdrive.agents.persistence import load_payload, require
 from socialdrive.experiments.envs import make_method_env
 from socialdrive.experiments.run_files import RunFiles
 from socialdrive.provenance import command_line, git_revision, machine
 
 MAX_SEED = 899  # training env seeds stay below 1e9; evaluation seeds start at 2e9 (disjoint)
 TRAIN_SEED_STRIDE = 1_000_003
+
+
+class Interrupted(KeyboardInterrupt):
+    """Stopped by SIGINT (Ctrl-C) with every run left resumable; the message says where."""
+
+
+_STOP = threading.Event()
+
+
+def request_stop(signum: int | None = None, frame: Any = None) -> None:
+    """Ask the training loop of this process to stop at its next step (the SIGINT handler)."""
+    _STOP.set()
+
+
+def stop_requested() -> bool:
+    return _STOP.is_set()
+
+
+def _is_stop_handler(handler: Any) -> bool:
+    return handler is request_stop or bool(getattr(handler, "stops_training", False))
+
+
+@contextmanager
+def _sigint_stops_training() -> Iterator[None]:
+    """Within: SIGINT only sets the stop flag, which the loop reads at every step (no exception
+    in the middle of an update or a file write). Outside the main thread: nothing (signals go
+    to the main thread). In a job process (`runs.run_jobs`) the flag is the process's: a SIGINT
+    received before training began stops it too."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.getsignal(signal.SIGINT)
+    if not _is_stop_handler(previous):
+        _STOP.clear()  # this call owns SIGINT: a stale flag of an earlier run does not count
+    signal.signal(signal.SIGINT, request_stop)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous if previous is not None else signal.SIG_DFL)
 
 
 def train_env_seed(seed: int, episodes_done: int) -> int:
@@ -98,47 +151,101 @@ def _step_speeds(infos: dict[str, Any], done: np.ndarray) -> np.ndarray:
     return speeds
 
 
-def _retrain_notice(files: RunFiles) -> None:
-    """A finished run whose policy file is gone (not kept by a fresh checkout) is trained again
-    from its seed. Its evaluations are moved aside (`eval_<backend>.before-retrain.json`) so
-    that they are redone and can be compared: on the same machine the retrain is identical, on
-    another it need not be (docs/DESIGN.md, 'Seeds, resumption')."""
+def _retrain_notice(files: RunFiles, problem: str) -> None:
+    """A finished run whose policy file is gone (not kept by a fresh checkout) or unreadable is
+    trained again from its seed. Its evaluations are moved aside
+    (`eval_<backend>.before-retrain.json`) so that they are redone and can be compared: on the
+    same machine the retrain is identical, on another it need not be (docs/DESIGN.md, 'Seeds,
+    resumption'). An unreadable policy file is kept as `policy.unreadable.pt`."""
     for ev in files.dir.glob("eval_*.json"):
         if not ev.name.endswith(".before-retrain.json"):
             ev.replace(ev.with_name(ev.stem + ".before-retrain.json"))
     files.checkpoint.unlink(missing_ok=True)
-    print(f"{files.dir}: finished, but {files.policy.name} is missing: training it again from "
+    if files.policy.exists():
+        files.policy.replace(files.policy.with_name("policy.unreadable.pt"))
+    print(f"{files.dir}: finished, but {files.policy.name} {problem}: training it again from "
           f"its seed (identical on the same machine, not necessarily on another)", flush=True)
 
 
+def _policy_problem(files: RunFiles, method) -> str | None:
+    """None when the run's policy file loads and is a policy of `method`; else what is wrong."""
+    if not files.policy.is_file():
+        return "is missing"
+    try:
+        check_policy_method(load_agent(files.policy), method, files.policy)
+    except (ValueError, OSError) as exc:
+        return f"is unreadable ({exc})"
+    return None
+
+
+def _refuse_resume_without_run(files: RunFiles, out: str | Path, method: str, seed: int) -> None:
+    """`train --resume` continues a run: a folder without one is an error (another --method or
+    --seed than the run's would otherwise start a new run silently)."""
+    if files.manifest.exists():
+        return
+    others = []
+    for manifest in sorted(Path(out).glob(f"*/seed{seed}/run.json")):
+        try:
+            others.append(str(json.loads(manifest.read_text()).get("method")))
+        except (ValueError, OSError, AttributeError):
+            others.append(manifest.parent.parent.name)
+    hint = (f"; {out} holds runs of seed {seed} of: {', '.join(others)} (--method must be the "
+            f"run's)" if others else "")
+    raise ValueError(f"--resume: {files.dir} holds no run of {method} seed {seed} to continue"
+                     f"{hint}; drop --resume to start a new run")
+
+
 def train(s: TrainSettings, out: str | Path, resume: bool = False, progress: bool = True,
-          max_transitions: int | None = None) -> RunFiles:
+          max_transitions: int | None = None, require_run: bool = False) -> RunFiles:
     """Train `s.method` for `s.episodes` episodes; returns the run's files.
 
     `max_transitions` stops early (benchmarks, tests): the run is then left resumable.
+    `require_run` (with `resume`; the CLI's `--resume`): the folder must hold a run to continue.
+    Holds the run folder's lock throughout; SIGINT stops it cleanly (`Interrupted`).
     """
     torch.set_num_threads(1)  # 2 cores: parallel runs (--jobs) each get one
     method = get_method(s.method)
     files = RunFiles(out, method.name, s.seed)
-    if files.checkpoint.exists() and not resume:
+    if resume and require_run:
+        _refuse_resume_without_run(files, out, method.name, s.seed)
+    with files.lock(), _sigint_stops_training():
+        if stop_requested():  # a job process told to stop before this run began
+            raise Interrupted(f"{files.dir}: not started")
+        return _train_locked(s, files, method, resume, progress, max_transitions)
+
+
+def _train_locked(s: TrainSettings, files: RunFiles, method, resume: bool, progress: bool,
+                  max_transitions: int | None) -> RunFiles:
+    files.status = "trained"  # type: ignore[attr-defined]
+    if not resume and any(p.exists() for p in (files.checkpoint, files.manifest, files.policy)):
         raise ValueError(f"{files.dir} already holds a run of {method.name} seed {s.seed}: "
                          f"pass --resume to continue it, or another --out")
     if resume and files.manifest.exists():
         before = files.read_manifest()
         _check_same_run(before.get("settings", {}), s.to_dict(), files)
         if before.get("status") == "done" and before.get("episodes", 0) >= s.episodes:
-            if files.policy.is_file():
+            problem = _policy_problem(files, method)
+            if problem is None:
                 files.timing = {k: before.get(k) for k in _TIMING_KEYS}  # type: ignore[attr-defined]
+                files.status = "done before"  # type: ignore[attr-defined]
                 return files
-            _retrain_notice(files)
+            _retrain_notice(files, problem)
     env = make_method_env(method, s.num_envs, s.backend, s.env_config, s.model)
+    try:
+        return _loop(s, files, method, env, resume, progress, max_transitions)
+    finally:
+        env.close()
+
+
+def _loop(s: TrainSettings, files: RunFiles, method, env, resume: bool, progress: bool,
+          max_transitions: int | None) -> RunFiles:
     agent = make_agent(method, env.single_observation_space.shape,
                        int(env.single_action_space.n), s.hp, seed=s.seed)
     rows: list[dict[str, Any]] = []
     wall_before = 0.0
     if resume and files.checkpoint.exists():
         extra = agent.restore(load_payload(files.checkpoint), str(files.checkpoint))
-        done_eps = int(extra["episodes"])
+        done_eps = int(require(extra, "episodes", f"{files.checkpoint} (extra)"))
         rows = files.read_episodes()[:done_eps]
         if len(rows) != done_eps:
             raise ValueError(f"{files.episodes}: {len(rows)} rows, the checkpoint has {done_eps}")
@@ -156,11 +263,15 @@ def train(s: TrainSettings, out: str | Path, resume: bool = False, progress: boo
     returns = deque((float(r["return"]) for r in rows[-50:]), maxlen=50)
     t0 = time.perf_counter()
     t_env = t_agent = 0.0
-    bar = _progress(progress, s, method.name, len(rows))
+    bar = _Progress(s, method.name, len(rows)) if progress else None
     last_ckpt = len(rows) // s.checkpoint_every
     steps0 = agent.transitions
+    interrupted = False
     try:
         while len(rows) < s.episodes:
+            if stop_requested():
+                interrupted = True
+                break
             if max_transitions is not None and agent.transitions - steps0 >= max_transitions:
                 break
             ta = time.perf_counter()
@@ -189,9 +300,7 @@ def train(s: TrainSettings, out: str | Path, resume: bool = False, progress: boo
                 if writer is not None:
                     _log_episode(writer, row, recent)
                 if bar is not None:
-                    bar.update(1)
-                    bar.set_postfix(ret=f"{np.mean(returns):.2f}",
-                                    collisions=f"{np.mean(recent):.0%}")
+                    bar.episode(len(rows), float(np.mean(returns)), float(np.mean(recent)))
             obs = next_obs
             if len(rows) // s.checkpoint_every > last_ckpt and len(rows) < s.episodes:
                 last_ckpt = len(rows) // s.checkpoint_every
@@ -201,7 +310,6 @@ def train(s: TrainSettings, out: str | Path, resume: bool = False, progress: boo
             bar.close()
         if writer is not None:
             writer.close()
-        env.close()
     wall = wall_before + time.perf_counter() - t0
     timing = {"wall_s": round(wall, 2), "env_s": round(t_env, 2), "agent_s": round(t_agent, 2),
               "transitions": agent.transitions, "updates": agent.updates}
@@ -212,8 +320,14 @@ def train(s: TrainSettings, out: str | Path, resume: bool = False, progress: boo
         files.write_manifest({**manifest, "status": "done", "episodes": len(rows), **timing})
     else:
         _checkpoint(agent, files, rows, wall)
-        files.write_manifest({**manifest, "status": "stopped", "episodes": len(rows), **timing})
+        files.write_manifest({**manifest, "status": "stopped", "episodes": len(rows),
+                              "stopped_by": "SIGINT" if interrupted else "max_transitions",
+                              **timing})
     files.timing = timing  # type: ignore[attr-defined]
+    if interrupted:
+        files.status = "stopped"  # type: ignore[attr-defined]
+        raise Interrupted(f"{files.dir}: stopped at episode {len(rows)} of {s.episodes} "
+                          f"(checkpoint written)")
     return files
 
 
@@ -238,18 +352,53 @@ def _checkpoint(agent, files: RunFiles, rows: list[dict[str, Any]], wall: float)
     agent.checkpoint(files.checkpoint, extra={"episodes": len(rows), "wall_s": wall})
 
 
-def _progress(enabled: bool, s: TrainSettings, name: str, initial: int):
-    if not enabled:
-        return None
-    from tqdm import tqdm
+class _Progress:
+    """A tqdm bar when stderr is a terminal; otherwise (a log file, a pipe) a plain line every
+    `PROGRESS_LINES`-th of the run, never carriage returns."""
 
-    return tqdm(total=s.episodes, initial=initial, desc=f"{name} seed {s.seed}", unit="ep",
-                dynamic_ncols=True)
+    def __init__(self, s: TrainSettings, name: str, initial: int) -> None:
+        self.desc, self.total, self.t0 = f"{name} seed {s.seed}", s.episodes, time.perf_counter()
+        self.every = max(1, s.episodes // PROGRESS_LINES)
+        self.bar = None
+        if _is_terminal(sys.stderr):
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=s.episodes, initial=initial, desc=self.desc, unit="ep",
+                            dynamic_ncols=True)
+
+    def episode(self, done: int, mean_return: float, collision_rate: float) -> None:
+        if self.bar is not None:
+            self.bar.update(1)
+            self.bar.set_postfix(ret=f"{mean_return:.2f}", collisions=f"{collision_rate:.0%}")
+        elif done % self.every == 0 or done == self.total:
+            print(f"{self.desc}: {done}/{self.total} episodes, return (last 50) "
+                  f"{mean_return:.2f}, collisions (last 100) {collision_rate:.0%}, "
+                  f"{time.perf_counter() - self.t0:.0f} s", file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+#: without a terminal, a run prints this many progress lines (every 5 %)
+PROGRESS_LINES = 20
+
+
+def _is_terminal(stream) -> bool:
+    try:
+        return bool(stream.isatty())
+    except (AttributeError, ValueError, OSError):
+        return False
 
 
 def _tensorboard(files: RunFiles, first_episode: int):
+    """The run's TensorBoard writer from `first_episode` on. A run resumed at episode k purges
+    the steps >= k a killed session logged after its checkpoint (`purge_step`); a run starting
+    at episode 0 removes what an earlier session (killed before its first checkpoint) left."""
     from torch.utils.tensorboard import SummaryWriter
 
+    if first_episode == 0 and files.tensorboard.exists():
+        shutil.rmtree(files.tensorboard)
     return SummaryWriter(str(files.tensorboard), purge_step=first_episode or None)
 
 
