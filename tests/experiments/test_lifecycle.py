@@ -167,20 +167,38 @@ def test_a_second_writer_of_a_run_folder_is_refused_and_the_first_keeps_its_file
     train(s, tmp_path, resume=True, progress=False, max_transitions=20)
 
 
+def _hold_lock(out, method):
+    """Another process holding a run folder's lock until its stdin closes."""
+    holder = subprocess.Popen([sys.executable, "-c", textwrap.dedent(f"""
+        import sys
+        from socialdrive.experiments.run_files import RunFiles
+        with RunFiles({str(out)!r}, {method!r}, 0).lock():
+            print("locked", flush=True)
+            sys.stdin.read()
+        """)], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=ENV)
+    assert holder.stdout.readline().strip() == "locked"
+    return holder
+
+
+def test_an_sb3_run_does_not_write_into_a_run_folder_another_process_holds(tmp_path):
+    from socialdrive.experiments.sb3_check import METHOD, train_sb3
+
+    holder = _hold_lock(tmp_path, METHOD)
+    try:
+        with pytest.raises(ValueError, match="sb3-dqn/seed0 is in use"):
+            train_sb3(tmp_path, 0, 4, env_config=FAST_ENV, num_envs=2)
+        assert not (RunFiles(tmp_path, METHOD, 0).dir / "model.zip").exists()
+    finally:
+        holder.communicate("", timeout=30)
+
+
 def test_an_evaluation_does_not_write_into_a_run_folder_another_process_holds(tmp_path):
     s = TrainSettings("DQN", episodes=4, num_envs=2, checkpoint_every=2, env_config=FAST_ENV,
                       tensorboard=False)
     files = train(s, tmp_path, progress=False)
-    holder = subprocess.Popen([sys.executable, "-c", textwrap.dedent(f"""
-        import sys
-        from socialdrive.experiments.run_files import RunFiles
-        with RunFiles({str(tmp_path)!r}, "DQN", 0).lock():
-            print("locked", flush=True)
-            sys.stdin.read()
-        """)], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=ENV)
     ev = EvalSettings(episodes=4, num_envs=2, env_config=FAST_ENV)
+    holder = _hold_lock(tmp_path, "DQN")
     try:
-        assert holder.stdout.readline().strip() == "locked"
         with pytest.raises(ValueError, match="is in use"):
             evaluate_run(files, "DQN", ev)
         assert not list(files.dir.glob("eval_*.json"))

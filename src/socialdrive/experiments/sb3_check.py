@@ -25,7 +25,7 @@ from socialdrive.agents.hyperparams import TABLE_I, Hyperparams
 from socialdrive.atomic import atomic_write, atomic_write_text
 from socialdrive.experiments.run_files import RunFiles
 from socialdrive.experiments.runs import EvalSettings, evaluate_run
-from socialdrive.experiments.train import train_env_seed
+from socialdrive.experiments.train import Interrupted, stop_requested, train_env_seed
 from socialdrive.provenance import git_revision
 
 METHOD = "SB3 DQN"
@@ -61,7 +61,22 @@ def _make_model(env, hp: Hyperparams, seed: int):
 def train_sb3(out: str | Path, seed: int, episodes: int, hp: Hyperparams = TABLE_I,
               env_config: dict[str, Any] | None = None, backend: str = "batch",
               num_envs: int = 8) -> Path:
-    """Train (or reuse) SB3's DQN on `num_envs` envs of `backend`; returns the model file."""
+    """Train (or reuse) SB3's DQN on `num_envs` envs of `backend`; returns the model file.
+    Ctrl-C abandons an unfinished SB3 run (nothing is written; it restarts next time)."""
+    files = RunFiles(out, METHOD, seed)
+    model_path = files.dir / "model.zip"
+    if model_path.is_file():
+        return model_path
+    with files.lock():  # one writer per run folder (as `train`)
+        if model_path.is_file():
+            return model_path
+        return _train_sb3_locked(files, model_path, seed, episodes, hp, env_config, backend,
+                                 num_envs)
+
+
+def _train_sb3_locked(files: RunFiles, model_path: Path, seed: int, episodes: int,
+                      hp: Hyperparams, env_config: dict[str, Any] | None, backend: str,
+                      num_envs: int) -> Path:
     import time
 
     import torch
@@ -71,10 +86,6 @@ def train_sb3(out: str | Path, seed: int, episodes: int, hp: Hyperparams = TABLE
     from socialdrive.experiments.envs import make_method_env
     from socialdrive.experiments.sb3_vec_env import SB3VecEnv
 
-    files = RunFiles(out, METHOD, seed)
-    model_path = files.dir / "model.zip"
-    if model_path.is_file():
-        return model_path
     torch.set_num_threads(1)
     t0 = time.perf_counter()
     env = SB3VecEnv(make_method_env(get_method("DQN"), num_envs, backend, dict(env_config or {})),
@@ -95,9 +106,12 @@ def train_sb3(out: str | Path, seed: int, episodes: int, hp: Hyperparams = TABLE
 def sb3_job(out: str, seed: int, episodes: int, ev: EvalSettings, hp: Hyperparams = TABLE_I,
             env_config: dict[str, Any] | None = None, num_envs: int = 8) -> dict[str, Any]:
     """Train then evaluate one SB3 seed (a job for `runs.run_jobs`)."""
-    model_path = train_sb3(out, seed, episodes, hp, env_config, ev.backend, num_envs)
-    return {"method": METHOD, "seed": seed, "run_dir": str(model_path.parent),
-            "eval": evaluate_sb3(out, seed, ev)}
+    with RunFiles(out, METHOD, seed).lock():
+        model_path = train_sb3(out, seed, episodes, hp, env_config, ev.backend, num_envs)
+        if stop_requested():
+            raise Interrupted(f"{model_path.parent}: trained, not evaluated")
+        return {"method": METHOD, "seed": seed, "run_dir": str(model_path.parent),
+                "eval": evaluate_sb3(out, seed, ev)}
 
 
 def evaluate_sb3(out: str | Path, seed: int, ev: EvalSettings) -> dict[str, Any]:
