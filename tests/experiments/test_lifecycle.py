@@ -205,3 +205,21 @@ def test_an_evaluation_does_not_write_into_a_run_folder_another_process_holds(tm
     finally:
         holder.communicate("", timeout=30)
     assert evaluate_run(files, "DQN", ev)["summary"]["episodes"] == 4  # free again
+
+
+def _fails():
+    raise ValueError("bad input in job 1")
+
+
+def _sleeps():
+    time.sleep(120)
+    return {}
+
+
+def test_a_failing_job_stops_the_running_ones_and_its_error_is_raised():
+    from socialdrive.experiments.runs import run_jobs
+
+    t0 = time.time()
+    with pytest.raises(ValueError, match="bad input in job 1"):
+        run_jobs([_sleeps, _fails, _sleeps], n_procs=2)
+    assert time.time() - t0 < 60  # the old pool waited for the sleeping job (120 s)

@@ -14,6 +14,7 @@ import multiprocessing.connection as mp_connection
 import os
 import pickle
 import signal
+import sys
 import threading
 import time
 import traceback
@@ -137,6 +138,8 @@ def retrain_comparison(files: RunFiles, method: str, seed: int,
 
 #: seconds the running jobs have to stop cleanly after Ctrl-C before they are terminated
 GRACE_S = 20.0
+#: the Ctrl-C that terminates the running jobs without waiting (the first asks them to stop)
+KILL_AFTER_SIGINTS = 3
 
 
 def run_jobs(jobs: Sequence[Callable[[], dict[str, Any]]], n_procs: int = 1,
@@ -148,8 +151,8 @@ def run_jobs(jobs: Sequence[Callable[[], dict[str, Any]]], n_procs: int = 1,
     Ctrl-C (SIGINT, which a terminal sends to every process of the group): no job is started
     any more; the running ones get SIGINT too (a training run stops at its next step and writes
     a checkpoint, an evaluation is abandoned, nothing is half-written) and have `grace_s`
-    seconds to end before they are terminated; a second Ctrl-C terminates them at once. Then
-    `Interrupted` is raised. A job that fails stops the others the same way, then its error is
+    seconds to end before they are terminated; a second Ctrl-C changes nothing (it says what
+    it waits for), a third terminates them at once. Then `Interrupted` is raised. A job that fails stops the others the same way, then its error is
     raised. This process never waits on a lock a dead process may hold (one pipe per job)."""
     if isinstance(n_procs, bool) or not isinstance(n_procs, int) or n_procs < 1:
         raise ValueError(f"jobs must be a positive integer, got {n_procs!r}")
@@ -198,6 +201,7 @@ class _JobProcesses:
         self.workers: list[_Worker] = []
         self.results: list[dict[str, Any]] = []
         self.sigints = 0
+        self.told = 0  # the Ctrl-Cs already answered
         self.failure: BaseException | None = None
         self.interrupted = False
 
@@ -230,6 +234,9 @@ class _JobProcesses:
         signalled_at: float | None = None
         while self._busy() or (todo and not self._stopping()):
             while todo and not self._stopping():
+                for w in [w for w in self.workers if w.job is None and not w.proc.is_alive()]:
+                    self.workers.remove(w)  # an idle process that died (killed from outside)
+                    w.conn.close()
                 idle = [w for w in self.workers if w.job is None]
                 if not idle and len(self.workers) >= self.n_procs:
                     break
@@ -251,9 +258,16 @@ class _JobProcesses:
                     signalled_at = now
                     for w in busy:
                         _signal(w.proc, signal.SIGINT)
-                elif self.sigints > 1 or now - signalled_at > self.grace_s:
+                    self.told = self.sigints
+                elif self.sigints >= KILL_AFTER_SIGINTS or now - signalled_at > self.grace_s:
                     for w in busy:
                         w.proc.terminate()
+                elif self.sigints > self.told:  # an impatient Ctrl-C: say what it waits for
+                    self.told = self.sigints
+                    print(f"stopping: {len(busy)} job(s) are writing their checkpoints; Ctrl-C "
+                          f"{KILL_AFTER_SIGINTS - self.sigints} more time(s) to kill them (they "
+                          f"then resume from their previous checkpoint)", file=sys.stderr,
+                          flush=True)
 
     def _collect(self, w: _Worker) -> None:
         i, w.job = w.job, None
