@@ -70,7 +70,7 @@ def test_a_full_disk_exits_2_naming_the_checkpoint_and_keeps_the_previous_one(tm
     files = RunFiles(tmp_path, "DQN", 0)
     assert r.exit_code == 2, r.output
     assert f"error: cannot write {files.checkpoint}: torch.save failed" in r.stderr
-    assert "unexpected pos" in r.stderr and "disk full" in r.stderr
+    assert "unexpected pos" in r.stderr and "the disk may be full" in r.stderr
     assert len(calls) == 2
     monkeypatch.undo()
     assert load_payload(files.checkpoint)["extra"]["episodes"] >= 2  # the first, intact

@@ -21,8 +21,8 @@ def save_payload(path: str | os.PathLike[str], payload: dict[str, Any]) -> Path:
         try:
             torch.save(data, tmp)
         except RuntimeError as exc:  # torch's zip writer: a full disk is "unexpected pos ..."
-            raise OSError(f"torch.save failed ({' '.join(str(exc).split())}); is the disk "
-                          f"full?") from exc
+            raise OSError(f"torch.save failed, the disk may be full "
+                          f"({' '.join(str(exc).split())})") from exc
 
     return atomic_write(path, write)
 
