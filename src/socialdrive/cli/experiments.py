@@ -105,16 +105,17 @@ def evaluate_cmd(
     from socialdrive.outputs import check_outputs
 
     check_outputs({"--out": out}, {"--policy": policy, "--model": model})
-    m = get_method(method)
+    meth = get_method(method)
     agent = load_agent(policy)
-    check_policy_method(agent, m, policy)
-    probe = make_method_env(m, 1, backend, None, str(model) if model else None)
+    check_policy_method(agent, meth, policy)
+    probe = make_method_env(meth, 1, backend, None, str(model) if model else None)
     try:  # the observation this method gives: a policy of another observation is refused
-        check_policy_method(agent, m, policy, probe.single_observation_space.shape)
+        check_policy_method(agent, meth, policy, probe.single_observation_space.shape)
     finally:
         probe.close()
-    rows = evaluate_policy(agent, method, episodes, num_envs, backend, None,
-                           str(model) if model else None, progress=True)
+    with _exits_130_on_ctrl_c("nothing was written"):
+        rows = evaluate_policy(agent, method, episodes, num_envs, backend, None,
+                               str(model) if model else None, progress=True)
     s = summarise(rows)
     for m in ("collision_rate", "success_rate", "neither_rate"):
         typer.echo(f"{m}={s[m]:.4f} [{s[m + '_lo']:.4f}, {s[m + '_hi']:.4f}]")
