@@ -136,7 +136,7 @@ def test_progress_without_a_terminal_is_plain_lines(tmp_path):
     assert "\r" not in r.stderr
     lines = [ln for ln in r.stderr.splitlines() if ln.startswith("DQN seed 0: ")]
     assert [ln.split()[3] for ln in lines] == [f"{k}/40" for k in range(2, 41, 2)], r.stderr
-    assert all("collisions (last 100)" in ln for ln in lines)
+    assert all(", collisions " in ln and ", ret " in ln for ln in lines)
 
 
 def test_resume_with_another_method_is_refused_naming_the_run_on_disk(tmp_path):

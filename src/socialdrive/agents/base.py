@@ -20,6 +20,7 @@ import torch
 
 from socialdrive.agents.hyperparams import Hyperparams
 from socialdrive.agents.persistence import require, save_payload
+from socialdrive.text import shown
 
 
 class Agent(ABC):
@@ -117,5 +118,5 @@ class Agent(ABC):
         for key, want in mine.items():
             got = require(data, key, path)
             if (list(got) if key == "obs_shape" else got) != want:
-                raise ValueError(f"{path}: {key}={data[key]!r} does not match this agent's "
-                                 f"{want!r}")
+                raise ValueError(f"{path}: {key}={shown(data[key])} does not match this agent's "
+                                 f"{shown(want)}")

@@ -12,6 +12,8 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from socialdrive.text import shown
+
 
 @dataclass(frozen=True)
 class Hyperparams:
@@ -72,7 +74,7 @@ class Hyperparams:
 def hidden_tuple(value: Any, source: str | None = None) -> tuple[Any, ...]:
     """`hidden` as given in JSON (a list) as the tuple the dataclass holds; ValueError if not a list."""
     if not isinstance(value, list | tuple):
-        raise ValueError(f"{source + ': ' if source else ''}hyperparameter hidden={value!r}: must "
+        raise ValueError(f"{source + ': ' if source else ''}hyperparameter hidden={shown(value)}: must "
                          f"be a non-empty list of positive integers, e.g. [256, 256]")
     return tuple(value)
 
@@ -122,7 +124,7 @@ def validate(h: Hyperparams) -> None:
     """Raise ValueError naming the first bad field, its value and what is allowed."""
     def bad(name: str, why: str) -> ValueError:
         v = getattr(h, name)
-        return ValueError(f"hyperparameter {name}={v!r}: {why}")
+        return ValueError(f"hyperparameter {name}={shown(v)}: {why}")
 
     for name, (kind, lo, lo_incl, hi, hi_incl) in _RANGES.items():
         if not _in_range(getattr(h, name), kind, lo, lo_incl, hi, hi_incl):

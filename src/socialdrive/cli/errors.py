@@ -20,6 +20,10 @@ def exits_2_on_bad_input(fn: Callable[..., Any]) -> Callable[..., Any]:
         except ValueError as exc:
             typer.echo(f"error: {exc}", err=True)
             raise typer.Exit(code=2) from exc
+        except KeyboardInterrupt:  # Ctrl-C: every output is written atomically, so none is half-written
+            typer.echo("interrupted: stopped by Ctrl-C; outputs already written are complete, "
+                       "the others were not written", err=True)
+            raise typer.Exit(code=130) from None
         except OSError as exc:  # a missing file, a permission, a full disk: name the file
             where = f"{exc.filename}: " if exc.filename else ""
             typer.echo(f"error: {where}{exc.strerror or exc}", err=True)

@@ -26,6 +26,7 @@ from socialdrive.agents.base import Agent
 from socialdrive.agents.methods import Method, get_method
 from socialdrive.experiments.envs import make_method_env
 from socialdrive.intervals import bootstrap_mean, wilson
+from socialdrive.progress import Progress
 
 EVAL_SEED = 2_000_000_000
 EPISODE_KEYS = ("return", "length", "crashed", "success", "neither", "avg_speed", "tv_intention")
@@ -52,11 +53,7 @@ def evaluate_policy(agent: Agent, method: str | Method, episodes: int = 5000,
     count = np.zeros(num_envs, dtype=int)
     ret, length, speed = np.zeros(num_envs), np.zeros(num_envs, int), np.zeros(num_envs)
     rows: list[dict[str, Any]] = []
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=episodes, desc=f"evaluate {m.name}", unit="ep", dynamic_ncols=True)
+    bar = Progress(episodes, f"evaluate {m.name}") if progress else None
     try:
         obs, _ = env.reset(seed=seed)
         while len(rows) < episodes:

@@ -21,7 +21,7 @@ import numpy as np
 from socialdrive.agents.hyperparams import TABLE_I, Hyperparams
 from socialdrive.agents.methods import ABLATIONS, PAPER_METHODS, get_method, load_agent
 from socialdrive.atomic import atomic_write_text
-from socialdrive.experiments.cases import CASE_PRESETS, plot_case, run_case
+from socialdrive.experiments.cases import write_cases
 from socialdrive.experiments.comparisons import render_by_intention, render_differences
 from socialdrive.experiments.curves import plot_reward_curves
 from socialdrive.experiments.run_files import RunFiles
@@ -232,11 +232,4 @@ def _overlap(a: dict[str, float], b: dict[str, float], m: str) -> bool:
 
 def _cases(s: ReproduceSettings, runs_dir: Path, log) -> dict[str, Any]:
     agent = load_agent(RunFiles(runs_dir, "DQN-YI", 0).policy)
-    out = {}
-    for name, preset in CASE_PRESETS.items():
-        case = run_case(agent, "DQN-YI", preset, seed=0, model=s.model,
-                        video=s.out / f"{name}.gif")
-        plot_case(case, s.out / f"{name}.png", f"DQN-YI (seed 0), {name}")
-        out[name] = {k: (v if isinstance(v, str) else bool(v)) for k, v in case["outcome"].items()}
-        log(f"  {name} ({preset}): {out[name]}")
-    return out
+    return write_cases(agent, s.out, "DQN-YI", "DQN-YI (seed 0)", model=s.model, seed=0, log=log)

@@ -24,7 +24,6 @@ import dataclasses
 import json
 import shutil
 import signal
-import sys
 import threading
 import time
 from collections import deque
@@ -42,6 +41,7 @@ from socialdrive.agents.methods import check_policy_method, get_method, load_age
 from socialdrive.agents.persistence import load_payload, require
 from socialdrive.experiments.envs import make_method_env
 from socialdrive.experiments.run_files import RunFiles
+from socialdrive.progress import Progress
 from socialdrive.provenance import command_line, git_revision, machine
 
 MAX_SEED = 899  # training env seeds stay below 1e9; evaluation seeds start at 2e9 (disjoint)
@@ -263,7 +263,7 @@ def _loop(s: TrainSettings, files: RunFiles, method, env, resume: bool, progress
     returns = deque((float(r["return"]) for r in rows[-50:]), maxlen=50)
     t0 = time.perf_counter()
     t_env = t_agent = 0.0
-    bar = _Progress(s, method.name, len(rows)) if progress else None
+    bar = Progress(s.episodes, f"{method.name} seed {s.seed}", len(rows)) if progress else None
     last_ckpt = len(rows) // s.checkpoint_every
     steps0 = agent.transitions
     interrupted = False
@@ -300,7 +300,7 @@ def _loop(s: TrainSettings, files: RunFiles, method, env, resume: bool, progress
                 if writer is not None:
                     _log_episode(writer, row, recent)
                 if bar is not None:
-                    bar.episode(len(rows), float(np.mean(returns)), float(np.mean(recent)))
+                    bar.update(1, ret=f"{np.mean(returns):.2f}", collisions=f"{np.mean(recent):.0%}")
             obs = next_obs
             if len(rows) // s.checkpoint_every > last_ckpt and len(rows) < s.episodes:
                 last_ckpt = len(rows) // s.checkpoint_every
@@ -350,45 +350,6 @@ def _checkpoint(agent, files: RunFiles, rows: list[dict[str, Any]], wall: float)
     # the log first: a checkpoint never refers to episodes the log lacks
     files.write_episodes(rows)
     agent.checkpoint(files.checkpoint, extra={"episodes": len(rows), "wall_s": wall})
-
-
-class _Progress:
-    """A tqdm bar when stderr is a terminal; otherwise (a log file, a pipe) a plain line every
-    `PROGRESS_LINES`-th of the run, never carriage returns."""
-
-    def __init__(self, s: TrainSettings, name: str, initial: int) -> None:
-        self.desc, self.total, self.t0 = f"{name} seed {s.seed}", s.episodes, time.perf_counter()
-        self.every = max(1, s.episodes // PROGRESS_LINES)
-        self.bar = None
-        if _is_terminal(sys.stderr):
-            from tqdm import tqdm
-
-            self.bar = tqdm(total=s.episodes, initial=initial, desc=self.desc, unit="ep",
-                            dynamic_ncols=True)
-
-    def episode(self, done: int, mean_return: float, collision_rate: float) -> None:
-        if self.bar is not None:
-            self.bar.update(1)
-            self.bar.set_postfix(ret=f"{mean_return:.2f}", collisions=f"{collision_rate:.0%}")
-        elif done % self.every == 0 or done == self.total:
-            print(f"{self.desc}: {done}/{self.total} episodes, return (last 50) "
-                  f"{mean_return:.2f}, collisions (last 100) {collision_rate:.0%}, "
-                  f"{time.perf_counter() - self.t0:.0f} s", file=sys.stderr, flush=True)
-
-    def close(self) -> None:
-        if self.bar is not None:
-            self.bar.close()
-
-
-#: without a terminal, a run prints this many progress lines (every 5 %)
-PROGRESS_LINES = 20
-
-
-def _is_terminal(stream) -> bool:
-    try:
-        return bool(stream.isatty())
-    except (AttributeError, ValueError, OSError):
-        return False
 
 
 def _tensorboard(files: RunFiles, first_episode: int):

@@ -36,12 +36,6 @@ EVIDENCE_RANGE: dict[str, tuple[float, float]] = {
 EVIDENCE_UNITS: dict[str, str] = {"SVO": "deg", "RA": "m/s^2", "RV": "m/s", "RD": "m"}
 
 
-def plain_number(value: object) -> str:
-    """A number for a message: ``120``, ``90.0000001``, ``-inf``; never ``np.float64(...)``
-    and never rounded (``:g`` would show 90.0000001 as 90)."""
-    x = float(value)  # type: ignore[arg-type]
-    return str(int(x)) if x.is_integer() and abs(x) < 2**53 else repr(x)
-
 #: Sampling interval of the NGSIM US-101 data (s); frames are 0.1 s apart.
 FRAME_DT_S = 0.1
 

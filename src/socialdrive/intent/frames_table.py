@@ -20,9 +20,10 @@ import os
 import numpy as np
 import pandas as pd
 
-from socialdrive.intent.features import EVIDENCE_RANGE, FEATURES, plain_number
+from socialdrive.intent.features import EVIDENCE_RANGE, FEATURES
 from socialdrive.intent.input_files import existing_file
 from socialdrive.intent.labels import parse_labels
+from socialdrive.text import plain_number
 
 REQUIRED = ("case_id", "frame", "label", *FEATURES)
 LC_COLUMN = "lc_frame"

@@ -41,6 +41,7 @@ import pandas as pd
 
 from socialdrive.ngsim.columns import INTEGER_COLUMNS, MAX_ID, NON_NEGATIVE_COLUMNS
 from socialdrive.ngsim.errors import NgsimDataWarning, NgsimFormatError
+from socialdrive.text import plain_number
 
 #: More recording periods than this means the time columns are inconsistent.
 MAX_RECORDINGS = 16
@@ -97,12 +98,6 @@ class ReadStats:
                    f"{self.first_negative_speed_line})" if self.negative_speeds else ""))
 
 
-def _plain(value: object) -> str:
-    """A number as plain text for a message: ``10.5``, ``-1``, ``inf`` (never ``np.float64(...)``)."""
-    x = float(value)  # type: ignore[arg-type]
-    return str(int(x)) if x.is_integer() and abs(x) < 2**53 else repr(x)
-
-
 def _first_bad(lines: np.ndarray, bad: np.ndarray) -> tuple[int, int] | None:
     """(position, line) of the first True in ``bad`` or None."""
     if not bad.any():
@@ -127,19 +122,19 @@ def _column_problem(
         return hit[1], "missing value (empty cell or NaN)", numeric
     hit = _first_bad(lines, ~np.isfinite(values))
     if hit:
-        return hit[1], f"{_plain(values[hit[0]])} is not finite", numeric
+        return hit[1], f"{plain_number(values[hit[0]])} is not finite", numeric
     if name in INTEGER_COLUMNS:
         hit = _first_bad(lines, values != np.floor(values))
         if hit:
-            return hit[1], f"{_plain(values[hit[0]])} is not an integer", numeric
+            return hit[1], f"{plain_number(values[hit[0]])} is not an integer", numeric
     if name in NON_NEGATIVE_COLUMNS:
         hit = _first_bad(lines, values < 0)
         if hit:
-            return hit[1], f"{_plain(values[hit[0]])} is negative", numeric
+            return hit[1], f"{plain_number(values[hit[0]])} is negative", numeric
     if name in ("Vehicle_ID", "Frame_ID", "Preceding", "Following"):
         hit = _first_bad(lines, values > MAX_ID)
         if hit:
-            return hit[1], f"{_plain(values[hit[0]])} exceeds {MAX_ID}", numeric
+            return hit[1], f"{plain_number(values[hit[0]])} exceeds {MAX_ID}", numeric
     return 0, "", numeric
 
 
@@ -229,8 +224,8 @@ def drop_exact_duplicates(
             i = int(idx[np.flatnonzero(differs)[0]])
             raise NgsimFormatError(
                 path, f"frame {int(columns['frame'][i])} appears twice with different "
-                f"{name} ({_plain(values[i - 1])} at line {int(lines[i - 1])}, "
-                f"{_plain(values[i])} at line {int(lines[i])})", vehicle_id=int(columns["vehicle_id"][i]),
+                f"{name} ({plain_number(values[i - 1])} at line {int(lines[i - 1])}, "
+                f"{plain_number(values[i])} at line {int(lines[i])})", vehicle_id=int(columns["vehicle_id"][i]),
                 line=int(lines[i]))
     stats.duplicates_dropped += int(dup.sum())
     return ~dup
@@ -373,7 +368,7 @@ class Plausibility:
         if neg:
             share = neg / self.rows
             first = (f"first at line {stats.first_negative_speed_line}: "
-                     f"{_plain(self.first_negative_value)} ft/s")
+                     f"{plain_number(self.first_negative_value)} ft/s")
             if share > MAX_NEGATIVE_SPEED_SHARE:
                 raise NgsimFormatError(
                     path, f"{neg} of {self.rows} rows ({100 * share:.1f} %) have a negative "

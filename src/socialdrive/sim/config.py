@@ -12,6 +12,8 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
+from socialdrive.text import shown
+
 YIELDING = "yielding"
 PASSING = "passing"
 INTENTIONS = (YIELDING, PASSING)
@@ -183,10 +185,10 @@ def make_config(overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
 
 def _check_number(key: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise ValueError(f"config key {key!r} must be a finite number, got {value!r}")
+        raise ValueError(f"config key {key!r} must be a finite number, got {shown(value)}")
     low, high = _BOUNDS.get(key, (-math.inf, math.inf))
     if not low <= value <= high:
-        raise ValueError(f"config key {key!r} = {value!r} is out of range; allowed [{low}, {high}]")
+        raise ValueError(f"config key {key!r} = {shown(value)} is out of range; allowed [{low}, {high}]")
     return float(value)
 
 
@@ -194,7 +196,7 @@ def range_of(key: str, value: Any) -> tuple[float, float]:
     """A number or [low, high] as a validated (low, high) pair."""
     if isinstance(value, list | tuple):
         if len(value) != 2:
-            raise ValueError(f"config key {key!r} must be a number or [low, high], got {value!r}")
+            raise ValueError(f"config key {key!r} must be a number or [low, high], got {shown(value)}")
         low, high = (_check_number(key, v) for v in value)
         if low > high:
             raise ValueError(f"config key {key!r}: low {low} > high {high}")
@@ -210,7 +212,7 @@ def validate_config(config: Mapping[str, Any]) -> None:
         raise ValueError(f"unknown config key(s) {unknown}; allowed keys: {sorted(DEFAULTS)}")
     lanes = config["lanes_count"]
     if isinstance(lanes, bool) or not isinstance(lanes, int) or not 2 <= lanes <= 10:
-        raise ValueError(f"config key 'lanes_count' = {lanes!r}; allowed integers [2, 10]")
+        raise ValueError(f"config key 'lanes_count' = {shown(lanes)}; allowed integers [2, 10]")
     for key in _BOUNDS:  # every bounded key: a range, a nullable number, or a number
         if key in RANGE_KEYS:
             range_of(key, config[key])
@@ -225,7 +227,7 @@ def validate_config(config: Mapping[str, Any]) -> None:
         )
     if config["tv_intention"] not in (None, *INTENTIONS):
         raise ValueError(
-            f"config key 'tv_intention' = {config['tv_intention']!r}; allowed: None, {list(INTENTIONS)}"
+            f"config key 'tv_intention' = {shown(config['tv_intention'])}; allowed: None, {list(INTENTIONS)}"
         )
     speeds = config["av_target_speeds"]
     if (not isinstance(speeds, list | tuple) or len(speeds) < 2
@@ -233,7 +235,7 @@ def validate_config(config: Mapping[str, Any]) -> None:
             or any(b <= a for a, b in zip(speeds, speeds[1:], strict=False))
             or not 0 <= speeds[0] or speeds[-1] > 40):
         raise ValueError(
-            f"config key 'av_target_speeds' = {speeds!r}; allowed: an increasing list of at least "
+            f"config key 'av_target_speeds' = {shown(speeds)}; allowed: an increasing list of at least "
             "two speeds in [0, 40] m/s"
         )
     if config["preset"] is not None:
@@ -244,7 +246,7 @@ def validate_config(config: Mapping[str, Any]) -> None:
 
 def _check_preset(preset: Any) -> None:
     if not isinstance(preset, str) or preset not in PRESETS:
-        raise ValueError(f"unknown preset {preset!r} (key 'preset'); allowed: None or one name "
+        raise ValueError(f"unknown preset {shown(preset)} (key 'preset'); allowed: None or one name "
                          f"of {preset_names()}")
 
 
@@ -258,29 +260,29 @@ def _validate_rendering(config: Mapping[str, Any]) -> None:
     for key in ("screen_width", "screen_height"):
         v = config[key]
         if isinstance(v, bool) or not isinstance(v, int) or not low <= v <= high:
-            raise ValueError(f"config key {key!r} = {v!r}; allowed integers [{low}, {high}] "
+            raise ValueError(f"config key {key!r} = {shown(v)}; allowed integers [{low}, {high}] "
                              "(pixels)")
     pos = config["centering_position"]
     if (not isinstance(pos, list | tuple) or len(pos) != 2
             or any(isinstance(p, bool) or not isinstance(p, int | float) or not math.isfinite(p)
                    or not 0 <= p <= 1 for p in pos)):
-        raise ValueError(f"config key 'centering_position' = {pos!r}; allowed [x, y], two "
+        raise ValueError(f"config key 'centering_position' = {shown(pos)}; allowed [x, y], two "
                          "numbers in [0, 1] (fractions of the screen)")
 
 
 def _validate_observation(obs: Any) -> None:
     if not isinstance(obs, Mapping):
-        raise ValueError(f"config key 'observation' must be a dict, got {obs!r}")
+        raise ValueError(f"config key 'observation' must be a dict, got {shown(obs)}")
     unknown = sorted(set(obs) - _OBS_KEYS)
     if unknown:
         raise ValueError(f"unknown key(s) {unknown} in config 'observation'; allowed: {sorted(_OBS_KEYS)}")
     if obs.get("type") not in _OBS_TYPES:
-        raise ValueError(f"config 'observation.type' = {obs.get('type')!r}; allowed: {list(_OBS_TYPES)}")
+        raise ValueError(f"config 'observation.type' = {shown(obs.get('type'))}; allowed: {list(_OBS_TYPES)}")
     feats = obs.get("features", [])
     if not feats or any(f not in _OBS_FEATURES for f in feats):
-        raise ValueError(f"config 'observation.features' = {feats!r}; allowed a subset of {list(_OBS_FEATURES)}")
+        raise ValueError(f"config 'observation.features' = {shown(feats)}; allowed a subset of {list(_OBS_FEATURES)}")
     count = obs.get("vehicles_count", 3)
     if isinstance(count, bool) or not isinstance(count, int) or count < 1:
-        raise ValueError(f"config 'observation.vehicles_count' = {count!r}; allowed integers >= 1")
+        raise ValueError(f"config 'observation.vehicles_count' = {shown(count)}; allowed integers >= 1")
     if obs.get("order", "sorted") != "sorted":
         raise ValueError("config 'observation.order': only 'sorted' is supported")

@@ -19,6 +19,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
+from socialdrive.text import shown
+
 BACKENDS = ("batch", "highway")
 INTERACTION_KEYS = ("av_x_prev", "av_x", "tv_x_prev", "tv_x", "av_v", "tv_v", "av_a", "tv_a")
 
@@ -27,13 +29,6 @@ INTERACTION_KEYS = ("av_x_prev", "av_x", "tv_x_prev", "tv_x", "av_v", "tv_v", "a
 ACTION_NAMES = ("LANE_LEFT", "IDLE", "LANE_RIGHT", "FASTER", "SLOWER")
 ALLOWED_ACTIONS = (f"0..{len(ACTION_NAMES) - 1} ("
                    + ", ".join(f"{i} {name}" for i, name in enumerate(ACTION_NAMES)) + ")")
-
-
-def _shown(value: Any) -> str:
-    """`value` for a message: numpy scalars and 0-d arrays as plain Python numbers."""
-    if isinstance(value, np.ndarray) and value.ndim == 0 or isinstance(value, np.generic):
-        value = value.item()
-    return repr(value)
 
 
 def check_action(action: Any) -> int:
@@ -49,7 +44,7 @@ def check_action(action: Any) -> int:
     if not integral:
         kind = (f"an array of shape {action.shape} and dtype {action.dtype}"
                 if isinstance(action, np.ndarray) else f"a {type(action).__name__}")
-        raise ValueError(f"action {_shown(action)} is {kind}, not an integer action; "
+        raise ValueError(f"action {shown(action)} is {kind}, not an integer action; "
                          f"allowed: an int in {ALLOWED_ACTIONS}")
     value = int(action)
     if not 0 <= value < len(ACTION_NAMES):
