@@ -99,7 +99,10 @@ def test_ctrl_c_twice_stops_reproduce_within_seconds_and_a_rerun_continues(tmp_p
     try:
         _wait_for(lambda: _status(first) == "running" and _status(second) == "running",
                   "two runs training")
-        time.sleep(0.5)
+        # an episode log to keep: a first checkpoint (every 50 episodes with --quick) of one run
+        # (on a loaded machine no episode may have finished half a second after the start)
+        _wait_for(lambda: first.checkpoint.exists() or second.checkpoint.exists(),
+                  "a first checkpoint")
         os.killpg(proc.pid, signal.SIGINT)
         t0 = time.time()
         time.sleep(0.3)
