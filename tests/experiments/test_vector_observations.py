@@ -3,7 +3,7 @@ import pytest
 from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
 from socialdrive.experiments.envs import make_vector_env
-from socialdrive.intent.features import step_features
+from socialdrive.features.interaction import step_features
 from socialdrive.intent.model_io import load_model
 from socialdrive.intent.posterior import posterior_yield
 from socialdrive.sim.vector_observations import (

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 from hypothesis import strategies as st
 
+from socialdrive.features.interaction import FEATURES
 from socialdrive.intent.discretise import Gaussian
-from socialdrive.intent.features import FEATURES
 from socialdrive.intent.labels import CLASSES
 from socialdrive.intent.model import IntentModel, discretise_variable
 

@@ -11,7 +11,7 @@ import numpy as np
 import pyagrum as gum
 import pytest
 
-from socialdrive.intent.features import FEATURES
+from socialdrive.features.interaction import FEATURES
 from socialdrive.intent.labels import CLASSES
 from socialdrive.intent.model import IntentModel, fit_model
 from socialdrive.intent.model_io import (

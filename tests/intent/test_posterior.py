@@ -8,9 +8,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from socialdrive.features.interaction import FEATURES
 from socialdrive.intent.bayesnet import PyAgrumPosterior, to_bayesnet
 from socialdrive.intent.discretise import Gaussian
-from socialdrive.intent.features import FEATURES
 from socialdrive.intent.model import IntentModel, VariableModel, fit_model
 from socialdrive.intent.posterior import bin_indices, posterior_yield
 from socialdrive.intent.synthetic import synthetic_frames

@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from socialdrive.intent.features import interaction_features
+from socialdrive.features.interaction import interaction_features
 from socialdrive.ngsim import cases as C
 from socialdrive.ngsim.cases import CaseRule, could_conflict
 from socialdrive.ngsim.columns import FT_TO_M

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from socialdrive.intent.features import interaction_features
+from socialdrive.features.interaction import interaction_features
 from socialdrive.ngsim import cases as C
 from socialdrive.ngsim.pipeline import run_pipeline
 from socialdrive.ngsim.reader import read_trajectories

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from socialdrive.intent.features import interaction_features
+from socialdrive.features.interaction import interaction_features
 from socialdrive.sim import tv_model
 from socialdrive.sim.config import make_config
 from socialdrive.sim.episodes import run_episode

@@ -18,7 +18,7 @@ from socialdrive.agents.base import Agent
 from socialdrive.agents.methods import get_method
 from socialdrive.atomic import atomic_write
 from socialdrive.experiments.envs import make_method_env, resolve_model
-from socialdrive.intent.features import interaction_features
+from socialdrive.features.interaction import interaction_features
 from socialdrive.intent.posterior import posterior_yield
 from socialdrive.sim.env import ROLES, TRACE_FIELDS
 from socialdrive.sim.recording import (

@@ -16,7 +16,7 @@ import json
 import numpy as np
 import pyagrum as gum
 
-from socialdrive.intent.features import FEATURES
+from socialdrive.features.interaction import FEATURES
 from socialdrive.intent.labels import CLASSES
 from socialdrive.intent.model import IntentModel
 from socialdrive.intent.posterior import Evidence, bin_indices

@@ -7,8 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from socialdrive.features.interaction import EVIDENCE_RANGE, FEATURES
 from socialdrive.intent.bayesnet import PyAgrumPosterior
-from socialdrive.intent.features import EVIDENCE_RANGE, FEATURES
 from socialdrive.intent.model import IntentModel, fit_model
 from socialdrive.intent.posterior import posterior_yield
 from socialdrive.intent.synthetic import synthetic_frames

@@ -24,8 +24,8 @@ import numpy as np
 import pandas as pd
 from scipy.special import expit
 
+from socialdrive.features.interaction import FEATURES
 from socialdrive.intent.baselines import GaussianNaiveBayes, LogisticRegression
-from socialdrive.intent.features import FEATURES
 from socialdrive.intent.frames_table import lane_change_frames
 from socialdrive.intent.metrics import accuracy, brier, median_settle_time_s, roc_auc, settle_time_s
 from socialdrive.intent.model import DEFAULT_K, DEFAULT_P1, DEFAULT_P2, fit_model

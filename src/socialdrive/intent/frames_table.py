@@ -1,11 +1,12 @@
 """The frames table: one row per frame of a labelled lane-change interaction.
 
-Columns (the contract with the NGSIM pipeline, ``socialdrive ngsim cases ... --frames``):
+Columns (the contract with the NGSIM pipeline, ``socialdrive ngsim cases ... --frames``, written
+once in :mod:`socialdrive.features.frames`):
 
 * ``case_id``: interaction id (cross-validation splits by it);
 * ``frame``: frame number (0.1 s steps), ordering the rows of a case;
 * ``label``: 1 / "yielding" or 0 / "passing", constant within a case;
-* ``SVO``, ``RA``, ``RV``, ``RD``: evidence, see :mod:`socialdrive.intent.features`.
+* ``SVO``, ``RA``, ``RV``, ``RD``: evidence, see :mod:`socialdrive.features.interaction`.
 
 Optional: ``lc_frame``, the lane-change point of the case (in ``frame`` units).  Without it the
 lane-change point is the middle of the case's frame range, which is where the paper puts it
@@ -20,13 +21,11 @@ import os
 import numpy as np
 import pandas as pd
 
-from socialdrive.intent.features import EVIDENCE_RANGE, FEATURES
+from socialdrive.features.frames import FRAME_COLUMNS, LC_COLUMN
+from socialdrive.features.interaction import EVIDENCE_RANGE, FEATURES
 from socialdrive.intent.input_files import existing_file
 from socialdrive.intent.labels import parse_labels
 from socialdrive.text import plain_number
-
-REQUIRED = ("case_id", "frame", "label", *FEATURES)
-LC_COLUMN = "lc_frame"
 
 
 def validate_frames(df: pd.DataFrame, source: str = "<frames>") -> pd.DataFrame:
@@ -36,9 +35,9 @@ def validate_frames(df: pd.DataFrame, source: str = "<frames>") -> pd.DataFrame:
         ValueError: a missing column, an empty table, non-numeric or non-finite evidence, an
             SVO outside [0, 90] degrees, bad labels, a label that changes within a case, a duplicated (case_id, frame).
     """
-    missing = [c for c in REQUIRED if c not in df.columns]
+    missing = [c for c in FRAME_COLUMNS if c not in df.columns]
     if missing:
-        raise ValueError(f"{source}: missing column(s) {missing}; need {list(REQUIRED)}")
+        raise ValueError(f"{source}: missing column(s) {missing}; need {list(FRAME_COLUMNS)}")
     if len(df) == 0:
         raise ValueError(f"{source}: no rows")
     out = df.copy()

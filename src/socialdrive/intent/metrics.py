@@ -6,7 +6,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.stats import rankdata
 
-from socialdrive.intent.features import FRAME_DT_S
+from socialdrive.features.frames import FRAME_DT_S
 
 
 def accuracy(y: ArrayLike, p: ArrayLike) -> float:

@@ -3,7 +3,7 @@
 The network (paper Fig. 5, eq. 4) is the naive-Bayes structure ``I -> SVO, RA, RV, RD``:
 the joint is ``P(I) * prod_Y P(Y | I)`` (eq. 11).  The paper's top layer (PA, PT: positions,
 speeds and accelerations of AV and TV) enters only through the deterministic functions of
-:mod:`socialdrive.intent.features`, so it carries no probability table and is not a node
+:mod:`socialdrive.features.interaction`, so it carries no probability table and is not a node
 here; see docs/DESIGN.md section 3.
 
 :class:`IntentModel` is the in-memory form shared by the pyAgrum network
@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
+from socialdrive.features.interaction import FEATURES
 from socialdrive.intent.discretise import (
     Gaussian,
     bin_masses,
@@ -28,7 +29,6 @@ from socialdrive.intent.discretise import (
     fit_gaussian,
     support_bounds,
 )
-from socialdrive.intent.features import FEATURES
 from socialdrive.intent.labels import CLASSES, parse_labels
 
 DEFAULT_K = 10

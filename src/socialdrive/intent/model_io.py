@@ -35,9 +35,9 @@ import numpy as np
 import pyagrum as gum
 
 from socialdrive.atomic import atomic_write
+from socialdrive.features.interaction import FEATURES
 from socialdrive.intent.bayesnet import to_bayesnet
 from socialdrive.intent.discretise import MAX_K, Gaussian
-from socialdrive.intent.features import FEATURES
 from socialdrive.intent.input_files import existing_file
 from socialdrive.intent.labels import CLASSES
 from socialdrive.intent.model import IntentModel, VariableModel

@@ -1,7 +1,7 @@
 """Per-vehicle series of each case, from NGSIM trajectories and the cases table.
 
 Naming: in this package ``x`` is the longitudinal position (as in
-:mod:`socialdrive.intent.features`) and ``y`` the lateral one.  NGSIM names them the other
+:mod:`socialdrive.features.interaction`) and ``y`` the lateral one.  NGSIM names them the other
 way round (``Local_Y`` longitudinal, ``Local_X`` lateral), so ``ego_x = y`` and
 ``ego_y = x`` of the NGSIM SI table.
 """

@@ -27,7 +27,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.special import expit
 
-from socialdrive.intent.features import EVIDENCE_RANGE, EVIDENCE_UNITS, FEATURES
+from socialdrive.features.interaction import EVIDENCE_RANGE, EVIDENCE_UNITS, FEATURES
 from socialdrive.intent.model import IntentModel
 from socialdrive.text import plain_number
 

@@ -11,7 +11,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from socialdrive.intent.features import FEATURES
+from socialdrive.features.frames import CASE_FRAMES
+from socialdrive.features.interaction import FEATURES
 
 #: Passing-class mean and total noise standard deviation per feature (rough NGSIM scales).
 _BASE = {"SVO": (40.0, 8.0), "RA": (0.0, 0.8), "RV": (0.0, 2.0), "RD": (5.0, 6.0)}
@@ -19,7 +20,7 @@ _BASE = {"SVO": (40.0, 8.0), "RA": (0.0, 0.8), "RV": (0.0, 2.0), "RD": (5.0, 6.0
 _DIRECTION = {"SVO": 1.0, "RA": 1.0, "RV": 1.0, "RD": 1.0}
 
 
-def synthetic_frames(n_cases: int = 20, frames_per_case: int = 61, separation: float = 2.0,
+def synthetic_frames(n_cases: int = 20, frames_per_case: int = CASE_FRAMES, separation: float = 2.0,
                      seed: int = 0, ar: float = 0.9, case_share: float = 0.5) -> pd.DataFrame:
     """A validated-format frames table (case_id, frame, label, SVO, RA, RV, RD, lc_frame).
 

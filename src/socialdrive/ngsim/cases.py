@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from socialdrive.ngsim.columns import FRAME_DT_S
+from socialdrive.features.frames import CASE_HALF_WINDOW_FRAMES, FRAME_DT_S
 from socialdrive.ngsim.lanes import LaneChange, LaneChangeRule, find_lane_changes
 from socialdrive.ngsim.store import TrajectoryStore
 
@@ -69,7 +69,7 @@ REJECT_COLUMNS: tuple[str, ...] = (
 class CaseRule:
     """The choices of Section V the paper leaves open (see the module docstring)."""
 
-    half_window_frames: int = 30
+    half_window_frames: int = CASE_HALF_WINDOW_FRAMES
     main_lanes: frozenset[int] = frozenset({1, 2, 3, 4, 5})
     excluded_classes: frozenset[int] = frozenset({1, 3})
     min_time_gap_s: float = 1.0

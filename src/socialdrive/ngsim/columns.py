@@ -14,10 +14,10 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from socialdrive.features.frames import FRAME_DT_S
+
 #: Feet to metres (exact, international foot).
 FT_TO_M = 0.3048
-#: One NGSIM frame is 0.1 s.
-FRAME_DT_S = 0.1
 #: Global_Time is in ms; one frame is this many ms.
 FRAME_MS = 100
 

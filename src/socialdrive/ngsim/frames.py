@@ -1,8 +1,9 @@
 """Per-frame interaction features of every case: SVO, RA, RV, RD (paper Section IV-B).
 
-One row per frame from initiation to completion (61 rows per case).  The features come
+One row per frame from initiation to completion (61 rows per case), in the columns of
+:data:`socialdrive.features.frames.FRAME_COLUMNS`.  The features come
 from the package's shared definition,
-:func:`socialdrive.intent.features.interaction_features`, fed the longitudinal ``y``
+:func:`socialdrive.features.interaction.interaction_features`, fed the longitudinal ``y``
 (m), speed ``v`` (m/s) and acceleration ``a`` (m/s^2) of the ego (``av_*``, the lane
 changer) and of the conflicting vehicle (``tv_*``).  Units: SVO in degrees, RA in m/s^2,
 RV in m/s, RD in m (all AV minus TV).
@@ -13,10 +14,9 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from socialdrive.intent.features import FEATURES, interaction_features
+from socialdrive.features.frames import FRAME_COLUMNS
+from socialdrive.features.interaction import FEATURES, interaction_features
 from socialdrive.ngsim.store import TrajectoryStore
-
-FRAME_COLUMNS: tuple[str, ...] = ("case_id", "frame", "label", *FEATURES)
 
 
 def case_frames(store: TrajectoryStore, cases: pd.DataFrame) -> pd.DataFrame:

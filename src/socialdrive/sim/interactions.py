@@ -43,15 +43,11 @@ import pandas as pd
 from tqdm import tqdm
 
 from socialdrive.atomic import atomic_write
-from socialdrive.intent.features import FEATURES, interaction_features
+from socialdrive.features.frames import CASE_HALF_WINDOW_FRAMES as HALF_WINDOW
+from socialdrive.features.frames import FRAME_COLUMNS_WITH_LC as FRAME_COLUMNS
+from socialdrive.features.interaction import FEATURES, interaction_features
 from socialdrive.sim.episodes import EpisodeOutcome, run_episode
 from socialdrive.sim.policies import make_policy
-
-#: Frames before and after the lane-change point (the NGSIM cases' 30 + 1 + 30).
-HALF_WINDOW = 30
-
-#: Columns of the frames table: the NGSIM frames table's, plus the lane-change point.
-FRAME_COLUMNS: tuple[str, ...] = ("case_id", "frame", "label", *FEATURES, "lc_frame")
 
 #: Columns of the cases table, one row per recorded case.
 CASE_COLUMNS: tuple[str, ...] = (

@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 
-from socialdrive.intent.features import FEATURES, step_features
+from socialdrive.features.interaction import FEATURES, step_features
 from socialdrive.intent.model import IntentModel, fit_model
 from socialdrive.intent.posterior import posterior_yield
 from socialdrive.sim.batch.policies import make_batch_policy

@@ -23,7 +23,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv, VectorWrapper
 
-from socialdrive.intent.features import step_features
+from socialdrive.features.interaction import step_features
 from socialdrive.intent.model import IntentModel
 from socialdrive.intent.posterior import posterior_yield
 from socialdrive.sim.vector import INTERACTION_KEYS

@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from socialdrive.intent.features import interaction_features, step_features
-from socialdrive.intent.svo import SVO_BOTH_STILL_DEG, svo_angle
+from socialdrive.features.interaction import interaction_features, step_features
+from socialdrive.features.svo import SVO_BOTH_STILL_DEG, svo_angle
 
 finite = st.floats(min_value=-1e6, max_value=1e6, allow_nan=False)
 

@@ -11,7 +11,7 @@ Sign convention: every relative quantity is **AV minus TV**.
 * ``RV = av_v - tv_v`` (m/s): RV > 0 means the AV is faster, i.e. the gap RD grows.
 * ``RA = av_a - tv_a`` (m/s^2): RA > 0 means the AV accelerates more than the TV.
 * ``SVO`` (deg, [0, 90]): the TV's SVO angle from both vehicles' displacements, see
-  :func:`socialdrive.intent.svo.svo_angle`.
+  :func:`socialdrive.features.svo.svo_angle`.
 
 Two forms share one definition:
 
@@ -24,20 +24,16 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from socialdrive.intent.svo import svo_angle
+from socialdrive.features.svo import svo_angle
 
 #: Names of the evidence variables, in the order used throughout the package.
 FEATURES: tuple[str, ...] = ("SVO", "RA", "RV", "RD")
 #: Physical range of each evidence variable: the SVO angle is limited to [0, 90] degrees
-#: (eq. 2, :mod:`socialdrive.intent.svo`); RA, RV, RD may be any finite number.
+#: (eq. 2, :mod:`socialdrive.features.svo`); RA, RV, RD may be any finite number.
 EVIDENCE_RANGE: dict[str, tuple[float, float]] = {
     "SVO": (0.0, 90.0), "RA": (-np.inf, np.inf), "RV": (-np.inf, np.inf),
     "RD": (-np.inf, np.inf)}
 EVIDENCE_UNITS: dict[str, str] = {"SVO": "deg", "RA": "m/s^2", "RV": "m/s", "RD": "m"}
-
-
-#: Sampling interval of the NGSIM US-101 data (s); frames are 0.1 s apart.
-FRAME_DT_S = 0.1
 
 
 def _displacements(x: np.ndarray) -> np.ndarray:
