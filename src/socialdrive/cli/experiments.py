@@ -12,7 +12,9 @@ import typer
 
 from socialdrive.cli.apps import app, bench_app
 from socialdrive.cli.errors import exits_2_on_bad_input
-from socialdrive.cli.sim import _config
+from socialdrive.cli.options import (
+    env_config_overrides as _config,  # issue 10: rename after the merge
+)
 
 MethodOpt = Annotated[str, typer.Option("--method", help="A2C, DQN, Double DQN, Dueling DQN, D3QN, "
                                                         "DQN-YI (ablations: DQN-history, "

@@ -18,8 +18,7 @@ import typer
 
 from socialdrive.cli.apps import bench_app, ngsim_app
 from socialdrive.cli.errors import exits_2_on_bad_input
-
-DEFAULT_CHUNKSIZE = 100_000  # socialdrive.ngsim.reader.DEFAULT_CHUNKSIZE (lazy import)
+from socialdrive.ngsim.streaming import DEFAULT_CHUNKSIZE
 
 ChunkOpt = Annotated[int, typer.Option("--chunksize", min=1000,
                                        help="rows per chunk while streaming the file")]

@@ -2,35 +2,14 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import typer
 
 from socialdrive.cli.apps import app, bench_app
 from socialdrive.cli.errors import exits_2_on_bad_input
+from socialdrive.cli.options import env_config_overrides
 from socialdrive.outputs import check_outputs
-
-
-def _config(preset: str | None, config_json: str | None) -> dict:
-    """The env config overrides of `--preset` and `--config`, validated before any work."""
-    from socialdrive.sim.config import make_config
-
-    try:
-        config = json.loads(config_json) if config_json else {}
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"--config {config_json!r} is not JSON ({exc}); give a JSON object, "
-                         "e.g. '{\"tv_speed\": [38, 42]}'") from exc
-    if not isinstance(config, dict):
-        raise ValueError("--config must be a JSON object, e.g. '{\"tv_speed\": [38, 42]}'")
-    if preset:
-        config["preset"] = preset
-    try:
-        make_config(config)
-    except ValueError as exc:
-        source = "--preset/--config" if preset else "--config"
-        raise ValueError(f"{source}: {exc}") from exc
-    return config
 
 
 @app.command()
@@ -57,7 +36,7 @@ def simulate(
     from socialdrive.sim.policies import make_policy
     from socialdrive.sim.recording import check_video_path, record_episode
 
-    overrides = _config(preset, config)
+    overrides = env_config_overrides(preset, config)
     make_policy(policy)  # validate the name before any work
     if seed < 0:
         raise ValueError(f"--seed {seed}: allowed integers >= 0")

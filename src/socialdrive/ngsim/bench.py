@@ -30,7 +30,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from socialdrive.ngsim.reader import DEFAULT_CHUNKSIZE
+from socialdrive.ngsim.streaming import DEFAULT_CHUNKSIZE
 
 SAMPLE_NAME = "us101-0750am-0805am-first65535rows.csv.gz"
 ID_OFFSET = 1000

@@ -10,8 +10,8 @@ import pandas as pd
 
 from socialdrive.ngsim.cases import CASE_COLUMNS, CaseRule, CaseTables, extract_cases
 from socialdrive.ngsim.frames import case_frames
-from socialdrive.ngsim.reader import DEFAULT_CHUNKSIZE
 from socialdrive.ngsim.store import build_store
+from socialdrive.ngsim.streaming import DEFAULT_CHUNKSIZE
 from socialdrive.ngsim.validate import ReadStats
 
 

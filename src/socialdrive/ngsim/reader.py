@@ -29,6 +29,7 @@ from tqdm import tqdm
 from socialdrive.ngsim.columns import US101_LOCATION, native_columns_for, to_si
 from socialdrive.ngsim.errors import NgsimFormatError
 from socialdrive.ngsim.layouts import Layout, OpenedFile, detect_layout, open_ngsim
+from socialdrive.ngsim.streaming import DEFAULT_CHUNKSIZE
 from socialdrive.ngsim.validate import (
     Plausibility,
     ReadStats,
@@ -40,9 +41,6 @@ from socialdrive.ngsim.validate import (
     segment_within_vehicle,
     sort_by_key,
 )
-
-#: Rows per chunk: about 15 MB per copy of a parsed chunk (18 fields of 8 bytes).
-DEFAULT_CHUNKSIZE = 100_000
 
 _KEY_COLUMNS = ("recording", "vehicle_id", "frame", "line")
 

@@ -37,7 +37,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from socialdrive.ngsim.reader import DEFAULT_CHUNKSIZE, iter_chunks
+from socialdrive.ngsim.reader import iter_chunks
+from socialdrive.ngsim.streaming import DEFAULT_CHUNKSIZE
 from socialdrive.ngsim.validate import (
     ReadStats,
     count_gaps,
