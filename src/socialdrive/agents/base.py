@@ -4,8 +4,12 @@
 * ``explore(obs)``: training-time actions (epsilon-greedy, or sampled from the policy),
 * ``observe(obs, actions, rewards, next_obs, terminated, truncated)``: learn from a batch of
   transitions (``next_obs`` is the real final observation where an episode ended),
-* ``save(path)`` / ``load(path)``: the policy; ``checkpoint`` / ``restore``: everything needed
-  to resume training (networks, optimiser, replay memory, random states, counters).
+* ``save(path)`` / ``load_policy(payload)``: the policy (``socialdrive.agents.load_agent``
+  rebuilds an agent from a file); ``checkpoint`` / ``restore``: everything needed to resume
+  training (networks, optimiser, replay memory, random states, counters).
+
+``check_header`` and ``load_policy`` are what code outside the class may call; the ``_``
+methods are the algorithm's side of the interface.
 """
 
 from __future__ import annotations
@@ -104,7 +108,7 @@ class Agent(ABC):
 
     def restore(self, data: dict[str, Any], path: str = "<checkpoint>") -> dict[str, Any]:
         """Load a `checkpoint` payload into this agent; returns its `extra`."""
-        self._check_header(data, path)
+        self.check_header(data, path)
         self._load_policy_state(require(data, "policy", path))
         self._load_training_state(require(data, "training", path))
         counters = require(data, "counters", path)
@@ -113,7 +117,26 @@ class Agent(ABC):
         torch.set_rng_state(require(data, "torch_rng", path))
         return dict(data.get("extra", {}))
 
-    def _check_header(self, data: dict[str, Any], path: str) -> None:
+    def load_policy(self, data: dict[str, Any], path: str = "<policy>") -> None:
+        """Load the policy of a `save` (or `checkpoint`) payload into this agent, after
+        `check_header`; the agent's `method` becomes the one recorded in the payload (None
+        in files written before issue 9).
+
+        Raises:
+            ValueError: naming `path`, when the header does not match this agent, or the
+                policy lacks or does not fit its tensors.
+        """
+        self.check_header(data, path)
+        saved = data.get("method")
+        self.method = saved if isinstance(saved, str) else None
+        try:
+            self._load_policy_state(require(data, "policy", path))
+        except (RuntimeError, KeyError) as exc:
+            raise ValueError(f"{path}: the policy does not fit its header ({exc})") from exc
+
+    def check_header(self, data: dict[str, Any], path: str) -> None:
+        """ValueError naming `path` unless the payload's algorithm, observation shape and
+        number of actions are this agent's."""
         mine = {"algo": self.algo, "obs_shape": list(self.obs_shape), "n_actions": self.n_actions}
         for key, want in mine.items():
             got = require(data, key, path)

@@ -71,13 +71,7 @@ def load_agent(path: str | os.PathLike[str]) -> Agent:
     agent = ALGORITHMS[algo](tuple(require(data, "obs_shape", path)),
                              int(require(data, "n_actions", path)), hp,
                              int(data.get("seed", 0)), **flags)
-    agent._check_header(data, str(path))
-    saved = data.get("method")
-    agent.method = saved if isinstance(saved, str) else None
-    try:
-        agent._load_policy_state(require(data, "policy", path))
-    except (RuntimeError, KeyError) as exc:
-        raise ValueError(f"{path}: the policy does not fit its header ({exc})") from exc
+    agent.load_policy(data, str(path))
     return agent
 
 
