@@ -12,7 +12,7 @@ unchanged.  The choices, mirrored on the NGSIM pipeline (docs/DESIGN.md, section
   ``merged_ahead_of_tv``, ``crashed``, ...).
 * **Frames** are the *simulation* frames (`frame_log()`, 10 Hz, 0.1 s apart like NGSIM's),
   not the 2 Hz policy steps.  ``frame`` is the frame's index in the episode (0 = reset).
-* **Features** come from :func:`socialdrive.intent.features.interaction_features`, fed the
+* **Features** come from :func:`socialdrive.features.interaction.interaction_features`, fed the
   longitudinal position ``x``, the scalar ``speed`` and highway-env's applied longitudinal
   ``acc`` of the AV and of the TV.  ``speed`` (not ``vx``) because NGSIM's ``v_Vel``, which
   the NGSIM pipeline uses, is the speed along the trajectory; on this straight road they
