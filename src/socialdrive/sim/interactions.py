@@ -12,7 +12,7 @@ unchanged.  The choices, mirrored on the NGSIM pipeline (docs/DESIGN.md, section
   ``merged_ahead_of_tv``, ``crashed``, ...).
 * **Frames** are the *simulation* frames (`frame_log()`, 10 Hz, 0.1 s apart like NGSIM's),
   not the 2 Hz policy steps.  ``frame`` is the frame's index in the episode (0 = reset).
-* **Features** come from :func:`socialdrive.intent.features.interaction_features`, fed the
+* **Features** come from :func:`socialdrive.features.interaction.interaction_features`, fed the
   longitudinal position ``x``, the scalar ``speed`` and highway-env's applied longitudinal
   ``acc`` of the AV and of the TV.  ``speed`` (not ``vx``) because NGSIM's ``v_Vel``, which
   the NGSIM pipeline uses, is the speed along the trajectory; on this straight road they
@@ -43,15 +43,11 @@ import pandas as pd
 from tqdm import tqdm
 
 from socialdrive.atomic import atomic_write
-from socialdrive.intent.features import FEATURES, interaction_features
+from socialdrive.features.frames import CASE_HALF_WINDOW_FRAMES as HALF_WINDOW
+from socialdrive.features.frames import FRAME_COLUMNS_WITH_LC as FRAME_COLUMNS
+from socialdrive.features.interaction import FEATURES, interaction_features
 from socialdrive.sim.episodes import EpisodeOutcome, run_episode
 from socialdrive.sim.policies import make_policy
-
-#: Frames before and after the lane-change point (the NGSIM cases' 30 + 1 + 30).
-HALF_WINDOW = 30
-
-#: Columns of the frames table: the NGSIM frames table's, plus the lane-change point.
-FRAME_COLUMNS: tuple[str, ...] = ("case_id", "frame", "label", *FEATURES, "lc_frame")
 
 #: Columns of the cases table, one row per recorded case.
 CASE_COLUMNS: tuple[str, ...] = (
