@@ -6,7 +6,7 @@ Importing the package registers the Gymnasium environment ``socialdrive/LaneChan
 
 __version__ = "0.1.0"
 
-ENV_ID = "socialdrive/LaneChange-v0"
+from socialdrive.sim.constants import ENV_ID
 
 
 def _register_envs() -> None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import gymnasium as gym
 
 import socialdrive  # noqa: F401  (registers the environment)
-from socialdrive.sim.env import ENV_ID
+from socialdrive.sim.constants import ENV_ID
 
 
 def make_env(**config):

@@ -17,14 +17,15 @@ from highway_env.envs.common.action import DiscreteMetaAction
 
 import socialdrive
 from socialdrive.sim.batch.single_env import BatchSingleEnv
-from socialdrive.sim.env import ENV_ID, LaneChangeEnv
+from socialdrive.sim.constants import ENV_ID
+from socialdrive.sim.env import LaneChangeEnv
 
 ALLOWED = "0..4 (0 LANE_LEFT, 1 IDLE, 2 LANE_RIGHT, 3 FASTER, 4 SLOWER)"
 N = 3
 
 
 def test_action_names_are_highway_envs():
-    from socialdrive.sim.vector import ACTION_NAMES
+    from socialdrive.sim.actions import ACTION_NAMES
 
     assert dict(enumerate(ACTION_NAMES)) == DiscreteMetaAction.ACTIONS_ALL
 

@@ -19,7 +19,7 @@ def test_percept_buffer_grows_without_losing_percepts():
     """A longer delay injected into one env mid-run leaves the others' trajectories unchanged."""
     small = BatchSimulator(2, {"tv_reaction_time": 0.3})  # buffer of 4 percepts
     large = BatchSimulator(2, {"tv_reaction_time": [0.3, 1.5]})  # 16
-    assert small.s.percepts.shape[1] < large.s.percepts.shape[1]
+    assert small.state.percepts.shape[1] < large.state.percepts.shape[1]
     for sim in (small, large):
         sim.reset(np.arange(2), _scen(sim, 2, 0, 0.6))
         for _ in range(3):
@@ -27,9 +27,9 @@ def test_percept_buffer_grows_without_losing_percepts():
         sim.reset(np.array([1]), _scen(sim, 1, 1, 1.4))  # needs 15 percepts
         for _ in range(4):
             sim.step(np.array([0, 1]))
-    assert small.s.percepts.shape[1] >= 15
+    assert small.state.percepts.shape[1] >= 15
     for key in ("x", "y", "v", "h", "need"):
-        np.testing.assert_array_equal(getattr(small.s, key), getattr(large.s, key))
+        np.testing.assert_array_equal(getattr(small.state, key), getattr(large.state, key))
 
 
 def test_bad_scenarios_name_the_key():

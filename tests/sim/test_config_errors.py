@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from socialdrive.sim.config import make_config
-from socialdrive.sim.policies import make_policy
+from socialdrive.sim.highway.policies import make_policy
 from tests.sim.helpers import make_env
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from socialdrive.sim.policies import make_policy
+from socialdrive.sim.highway.policies import make_policy
 from tests.sim.helpers import make_env
 
 

@@ -9,7 +9,8 @@ import numpy as np
 import torch
 from gymnasium.utils.env_checker import check_env as gym_check_env
 
-from socialdrive.sim.env import ENV_ID, LaneChangeEnv
+from socialdrive.sim.constants import ENV_ID
+from socialdrive.sim.env import LaneChangeEnv
 from tests.sim.helpers import make_env
 
 

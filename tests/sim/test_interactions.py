@@ -14,7 +14,7 @@ from socialdrive.intent.frames_table import lane_change_frames, read_frames
 from socialdrive.intent.model import fit_model
 from socialdrive.intent.model_io import model_to_dict
 from socialdrive.ngsim.frames import FRAME_COLUMNS as NGSIM_FRAME_COLUMNS
-from socialdrive.sim.env import ENV_ID
+from socialdrive.sim.constants import ENV_ID
 from socialdrive.sim.interactions import (
     CASE_COLUMNS,
     FRAME_COLUMNS,

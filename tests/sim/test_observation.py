@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from highway_env.envs.common.observation import KinematicObservation
 
-from socialdrive.sim.observation import FastKinematicObservation
+from socialdrive.sim.highway.observation import FastKinematicObservation
 from tests.sim.helpers import make_env
 
 OPTIONS = [

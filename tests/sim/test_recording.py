@@ -23,8 +23,8 @@ from highway_env.road.graphics import WorldSurface
 from highway_env.vehicle.graphics import VehicleGraphics
 
 import socialdrive  # noqa: F401  (registers the environment)
-from socialdrive.sim.env import ENV_ID
-from socialdrive.sim.policies import make_policy
+from socialdrive.sim.constants import ENV_ID
+from socialdrive.sim.highway.policies import make_policy
 
 SHORT = 3.0  # s of episode: 31 simulation frames at 10 Hz, the lane change has begun by then
 

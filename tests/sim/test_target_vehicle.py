@@ -9,7 +9,7 @@ from socialdrive.intent.features import interaction_features
 from socialdrive.sim import tv_model
 from socialdrive.sim.config import make_config
 from socialdrive.sim.episodes import run_episode
-from socialdrive.sim.policies import make_policy
+from socialdrive.sim.highway.policies import make_policy
 from tests.sim.helpers import make_env
 
 EPISODES = 60

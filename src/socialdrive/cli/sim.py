@@ -52,9 +52,9 @@ def simulate(
     import gymnasium as gym
 
     import socialdrive  # noqa: F401
-    from socialdrive.sim.env import ENV_ID
+    from socialdrive.sim.constants import ENV_ID
+    from socialdrive.sim.highway.policies import make_policy
     from socialdrive.sim.outcome_rates import format_rates, run_many, summarise
-    from socialdrive.sim.policies import make_policy
     from socialdrive.sim.recording import check_video_path, record_episode
 
     overrides = _config(preset, config)
@@ -121,9 +121,10 @@ def demo(
     import socialdrive  # noqa: F401
     from socialdrive.atomic import atomic_write_text
     from socialdrive.provenance import provenance_header
-    from socialdrive.sim.env import ENV_ID
+    from socialdrive.sim.constants import ENV_ID
+    from socialdrive.sim.highway.policies import make_policy
     from socialdrive.sim.outcome_rates import format_rates, run_many, summarise
-    from socialdrive.sim.policies import POLICIES, make_policy
+    from socialdrive.sim.policies import POLICIES
     from socialdrive.sim.recording import record_episode
 
     cases = ("paper-case-1", "paper-case-2")
@@ -202,7 +203,7 @@ def bench_parity(
     from socialdrive.atomic import atomic_write_text
     from socialdrive.provenance import provenance_header
     from socialdrive.sim.backend_rates import compare_backends, format_markdown
-    from socialdrive.sim.policies import make_policy
+    from socialdrive.sim.highway.policies import make_policy
 
     header = provenance_header()  # the revision the run starts from
     names = [p.strip() for p in policies.split(",") if p.strip()]
@@ -232,7 +233,7 @@ def bench_episodes(
     seed: int = typer.Option(0),
 ) -> None:
     """Wall time of `episodes` episodes with P(yield) computed at every step."""
-    from socialdrive.sim.policies import make_policy
+    from socialdrive.sim.highway.policies import make_policy
     from socialdrive.sim.posterior_timing import fit_timing_model, time_episodes
     from socialdrive.sim.vector import BACKENDS
 

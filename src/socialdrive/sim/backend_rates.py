@@ -18,8 +18,8 @@ from typing import Any
 import numpy as np
 
 from socialdrive.sim.batch.episodes import run_batch_episodes
+from socialdrive.sim.highway.policies import make_policy
 from socialdrive.sim.outcome_rates import run_many, summarise
-from socialdrive.sim.policies import make_policy
 
 COMPARED = ("collision", "success", "tv_yielded")
 

@@ -7,7 +7,7 @@ import time
 import gymnasium as gym
 import numpy as np
 
-from socialdrive.sim.env import ENV_ID
+from socialdrive.sim.constants import ENV_ID
 
 STOCK_OBSERVATION = {"type": "Kinematics"}
 

@@ -14,11 +14,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from socialdrive.sim.constants import VEHICLE_LENGTH
+
 # highway_env.vehicle.behavior.IDMVehicle's constants (the same numbers; tested against them)
 ACC_MAX = 6.0  # m/s^2
 COMFORT_ACC_MAX = 3.0  # m/s^2
 COMFORT_ACC_MIN = -5.0  # m/s^2
-VEHICLE_LENGTH = 5.0  # m
 DISTANCE_WANTED = 5.0 + VEHICLE_LENGTH  # m, jam distance (centre to centre)
 TIME_WANTED = 1.5  # s
 DELTA = 4.0  # default exponent of the speed term

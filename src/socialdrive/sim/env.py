@@ -17,13 +17,11 @@ from highway_env.envs.common.observation import observation_factory
 from highway_env.road.road import Road, RoadNetwork
 
 from socialdrive.sim import config as cfg
-from socialdrive.sim.observation import FastKinematicObservation
+from socialdrive.sim.actions import check_action
+from socialdrive.sim.highway.observation import FastKinematicObservation
 from socialdrive.sim.reward import reward_terms, total_reward
 from socialdrive.sim.tv_model import TVParams
-from socialdrive.sim.vector import check_action
 from socialdrive.sim.vehicles import ForwardVehicle, TargetVehicle
-
-ENV_ID = "socialdrive/LaneChange-v0"
 
 #: highway-env's own keys that a user may set (rendering only)
 _RENDER_KEYS = {

@@ -45,7 +45,7 @@ from tqdm import tqdm
 from socialdrive.atomic import atomic_write
 from socialdrive.intent.features import FEATURES, interaction_features
 from socialdrive.sim.episodes import EpisodeOutcome, run_episode
-from socialdrive.sim.policies import make_policy
+from socialdrive.sim.highway.policies import make_policy
 
 #: Frames before and after the lane-change point (the NGSIM cases' 30 + 1 + 30).
 HALF_WINDOW = 30
@@ -69,7 +69,7 @@ def highway_env_factory(config: dict) -> Any:
     import gymnasium as gym
 
     import socialdrive  # noqa: F401  (registers the environment)
-    from socialdrive.sim.env import ENV_ID
+    from socialdrive.sim.constants import ENV_ID
 
     return gym.make(ENV_ID, config=dict(config))
 

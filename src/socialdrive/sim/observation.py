@@ -1,100 +1,86 @@
-"""highway-env's Kinematics observation, written in numpy without its pandas path.
+"""highway-env's Kinematics observation of the AV, written once over the arrays of N envs.
 
-`FastKinematicObservation` returns exactly what `highway_env`'s `KinematicObservation` returns
-for the same state and the same options (tested in tests/sim/test_observation.py): the observer
-in the first row with absolute coordinates, then the nearest vehicles sorted by their distance
-along the observer's lane, relative to the observer, then normalised by `lmap` to [-1, 1] and
-clipped, and zero rows for missing vehicles.
+Both backends call `KinematicsObserver.observe`: the batch simulator with its state arrays, the
+highway-env env through `socialdrive.sim.highway.observation.FastKinematicObservation` (its
+vehicles as arrays of shape (1, 3)).  It returns exactly what highway-env's pandas
+`KinematicObservation` returns for the same state and options (tests/sim/test_observation.py):
+row 0 the AV (absolute); then the other vehicles within PERCEPTION_DISTANCE, nearest first along
+the AV's lane (stable: the FV before the TV on ties), relative to the AV; normalised by lmap to
+[-1, 1] with highway-env's ranges, clipped, zero rows for missing vehicles; float32.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from typing import Any
+
 import numpy as np
-from gymnasium import spaces
-from highway_env.envs.common.observation import ObservationType
-from highway_env.road.lane import AbstractLane
-from highway_env.vehicle.kinematics import Vehicle
+
+from socialdrive.sim.constants import (
+    AV,
+    FV,
+    LANE_WIDTH,
+    MAX_SPEED,
+    PERCEPTION_DISTANCE,
+    TV,
+    VEHICLE_LENGTH,
+)
+
+_COLUMNS = {"presence": 0, "x": 1, "y": 2, "vx": 3, "vy": 4}
 
 
-class FastKinematicObservation(ObservationType):
-    """Kinematics features (subset of presence, x, y, vx, vy) of the observer and its neighbours."""
+class KinematicsObserver:
+    """Observations of N AVs from the config's `observation` dict (highway-env's options of
+    `KinematicObservation`: features, vehicles_count, features_range, absolute, normalize, clip,
+    see_behind; order "sorted" only)."""
 
-    def __init__(
-        self,
-        env,
-        features: list[str] | None = None,
-        vehicles_count: int = 5,
-        features_range: dict[str, list[float]] | None = None,
-        absolute: bool = False,
-        order: str = "sorted",
-        normalize: bool = True,
-        clip: bool = True,
-        see_behind: bool = False,
-        **kwargs,
-    ) -> None:
-        super().__init__(env)
-        if order != "sorted":
-            raise ValueError("FastKinematicObservation supports order='sorted' only")
-        self.features = list(features or ["presence", "x", "y", "vx", "vy"])
-        self.vehicles_count = vehicles_count
-        self.features_range = features_range
-        self.absolute = absolute
-        self.normalize = normalize
-        self.clip = clip
-        self.see_behind = see_behind
-        self._columns = {"presence": 0, "x": 1, "y": 2, "vx": 3, "vy": 4}
-        self._feature_index = [self._columns[f] for f in self.features]
+    def __init__(self, obs_config: Mapping[str, Any], lanes_count: int) -> None:
+        self.features = list(obs_config.get("features") or ["presence", "x", "y", "vx", "vy"])
+        self.count = int(obs_config.get("vehicles_count", 5))
+        self.see_behind = bool(obs_config.get("see_behind", False))
+        self.absolute = bool(obs_config.get("absolute", False))
+        self.normalize = bool(obs_config.get("normalize", True))
+        self.clip = bool(obs_config.get("clip", True))
+        width = LANE_WIDTH * lanes_count
+        self.ranges = dict(obs_config.get("features_range") or {
+            "x": [-5.0 * MAX_SPEED, 5.0 * MAX_SPEED], "y": [-width, width],
+            "vx": [-2 * MAX_SPEED, 2 * MAX_SPEED], "vy": [-2 * MAX_SPEED, 2 * MAX_SPEED]})
+        self.index = [_COLUMNS[f] for f in self.features]
 
-    def space(self) -> spaces.Space:
-        return spaces.Box(
-            shape=(self.vehicles_count, len(self.features)),
-            low=-np.inf, high=np.inf, dtype=np.float32,
-        )
+    @property
+    def shape(self) -> tuple[int, int]:
+        return (self.count, len(self.features))
 
-    def _default_ranges(self) -> dict[str, list[float]]:
-        side_lanes = self.env.road.network.all_side_lanes(self.observer_vehicle.lane_index)
-        width = AbstractLane.DEFAULT_WIDTH * len(side_lanes)
-        return {
-            "x": [-5.0 * Vehicle.MAX_SPEED, 5.0 * Vehicle.MAX_SPEED],
-            "y": [-width, width],
-            "vx": [-2 * Vehicle.MAX_SPEED, 2 * Vehicle.MAX_SPEED],
-            "vy": [-2 * Vehicle.MAX_SPEED, 2 * Vehicle.MAX_SPEED],
-        }
-
-    def observe(self) -> np.ndarray:
-        if not self.env.road:
-            return np.zeros(self.space().shape, dtype=np.float32)
-        ego = self.observer_vehicle
-        others = [v for v in self.env.road.vehicles if v is not ego]
-        rows = np.zeros((1 + len(others), 5))
-        rows[0] = (1.0, ego.position[0], ego.position[1], *ego.velocity)
-        n = 1
-        if others:
-            pos = np.array([v.position for v in others])
-            close = np.linalg.norm(pos - ego.position, axis=1) < self.env.PERCEPTION_DISTANCE
-            lane = ego.lane
-            s_ego = lane.local_coordinates(ego.position)[0]
-            dist = np.array([lane.local_coordinates(p)[0] for p in pos]) - s_ego
-            if not self.see_behind:
-                close &= dist > -2 * ego.LENGTH
-            idx = np.flatnonzero(close)
-            idx = idx[np.argsort(np.abs(dist[idx]), kind="stable")][: self.vehicles_count - 1]
-            for i in idx:
-                v = others[i]
-                rows[n] = (1.0, v.position[0], v.position[1], *v.velocity)
-                n += 1
-            if not self.absolute and n > 1:
-                rows[1:n, 1:] -= rows[0, 1:]
-        obs = rows[:n, self._feature_index]
-        if self.normalize:
-            if not self.features_range:
-                self.features_range = self._default_ranges()
-            for feature, (low, high) in self.features_range.items():
-                if feature in self.features:
-                    j = self.features.index(feature)
-                    obs[:, j] = -1.0 + 2.0 * (obs[:, j] - low) / (high - low)
+    def observe(self, x, y, cos_h, sin_h, v) -> np.ndarray:
+        """(N, vehicles_count, features) float32 from (N, 3) arrays over the AV, FV, TV."""
+        n = x.shape[0]
+        dist = x - x[:, [AV]]
+        dy = y - y[:, [AV]]
+        close = np.sqrt(dist * dist + dy * dy) < PERCEPTION_DISTANCE
+        if not self.see_behind:
+            close &= dist > -2 * VEHICLE_LENGTH
+        key = np.abs(dist)
+        cf, ct = close[:, FV], close[:, TV]
+        fv_first = cf & (~ct | (key[:, FV] <= key[:, TV]))
+        order = np.empty((n, 3), dtype=np.int64)
+        order[:, 0] = AV
+        order[:, 1] = np.where(fv_first, FV, TV)
+        order[:, 2] = np.where(fv_first, TV, FV)
+        present = np.arange(3)[None, :] <= np.minimum(cf.astype(np.int64) + ct, self.count - 1)[:, None]
+        columns = {"x": x, "y": y, "vx": v * cos_h, "vy": v * sin_h}
+        out = np.zeros((n, self.count, len(self.features)))
+        k = min(3, self.count)
+        for j, feature in enumerate(self.features):
+            if feature == "presence":
+                col = np.ones((n, 3))
+            else:
+                col = np.take_along_axis(columns[feature], order, axis=1)
+                if not self.absolute:
+                    col[:, 1:] -= col[:, :1]
+                if self.normalize and feature in self.ranges:
+                    low, high = self.ranges[feature]
+                    col = -1.0 + 2.0 * (col - low) / (high - low)
                     if self.clip:
-                        obs[:, j] = np.clip(obs[:, j], -1, 1)
-        out = np.zeros((self.vehicles_count, len(self.features)))
-        out[: min(n, self.vehicles_count)] = obs[: self.vehicles_count]
+                        col = np.minimum(np.maximum(col, -1), 1)  # np.clip, faster
+            out[:, :k, j] = np.where(present, col, 0.0)[:, :k]
         return out.astype(np.float32)

@@ -8,7 +8,7 @@ import gymnasium as gym
 from tqdm import tqdm
 
 from socialdrive.intervals import wilson
-from socialdrive.sim.env import ENV_ID
+from socialdrive.sim.constants import ENV_ID
 from socialdrive.sim.episodes import EpisodeOutcome, run_episode
 
 RATES = {

@@ -15,7 +15,7 @@ from socialdrive.intent.features import FEATURES, step_features
 from socialdrive.intent.model import IntentModel, fit_model
 from socialdrive.intent.posterior import posterior_yield
 from socialdrive.sim.batch.policies import make_batch_policy
-from socialdrive.sim.policies import make_policy
+from socialdrive.sim.highway.policies import make_policy
 from socialdrive.sim.vector import make_vec
 
 

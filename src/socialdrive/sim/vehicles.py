@@ -15,6 +15,7 @@ from highway_env.vehicle.kinematics import Vehicle
 
 from socialdrive.sim import driver_models as dm
 from socialdrive.sim import tv_model
+from socialdrive.sim.constants import TV_MAX_SPEED
 from socialdrive.sim.tv_model import TVParams
 
 
@@ -60,7 +61,7 @@ class TargetVehicle(PureIDMVehicle):
     Its intention and SVO are hidden: they show only in its acceleration.
     """
 
-    MAX_SPEED = 50.0  # highway-env caps vehicles at 40 m/s; the paper's TVs drive at 40-42 m/s
+    MAX_SPEED = TV_MAX_SPEED  # highway-env caps vehicles at 40 m/s; the paper's TVs drive at 40-42 m/s
 
     def __init__(self, road, position, heading: float = 0, speed: float = 0, **kwargs):
         params: TVParams | None = kwargs.pop("params", None)

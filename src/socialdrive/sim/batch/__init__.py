@@ -1,8 +1,7 @@
 """The batch backend: N lane-change scenarios advanced in lockstep as numpy arrays.
 
 Same road, vehicles, models, reward, observation and episode end as the highway-env backend
-(`socialdrive.sim.env`), checked step by step by the `parity` tests.  Vehicle axis: 0 the AV,
-1 the FV, 2 the TV.  See docs/DESIGN.md, "4. The batch backend".
+(`socialdrive.sim.highway`), checked step by step by the `parity` tests.  Vehicle axis
+(`socialdrive.sim.constants`): 0 the AV, 1 the FV, 2 the TV.  See docs/DESIGN.md, "4. The batch
+backend".
 """
-
-AV, FV, TV = 0, 1, 2

@@ -11,11 +11,12 @@ from __future__ import annotations
 
 import numpy as np
 
-LENGTH, WIDTH = 5.0, 2.0
-DIAGONAL = np.sqrt(LENGTH**2 + WIDTH**2)
+from socialdrive.sim.constants import VEHICLE_LENGTH, VEHICLE_WIDTH
+
+DIAGONAL = np.sqrt(VEHICLE_LENGTH**2 + VEHICLE_WIDTH**2)
 PAIRS = ((0, 1), (0, 2), (1, 2))
-_CORNERS = np.array([[-LENGTH / 2, -WIDTH / 2], [-LENGTH / 2, +WIDTH / 2],
-                     [+LENGTH / 2, +WIDTH / 2], [+LENGTH / 2, -WIDTH / 2]])
+_CORNERS = np.array([[-VEHICLE_LENGTH / 2, -VEHICLE_WIDTH / 2], [-VEHICLE_LENGTH / 2, +VEHICLE_WIDTH / 2],
+                     [+VEHICLE_LENGTH / 2, +VEHICLE_WIDTH / 2], [+VEHICLE_LENGTH / 2, -VEHICLE_WIDTH / 2]])
 
 
 def corners(x, y, cos_h, sin_h):
@@ -74,8 +75,8 @@ def clearly_separated(dx, dy, ca, sa, cb, sb, rx, ry):
     `utils.are_polygons_intersecting` too, so skipping these pairs changes no decision.
     """
     cd, sd = np.abs(cb * ca + sb * sa), np.abs(sb * ca - cb * sa)  # of hb - ha
-    long_extent = LENGTH / 2 + LENGTH / 2 * cd + WIDTH / 2 * sd  # on either box's long axis
-    lat_extent = WIDTH / 2 + LENGTH / 2 * sd + WIDTH / 2 * cd  # on either box's lateral axis
+    long_extent = VEHICLE_LENGTH / 2 + VEHICLE_LENGTH / 2 * cd + VEHICLE_WIDTH / 2 * sd  # on either box's long axis
+    lat_extent = VEHICLE_WIDTH / 2 + VEHICLE_LENGTH / 2 * sd + VEHICLE_WIDTH / 2 * cd  # on either box's lateral axis
     sep = np.abs(dx * ca + dy * sa) - long_extent - np.abs(rx * ca + ry * sa) > SEPARATION_MARGIN
     sep |= np.abs(-dx * sa + dy * ca) - lat_extent - np.abs(-rx * sa + ry * ca) > SEPARATION_MARGIN
     sep |= np.abs(dx * cb + dy * sb) - long_extent - np.abs(rx * cb + ry * sb) > SEPARATION_MARGIN

@@ -13,9 +13,9 @@ import numpy as np
 
 from socialdrive.sim import driver_models as dm
 from socialdrive.sim import tv_model
-from socialdrive.sim.batch import AV, FV, TV
 from socialdrive.sim.batch.dynamics import clip
-from socialdrive.sim.batch.road import LANE_WIDTH, neighbours, own_lane_fronts, reachable
+from socialdrive.sim.batch.road import neighbours, own_lane_fronts, reachable
+from socialdrive.sim.constants import AV, FV, LANE_WIDTH, TV, VEHICLE_LENGTH
 
 
 def idm(s, rows, delta, ego, front):
@@ -152,6 +152,6 @@ def fv_tv_act(s, p: tv_model.TVParams, lanes_count: int):
     need_now, dx, dv = perceived_now(s, p, own_fronts[:, AV])
     alive_tv = ~s.crashed[:, TV]
     need, dx, dv = delayed_percept(s, alive_tv, need_now, dx, dv)
-    a_tv = tv_model.tv_acceleration(p, a[1], need, dx, dv, dm.VEHICLE_LENGTH)
+    a_tv = tv_model.tv_acceleration(p, a[1], need, dx, dv, VEHICLE_LENGTH)
     acc = clip(np.stack([a_fv, a_tv], axis=1), -dm.ACC_MAX, dm.ACC_MAX)
     return fv_target, fv_timer, acc, np.where(alive_tv, need, s.need)

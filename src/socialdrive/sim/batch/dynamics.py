@@ -11,7 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from socialdrive.sim.batch.road import LANE_WIDTH, reachable, wrap_to_pi
+from socialdrive.sim.batch.road import reachable, wrap_to_pi
+from socialdrive.sim.constants import LANE_WIDTH, VEHICLE_LENGTH
 from socialdrive.sim.driver_models import not_zero
 
 # highway_env.vehicle.controller.ControlledVehicle's constants (tested equal)
@@ -22,7 +23,6 @@ KP_A = 1 / TAU_ACC
 KP_HEADING = 1 / TAU_HEADING
 KP_LATERAL = 1 / TAU_LATERAL
 MAX_STEERING_ANGLE = np.pi / 3
-VEHICLE_LENGTH = 5.0
 MIN_SPEED = -40.0
 
 LANE_LEFT, IDLE, LANE_RIGHT, FASTER, SLOWER = range(5)

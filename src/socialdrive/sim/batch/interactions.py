@@ -16,10 +16,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from socialdrive.sim.batch import AV, TV
 from socialdrive.sim.batch.policies import make_batch_policy
 from socialdrive.sim.batch.scenario import EnvStreams, scenarios_from_uniforms
 from socialdrive.sim.batch.simulator import BatchSimulator
+from socialdrive.sim.constants import AV, TV
 from socialdrive.sim.interactions import (
     CASE_COLUMNS,
     FRAME_COLUMNS,
@@ -44,7 +44,7 @@ def record_batch_interactions(episodes: int, policy: str = "merge", seed: int = 
     rows = np.arange(episodes)
     sim.reset(rows, scenarios_from_uniforms(sim.config, EnvStreams(episodes, seed).draw(rows)))
     sim.record = True
-    frames = [_frame(sim.s)]
+    frames = [_frame(sim.state)]
     live = np.ones(episodes, dtype=bool)
     n_frames = np.zeros(episodes, dtype=np.int64)
     final: dict[str, np.ndarray] = {}

@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
-LANE_WIDTH = 4.0  # highway_env AbstractLane.DEFAULT_WIDTH
+from socialdrive.sim.constants import LANE_WIDTH, VEHICLE_LENGTH
+
 LANE_LENGTH = 10000.0  # highway_env straight_road_network's default length
-VEHICLE_LENGTH = 5.0  # AbstractLane.VEHICLE_LENGTH, used by on_lane / is_reachable_from
 
 
 def lane_centre(lane):

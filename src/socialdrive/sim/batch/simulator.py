@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from socialdrive.sim import config as cfg
-from socialdrive.sim.batch import AV, FV, TV
+from socialdrive.sim.actions import check_actions
 from socialdrive.sim.batch.collisions import handle_collisions
 from socialdrive.sim.batch.drivers import fv_tv_act
 from socialdrive.sim.batch.dynamics import (
@@ -23,20 +23,14 @@ from socialdrive.sim.batch.dynamics import (
     speed_to_index,
     steering_control,
 )
-from socialdrive.sim.batch.observation import KinematicsObserver
-from socialdrive.sim.batch.road import (
-    LANE_LENGTH,
-    LANE_WIDTH,
-    VEHICLE_LENGTH,
-    closest_lane,
-    on_lane,
-)
+from socialdrive.sim.batch.road import LANE_LENGTH, closest_lane, on_lane
 from socialdrive.sim.batch.scenario import check_scenarios
 from socialdrive.sim.batch.state import MAX_SPEED, BatchState
+from socialdrive.sim.constants import AV, FV, LANE_WIDTH, TV, VEHICLE_LENGTH
 from socialdrive.sim.driver_models import initial_timer
+from socialdrive.sim.observation import KinematicsObserver
 from socialdrive.sim.reward import reward_terms, total_reward
 from socialdrive.sim.tv_model import TVParams
-from socialdrive.sim.vector import check_actions
 
 
 class BatchSimulator:
@@ -54,7 +48,7 @@ class BatchSimulator:
         self.dt = 1.0 / c["simulation_frequency"]
         self.target_speeds = np.asarray(c["av_target_speeds"], dtype=float)
         _, high = cfg.range_of("tv_reaction_time", c["tv_reaction_time"])
-        self.s = BatchState.empty(self.n, int(round(high * c["simulation_frequency"])) + 1)
+        self.state = BatchState.empty(self.n, int(round(high * c["simulation_frequency"])) + 1)
         self.intention = np.full(self.n, cfg.PASSING, dtype=object)
         self.svo = np.zeros(self.n)
         self.reaction = np.zeros(self.n)
@@ -68,7 +62,7 @@ class BatchSimulator:
         """Start new episodes in envs `rows` from `scenarios` (arrays of len(rows))."""
         rows = np.asarray(rows, dtype=np.int64)
         sc = check_scenarios(scenarios, rows.size)
-        c, s = self.config, self.s
+        c, s = self.config, self.state
         x0 = c["av_x"]
         ys = np.array([LANE_WIDTH * self.start_lane] * 2 + [LANE_WIDTH * self.tv_lane])
         xs = np.stack([np.full(rows.size, float(x0)), x0 + sc["fv_gap"], x0 - sc["tv_gap"]], axis=1)
@@ -117,10 +111,10 @@ class BatchSimulator:
             self.frame_records = []
         for frame in range(self.frames):
             self._frame(actions if frame == 0 else None)
-        self.s.time = self.s.time + 1 / self.config["policy_frequency"]
+        self.state.time = self.state.time + 1 / self.config["policy_frequency"]
 
     def _frame(self, actions) -> None:
-        s, dt = self.s, self.dt
+        s, dt = self.state, self.dt
         # decisions, in road order: the AV, the FV, the TV
         if actions is not None:
             s.target_lane[:, AV], s.speed_index = meta_action(
@@ -164,13 +158,13 @@ class BatchSimulator:
     # ------------------------------------------------------------------ MDP
     def observe(self, rows: np.ndarray | None = None) -> np.ndarray:
         """Observations of all envs, or of envs `rows` only."""
-        s = self.s
+        s = self.state
         if rows is None:
             return self.observer.observe(s.x, s.y, s.cos_h, s.sin_h, s.v)
         return self.observer.observe(s.x[rows], s.y[rows], s.cos_h[rows], s.sin_h[rows], s.v[rows])
 
     def reward_terms(self) -> dict[str, np.ndarray]:
-        s = self.s
+        s = self.state
         lane = s.lane[:, AV]
         return reward_terms(
             crashed=s.crashed[:, AV], lanes_moved=self.start_lane - lane, lanes_count=self.lanes,
@@ -181,17 +175,17 @@ class BatchSimulator:
         return total_reward(terms)
 
     def reached_destination(self) -> np.ndarray:
-        s = self.s
+        s = self.state
         return s.x[:, AV] - s.x_start >= self.config["destination"]
 
     def terminated(self) -> np.ndarray:
-        return self.s.crashed[:, AV] | self.reached_destination()
+        return self.state.crashed[:, AV] | self.reached_destination()
 
     def truncated(self) -> np.ndarray:
-        return (self.s.time >= self.config["duration"] - 1e-9) & ~self.terminated()
+        return (self.state.time >= self.config["duration"] - 1e-9) & ~self.terminated()
 
     def info(self, terms: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-        s = self.s
+        s = self.state
         crashed = s.crashed[:, AV].copy()
         return {
             "speed": s.v[:, AV].copy(),

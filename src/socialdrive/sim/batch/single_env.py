@@ -9,8 +9,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from socialdrive.sim.actions import check_action
 from socialdrive.sim.batch.vector_env import BatchVectorEnv
-from socialdrive.sim.vector import check_action
 
 
 def unbatch_info(info: Mapping[str, Any], i: int = 0) -> dict[str, Any]:

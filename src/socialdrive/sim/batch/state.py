@@ -6,10 +6,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from socialdrive.sim.batch import AV, FV, TV
+from socialdrive.sim.constants import MAX_SPEED as VEHICLE_MAX_SPEED
+from socialdrive.sim.constants import TV_MAX_SPEED
 
 #: Vehicle.MAX_SPEED of the AV and the FV, TargetVehicle.MAX_SPEED of the TV
-MAX_SPEED = np.array([40.0, 40.0, 50.0])
+MAX_SPEED = np.array([VEHICLE_MAX_SPEED, VEHICLE_MAX_SPEED, TV_MAX_SPEED])
 
 
 @dataclass
@@ -74,4 +75,4 @@ class BatchState:
         self.percepts = grown
 
 
-__all__ = ["AV", "FV", "TV", "MAX_SPEED", "BatchState"]
+__all__ = ["MAX_SPEED", "BatchState"]

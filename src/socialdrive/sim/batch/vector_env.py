@@ -16,10 +16,10 @@ from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from socialdrive.sim.batch import AV, TV
+from socialdrive.sim.actions import check_actions
 from socialdrive.sim.batch.scenario import EnvStreams, scenarios_from_uniforms
 from socialdrive.sim.batch.simulator import BatchSimulator
-from socialdrive.sim.vector import check_actions
+from socialdrive.sim.constants import AV, TV
 
 NO_ACTION = -1  # info["action"] after a reset
 
@@ -128,7 +128,7 @@ class BatchVectorEnv(VectorEnv):
 
     def interaction_state(self) -> dict[str, np.ndarray]:
         """The AV's and TV's x at the last two frames, speed and acceleration, (num_envs,) each."""
-        s = self.sim.s
+        s = self.sim.state
         return {
             "av_x_prev": s.x_prev[:, AV].copy(), "av_x": s.x[:, AV].copy(),
             "tv_x_prev": s.x_prev[:, TV].copy(), "tv_x": s.x[:, TV].copy(),

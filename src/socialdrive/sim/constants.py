@@ -1,0 +1,19 @@
+"""The scenario's constants, shared by both backends (a leaf module: it imports nothing).
+
+The values are highway-env's (tests/sim/test_constants.py checks them against it); the numpy
+backend and the pure kernels read them from here, the highway-env backend gets the same
+numbers from highway-env itself.
+"""
+
+#: The Gymnasium id of the highway-env environment (registered by ``import socialdrive``).
+ENV_ID = "socialdrive/LaneChange-v0"
+
+#: The vehicle axis of every (N, 3) state array, on both backends: the AV, the FV, the TV.
+AV, FV, TV = 0, 1, 2
+
+VEHICLE_LENGTH = 5.0  # m, highway_env Vehicle.LENGTH (and AbstractLane.VEHICLE_LENGTH)
+VEHICLE_WIDTH = 2.0  # m, highway_env Vehicle.WIDTH
+LANE_WIDTH = 4.0  # m, highway_env AbstractLane.DEFAULT_WIDTH
+MAX_SPEED = 40.0  # m/s, highway_env Vehicle.MAX_SPEED (the AV's and the FV's)
+TV_MAX_SPEED = 50.0  # m/s, TargetVehicle.MAX_SPEED
+PERCEPTION_DISTANCE = 5.0 * MAX_SPEED  # m, highway_env AbstractEnv.PERCEPTION_DISTANCE

@@ -1,0 +1,35 @@
+"""The highway-env env's vehicles as the kernels' arrays, shape (1, 3) (AV, FV, TV)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from socialdrive.sim.policies import PolicyState
+
+
+def scenario_vehicles(env) -> tuple:
+    """The AV, the FV and the TV of a `LaneChangeEnv` (wrapped or not), in the arrays' order."""
+    base = env.unwrapped
+    return base.vehicle, base.fv, base.tv
+
+
+def policy_state(env) -> PolicyState:
+    """What the scripted policies read, for this one env."""
+    vehicles = scenario_vehicles(env)
+    return PolicyState(
+        x=np.array([[v.position[0] for v in vehicles]]),
+        v=np.array([[v.speed for v in vehicles]]),
+        target_lane=np.array([[v.target_lane_index[2] for v in vehicles]]),
+        start_lane=env.unwrapped.start_lane,
+    )
+
+
+def kinematics(vehicles: Sequence) -> tuple[np.ndarray, ...]:
+    """x, y, cos(heading), sin(heading) and speed of `vehicles`, arrays of shape (1, len(vehicles))."""
+    x = np.array([[v.position[0] for v in vehicles]])
+    y = np.array([[v.position[1] for v in vehicles]])
+    h = np.array([[v.heading for v in vehicles]])
+    speed = np.array([[v.speed for v in vehicles]])
+    return x, y, np.cos(h), np.sin(h), speed

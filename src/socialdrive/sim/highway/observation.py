@@ -1,0 +1,58 @@
+"""highway-env's Kinematics observation type for `LaneChangeEnv`, computed by the shared kernel.
+
+`FastKinematicObservation` (observation type "FastKinematics") reads the observer and the two
+other vehicles of the road into arrays of shape (1, 3) and calls
+`socialdrive.sim.observation.KinematicsObserver`, without highway-env's pandas path.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from gymnasium import spaces
+from highway_env.envs.common.observation import ObservationType
+
+from socialdrive.sim.highway.arrays import kinematics
+from socialdrive.sim.observation import KinematicsObserver
+
+
+class FastKinematicObservation(ObservationType):
+    """Kinematics features (subset of presence, x, y, vx, vy) of the observer and its neighbours."""
+
+    def __init__(
+        self,
+        env,
+        features: list[str] | None = None,
+        vehicles_count: int = 5,
+        features_range: dict[str, list[float]] | None = None,
+        absolute: bool = False,
+        order: str = "sorted",
+        normalize: bool = True,
+        clip: bool = True,
+        see_behind: bool = False,
+        **kwargs,
+    ) -> None:
+        super().__init__(env)
+        if order != "sorted":
+            raise ValueError("FastKinematicObservation supports order='sorted' only")
+        self.options = {"features": list(features or ["presence", "x", "y", "vx", "vy"]),
+                        "vehicles_count": vehicles_count, "features_range": features_range,
+                        "absolute": absolute, "normalize": normalize, "clip": clip,
+                        "see_behind": see_behind}
+        self._observer: KinematicsObserver | None = None  # made at the first observation
+
+    def space(self) -> spaces.Space:
+        return spaces.Box(shape=(self.options["vehicles_count"], len(self.options["features"])),
+                          low=-np.inf, high=np.inf, dtype=np.float32)
+
+    def observe(self) -> np.ndarray:
+        if not self.env.road:
+            return np.zeros(self.space().shape, dtype=np.float32)
+        ego = self.observer_vehicle
+        others = [v for v in self.env.road.vehicles if v is not ego]
+        if len(others) != 2:
+            raise ValueError(f"FastKinematicObservation needs the scenario's 3 vehicles, "
+                             f"the road has {len(others) + 1}")
+        if self._observer is None:  # highway-env's default y range: the observer's side lanes
+            lanes = len(self.env.road.network.all_side_lanes(ego.lane_index))
+            self._observer = KinematicsObserver(self.options, lanes)
+        return self._observer.observe(*kinematics([ego, *others]))[0]

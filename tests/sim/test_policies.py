@@ -1,0 +1,67 @@
+"""The scripted policies' kernel (`socialdrive.sim.policies`) on hand-worked states, and the two
+backends' wrappers around it."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from socialdrive.sim.actions import FASTER, IDLE, LANE_LEFT, SLOWER
+from socialdrive.sim.batch.policies import make_batch_policy
+from socialdrive.sim.batch.simulator import BatchSimulator
+from socialdrive.sim.highway.policies import make_policy
+from socialdrive.sim.policies import PolicyState, keep_actions, merge_actions, policy_kernel
+from tests.sim.helpers import make_env
+
+
+def _state(rows, start_lane=2):
+    """rows: (av_x, fv_x, tv_x, av_v, fv_v, tv_v, av_target_lane) per env."""
+    r = np.array(rows, dtype=float)
+    target = np.stack([r[:, 6], np.full(len(r), start_lane), np.full(len(r), start_lane - 1)], 1)
+    return PolicyState(x=r[:, 0:3], v=r[:, 3:6], target_lane=target.astype(np.int64),
+                       start_lane=start_lane)
+
+
+def test_keep_slows_down_behind_a_close_or_closing_fv():
+    s = _state([
+        (0, 14, -100, 25, 25, 25, 2),  # bumper gap 9 m < 10 m: SLOWER
+        (0, 25, -100, 30, 20, 25, 2),  # gap 20 m, closing 10 m/s: ttc 2 s < 3 s: SLOWER
+        (0, 25, -100, 25, 20, 25, 2),  # gap 20 m, closing 5 m/s: ttc 4 s: IDLE
+        (0, 25, -100, 20, 25, 25, 2),  # gap 20 m, opening: IDLE
+    ])
+    np.testing.assert_array_equal(keep_actions(s), [SLOWER, SLOWER, IDLE, IDLE])
+
+
+def test_merge_decisions():
+    s = _state([
+        (0, 100, -20, 25, 25, 25, 2),  # TV 20 m behind (gap 15), as fast: v_rel 0: LANE_LEFT
+        (0, 100, -20, 25, 25, 30, 2),  # dv 5: 25 / (2 * 11) = 1.14 <= 3: LANE_LEFT
+        (0, 100, -20, 25, 25, 35, 2),  # dv 10: 100 / 22 = 4.5 > 3: wait, FV far: IDLE
+        (0, 100, -8, 25, 25, 25, 2),  # gap 3 m < 4 m: IDLE
+        (0, 100, 12, 25, 25, 25, 2),  # TV 12 m ahead (gap 7), as fast: LANE_LEFT behind it
+        (0, 100, 12, 25, 25, 20, 2),  # ahead but slower: IDLE
+        (0, 100, -20, 25, 25, 30, 1),  # changing, TV behind, 25 < 29.5: FASTER
+        (0, 100, -20, 29.5, 25, 30, 1),  # changing at 29.5 m/s: IDLE
+        (0, 100, 20, 25, 25, 30, 1),  # changing, TV ahead: IDLE
+        (0, 12, -8, 25, 25, 25, 2),  # no gap, FV 7 m ahead: SLOWER
+    ])
+    np.testing.assert_array_equal(merge_actions(s), [LANE_LEFT, LANE_LEFT, IDLE, IDLE, LANE_LEFT,
+                                                      IDLE, FASTER, IDLE, IDLE, SLOWER])
+
+
+def test_random_streams_are_unchanged():
+    """The highway policy's draws are `default_rng(seed).integers(5)` one at a time, as before."""
+    env = make_env()
+    env.reset(seed=0)
+    p = make_policy("random", seed=7)
+    ref = np.random.default_rng(7)
+    assert [p(env.unwrapped) for _ in range(50)] == [int(ref.integers(5)) for _ in range(50)]
+    sim = BatchSimulator(4)
+    q, ref = make_batch_policy("random", seed=3), np.random.default_rng(3)
+    for _ in range(5):
+        np.testing.assert_array_equal(q(sim), ref.integers(5, size=4))
+
+
+def test_unknown_policy_names_the_allowed_ones():
+    with pytest.raises(ValueError, match=r"unknown policy 'brave'; allowed: \['merge', 'keep', 'random'\]"):
+        policy_kernel("brave")
