@@ -15,13 +15,13 @@ from socialdrive.intent.model import fit_model
 from socialdrive.intent.model_io import model_to_dict
 from socialdrive.ngsim.frames import FRAME_COLUMNS as NGSIM_FRAME_COLUMNS
 from socialdrive.sim.constants import ENV_ID
+from socialdrive.sim.highway.interactions import record_interactions
 from socialdrive.sim.interactions import (
     CASE_COLUMNS,
     FRAME_COLUMNS,
     case_from_log,
     interaction_window,
     lane_change_frame,
-    record_interactions,
 )
 
 runner = CliRunner()

@@ -66,7 +66,8 @@ def record_cmd(
     """Record labelled simulator interactions (label = the TV's hidden intention)."""
     import json
 
-    from socialdrive.sim.interactions import check_writable, record_interactions, write_table
+    from socialdrive.sim.highway.interactions import record_interactions
+    from socialdrive.sim.interactions import check_writable, write_table
 
     overrides = json.loads(config) if config else {}
     if not isinstance(overrides, dict):

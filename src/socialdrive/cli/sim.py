@@ -233,8 +233,8 @@ def bench_episodes(
     seed: int = typer.Option(0),
 ) -> None:
     """Wall time of `episodes` episodes with P(yield) computed at every step."""
+    from socialdrive.experiments.posterior_timing import fit_timing_model, time_episodes
     from socialdrive.sim.highway.policies import make_policy
-    from socialdrive.sim.posterior_timing import fit_timing_model, time_episodes
     from socialdrive.sim.vector import BACKENDS
 
     make_policy(policy)

@@ -8,16 +8,16 @@ from typing import Any
 from gymnasium.vector import VectorEnv
 
 from socialdrive.agents.methods import Method
-from socialdrive.intent.model import IntentModel
-from socialdrive.intent.model_io import load_model
-from socialdrive.sim import config as sim_config
-from socialdrive.sim.vector import BACKENDS, make_vec
-from socialdrive.sim.vector_observations import (
+from socialdrive.agents.observations import (
     FlatObservation,
     HistoryObservation,
     IntentionObservation,
     OracleObservation,
 )
+from socialdrive.intent.model import IntentModel
+from socialdrive.intent.model_io import load_model
+from socialdrive.sim import config as sim_config
+from socialdrive.sim.vector import BACKENDS, make_vec
 
 HISTORY_K = 4  # policy steps (2 s) the history ablation sees
 

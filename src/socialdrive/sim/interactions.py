@@ -25,27 +25,23 @@ unchanged.  The choices, mirrored on the NGSIM pipeline (docs/DESIGN.md, section
   lane-change point at the middle of the frame range.
 * Episodes with no lane change are dropped and counted (``RecordResult.dropped_seeds``).
 
-The environment factory is a parameter (:data:`EnvFactory`): the default makes the
-highway-env env; another backend only has to offer the Gymnasium API and
-``unwrapped.frame_log()``.
+This module is the cut, shared by both backends' recorders: `record_interactions` in
+:mod:`socialdrive.sim.highway.interactions` (episode by episode) and `record_batch_interactions`
+in :mod:`socialdrive.sim.batch.interactions` (all episodes at once).
 """
 
 from __future__ import annotations
 
 import os
-from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
-from tqdm import tqdm
 
 from socialdrive.atomic import atomic_write
 from socialdrive.intent.features import FEATURES, interaction_features
-from socialdrive.sim.episodes import EpisodeOutcome, run_episode
-from socialdrive.sim.highway.policies import make_policy
 
 #: Frames before and after the lane-change point (the NGSIM cases' 30 + 1 + 30).
 HALF_WINDOW = 30
@@ -59,20 +55,6 @@ CASE_COLUMNS: tuple[str, ...] = (
     "outcome_label", "label_matches_outcome", "tv_behind_at_start", "tv_ahead_at_end",
     "merged_ahead_of_tv", "crashed", "success", "outcome", "episode_frames", "tv_svo_deg",
 )
-
-#: ``config -> env``: makes the environment the episodes run in (one env for all episodes).
-EnvFactory = Callable[[dict], Any]
-
-
-def highway_env_factory(config: dict) -> Any:
-    """The default backend: highway-env's `socialdrive/LaneChange-v0`."""
-    import gymnasium as gym
-
-    import socialdrive  # noqa: F401  (registers the environment)
-    from socialdrive.sim.constants import ENV_ID
-
-    return gym.make(ENV_ID, config=dict(config))
-
 
 def lane_change_frame(av_lane: np.ndarray) -> int | None:
     """Index of the first frame whose lane differs from frame 0's, or None if there is none."""
@@ -138,52 +120,6 @@ class RecordResult:
             f"label (intention) equals the NGSIM outcome rule (TV behind at the window's end) "
             f"in {agree}/{len(c)} cases",
         ])
-
-
-def _outcome_facts(o: EpisodeOutcome, scenario: Mapping[str, Any]) -> dict[str, Any]:
-    return {"tv_ahead_at_end": o.tv_ahead_at_end, "merged_ahead_of_tv": o.merged_ahead_of_tv,
-            "crashed": o.crashed, "success": o.success, "outcome": o.outcome,
-            "tv_svo_deg": float(scenario.get("tv_svo_deg", float("nan")))}
-
-
-def record_interactions(
-    episodes: int,
-    policy: str = "merge",
-    seed: int = 0,
-    config: Mapping[str, Any] | None = None,
-    env_factory: EnvFactory = highway_env_factory,
-    progress: bool | None = False,
-) -> RecordResult:
-    """Run episodes ``seed .. seed + episodes - 1`` under a scripted policy; one case each.
-
-    Raises:
-        ValueError: ``episodes < 1``, an unknown policy, or a bad config (naming the key).
-    """
-    if isinstance(episodes, bool) or not isinstance(episodes, int | np.integer) or episodes < 1:
-        raise ValueError(f"episodes must be an integer >= 1, got {episodes!r}")
-    make_policy(policy)  # validates the name before the env is made
-    env = env_factory(dict(config or {}))
-    frames, cases, dropped = [], [], []
-    seeds = range(seed, seed + episodes)
-    disable = None if progress is None else not progress  # None: a bar only on a terminal
-    for case_id, s in enumerate(tqdm(seeds, desc="episodes", unit="ep", disable=disable,
-                                     leave=False)):
-        outcome = run_episode(env, make_policy(policy, seed=s), seed=s)
-        log = pd.DataFrame(env.unwrapped.frame_log())
-        got = case_from_log(log, case_id, outcome.tv_intention)
-        if got is None:
-            dropped.append(s)
-            continue
-        rows, facts = got
-        frames.append(rows)
-        cases.append({"case_id": case_id, "seed": s, "label": outcome.tv_intention, **facts,
-                      "label_matches_outcome": outcome.tv_intention == facts["outcome_label"],
-                      **_outcome_facts(outcome, env.unwrapped.scenario)})
-    env.close()
-    frame_df = (pd.concat(frames, ignore_index=True) if frames
-                else pd.DataFrame({c: pd.Series(dtype="float64") for c in FRAME_COLUMNS}))
-    case_df = pd.DataFrame(cases, columns=list(CASE_COLUMNS))
-    return RecordResult(frame_df[list(FRAME_COLUMNS)], case_df, episodes, dropped)
 
 
 def check_writable(path: str | os.PathLike[str]) -> Path:

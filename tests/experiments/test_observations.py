@@ -2,17 +2,17 @@ import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
-from socialdrive.experiments.envs import make_vector_env
-from socialdrive.intent.features import step_features
-from socialdrive.intent.model_io import load_model
-from socialdrive.intent.posterior import posterior_yield
-from socialdrive.sim.vector_observations import (
+from socialdrive.agents.observations import (
     INTERACTION_KEYS,
     FlatObservation,
     HistoryObservation,
     IntentionObservation,
     OracleObservation,
 )
+from socialdrive.experiments.envs import make_vector_env
+from socialdrive.intent.features import step_features
+from socialdrive.intent.model_io import load_model
+from socialdrive.intent.posterior import posterior_yield
 from tests.sim.helpers import make_env
 
 
