@@ -13,7 +13,7 @@ def _register_envs() -> None:
     from gymnasium.envs.registration import register, registry
 
     if ENV_ID not in registry:
-        register(id=ENV_ID, entry_point="socialdrive.sim.env:LaneChangeEnv")
+        register(id=ENV_ID, entry_point="socialdrive.sim.highway.env:LaneChangeEnv")
 
 
 _register_envs()

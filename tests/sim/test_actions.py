@@ -18,7 +18,7 @@ from highway_env.envs.common.action import DiscreteMetaAction
 import socialdrive
 from socialdrive.sim.batch.single_env import BatchSingleEnv
 from socialdrive.sim.constants import ENV_ID
-from socialdrive.sim.env import LaneChangeEnv
+from socialdrive.sim.highway.env import LaneChangeEnv
 
 ALLOWED = "0..4 (0 LANE_LEFT, 1 IDLE, 2 LANE_RIGHT, 3 FASTER, 4 SLOWER)"
 N = 3

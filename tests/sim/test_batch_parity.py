@@ -25,7 +25,7 @@ from socialdrive.sim.batch.from_highway import scenarios_of
 from socialdrive.sim.batch.policies import make_batch_policy
 from socialdrive.sim.batch.vector_env import BatchVectorEnv
 from socialdrive.sim.constants import ENV_ID
-from socialdrive.sim.env import ROLES
+from socialdrive.sim.highway.env import ROLES
 from socialdrive.sim.highway.policies import make_policy
 
 TOL = 1e-6

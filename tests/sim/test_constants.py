@@ -9,7 +9,7 @@ from highway_env.vehicle.kinematics import Vehicle
 
 import socialdrive
 from socialdrive.sim import constants
-from socialdrive.sim.vehicles import ForwardVehicle, TargetVehicle
+from socialdrive.sim.highway.vehicles import ForwardVehicle, TargetVehicle
 
 
 def test_vehicle_and_road_constants_are_highway_envs():
@@ -23,7 +23,7 @@ def test_vehicle_and_road_constants_are_highway_envs():
 
 def test_env_id_is_registered_once():
     assert socialdrive.ENV_ID is constants.ENV_ID == "socialdrive/LaneChange-v0"
-    assert gym.spec(constants.ENV_ID).entry_point == "socialdrive.sim.env:LaneChangeEnv"
+    assert gym.spec(constants.ENV_ID).entry_point == "socialdrive.sim.highway.env:LaneChangeEnv"
 
 
 def test_vehicle_axis():

@@ -9,7 +9,7 @@ from highway_env.vehicle.behavior import IDMVehicle
 from highway_env.vehicle.controller import MDPVehicle
 
 from socialdrive.sim import driver_models as dm
-from socialdrive.sim.vehicles import ForwardVehicle
+from socialdrive.sim.highway.vehicles import ForwardVehicle
 
 
 def test_constants_are_highway_envs():

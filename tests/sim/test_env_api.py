@@ -10,7 +10,7 @@ import torch
 from gymnasium.utils.env_checker import check_env as gym_check_env
 
 from socialdrive.sim.constants import ENV_ID
-from socialdrive.sim.env import LaneChangeEnv
+from socialdrive.sim.highway.env import LaneChangeEnv
 from tests.sim.helpers import make_env
 
 

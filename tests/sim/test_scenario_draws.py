@@ -30,7 +30,7 @@ from scipy.stats import binomtest, ks_2samp, kstest, norm, truncnorm, uniform
 
 from socialdrive.sim import config as cfg
 from socialdrive.sim.batch.vector_env import BatchVectorEnv
-from socialdrive.sim.env import LaneChangeEnv
+from socialdrive.sim.highway.env import LaneChangeEnv
 
 ALPHA = 1e-3
 CONFIGS = {

@@ -20,7 +20,7 @@ from socialdrive.atomic import atomic_write
 from socialdrive.experiments.envs import make_method_env, resolve_model
 from socialdrive.intent.features import interaction_features
 from socialdrive.intent.posterior import posterior_yield
-from socialdrive.sim.env import ROLES, TRACE_FIELDS
+from socialdrive.sim.highway.env import ROLES, TRACE_FIELDS
 from socialdrive.sim.recording import (
     capture_frame,
     check_video_path,

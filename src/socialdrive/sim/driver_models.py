@@ -1,6 +1,6 @@
 """IDM and MOBIL as pure functions (scalars or numpy arrays alike): the one source of truth.
 
-The highway-env vehicles of our backend (`socialdrive.sim.vehicles`) call these with scalars;
+The highway-env vehicles of our backend (`socialdrive.sim.highway.vehicles`) call these with scalars;
 the batch backend (`socialdrive.sim.batch`) with arrays of shape (N,).  They reproduce
 highway-env 1.12's `IDMVehicle.acceleration`, `desired_gap`, `mobil` and the timer of
 `change_lane_policy` operation for operation (tests/sim/test_driver_models.py compares them with

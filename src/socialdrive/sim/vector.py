@@ -1,7 +1,8 @@
 """`make_vec`: N lane-change envs behind Gymnasium's VectorEnv API, on either backend.
 
 * ``backend="batch"``: `socialdrive.sim.batch.vector_env.BatchVectorEnv` (numpy, fast).
-* ``backend="highway"``: `HighwayVectorEnv`, a `SyncVectorEnv` of `LaneChangeEnv` (the reference).
+* ``backend="highway"``: `socialdrive.sim.highway.vector_env.HighwayVectorEnv`, a `SyncVectorEnv` of
+  `LaneChangeEnv` (the reference).
 
 Both autoreset in SAME_STEP mode, give the same info keys and dtypes (`info["action"]` is -1 after a
 reset on both; `info["interaction"]` holds `interaction_state()` of the step, and of the
@@ -17,40 +18,9 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from gymnasium.vector import AutoresetMode, SyncVectorEnv
-
-from socialdrive.sim.actions import check_actions
 
 BACKENDS = ("batch", "highway")
 INTERACTION_KEYS = ("av_x_prev", "av_x", "tv_x_prev", "tv_x", "av_v", "tv_v", "av_a", "tv_a")
-
-class HighwayVectorEnv(SyncVectorEnv):
-    """`SyncVectorEnv` of `LaneChangeEnv`s (SAME_STEP autoreset) with `interaction_state()`."""
-
-    def __init__(self, num_envs: int, config: Mapping[str, Any] | None = None,
-                 seed: int | None = None, render_mode: str | None = None) -> None:
-        import socialdrive  # noqa: F401  (registers the env)
-        from socialdrive.sim.constants import ENV_ID
-
-        config = dict(config or {})
-        super().__init__([lambda: gym.make(ENV_ID, config=config, render_mode=render_mode)
-                          for _ in range(num_envs)], autoreset_mode=AutoresetMode.SAME_STEP)
-        self._first_seed = seed
-
-    def reset(self, *, seed=None, options=None):
-        if seed is None and self._first_seed is not None:
-            seed = self._first_seed
-        self._first_seed = None
-        return super().reset(seed=seed, options=options)
-
-    def step(self, actions):
-        # checked before any env steps (SyncVectorEnv's zip would step some envs, then fail)
-        return super().step(check_actions(actions, self.num_envs))
-
-    def interaction_state(self) -> dict[str, np.ndarray]:
-        """Each env's `LaneChangeEnv.interaction_state()` (its last two trace rows), stacked."""
-        states = [env.unwrapped.interaction_state() for env in self.envs]
-        return {k: np.array([st[k] for st in states], dtype=np.float64) for k in INTERACTION_KEYS}
 
 
 def make_vec(num_envs: int, backend: str = "batch", config: Mapping[str, Any] | None = None,
@@ -67,5 +37,7 @@ def make_vec(num_envs: int, backend: str = "batch", config: Mapping[str, Any] | 
             raise ValueError("the batch backend does not render: use backend='highway'")
         return BatchVectorEnv(int(num_envs), config, seed=seed)
     if backend == "highway":
+        from socialdrive.sim.highway.vector_env import HighwayVectorEnv
+
         return HighwayVectorEnv(int(num_envs), config, seed=seed, render_mode=render_mode)
     raise ValueError(f"unknown backend {backend!r}; allowed: {list(BACKENDS)}")

@@ -19,9 +19,9 @@ from highway_env.road.road import Road, RoadNetwork
 from socialdrive.sim import config as cfg
 from socialdrive.sim.actions import check_action
 from socialdrive.sim.highway.observation import FastKinematicObservation
+from socialdrive.sim.highway.vehicles import ForwardVehicle, TargetVehicle
 from socialdrive.sim.reward import reward_terms, total_reward
 from socialdrive.sim.tv_model import TVParams
-from socialdrive.sim.vehicles import ForwardVehicle, TargetVehicle
 
 #: highway-env's own keys that a user may set (rendering only)
 _RENDER_KEYS = {
