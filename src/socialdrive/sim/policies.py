@@ -23,7 +23,8 @@ ACCEPTED_DECEL = 3.0  # m/s^2, braking the merge policy expects of a TV behind i
 FV_TTC = 3.0  # s, below this time to collision with the FV the AV slows down
 FV_MIN_GAP = 10.0  # m, and below this bumper gap
 #: m/s: while changing lanes with the TV behind, the merge policy speeds up (FASTER) below this
-#: speed, i.e. until it has reached the top set point of `av_target_speeds` (30 m/s by default)
+#: speed: until it is within 0.5 m/s of the top set point of `av_target_speeds` (30 m/s by
+#: default), so that it gets clear of the TV (a fixed number, not read from the config)
 HOLD_SPEED_BELOW = 29.5
 MIN_SLACK = 1e-6  # m, the floor of the gap beyond MERGE_GAP (no division by zero)
 
