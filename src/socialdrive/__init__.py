@@ -6,14 +6,14 @@ Importing the package registers the Gymnasium environment ``socialdrive/LaneChan
 
 __version__ = "0.1.0"
 
-ENV_ID = "socialdrive/LaneChange-v0"
+from socialdrive.sim.constants import ENV_ID
 
 
 def _register_envs() -> None:
     from gymnasium.envs.registration import register, registry
 
     if ENV_ID not in registry:
-        register(id=ENV_ID, entry_point="socialdrive.sim.env:LaneChangeEnv")
+        register(id=ENV_ID, entry_point="socialdrive.sim.highway.env:LaneChangeEnv")
 
 
 _register_envs()

@@ -4,10 +4,11 @@ import pytest
 from typer.testing import CliRunner
 
 from socialdrive.cli import app
+from socialdrive.features.frames import FRAME_COLUMNS_WITH_LC as FRAME_COLUMNS
 from socialdrive.intent.frames_table import read_frames
 from socialdrive.sim.batch.interactions import record_batch_interactions
 from socialdrive.sim.batch.vector_env import BatchVectorEnv
-from socialdrive.sim.interactions import CASE_COLUMNS, FRAME_COLUMNS, HALF_WINDOW
+from socialdrive.sim.interactions import CASE_COLUMNS, HALF_WINDOW
 
 
 @pytest.fixture(scope="module")

@@ -7,7 +7,7 @@ import pytest
 from gymnasium.vector import AutoresetMode, VectorEnv
 
 import socialdrive
-from socialdrive.sim.vector import INTERACTION_KEYS
+from socialdrive.sim.constants import INTERACTION_KEYS
 
 N = 4
 

@@ -26,7 +26,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv, VectorWrapper
 from socialdrive.features.interaction import step_features
 from socialdrive.intent.model import IntentModel
 from socialdrive.intent.posterior import posterior_yield
-from socialdrive.sim.vector import INTERACTION_KEYS
+from socialdrive.sim.constants import INTERACTION_KEYS
 
 
 def _require_same_step(env: VectorEnv) -> None:

@@ -1,7 +1,7 @@
 """Wall time of whole episodes with P(yield) computed at every step, on either backend.
 
 Each step: the policy acts, the vector env steps (SAME_STEP autoreset), then the intention
-features of every env (`intent.features.step_features` on `interaction_state()`) and the
+features of every env (`features.interaction.step_features` on `interaction_state()`) and the
 posterior (`intent.posterior.posterior_yield`) in one call for the whole batch.
 """
 
@@ -15,7 +15,7 @@ from socialdrive.features.interaction import FEATURES, step_features
 from socialdrive.intent.model import IntentModel, fit_model
 from socialdrive.intent.posterior import posterior_yield
 from socialdrive.sim.batch.policies import make_batch_policy
-from socialdrive.sim.policies import make_policy
+from socialdrive.sim.highway.policies import make_policy
 from socialdrive.sim.vector import make_vec
 
 

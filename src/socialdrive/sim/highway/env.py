@@ -17,13 +17,11 @@ from highway_env.envs.common.observation import observation_factory
 from highway_env.road.road import Road, RoadNetwork
 
 from socialdrive.sim import config as cfg
-from socialdrive.sim.observation import FastKinematicObservation
+from socialdrive.sim.actions import check_action
+from socialdrive.sim.highway.observation import FastKinematicObservation
+from socialdrive.sim.highway.vehicles import ForwardVehicle, TargetVehicle
 from socialdrive.sim.reward import reward_terms, total_reward
 from socialdrive.sim.tv_model import TVParams
-from socialdrive.sim.vector import check_action
-from socialdrive.sim.vehicles import ForwardVehicle, TargetVehicle
-
-ENV_ID = "socialdrive/LaneChange-v0"
 
 #: highway-env's own keys that a user may set (rendering only)
 _RENDER_KEYS = {
@@ -189,7 +187,7 @@ class LaneChangeEnv(AbstractEnv):
 
     def interaction_state(self) -> dict[str, float]:
         """The AV's and TV's longitudinal position at the last two simulation frames, and their
-        current speed and acceleration: the inputs of `socialdrive.intent.features.step_features`.
+        current speed and acceleration: the inputs of `socialdrive.features.interaction.step_features`.
 
         Right after a reset there is one frame only, and prev = current.
         """
