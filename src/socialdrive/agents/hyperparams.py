@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 from socialdrive.text import shown
@@ -35,7 +35,6 @@ class Hyperparams:
     a2c_ent_coef: float = 0.01
     a2c_vf_coef: float = 0.5
     a2c_max_grad_norm: float = 0.5
-    extra: dict[str, Any] = field(default_factory=dict, compare=False)
 
     def __post_init__(self) -> None:
         validate(self)
@@ -51,14 +50,13 @@ class Hyperparams:
     def to_dict(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)
         d["hidden"] = list(self.hidden)
-        d.pop("extra")
         return d
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], source: str = "<hyperparams>") -> Hyperparams:
         if not isinstance(data, dict):
             raise ValueError(f"{source}: hyperparameters must be a mapping, got {type(data).__name__}")
-        names = {f.name for f in dataclasses.fields(cls)} - {"extra"}
+        names = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(set(data) - names)
         if unknown:
             raise ValueError(f"{source}: unknown hyperparameter(s) {unknown}")
@@ -136,8 +134,6 @@ def validate(h: Hyperparams) -> None:
         raise bad("hidden", "must be a non-empty list of positive integers, e.g. [256, 256]")
     if not isinstance(h.loss, str) or h.loss not in _LOSSES:
         raise bad("loss", f"must be one of {_LOSSES}")
-    if not isinstance(h.extra, dict):
-        raise bad("extra", "must be a JSON object")
 
 
 #: the paper's Table I with this project's choices for what it leaves open

@@ -257,7 +257,7 @@ def cases(
 ) -> None:
     """Fig. 13 and 14 again, as `reproduce` writes them: the policy on paper-case-1 and -2."""
     from socialdrive.agents.methods import get_method, load_agent
-    from socialdrive.experiments.cases import CASE_PRESETS, write_cases
+    from socialdrive.experiments.case_studies import CASE_PRESETS, write_cases
 
     get_method(method)
     names = [f"{n}.{ext}" for n in CASE_PRESETS for ext in ("gif", "png")]

@@ -21,7 +21,7 @@ import numpy as np
 from socialdrive.agents.hyperparams import TABLE_I, Hyperparams
 from socialdrive.agents.methods import ABLATIONS, PAPER_METHODS, get_method, load_agent
 from socialdrive.atomic import atomic_write_text
-from socialdrive.experiments.cases import write_cases
+from socialdrive.experiments.case_studies import write_cases
 from socialdrive.experiments.comparisons import render_by_intention, render_differences
 from socialdrive.experiments.curves import plot_reward_curves
 from socialdrive.experiments.run_files import RunFiles
