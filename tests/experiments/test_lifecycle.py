@@ -187,7 +187,7 @@ def test_an_sb3_run_does_not_write_into_a_run_folder_another_process_holds(tmp_p
     try:
         with pytest.raises(ValueError, match="sb3-dqn/seed0 is in use"):
             train_sb3(tmp_path, 0, 4, env_config=FAST_ENV, num_envs=2)
-        assert not (RunFiles(tmp_path, METHOD, 0).dir / "model.zip").exists()
+        assert not RunFiles(tmp_path, METHOD, 0).sb3_model.exists()
     finally:
         holder.communicate("", timeout=30)
 

@@ -1,11 +1,14 @@
+import hashlib
 import json
+from pathlib import Path
 
+import numpy as np
 import pytest
 
 from socialdrive.agents.hyperparams import TABLE_I
 from socialdrive.experiments.reproduce import _retrain_summary
-from socialdrive.experiments.run_files import RunFiles
-from socialdrive.experiments.runs import EvalSettings, eval_path, run_job
+from socialdrive.experiments.run_files import RunFiles, file_sha256
+from socialdrive.experiments.runs import EvalSettings, evaluate_run, run_job
 from socialdrive.experiments.train import TrainSettings
 from tests.experiments.conftest import FAST_ENV
 
@@ -33,7 +36,7 @@ def test_a_lost_policy_is_retrained_and_on_one_machine_comes_out_identical(tmp_p
     check = again["retrain"]
     assert check is not None and check["identical"], check
     assert again["eval"]["summary"] == first["eval"]["summary"]
-    old = eval_path(files, "batch").with_name("eval_batch.before-retrain.json")
+    old = files.before_retrain_file("batch")
     assert json.loads(old.read_text())["summary"] == first["eval"]["summary"]
 
 
@@ -41,9 +44,10 @@ def test_a_retrained_policy_that_differs_is_reported_and_its_new_evaluation_is_u
     ts, ev = _settings("DQN")
     first = run_job(ts, str(tmp_path), ev)
     files = RunFiles(tmp_path, "DQN", 3)
-    path = eval_path(files, "batch")
+    path = files.eval_file("batch")
     data = json.loads(path.read_text())
     data["summary"]["collision_rate"] = 0.123456  # as if the first training had gone otherwise
+    data["settings"]["policy_sha256"] = "0" * 64  # (then its policy file was another)
     path.write_text(json.dumps(data))
     files.policy.unlink()
     again = run_job(ts, str(tmp_path), ev)
@@ -53,3 +57,50 @@ def test_a_retrained_policy_that_differs_is_reported_and_its_new_evaluation_is_u
     assert again["eval"]["summary"] == first["eval"]["summary"]  # the new policy's evaluation
     note = _retrain_summary([check])
     assert "0 came out identical" in note and "DQN 3: 12.3 ->" in note
+
+
+class _Constant:
+    def act(self, obs, deterministic=True):
+        return np.zeros(len(obs), dtype=int)
+
+
+def test_file_sha256_is_the_standard_digest(tmp_path):
+    (tmp_path / "f").write_bytes(b"abc")  # FIPS 180-2's example
+    assert file_sha256(tmp_path / "f") == (
+        "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad")
+
+
+def test_an_evaluation_is_cached_by_the_policy_files_sha256_and_the_settings(tmp_path):
+    files = RunFiles(tmp_path, "DQN", 0)
+    files.dir.mkdir(parents=True)
+    files.policy.write_bytes(b"one")
+    ev = EvalSettings(episodes=4, num_envs=2, env_config=FAST_ENV)
+    loads = []
+
+    def load():
+        loads.append(1)
+        return _Constant()
+
+    first = evaluate_run(files, "DQN", ev, load=load)
+    assert first["settings"]["policy_sha256"] == hashlib.sha256(b"one").hexdigest()
+    assert evaluate_run(files, "DQN", ev, load=load) == first and len(loads) == 1
+    files.policy.write_bytes(b"two")  # a retrain: the evaluation of the old file is stale
+    second = evaluate_run(files, "DQN", ev, load=load)
+    assert len(loads) == 2 and second["settings"]["policy_sha256"] == hashlib.sha256(
+        b"two").hexdigest()
+    assert json.loads(files.eval_file("batch").read_text()) == second
+    evaluate_run(files, "DQN", EvalSettings(episodes=3, num_envs=2, env_config=FAST_ENV),
+                 load=load)  # other settings: another key
+    assert len(loads) == 3
+
+
+def test_every_committed_evaluation_is_stamped_with_the_policy_file_beside_it():
+    runs = Path(__file__).resolve().parents[2] / "results" / "runs"
+    evals = [p for p in sorted(runs.glob("*/seed*/eval_*.json"))
+             if not p.name.endswith(".before-retrain.json")]
+    assert len(evals) == 68
+    for path in evals:
+        policy = path.parent / "policy.pt"
+        if not policy.is_file():
+            policy = path.parent / "model.zip"
+        assert json.loads(path.read_text())["settings"]["policy_sha256"] == file_sha256(policy)

@@ -1,5 +1,13 @@
-"""Where a training run keeps its files, the per-episode log written with each checkpoint, and
-the run folder's lock (one writer per run folder).
+"""The run folder is the contract: this module names every file of a run folder (and of the
+results folder above it), the per-episode log written with each checkpoint, the policy file's
+sha256 (the evaluation cache's key), and the run folder's lock (one writer per run folder).
+Nobody else spells these file names.
+
+A run folder `<runs>/<method slug>/seed<k>/` holds: `checkpoint.pt`, `policy.pt` (or SB3's
+`model.zip`), `episodes.csv`, `run.json`, `tb/`, `.lock` while a writer holds it,
+`eval_<backend>.json` (an evaluation, keyed by the policy file's sha256 and the evaluation
+settings), `eval_<backend>.before-retrain.json` (the evaluation a retrain replaced) and
+`policy.unreadable.pt` (a policy file that did not load, kept aside).
 
 The lock is an OS lock (`fcntl.flock`, exclusive, non-blocking) on `<run dir>/.lock`, held by
 `train` for the run's whole life and by an evaluation while it writes `eval_*.json`. A second
@@ -12,6 +20,7 @@ from __future__ import annotations
 
 import csv
 import fcntl
+import hashlib
 import io
 import json
 import os
@@ -35,14 +44,31 @@ def method_slug(method: str) -> str:
 class RunFiles:
     """The files of one (method, seed) run under `out`."""
 
+    MANIFEST = "run.json"
+
     def __init__(self, out: str | Path, method: str, seed: int) -> None:
         self.dir = Path(out) / method_slug(method) / f"seed{seed}"
         self.checkpoint = self.dir / "checkpoint.pt"
         self.policy = self.dir / "policy.pt"
         self.episodes = self.dir / "episodes.csv"
-        self.manifest = self.dir / "run.json"
+        self.manifest = self.dir / self.MANIFEST
         self.tensorboard = self.dir / "tb"
         self.lock_file = self.dir / ".lock"
+        self.sb3_model = self.dir / "model.zip"  # SB3's policy file (its own format)
+        self.unreadable_policy = self.dir / "policy.unreadable.pt"
+
+    def eval_file(self, backend: str) -> Path:
+        """The evaluation of this run's policy on `backend`."""
+        return self.dir / f"eval_{backend}.json"
+
+    def before_retrain_file(self, backend: str) -> Path:
+        """The evaluation on `backend` of the policy a retrain replaced (kept for comparison)."""
+        return self.dir / f"eval_{backend}.before-retrain.json"
+
+    def eval_files(self) -> list[Path]:
+        """The current evaluation files (every backend), not the before-retrain records."""
+        return sorted(p for p in self.dir.glob("eval_*.json")
+                      if not p.name.endswith(".before-retrain.json"))
 
     def write_episodes(self, rows: list[dict[str, Any]]) -> None:
         buf = io.StringIO()
@@ -111,6 +137,34 @@ class RunFiles:
             except OSError:
                 pass
             os.close(fd)
+
+
+def run_manifests(out: str | Path, seed: int | None = None) -> list[Path]:
+    """The manifests of the runs under `out` (of one seed, or all), sorted."""
+    return sorted(Path(out).glob(f"*/seed{'*' if seed is None else seed}/{RunFiles.MANIFEST}"))
+
+
+def file_sha256(path: str | Path) -> str:
+    """The hex sha256 of a file's bytes (a policy file's identity in the evaluation cache)."""
+    h = hashlib.sha256()
+    with Path(path).open("rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+class ResultsFiles:
+    """The files of a results folder (`socialdrive reproduce --out`, `socialdrive table`)."""
+
+    def __init__(self, out: str | Path) -> None:
+        self.dir = Path(out)
+        self.runs = self.dir / "runs"
+        self.table2_csv = self.dir / "table2.csv"
+        self.table2_md = self.dir / "table2.md"
+        self.ablations_csv = self.dir / "ablations.csv"
+        self.ablations_md = self.dir / "ablations.md"
+        self.protocol = self.dir / "protocol.json"
+        self.reward_curves = self.dir / "reward_curves.png"
 
 
 def _json_kind(v: Any) -> str:

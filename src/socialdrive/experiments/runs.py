@@ -1,7 +1,9 @@
 """One job of the protocol: train a (method, seed) and evaluate it; many jobs in parallel.
 
 A job is resumable at both stages: training resumes from its checkpoint, and an evaluation
-already written (`eval_<backend>.json` beside the run, atomic) is read instead of rerun. A job
+already written (`RunFiles.eval_file`, atomic) is read instead of rerun when its key (the
+policy file's sha256 and the evaluation settings) matches: a retrained policy invalidates its
+evaluations by construction. A job
 holds its run folder's lock while it trains and evaluates (one writer per run folder), and
 Ctrl-C stops every job cleanly (`run_jobs`).
 """
@@ -26,7 +28,7 @@ from typing import Any
 from socialdrive.agents.methods import load_agent
 from socialdrive.atomic import atomic_write_text
 from socialdrive.experiments.evaluate import EVAL_SEED, evaluate_policy, summarise
-from socialdrive.experiments.run_files import RunFiles
+from socialdrive.experiments.run_files import RunFiles, file_sha256
 from socialdrive.experiments.train import (
     Interrupted,
     TrainSettings,
@@ -46,52 +48,63 @@ class EvalSettings:
     env_config: dict[str, Any] = field(default_factory=dict)
 
 
-def eval_path(files: RunFiles, backend: str) -> Path:
-    return files.dir / f"eval_{backend}.json"
-
-
-def _eval_key(ev: EvalSettings, model: str | None) -> dict[str, Any]:
+def _eval_key(ev: EvalSettings, model: str | None, policy_sha256: str) -> dict[str, Any]:
+    """The evaluation cache's key: the policy file's sha256 and the evaluation settings."""
     return {"episodes": ev.episodes, "num_envs": ev.num_envs, "seed": ev.seed,
-            "env_config": ev.env_config, "model": model}
+            "env_config": ev.env_config, "model": model, "policy_sha256": policy_sha256}
 
 
-def cached_evaluation(files: RunFiles, ev: EvalSettings,
-                      model: str | None = None) -> dict[str, Any] | None:
-    """The evaluation written beside the run with these settings, or None."""
-    path = eval_path(files, ev.backend)
+def read_evaluation(path: Path) -> dict[str, Any] | None:
+    """An evaluation file as written by `evaluate_run`, or None when there is none."""
     if not path.is_file():
         return None
     try:
-        cached = json.loads(path.read_text())
+        return json.loads(path.read_text())
     except json.JSONDecodeError as exc:
         raise ValueError(f"{path}: not valid JSON (line {exc.lineno}); delete it to "
                          f"re-evaluate") from exc
-    return cached if cached.get("settings") == _eval_key(ev, model) else None
+
+
+def cached_evaluation(files: RunFiles, ev: EvalSettings, model: str | None = None,
+                      policy: Path | None = None) -> dict[str, Any] | None:
+    """The evaluation written beside the run for this policy file (`policy`, default
+    `files.policy`; by its sha256) and these settings, or None (an evaluation of another
+    policy file, e.g. before a retrain, is stale)."""
+    policy = files.policy if policy is None else policy
+    cached = read_evaluation(files.eval_file(ev.backend))
+    if cached is None or not policy.is_file():
+        return None
+    return cached if cached.get("settings") == _eval_key(ev, model, file_sha256(policy)) else None
 
 
 def evaluate_run(files: RunFiles, method: str, ev: EvalSettings, model: str | None = None,
                  progress: bool = False, load: Callable[[], Any] | None = None,
-                 obs_method: str | None = None) -> dict[str, Any]:
-    """Evaluate the run's final policy (cached in eval_<backend>.json when the settings match).
+                 obs_method: str | None = None, policy: Path | None = None) -> dict[str, Any]:
+    """Evaluate the run's policy file (`policy`, default `files.policy`), cached in
+    eval_<backend>.json under the key (the policy file's sha256, the settings).
 
-    `load` returns the policy (anything with `act`; default: `load_agent(files.policy)`), and
+    `load` returns the policy (anything with `act`; default: `load_agent(policy)`), and
     `obs_method` names the method whose observation it sees (default: `method`)."""
-    cached = cached_evaluation(files, ev, model)
+    policy = files.policy if policy is None else policy
+    cached = cached_evaluation(files, ev, model, policy)
     if cached is not None:
         return cached
     with files.lock():  # the run folder's one writer (a training run holds it too)
-        cached = cached_evaluation(files, ev, model)
+        cached = cached_evaluation(files, ev, model, policy)
         if cached is not None:
             return cached
-        agent = load() if load is not None else load_agent(files.policy)
+        if not policy.is_file():
+            raise ValueError(f"{files.dir}: no policy file {policy.name} to evaluate")
+        key = _eval_key(ev, model, file_sha256(policy))
+        agent = load() if load is not None else load_agent(policy)
         rows = evaluate_policy(agent, obs_method or method, ev.episodes, ev.num_envs,
                                ev.backend, ev.env_config, model, ev.seed, progress)
-        result = {"method": method, "settings": _eval_key(ev, model),
+        result = {"method": method, "settings": key,
                   "summary": summarise(rows), "revision": git_revision(), "machine": machine(),
                   "by_intention": {lab: summarise([r for r in rows if r["tv_intention"] == lab])
                                    for lab in ("yielding", "passing")
                                    if any(r["tv_intention"] == lab for r in rows)}}
-        atomic_write_text(eval_path(files, ev.backend),
+        atomic_write_text(files.eval_file(ev.backend),
                           json.dumps(result, indent=1, sort_keys=True) + "\n")
     return result
 
@@ -120,20 +133,20 @@ RETRAIN_KEYS = ("collision_rate", "success_rate", "avg_reward", "avg_speed")
 
 def retrain_comparison(files: RunFiles, method: str, seed: int,
                        backend: str) -> dict[str, Any] | None:
-    """When the run was trained again, its evaluation before (`eval_<backend>.before-retrain.json`)
-    and now; None otherwise."""
-    path = eval_path(files, backend)
-    old_path = path.with_name(path.stem + ".before-retrain.json")
-    if not (old_path.is_file() and path.is_file()):
-        return None
-    old = json.loads(old_path.read_text())
-    new = json.loads(path.read_text())
-    if old.get("settings") != new.get("settings"):
+    """When the run was trained again, its evaluation before (`RunFiles.before_retrain_file`)
+    and now, under the same settings (the policy files differ or not); None otherwise."""
+    old = read_evaluation(files.before_retrain_file(backend))
+    new = read_evaluation(files.eval_file(backend))
+    if old is None or new is None or _settings_only(old) != _settings_only(new):
         return None
     before = {k: old["summary"][k] for k in RETRAIN_KEYS}
     after = {k: new["summary"][k] for k in RETRAIN_KEYS}
     return {"method": method, "seed": seed, "identical": before == after,
             "before": before, "after": after}
+
+
+def _settings_only(evaluation: dict[str, Any]) -> dict[str, Any]:
+    return {k: v for k, v in evaluation.get("settings", {}).items() if k != "policy_sha256"}
 
 
 #: seconds the running jobs have to stop cleanly after Ctrl-C before they are terminated

@@ -64,7 +64,7 @@ def train_sb3(out: str | Path, seed: int, episodes: int, hp: Hyperparams = TABLE
     """Train (or reuse) SB3's DQN on `num_envs` envs of `backend`; returns the model file.
     Ctrl-C abandons an unfinished SB3 run (nothing is written; it restarts next time)."""
     files = RunFiles(out, METHOD, seed)
-    model_path = files.dir / "model.zip"
+    model_path = files.sb3_model
     if model_path.is_file():
         return model_path
     with files.lock():  # one writer per run folder (as `train`)
@@ -94,7 +94,7 @@ def _train_sb3_locked(files: RunFiles, model_path: Path, seed: int, episodes: in
     model.learn(total_timesteps=10**9,
                 callback=StopTrainingOnMaxEpisodes(-(-episodes // num_envs)))
     atomic_write(model_path, lambda tmp: model.save(tmp))
-    atomic_write_text(files.dir / "run.json", json.dumps(
+    atomic_write_text(files.manifest, json.dumps(
         {"method": METHOD, "seed": seed, "episodes": len(env.returns), "backend": backend,
          "num_envs": num_envs, "revision": git_revision(), "hyperparams": hp.to_dict(),
          "timesteps": int(model.num_timesteps), "wall_s": round(time.perf_counter() - t0, 1),
@@ -119,5 +119,5 @@ def evaluate_sb3(out: str | Path, seed: int, ev: EvalSettings) -> dict[str, Any]
     from stable_baselines3 import DQN
 
     files = RunFiles(out, METHOD, seed)
-    return evaluate_run(files, METHOD, ev, obs_method="DQN",
-                        load=lambda: SB3Policy(DQN.load(files.dir / "model.zip", device="cpu")))
+    return evaluate_run(files, METHOD, ev, obs_method="DQN", policy=files.sb3_model,
+                        load=lambda: SB3Policy(DQN.load(files.sb3_model, device="cpu")))

@@ -39,8 +39,9 @@ import torch
 from socialdrive.agents.hyperparams import TABLE_I, Hyperparams
 from socialdrive.agents.methods import check_policy_method, get_method, load_agent, make_agent
 from socialdrive.agents.persistence import load_payload, require
+from socialdrive.atomic import atomic_write_text
 from socialdrive.experiments.envs import make_method_env
-from socialdrive.experiments.run_files import RunFiles
+from socialdrive.experiments.run_files import RunFiles, run_manifests
 from socialdrive.progress import Progress
 from socialdrive.provenance import command_line, git_revision, machine
 
@@ -153,16 +154,17 @@ def _step_speeds(infos: dict[str, Any], done: np.ndarray) -> np.ndarray:
 
 def _retrain_notice(files: RunFiles, problem: str) -> None:
     """A finished run whose policy file is gone (not kept by a fresh checkout) or unreadable is
-    trained again from its seed. Its evaluations are moved aside
-    (`eval_<backend>.before-retrain.json`) so that they are redone and can be compared: on the
-    same machine the retrain is identical, on another it need not be (docs/DESIGN.md, 'Seeds,
-    resumption'). An unreadable policy file is kept as `policy.unreadable.pt`."""
-    for ev in files.dir.glob("eval_*.json"):
-        if not ev.name.endswith(".before-retrain.json"):
-            ev.replace(ev.with_name(ev.stem + ".before-retrain.json"))
+    trained again from its seed. Its evaluations become stale by their key (the policy file's
+    sha256); a copy of each is kept as the before-retrain record (`RunFiles.before_retrain_file`)
+    for the comparison: on the same machine the retrain is identical, on another it need not be
+    (docs/DESIGN.md, 'Seeds, resumption'). An unreadable policy file is kept aside
+    (`RunFiles.unreadable_policy`)."""
+    for ev in files.eval_files():
+        atomic_write_text(files.before_retrain_file(ev.stem.removeprefix("eval_")),
+                          ev.read_text())
     files.checkpoint.unlink(missing_ok=True)
     if files.policy.exists():
-        files.policy.replace(files.policy.with_name("policy.unreadable.pt"))
+        files.policy.replace(files.unreadable_policy)
     print(f"{files.dir}: finished, but {files.policy.name} {problem}: training it again from "
           f"its seed (identical on the same machine, not necessarily on another)", flush=True)
 
@@ -184,7 +186,7 @@ def _refuse_resume_without_run(files: RunFiles, out: str | Path, method: str, se
     if files.manifest.exists():
         return
     others = []
-    for manifest in sorted(Path(out).glob(f"*/seed{seed}/run.json")):
+    for manifest in run_manifests(out, seed):
         try:
             others.append(str(json.loads(manifest.read_text()).get("method")))
         except (ValueError, OSError, AttributeError):
