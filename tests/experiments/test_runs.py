@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from socialdrive.agents.hyperparams import TABLE_I
-from socialdrive.experiments.reproduce import _retrain_summary
 from socialdrive.experiments.run_files import RunFiles, file_sha256
 from socialdrive.experiments.runs import EvalSettings, evaluate_run, run_job
+from socialdrive.experiments.table2 import retrain_summary
 from socialdrive.experiments.train import TrainSettings
 from tests.experiments.conftest import FAST_ENV
 
@@ -55,7 +55,7 @@ def test_a_retrained_policy_that_differs_is_reported_and_its_new_evaluation_is_u
     assert check is not None and not check["identical"]
     assert check["before"]["collision_rate"] == 0.123456
     assert again["eval"]["summary"] == first["eval"]["summary"]  # the new policy's evaluation
-    note = _retrain_summary([check])
+    note = retrain_summary([check])
     assert "0 came out identical" in note and "DQN 3: 12.3 ->" in note
 
 

@@ -166,6 +166,26 @@ def reproduce_cmd(
         reproduce(s, log=typer.echo)
 
 
+@app.command("table")
+@exits_2_on_bad_input
+def table_cmd(
+    runs: Annotated[Path, typer.Option("--runs", help="results folder holding runs/ (as "
+                                                     "`reproduce --out`)")],
+    out: Annotated[Path, typer.Option(help="folder for table2.csv/.md (and ablations.*)")],
+    backend: BackendOpt = "batch",
+) -> None:
+    """Table II (and the ablations) from the run folders on disk: no training, no evaluation."""
+    from socialdrive.experiments.run_files import ResultsFiles
+    from socialdrive.experiments.table2 import write_run_tables
+
+    for note in write_run_tables(runs, out, backend):
+        typer.echo(note)
+    files = ResultsFiles(out)
+    typer.echo(f"wrote {files.table2_csv}, {files.table2_md}"
+               + (f", {files.ablations_csv}, {files.ablations_md}"
+                  if files.ablations_csv.is_file() else ""))
+
+
 @bench_app.command("train")
 @exits_2_on_bad_input
 def bench_train_cmd(

@@ -1,15 +1,34 @@
-"""Table II: our numbers per (method, seed) and pooled over seeds, beside the paper's."""
+"""Table II: our numbers per (method, seed) and pooled over seeds, beside the paper's.
+
+`write_tables` writes `table2.csv`, `table2.md` (with the comparisons and the by-intention
+sections) and, when ablation runs are given, `ablations.csv`/`.md`, reading only the run
+folders (their evaluations, run.json and before-retrain records): no training, no evaluation.
+`socialdrive reproduce` and `socialdrive table` both write their tables through it.
+"""
 
 from __future__ import annotations
 
 import csv
 import io
+import json
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from socialdrive.agents.methods import ABLATIONS, PAPER_METHODS
 from socialdrive.atomic import atomic_write_text
+from socialdrive.experiments.comparisons import render_by_intention, render_differences
 from socialdrive.experiments.evaluate import METRICS, pool_seeds
+from socialdrive.experiments.run_files import (
+    ResultsFiles,
+    RunFiles,
+    file_sha256,
+    method_slug,
+    run_manifests,
+)
+from socialdrive.experiments.runs import read_evaluation, retrain_comparison
+from socialdrive.experiments.sb3_check import METHOD as SB3_METHOD
+from socialdrive.provenance import command_line, git_revision
 
 #: the paper's Table II (5000 test episodes, one run, no intervals): collision %, success %,
 #: average reward, average speed (m/s)
@@ -95,3 +114,192 @@ def render_markdown(rows: Sequence[dict[str, Any]], header: str, notes: Sequence
     if notes:
         lines += [""] + [f"- {n}" for n in notes]
     return "\n".join(lines) + "\n"
+
+
+HIGHWAY = "highway"
+REWARD_NOTE = ("Average reward is the episode return of eq. (20) unnormalised (up to 3 per policy "
+               "step, docs/DESIGN.md 'Reward'); the paper's 6.7-10.6 imply a scaling or episode "
+               "length it does not state, so compare rewards within our columns only.")
+ABLATION_NOTE = ("DQN-history: the last 4 policy steps (2 s) of Kinematics observations; "
+                 "DQN-oracle: the TV's true intention appended; DQN-YI-ngsim: P(yield) from "
+                 "the NGSIM-fit model instead of the simulator-fit one.")
+
+
+def policy_file(files: RunFiles, method: str) -> Path:
+    """The file an evaluation of this run is keyed by: SB3's model or our policy."""
+    return files.sb3_model if method == SB3_METHOD else files.policy
+
+
+def run_evaluation(runs_dir: Path, method: str, seed: int, backend: str) -> dict[str, Any] | None:
+    """The run's evaluation on `backend` when it belongs to the policy file on disk (by its
+    sha256); None when there is none; ValueError naming the run when it is stale."""
+    files = RunFiles(runs_dir, method, seed)
+    ev = read_evaluation(files.eval_file(backend))
+    if ev is None:
+        return None
+    policy = policy_file(files, method)
+    if not policy.is_file():
+        raise ValueError(f"{files.dir}: {files.eval_file(backend).name} has no policy file "
+                         f"({policy.name}) to belong to; train the run again")
+    if ev.get("settings", {}).get("policy_sha256") != file_sha256(policy):
+        raise ValueError(f"{files.eval_file(backend)}: an evaluation of another policy file "
+                         f"than {policy} (its sha256 differs); evaluate it again "
+                         f"(`socialdrive evaluate --run {files.dir} --method '{method}'`)")
+    return ev
+
+
+def training_wall_s(runs_dir: Path, runs: Mapping[str, Sequence[int]]) -> float:
+    """Training wall time summed over runs and their sessions (resumes included), from run.json."""
+    return sum(float(RunFiles(runs_dir, m, k).read_manifest().get("wall_s", 0.0))
+               for m, seeds in runs.items() for k in seeds)
+
+
+def runs_on_disk(runs_dir: Path) -> dict[str, list[int]]:
+    """The (method, seeds) of the run folders under `runs_dir`, in the protocol's order: the
+    paper's methods, the ablations, SB3's DQN (each method by its run.json)."""
+    found: dict[str, list[int]] = {}
+    for manifest in run_manifests(runs_dir):
+        try:
+            method = json.loads(manifest.read_text()).get("method")
+        except (ValueError, AttributeError) as exc:
+            raise ValueError(f"{manifest}: not a run's JSON object ({exc})") from exc
+        seed = int(manifest.parent.name.removeprefix("seed"))
+        if not isinstance(method, str) or method_slug(method) != manifest.parent.parent.name:
+            raise ValueError(f"{manifest}: method {method!r} does not name its folder")
+        found.setdefault(method, []).append(seed)
+    order = [m.name for m in PAPER_METHODS] + [m.name for m in ABLATIONS] + [SB3_METHOD]
+    unknown = sorted(set(found) - set(order))
+    if unknown:
+        raise ValueError(f"{runs_dir}: runs of unknown methods {unknown}")
+    if not found:
+        raise ValueError(f"{runs_dir}: no run folders (<method>/seed<k>/run.json)")
+    return {m: sorted(found[m]) for m in order if m in found}
+
+
+def write_tables(results_dir: str | Path, runs: Mapping[str, Sequence[int]],
+                 ablations: Sequence[str], title: str, header: str, backend: str = "batch",
+                 highway_check: bool = True, runs_dir: str | Path | None = None) -> list[str]:
+    """Write Table II (and the ablations when `ablations` names runs) from the run folders:
+    `runs` maps each method to its seeds (SB3's DQN included), `ablations` the methods kept out
+    of Table II for ablations.*. `header` (markdown lines below the title) says how the tables
+    were made. Every run needs its evaluation on `backend` (ValueError naming the run).
+    Returns the highway-env check notes (each method's best and worst seed, when their
+    highway-env evaluations are on disk). The runs are read from `runs_dir` (default:
+    `results_dir/runs`)."""
+    out = ResultsFiles(results_dir)
+    if runs_dir is not None:
+        out.runs = Path(runs_dir)
+    per_run: dict[str, dict[int, dict[str, float]]] = {}
+    per_intent: dict[str, dict[int, dict[str, Any]]] = {}
+    eval_settings: dict[str, Any] = {}
+    for method, seeds in runs.items():
+        per_run[method] = {}
+        for seed in seeds:
+            ev = run_evaluation(out.runs, method, seed, backend)
+            if ev is None:
+                raise ValueError(f"{RunFiles(out.runs, method, seed).dir}: no evaluation "
+                                 f"({RunFiles(out.runs, method, seed).eval_file(backend).name}); "
+                                 f"evaluate the run first (`socialdrive evaluate --run ...`)")
+            per_run[method][seed] = ev["summary"]
+            if ev.get("by_intention"):
+                per_intent.setdefault(method, {})[seed] = ev["by_intention"]
+            eval_settings = {k: v for k, v in ev["settings"].items() if k != "policy_sha256"}
+    ours = [(m, k) for m, seeds in runs.items() if m != SB3_METHOD for k in seeds]
+    train_episodes = sorted({RunFiles(out.runs, m, k).read_manifest().get("settings", {})
+                             .get("episodes") for m, k in ours} - {None})
+    notes = [f"{'/'.join(map(str, train_episodes))} training episodes per run, "
+             f"{eval_settings.get('episodes')} greedy evaluation "
+             f"episodes per run on the {backend} backend, evaluation seeds disjoint from "
+             f"training seeds (docs/DESIGN.md, 'Evaluation').", REWARD_NOTE]
+    if SB3_METHOD in runs:
+        sb3 = RunFiles(out.runs, SB3_METHOD, runs[SB3_METHOD][0]).read_manifest()
+        notes.append(f"{SB3_METHOD}: Stable-Baselines3's DQN with Table I's hyperparameters on "
+                     f"the same {sb3.get('num_envs')} envs of the {sb3.get('backend')} backend (a "
+                     f"check on our DQN; its loss is Huber, ours the paper's squared error).")
+    table_methods = [m for m in runs if m not in ablations]
+    highway_notes = []
+    if highway_check and backend != HIGHWAY:
+        highway_notes = _highway_notes(out.runs, {m: per_run[m] for m in table_methods
+                                                  if m != SB3_METHOD}, backend)
+    notes += highway_notes
+    rows = table_rows({m: per_run[m] for m in table_methods})
+    write_csv(out.table2_csv, rows)
+    if ablations:
+        keep = [m for m in ("DQN", "DQN-YI") if m in per_run] + sorted(ablations)
+        ab_rows = table_rows({m: per_run[m] for m in keep})
+        write_csv(out.ablations_csv, ab_rows)
+        atomic_write_text(out.ablations_md, render_markdown(
+            ab_rows, f"# Ablations\n\n{header}", sections=[
+                render_differences({m: per_run[m] for m in keep}),
+                render_by_intention({m: per_intent[m] for m in keep if m in per_intent})],
+            notes=notes + [ABLATION_NOTE]))
+    retrains = sorted((c for m, k in ours
+                       if (c := retrain_comparison(RunFiles(out.runs, m, k), m, k, backend))),
+                      key=lambda c: (c["method"], c["seed"]))
+    if retrains:
+        notes.append(retrain_summary(retrains, backend))
+    atomic_write_text(out.table2_md, render_markdown(rows, f"# {title}\n\n{header}", notes, sections=[
+        render_differences({m: per_run[m] for m in table_methods}),
+        render_by_intention({m: per_intent[m] for m in table_methods if m in per_intent})]))
+    return highway_notes
+
+
+def highway_picks(per_run: Mapping[str, Mapping[int, Mapping[str, float]]]
+                  ) -> list[tuple[str, int]]:
+    """Each method's worst and best seed by success rate (the highway-env check's runs)."""
+    picks = []
+    for method, seeds in per_run.items():
+        ranked = sorted(seeds, key=lambda k: seeds[k]["success_rate"])
+        picks += [(method, seed) for seed in sorted({ranked[0], ranked[-1]})]
+    return picks
+
+
+def _highway_notes(runs_dir: Path, per_run, backend: str) -> list[str]:
+    notes = []
+    for method, seed in highway_picks(per_run):
+        ev = run_evaluation(runs_dir, method, seed, HIGHWAY)
+        if ev is None:
+            continue
+        r, b = ev["summary"], per_run[method][seed]
+        agree = all(_overlap(b, r, m) for m in ("collision_rate", "success_rate"))
+        notes.append(f"highway-env check, {method} seed {seed}: collision "
+                     f"{r['collision_rate']:.2%} vs {b['collision_rate']:.2%} ({backend}), "
+                     f"success {r['success_rate']:.2%} vs {b['success_rate']:.2%}: "
+                     f"{'intervals overlap' if agree else 'INTERVALS DO NOT OVERLAP'}")
+    return notes
+
+
+def _overlap(a: Mapping[str, float], b: Mapping[str, float], m: str) -> bool:
+    return a[f"{m}_lo"] <= b[f"{m}_hi"] and b[f"{m}_lo"] <= a[f"{m}_hi"]
+
+
+def retrain_summary(checks: list[dict[str, Any]], backend: str = "batch") -> str:
+    """One note on the runs trained again because their policy file was not kept: the table
+    holds the new evaluations; the old ones show how far a retrain moves a result."""
+    same = sum(c["identical"] for c in checks)
+    parts = [f"{c['method']} {c['seed']}: {100 * c['before']['collision_rate']:.1f} -> "
+             f"{100 * c['after']['collision_rate']:.1f}" for c in checks]
+    record = RunFiles(".", "x", 0).before_retrain_file(backend).name
+    return (f"{len(checks)} runs were trained again from their seed because their policy files "
+            f"had not been kept (a new machine); {same} came out identical. The table holds the "
+            f"new evaluations (of the committed policies); the old ones are kept as "
+            f"`{record}`. Collision % before -> after: " + "; ".join(parts) + ".")
+
+
+def write_run_tables(results_dir: str | Path, out: str | Path, backend: str = "batch"
+                     ) -> list[str]:
+    """`socialdrive table`: the tables of every run folder under `results_dir/runs` into `out`
+    (the ablations when ablation runs are there); returns the highway-env check notes."""
+    runs_dir = ResultsFiles(results_dir).runs
+    if not runs_dir.is_dir():
+        raise ValueError(f"{runs_dir}: no such folder (--runs is a results folder holding runs/)")
+    runs = runs_on_disk(runs_dir)
+    ablations = [m.name for m in ABLATIONS if m.name in runs]
+    wall = training_wall_s(runs_dir, {m: k for m, k in runs.items() if m != SB3_METHOD})
+    header = (f"command: `{command_line()}`  \nrevision: `{git_revision()}`  \n"
+              f"from the run folders in {runs_dir} (no training, no evaluation); training wall "
+              f"time summed over the runs (all sessions, from their run.json): "
+              f"{wall / 60:.0f} min")
+    Path(out).mkdir(parents=True, exist_ok=True)
+    return write_tables(out, runs, ablations, "Table II, from the run folders", header, backend,
+                        runs_dir=runs_dir)
