@@ -47,3 +47,33 @@ def test_table_refuses_an_evaluation_of_another_policy_file(tmp_path):
     assert r.exit_code == 2
     assert "another policy file" in r.output and "eval_batch.json" in r.output
     assert not (tmp_path / "table2.csv").exists()
+
+
+def test_evaluate_writes_into_the_run_folder_and_table_reads_it(tmp_path):
+    import json
+
+    from socialdrive.experiments.run_files import RunFiles, file_sha256
+    from socialdrive.experiments.train import TrainSettings, train
+    from tests.experiments.conftest import FAST_ENV
+
+    files = train(TrainSettings("DQN", num_envs=2, episodes=4, checkpoint_every=2,
+                                env_config=FAST_ENV, tensorboard=False),
+                  tmp_path / "res" / "runs", progress=False)
+    args = ["--method", "DQN", "--episodes", "4", "--num-envs", "2"]
+    r = runner.invoke(app, ["evaluate", "--run", str(files.dir)] + args
+                      + ["--out", str(tmp_path / "extra.json")])
+    assert r.exit_code == 0, r.output
+    written = json.loads(files.eval_file("batch").read_text())
+    assert written["settings"]["policy_sha256"] == file_sha256(files.policy)
+    assert json.loads((tmp_path / "extra.json").read_text()) == written["summary"]
+    stamp = files.eval_file("batch").stat().st_mtime_ns
+    r = runner.invoke(app, ["evaluate", "--policy", str(files.policy)] + args)  # cached
+    assert r.exit_code == 0, r.output
+    assert files.eval_file("batch").stat().st_mtime_ns == stamp
+    r = runner.invoke(app, ["evaluate", "--policy", str(files.checkpoint)] + args)
+    assert r.exit_code == 0 and "nothing written into a run folder" in r.output
+    assert files.eval_file("batch").stat().st_mtime_ns == stamp
+    r = runner.invoke(app, ["table", "--runs", str(tmp_path / "res"), "--out", str(tmp_path)])
+    assert r.exit_code == 0, r.output
+    assert (tmp_path / "table2.csv").read_text().splitlines()[1].startswith("DQN,0,4,")
+    assert RunFiles(tmp_path / "res" / "runs", "DQN", 0).dir == files.dir

@@ -89,40 +89,70 @@ def train_cmd(
 @app.command("evaluate")
 @exits_2_on_bad_input
 def evaluate_cmd(
-    policy: Annotated[Path, typer.Option("--policy", help="policy.pt or checkpoint.pt")],
     method: MethodOpt,
+    policy: Annotated[Path | None, typer.Option(
+        "--policy", help="policy.pt (of a run folder: the evaluation is written beside it) or "
+                         "checkpoint.pt")] = None,
+    run: Annotated[Path | None, typer.Option(
+        "--run", help="a run folder: evaluate its policy.pt and write its evaluation")] = None,
     episodes: Annotated[int, typer.Option(help="greedy evaluation episodes")] = 5000,
     num_envs: Annotated[int, typer.Option("--num-envs")] = 100,
     backend: BackendOpt = "batch",
     model: ModelOpt = None,
-    out: Annotated[Path | None, typer.Option(help="write the summary as JSON")] = None,
+    out: Annotated[Path | None, typer.Option(help="also write the summary as JSON")] = None,
 ) -> None:
-    """Evaluate a saved policy on the evaluation seeds; print the metrics with 95 % intervals."""
+    """Evaluate a saved policy on the evaluation seeds; print the metrics with 95 % intervals.
+
+    The policy of a run folder is evaluated through the same path as `reproduce`: its
+    evaluation is written into the run folder (eval_<backend>.json), cached by the policy
+    file's sha256 and the settings, so `socialdrive table` reads it."""
     from socialdrive.agents.methods import check_policy_method, get_method, load_agent
     from socialdrive.atomic import atomic_write_text
     from socialdrive.experiments.envs import make_method_env
     from socialdrive.experiments.evaluate import evaluate_policy, summarise
+    from socialdrive.experiments.run_files import RunFiles
+    from socialdrive.experiments.runs import EvalSettings, evaluate_run
     from socialdrive.outputs import check_outputs
 
+    if (policy is None) == (run is None):
+        raise ValueError("give one of --policy (a policy file) and --run (a run folder)")
+    files = RunFiles.at(run if run is not None else policy.parent)  # type: ignore[union-attr]
+    if run is not None:
+        policy = files.policy
+    assert policy is not None
+    in_run = files.is_run() and policy.resolve() == files.policy.resolve()
+    if run is not None and not in_run:
+        raise ValueError(f"--run {run}: not a run folder (no {files.manifest.name})")
     check_outputs({"--out": out}, {"--policy": policy, "--model": model})
     meth = get_method(method)
     agent = load_agent(policy)
     check_policy_method(agent, meth, policy)
-    probe = make_method_env(meth, 1, backend, None, str(model) if model else None)
+    model_path = str(model) if model else None
+    probe = make_method_env(meth, 1, backend, None, model_path)
     try:  # the observation this method gives: a policy of another observation is refused
         check_policy_method(agent, meth, policy, probe.single_observation_space.shape)
     finally:
         probe.close()
     with _exits_130_on_ctrl_c("nothing was written"):
-        rows = evaluate_policy(agent, method, episodes, num_envs, backend, None,
-                               str(model) if model else None, progress=True)
-    s = summarise(rows)
+        if in_run:
+            result = evaluate_run(files, meth.name, EvalSettings(episodes, num_envs, backend),
+                                  model_path, progress=True, load=lambda: agent)
+            summary = result["summary"]
+        else:
+            summary = summarise(evaluate_policy(agent, method, episodes, num_envs, backend, None,
+                                                model_path, progress=True))
     for m in ("collision_rate", "success_rate", "neither_rate"):
-        typer.echo(f"{m}={s[m]:.4f} [{s[m + '_lo']:.4f}, {s[m + '_hi']:.4f}]")
+        typer.echo(f"{m}={summary[m]:.4f} [{summary[m + '_lo']:.4f}, {summary[m + '_hi']:.4f}]")
     for m in ("avg_reward", "avg_speed"):
-        typer.echo(f"{m}={s[m]:.3f} [{s[m + '_lo']:.3f}, {s[m + '_hi']:.3f}]")
+        typer.echo(f"{m}={summary[m]:.3f} [{summary[m + '_lo']:.3f}, {summary[m + '_hi']:.3f}]")
+    if in_run:
+        typer.echo(f"evaluation of {policy} (sha256 {result['settings']['policy_sha256'][:12]}) "
+                   f"in {files.eval_file(backend)}")
+    else:
+        typer.echo(f"{policy} is not a run folder's policy file: nothing written into a run "
+                   f"folder")
     if out:
-        atomic_write_text(out, json.dumps(s, indent=1) + "\n")
+        atomic_write_text(out, json.dumps(summary, indent=1) + "\n")
         typer.echo(f"wrote {out}")
 
 

@@ -47,7 +47,21 @@ class RunFiles:
     MANIFEST = "run.json"
 
     def __init__(self, out: str | Path, method: str, seed: int) -> None:
-        self.dir = Path(out) / method_slug(method) / f"seed{seed}"
+        self._name(Path(out) / method_slug(method) / f"seed{seed}")
+
+    @classmethod
+    def at(cls, run_dir: str | Path) -> RunFiles:
+        """The files of the run folder `run_dir` itself."""
+        files = cls.__new__(cls)
+        files._name(Path(run_dir))
+        return files
+
+    def is_run(self) -> bool:
+        """Whether the folder holds a run (its manifest)."""
+        return self.manifest.is_file()
+
+    def _name(self, run_dir: Path) -> None:
+        self.dir = run_dir
         self.checkpoint = self.dir / "checkpoint.pt"
         self.policy = self.dir / "policy.pt"
         self.episodes = self.dir / "episodes.csv"
