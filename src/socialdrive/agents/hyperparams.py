@@ -8,10 +8,10 @@ section "Agents").
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
 from typing import Any
 
+from socialdrive.bounds import Bound, check_bounds, integer, number
 from socialdrive.text import shown
 
 
@@ -78,44 +78,23 @@ def hidden_tuple(value: Any, source: str | None = None) -> tuple[Any, ...]:
 
 
 #: every field's type and range, checked by `validate` (the message names the field, the
-#: value and what is allowed): (kind, lower, lower inclusive, upper, upper inclusive)
-_RANGES: dict[str, tuple[str, float | None, bool, float | None, bool]] = {
-    "gamma": ("number", 0.0, True, 1.0, False),
-    "buffer_size": ("integer", 1, True, None, False),
-    "batch_size": ("integer", 1, True, None, False),
-    "learning_rate": ("number", 0.0, False, None, False),
-    "epsilon": ("number", 0.0, True, 1.0, True),
-    "target_update": ("integer", 1, True, None, False),
-    "learning_starts": ("integer", 0, True, None, False),
-    "updates_per_transition": ("number", 0.0, False, None, False),
-    "max_grad_norm": ("number", 0.0, False, None, False),
-    "a2c_n_steps": ("integer", 1, True, None, False),
-    "a2c_ent_coef": ("number", 0.0, True, None, False),
-    "a2c_vf_coef": ("number", 0.0, True, None, False),
-    "a2c_max_grad_norm": ("number", 0.0, False, None, False),
+#: value and what is allowed)
+_RANGES: dict[str, Bound] = {
+    "gamma": number(0.0, 1.0, hi_incl=False),
+    "buffer_size": integer(1),
+    "batch_size": integer(1),
+    "learning_rate": number(0.0, lo_incl=False),
+    "epsilon": number(0.0, 1.0),
+    "target_update": integer(1),
+    "learning_starts": integer(0),
+    "updates_per_transition": number(0.0, lo_incl=False),
+    "max_grad_norm": number(0.0, lo_incl=False),
+    "a2c_n_steps": integer(1),
+    "a2c_ent_coef": number(0.0),
+    "a2c_vf_coef": number(0.0),
+    "a2c_max_grad_norm": number(0.0, lo_incl=False),
 }
 _LOSSES = ("mse", "huber")
-
-
-def _allowed(kind: str, lo, lo_incl: bool, hi, hi_incl: bool) -> str:
-    what = "an integer" if kind == "integer" else "a finite number"
-    if lo is not None and hi is not None:
-        return f"{what} in {'[' if lo_incl else '('}{lo}, {hi}{']' if hi_incl else ')'}"
-    if lo is not None:
-        return f"{what} {'>=' if lo_incl else '>'} {lo}"
-    return what
-
-
-def _in_range(v: Any, kind: str, lo, lo_incl: bool, hi, hi_incl: bool) -> bool:
-    if isinstance(v, bool) or not isinstance(v, int | float):
-        return False
-    if kind == "integer" and not isinstance(v, int):
-        return False
-    if not math.isfinite(v):
-        return False
-    if lo is not None and not (v >= lo if lo_incl else v > lo):
-        return False
-    return hi is None or (v <= hi if hi_incl else v < hi)
 
 
 def validate(h: Hyperparams) -> None:
@@ -124,9 +103,7 @@ def validate(h: Hyperparams) -> None:
         v = getattr(h, name)
         return ValueError(f"hyperparameter {name}={shown(v)}: {why}")
 
-    for name, (kind, lo, lo_incl, hi, hi_incl) in _RANGES.items():
-        if not _in_range(getattr(h, name), kind, lo, lo_incl, hi, hi_incl):
-            raise bad(name, f"must be {_allowed(kind, lo, lo_incl, hi, hi_incl)}")
+    check_bounds(h, _RANGES, "hyperparameter")
     if h.batch_size > h.buffer_size:
         raise bad("batch_size", f"exceeds buffer_size={h.buffer_size}")
     if not isinstance(h.hidden, tuple | list) or not h.hidden or any(

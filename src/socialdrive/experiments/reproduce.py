@@ -21,6 +21,7 @@ import numpy as np
 from socialdrive.agents.hyperparams import TABLE_I, Hyperparams
 from socialdrive.agents.methods import ABLATIONS, PAPER_METHODS, get_method, load_agent
 from socialdrive.atomic import atomic_write_text
+from socialdrive.bounds import POSITIVE_INTEGER, check_bounds
 from socialdrive.experiments.case_studies import write_cases
 from socialdrive.experiments.curves import plot_reward_curves
 from socialdrive.experiments.run_files import ResultsFiles, RunFiles
@@ -61,11 +62,9 @@ class ReproduceSettings:
     def __post_init__(self) -> None:
         for name in self.methods:
             get_method(name)
-        for name in ("seeds", "train_episodes", "eval_episodes", "num_envs", "eval_num_envs",
-                     "jobs", "checkpoint_every"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise ValueError(f"{name} must be a positive integer, got {v!r}")
+        check_bounds(self, {name: POSITIVE_INTEGER for name in (
+            "seeds", "train_episodes", "eval_episodes", "num_envs", "eval_num_envs", "jobs",
+            "checkpoint_every")})
         self.out = Path(self.out)
 
     def to_dict(self) -> dict[str, Any]:

@@ -27,6 +27,7 @@ from typing import Any
 
 from socialdrive.agents.methods import load_agent
 from socialdrive.atomic import atomic_write_text
+from socialdrive.bounds import POSITIVE_INTEGER, check_bounds, integer
 from socialdrive.experiments.evaluate import EVAL_SEED, evaluate_policy, summarise
 from socialdrive.experiments.run_files import RunFiles, file_sha256
 from socialdrive.experiments.train import (
@@ -38,6 +39,9 @@ from socialdrive.experiments.train import (
 )
 from socialdrive.provenance import git_revision, machine
 
+#: EvalSettings' declared bounds (`socialdrive.bounds`)
+EVAL_BOUNDS = {"episodes": POSITIVE_INTEGER, "num_envs": POSITIVE_INTEGER, "seed": integer(0)}
+
 
 @dataclass
 class EvalSettings:
@@ -46,6 +50,9 @@ class EvalSettings:
     backend: str = "batch"
     seed: int = EVAL_SEED
     env_config: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        check_bounds(self, EVAL_BOUNDS)
 
 
 def _eval_key(ev: EvalSettings, model: str | None, policy_sha256: str) -> dict[str, Any]:
@@ -167,8 +174,7 @@ def run_jobs(jobs: Sequence[Callable[[], dict[str, Any]]], n_procs: int = 1,
     seconds to end before they are terminated; a second Ctrl-C changes nothing (it says what
     it waits for), a third terminates them at once. Then `Interrupted` is raised. A job that fails stops the others the same way, then its error is
     raised. This process never waits on a lock a dead process may hold (one pipe per job)."""
-    if isinstance(n_procs, bool) or not isinstance(n_procs, int) or n_procs < 1:
-        raise ValueError(f"jobs must be a positive integer, got {n_procs!r}")
+    check_bounds({"jobs": n_procs}, {"jobs": POSITIVE_INTEGER})
     results: list[dict[str, Any]] = []
     if n_procs == 1:
         for job in jobs:

@@ -40,6 +40,7 @@ from socialdrive.agents.hyperparams import TABLE_I, Hyperparams
 from socialdrive.agents.methods import check_policy_method, get_method, load_agent, make_agent
 from socialdrive.agents.persistence import load_payload, require
 from socialdrive.atomic import atomic_write_text
+from socialdrive.bounds import POSITIVE_INTEGER, check_bounds, integer
 from socialdrive.experiments.envs import make_method_env
 from socialdrive.experiments.run_files import RunFiles, run_manifests
 from socialdrive.progress import Progress
@@ -93,6 +94,11 @@ def train_env_seed(seed: int, episodes_done: int) -> int:
     return seed * TRAIN_SEED_STRIDE + episodes_done
 
 
+#: TrainSettings' declared bounds (`socialdrive.bounds`)
+TRAIN_BOUNDS = {"seed": integer(0, MAX_SEED), "episodes": POSITIVE_INTEGER,
+                "num_envs": POSITIVE_INTEGER, "checkpoint_every": POSITIVE_INTEGER}
+
+
 @dataclass
 class TrainSettings:
     method: str
@@ -108,13 +114,7 @@ class TrainSettings:
 
     def __post_init__(self) -> None:
         get_method(self.method)
-        for name in ("episodes", "num_envs", "checkpoint_every"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise ValueError(f"{name} must be a positive integer, got {v!r}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) \
-                or not 0 <= self.seed <= MAX_SEED:
-            raise ValueError(f"seed must be an integer in [0, {MAX_SEED}], got {self.seed!r}")
+        check_bounds(self, TRAIN_BOUNDS)
 
     def to_dict(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)

@@ -8,10 +8,10 @@ per episode).  `validate_config` rejects unknown keys and values out of range wi
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from typing import Any
 
+from socialdrive.bounds import POSITIVE_INTEGER, Bound, integer, number
 from socialdrive.text import shown
 
 YIELDING = "yielding"
@@ -109,35 +109,35 @@ PRESETS: dict[str, dict[str, Any]] = {
     },
 }
 
-# key -> (low, high) allowed for numbers and for both ends of a range
-_BOUNDS: dict[str, tuple[float, float]] = {
-    "simulation_frequency": (1, 100),
-    "policy_frequency": (0.1, 100),
-    "duration": (0.5, 600),
-    "destination": (1, 10000),
-    "av_x": (0, 5000),
-    "av_speed": (0, 40),
-    "fv_gap": (6, 500),
-    "fv_speed": (0, 40),
-    "tv_gap": (0, 500),
-    "tv_speed": (0, 50),
-    "p_yield": (0, 1),
-    "tv_svo_deg": (0, 90),
-    "svo_yielding_mean": (0, 90),
-    "svo_yielding_std": (0, 90),
-    "svo_passing_mean": (0, 90),
-    "svo_passing_std": (0, 90),
-    "tv_reaction_time": (0, 5),
-    "tv_other_weight": (0, 100),
-    "tv_engage_ahead": (0, 200),
-    "tv_max_yield_decel": (0, 10),
-    "tv_yield_gap": (0, 200),
-    "tv_yield_horizon": (0.1, 30),
-    "tv_anticipation": (0, 1),
-    "tv_constrained_headway": (0, 30),
-    "tv_signal_offset": (0, 4),
-    "tv_signal_lateral_speed": (0, 10),
-    "scaling": (0.1, 100),
+# key -> the bound (`socialdrive.bounds`) of numbers and of both ends of a range
+_BOUNDS: dict[str, Bound] = {
+    "simulation_frequency": number(1, 100),
+    "policy_frequency": number(0.1, 100),
+    "duration": number(0.5, 600),
+    "destination": number(1, 10000),
+    "av_x": number(0, 5000),
+    "av_speed": number(0, 40),
+    "fv_gap": number(6, 500),
+    "fv_speed": number(0, 40),
+    "tv_gap": number(0, 500),
+    "tv_speed": number(0, 50),
+    "p_yield": number(0, 1),
+    "tv_svo_deg": number(0, 90),
+    "svo_yielding_mean": number(0, 90),
+    "svo_yielding_std": number(0, 90),
+    "svo_passing_mean": number(0, 90),
+    "svo_passing_std": number(0, 90),
+    "tv_reaction_time": number(0, 5),
+    "tv_other_weight": number(0, 100),
+    "tv_engage_ahead": number(0, 200),
+    "tv_max_yield_decel": number(0, 10),
+    "tv_yield_gap": number(0, 200),
+    "tv_yield_horizon": number(0.1, 30),
+    "tv_anticipation": number(0, 1),
+    "tv_constrained_headway": number(0, 30),
+    "tv_signal_offset": number(0, 4),
+    "tv_signal_lateral_speed": number(0, 10),
+    "scaling": number(0.1, 100),
 }
 
 _NULLABLE = {"tv_svo_deg"}  # None: sampled from the class-conditional distribution
@@ -184,12 +184,28 @@ def make_config(overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
 
 
 def _check_number(key: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+    if not _ANY_NUMBER.admits(value):
         raise ValueError(f"config key {key!r} must be a finite number, got {shown(value)}")
-    low, high = _BOUNDS.get(key, (-math.inf, math.inf))
-    if not low <= value <= high:
-        raise ValueError(f"config key {key!r} = {shown(value)} is out of range; allowed [{low}, {high}]")
+    bound = _BOUNDS.get(key, _ANY_NUMBER)
+    if not bound.admits(value):
+        raise ValueError(f"config key {key!r} = {shown(value)} is out of range; allowed "
+                         f"{bound.interval()}")
     return float(value)
+
+
+_ANY_NUMBER = number()
+#: the integer keys and their bounds (the picture's size in pixels: every frame is held in
+#: memory until the video is written)
+_INTEGERS: dict[str, Bound] = {"lanes_count": integer(2, 10), "screen_width": integer(16, 4096),
+                               "screen_height": integer(16, 4096)}
+_UNITS = {"screen_width": " (pixels)", "screen_height": " (pixels)"}
+
+
+def _check_integer(key: str, value: Any) -> None:
+    bound = _INTEGERS[key]
+    if not bound.admits(value):
+        raise ValueError(f"config key {key!r} = {shown(value)}; allowed integers "
+                         f"{bound.interval()}{_UNITS.get(key, '')}")
 
 
 def range_of(key: str, value: Any) -> tuple[float, float]:
@@ -210,9 +226,7 @@ def validate_config(config: Mapping[str, Any]) -> None:
     unknown = sorted(set(config) - set(DEFAULTS))
     if unknown:
         raise ValueError(f"unknown config key(s) {unknown}; allowed keys: {sorted(DEFAULTS)}")
-    lanes = config["lanes_count"]
-    if isinstance(lanes, bool) or not isinstance(lanes, int) or not 2 <= lanes <= 10:
-        raise ValueError(f"config key 'lanes_count' = {shown(lanes)}; allowed integers [2, 10]")
+    _check_integer("lanes_count", config["lanes_count"])
     for key in _BOUNDS:  # every bounded key: a range, a nullable number, or a number
         if key in RANGE_KEYS:
             range_of(key, config[key])
@@ -250,24 +264,18 @@ def _check_preset(preset: Any) -> None:
                          f"of {preset_names()}")
 
 
-#: the picture's size in pixels: every frame is held in memory until the video is written
-SCREEN_SIZE = (16, 4096)
-
-
 def _validate_rendering(config: Mapping[str, Any]) -> None:
     """The render keys fail here, not as a pygame error at the first render."""
-    low, high = SCREEN_SIZE
     for key in ("screen_width", "screen_height"):
-        v = config[key]
-        if isinstance(v, bool) or not isinstance(v, int) or not low <= v <= high:
-            raise ValueError(f"config key {key!r} = {shown(v)}; allowed integers [{low}, {high}] "
-                             "(pixels)")
+        _check_integer(key, config[key])
     pos = config["centering_position"]
     if (not isinstance(pos, list | tuple) or len(pos) != 2
-            or any(isinstance(p, bool) or not isinstance(p, int | float) or not math.isfinite(p)
-                   or not 0 <= p <= 1 for p in pos)):
+            or not all(_FRACTION.admits(p) for p in pos)):
         raise ValueError(f"config key 'centering_position' = {shown(pos)}; allowed [x, y], two "
                          "numbers in [0, 1] (fractions of the screen)")
+
+
+_FRACTION = number(0, 1)
 
 
 def _validate_observation(obs: Any) -> None:
@@ -282,7 +290,7 @@ def _validate_observation(obs: Any) -> None:
     if not feats or any(f not in _OBS_FEATURES for f in feats):
         raise ValueError(f"config 'observation.features' = {shown(feats)}; allowed a subset of {list(_OBS_FEATURES)}")
     count = obs.get("vehicles_count", 3)
-    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+    if not POSITIVE_INTEGER.admits(count):
         raise ValueError(f"config 'observation.vehicles_count' = {shown(count)}; allowed integers >= 1")
     if obs.get("order", "sorted") != "sorted":
         raise ValueError("config 'observation.order': only 'sorted' is supported")
