@@ -74,11 +74,12 @@ def train_cmd(
     """Train one method with one seed; checkpoints, episode CSV, TensorBoard scalars."""
     from socialdrive.experiments.train import TrainSettings, train
 
-    s = TrainSettings(method, seed=seed, episodes=episodes, num_envs=num_envs, backend=backend,
-                      checkpoint_every=checkpoint_every, env_config=_config(None, config),
-                      hp=_hp(hp), model=str(model) if model else None)
+    settings = TrainSettings(method, seed=seed, episodes=episodes, num_envs=num_envs,
+                             backend=backend, checkpoint_every=checkpoint_every,
+                             env_config=_config(None, config), hp=_hp(hp),
+                             model=str(model) if model else None)
     with _exits_130_on_ctrl_c("rerun the same command with --resume to continue"):
-        files = train(s, out, resume=resume, require_run=resume)
+        files = train(settings, out, resume=resume, require_run=resume)
     if getattr(files, "status", None) == "done before":
         typer.echo(f"{files.dir}: already trained ({episodes} episodes); policy {files.policy}")
     else:
@@ -188,12 +189,13 @@ def reproduce_cmd(
             kw[name] = v
     if methods:
         kw["methods"] = tuple(m.strip() for m in methods.split(",") if m.strip())
-    s = ReproduceSettings(out=out, jobs=jobs, backend=backend, num_envs=num_envs,
-                          model=str(model) if model else None, ablations=ablations, sb3=sb3,
-                          highway_check=highway_check, env_config=_config(None, config), **kw)
+    settings = ReproduceSettings(out=out, jobs=jobs, backend=backend, num_envs=num_envs,
+                                 model=str(model) if model else None, ablations=ablations,
+                                 sb3=sb3, highway_check=highway_check,
+                                 env_config=_config(None, config), **kw)
     with _exits_130_on_ctrl_c("rerun the same command to continue (finished runs and "
                               "evaluations are reused, the others resume from their checkpoint)"):
-        reproduce(s, log=typer.echo)
+        reproduce(settings, log=typer.echo)
 
 
 @app.command("table")

@@ -84,8 +84,9 @@ def reproduce(settings: ReproduceSettings, log=print) -> dict[str, Any]:
     results = ResultsFiles(settings.out)
     runs_dir = results.runs
     jobs: list = []
-    methods = settings.methods + (tuple(m.name for m in ABLATIONS if m.name not in settings.methods)
-                           if settings.ablations else ())
+    methods = settings.methods + (
+        tuple(m.name for m in ABLATIONS if m.name not in settings.methods)
+        if settings.ablations else ())
     for name in methods:
         for seed in range(settings.seeds):
             jobs.append(partial(run_job, _train_settings(settings, name, seed), str(runs_dir),
@@ -93,10 +94,11 @@ def reproduce(settings: ReproduceSettings, log=print) -> dict[str, Any]:
     if settings.sb3:
         for seed in range(settings.seeds):
             jobs.append(partial(sb3_job, str(runs_dir), seed, settings.train_episodes,
-                                _eval_settings(settings), settings.hp, dict(settings.env_config), settings.num_envs))
-    log(f"{len(jobs)} runs ({len(methods) + settings.sb3} methods x {settings.seeds} seeds), {settings.jobs} at a time; "
-        f"{settings.train_episodes} training and {settings.eval_episodes} evaluation episodes each, "
-        f"backend {settings.backend}")
+                                _eval_settings(settings), settings.hp,
+                                dict(settings.env_config), settings.num_envs))
+    log(f"{len(jobs)} runs ({len(methods) + settings.sb3} methods x {settings.seeds} seeds), "
+        f"{settings.jobs} at a time; {settings.train_episodes} training and "
+        f"{settings.eval_episodes} evaluation episodes each, backend {settings.backend}")
 
     def done(r: dict[str, Any]) -> None:
         e = r["eval"]["summary"]
@@ -105,7 +107,8 @@ def reproduce(settings: ReproduceSettings, log=print) -> dict[str, Any]:
 
     run_jobs(jobs, settings.jobs, on_done=done)
     t_runs = time.perf_counter() - t0
-    runs = {m: list(range(settings.seeds)) for m in methods + ((SB3_METHOD,) if settings.sb3 else ())}
+    runs = {m: list(range(settings.seeds))
+            for m in methods + ((SB3_METHOD,) if settings.sb3 else ())}
     if settings.highway_check and settings.backend != HIGHWAY:
         _highway_check(settings, runs_dir, log)
     train_sum = training_wall_s(runs_dir, {m: runs[m] for m in methods})
@@ -115,15 +118,17 @@ def reproduce(settings: ReproduceSettings, log=print) -> dict[str, Any]:
               f"training wall time summed over the runs (all sessions): {train_sum / 60:.0f} min "
               f"({settings.jobs} at a time)")
     ablations = [m for m in methods if m not in settings.methods]
-    for note in write_tables(settings.out, runs, ablations, "Table II, reproduced", header, settings.backend,
-                             settings.highway_check):
+    for note in write_tables(settings.out, runs, ablations, "Table II, reproduced", header,
+                             settings.backend, settings.highway_check):
         log("  " + note)
     curves = {m: [_returns(RunFiles(runs_dir, m, seed)) for seed in range(settings.seeds)]
               for m in settings.methods}
     plot_reward_curves(curves, results.reward_curves,
                        window=max(1, min(100, settings.train_episodes // 10)))
-    cases = _cases(settings, runs_dir, log) if settings.cases and "DQN-YI" in settings.methods else {}
-    protocol = {"settings": settings.to_dict(), "revision": git_revision(), "command": command_line(),
+    cases = (_cases(settings, runs_dir, log)
+             if settings.cases and "DQN-YI" in settings.methods else {})
+    protocol = {"settings": settings.to_dict(), "revision": git_revision(),
+                "command": command_line(),
                 "wall_s_runs": round(t_runs, 1),
                 "wall_s_training_all_runs": round(train_sum, 1),
                 "wall_s_total": round(time.perf_counter() - t0, 1), "cases": cases}
@@ -133,9 +138,11 @@ def reproduce(settings: ReproduceSettings, log=print) -> dict[str, Any]:
 
 
 def _train_settings(settings: ReproduceSettings, method: str, seed: int) -> TrainSettings:
-    return TrainSettings(method, seed=seed, episodes=settings.train_episodes, num_envs=settings.num_envs,
-                         backend=settings.backend, checkpoint_every=settings.checkpoint_every,
-                         env_config=dict(settings.env_config), hp=settings.hp, model=settings.model)
+    return TrainSettings(method, seed=seed, episodes=settings.train_episodes,
+                         num_envs=settings.num_envs, backend=settings.backend,
+                         checkpoint_every=settings.checkpoint_every,
+                         env_config=dict(settings.env_config), hp=settings.hp,
+                         model=settings.model)
 
 
 def _eval_settings(settings: ReproduceSettings) -> EvalSettings:
@@ -169,4 +176,5 @@ def _evaluate_job(runs_dir: str, method: str, seed: int, ev: EvalSettings,
 
 def _cases(settings: ReproduceSettings, runs_dir: Path, log) -> dict[str, Any]:
     agent = load_agent(RunFiles(runs_dir, "DQN-YI", 0).policy)
-    return write_cases(agent, settings.out, "DQN-YI", "DQN-YI (seed 0)", model=settings.model, seed=0, log=log)
+    return write_cases(agent, settings.out, "DQN-YI", "DQN-YI (seed 0)", model=settings.model,
+                       seed=0, log=log)

@@ -52,7 +52,7 @@ def table_rows(per_run: Mapping[str, Mapping[int, Mapping[str, float]]]) -> list
         for seed in sorted(seeds):
             rows.append({"method": method, "seed": seed, **_pick(seeds[seed])})
         rows.append({"method": method, "seed": "all",
-                     **_pick(pool_seeds([seeds[s] for s in sorted(seeds)]))})
+                     **_pick(pool_seeds([seeds[k] for k in sorted(seeds)]))})
     return rows
 
 
@@ -238,7 +238,8 @@ def write_tables(results_dir: str | Path, runs: Mapping[str, Sequence[int]],
                       key=lambda c: (c["method"], c["seed"]))
     if retrains:
         notes.append(retrain_summary(retrains, backend))
-    atomic_write_text(out.table2_md, render_markdown(rows, f"# {title}\n\n{header}", notes, sections=[
+    atomic_write_text(out.table2_md, render_markdown(
+        rows, f"# {title}\n\n{header}", notes, sections=[
         render_differences({m: per_run[m] for m in table_methods}),
         render_by_intention({m: per_intent[m] for m in table_methods if m in per_intent})]))
     return highway_notes
