@@ -301,6 +301,8 @@ def write_run_tables(results_dir: str | Path, out: str | Path, backend: str = "b
               f"from the run folders in {runs_dir} (no training, no evaluation); training wall "
               f"time summed over the runs (all sessions, from their run.json): "
               f"{wall / 60:.0f} min")
+    if Path(out).exists() and not Path(out).is_dir():
+        raise ValueError(f"--out {out} is a file; want a folder for the tables")
     Path(out).mkdir(parents=True, exist_ok=True)
     return write_tables(out, runs, ablations, "Table II, from the run folders", header, backend,
                         runs_dir=runs_dir)
