@@ -33,6 +33,12 @@ def test_reproduce_writes_every_output_and_resumes(tmp_path, intent_model_path):
     before = (tmp_path / "runs" / "dqn" / "seed0" / "eval_highway.json").read_text()
     reproduce(s, log=lambda *_: None)  # everything is reused
     assert (tmp_path / "runs" / "dqn" / "seed0" / "eval_highway.json").read_text() == before
+    # `socialdrive table` writes the same tables from the run folders alone
+    r = runner.invoke(app, ["table", "--runs", str(tmp_path), "--out", str(tmp_path / "t")])
+    assert r.exit_code == 0, r.output
+    assert (tmp_path / "t" / "table2.csv").read_bytes() == (tmp_path / "table2.csv").read_bytes()
+    assert ((tmp_path / "t" / "table2.md").read_text().splitlines()[5:]
+            == (tmp_path / "table2.md").read_text().splitlines()[5:])
 
 
 @pytest.mark.parametrize("args,needle", [
