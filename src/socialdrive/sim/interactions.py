@@ -44,8 +44,9 @@ from tqdm import tqdm
 
 from socialdrive.atomic import atomic_write
 from socialdrive.intent.features import FEATURES, interaction_features
-from socialdrive.sim.episodes import EpisodeOutcome, run_episode
+from socialdrive.sim.episodes import run_episode
 from socialdrive.sim.policies import make_policy
+from socialdrive.sim.recorder import EpisodeOutcome
 
 #: Frames before and after the lane-change point (the NGSIM cases' 30 + 1 + 30).
 HALF_WINDOW = 30

@@ -9,7 +9,8 @@ from tqdm import tqdm
 
 from socialdrive.intervals import wilson
 from socialdrive.sim.env import ENV_ID
-from socialdrive.sim.episodes import EpisodeOutcome, run_episode
+from socialdrive.sim.episodes import run_episode
+from socialdrive.sim.recorder import EpisodeOutcome
 
 RATES = {
     "collision": lambda o: o.crashed,

@@ -13,7 +13,8 @@ import numpy as np
 import pandas as pd
 
 from socialdrive.atomic import atomic_write
-from socialdrive.sim.episodes import EpisodeOutcome, run_episode
+from socialdrive.sim.episodes import run_episode
+from socialdrive.sim.recorder import EpisodeOutcome
 
 VIDEO_SUFFIXES = (".gif", ".mp4")
 

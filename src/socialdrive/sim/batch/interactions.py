@@ -18,14 +18,14 @@ import pandas as pd
 
 from socialdrive.sim.batch import AV, TV
 from socialdrive.sim.batch.policies import make_batch_policy
-from socialdrive.sim.batch.scenario import EnvStreams, scenarios_from_uniforms
-from socialdrive.sim.batch.simulator import BatchSimulator
+from socialdrive.sim.batch.vector_env import BatchVectorEnv
 from socialdrive.sim.interactions import (
     CASE_COLUMNS,
     FRAME_COLUMNS,
     RecordResult,
     case_from_log,
 )
+from socialdrive.sim.recorder import EpisodeOutcome, RecordEpisodes
 
 _LOG_FIELDS = ("x", "speed", "acc", "lane")
 
@@ -40,29 +40,23 @@ def record_batch_interactions(episodes: int, policy: str = "merge", seed: int = 
     if isinstance(episodes, bool) or not isinstance(episodes, int | np.integer) or episodes < 1:
         raise ValueError(f"episodes must be an integer >= 1, got {episodes!r}")
     act = make_batch_policy(policy, seed=np.random.SeedSequence([seed, 1]))
-    sim = BatchSimulator(episodes, config)
-    rows = np.arange(episodes)
-    sim.reset(rows, scenarios_from_uniforms(sim.config, EnvStreams(episodes, seed).draw(rows)))
+    env = RecordEpisodes(BatchVectorEnv(episodes, config, seed=seed))  # env i: stream seed + i
+    env.reset()
+    sim = env.unwrapped.sim
+    svo = sim.svo.copy()  # the first episodes' (an autoreset draws the next ones)
     sim.record = True
     frames = [_frame(sim.s)]
-    live = np.ones(episodes, dtype=bool)
     n_frames = np.zeros(episodes, dtype=np.int64)
-    final: dict[str, np.ndarray] = {}
-    merged_ahead = np.zeros(episodes, dtype=bool)
-    completed = np.zeros(episodes, dtype=bool)
-    while live.any():
-        sim.step(act(sim))
+    outcomes: list[EpisodeOutcome | None] = [None] * episodes
+    left = episodes
+    while left:  # each env's first episode is a case
+        env.step(act(sim))
         for rec in sim.frame_records:
             frames.append({k: rec[k] for k in _LOG_FIELDS})
-        info = sim.info(sim.reward_terms())
-        newly = live & info["lane_change_completed"] & ~completed
-        merged_ahead[newly] = ~info["tv_ahead"][newly]
-        completed |= info["lane_change_completed"]
-        ended = live & (sim.terminated() | sim.truncated())
-        n_frames[ended] = len(frames)
-        for key in ("crashed", "success", "tv_ahead"):
-            final.setdefault(key, np.zeros(episodes, dtype=bool))[ended] = info[key][ended]
-        live &= ~ended
+        for i, outcome in env.finished:
+            if outcomes[i] is None:
+                outcomes[i], n_frames[i] = outcome, len(frames)
+                left -= 1
     stack = {k: np.stack([f[k] for f in frames]) for k in _LOG_FIELDS}  # (T, N, 3)
     out_frames, cases, dropped = [], [], []
     for i in range(episodes):
@@ -70,21 +64,19 @@ def record_batch_interactions(episodes: int, policy: str = "merge", seed: int = 
         log = pd.DataFrame({f"{role}_{k}": stack[k][t, i, v] for role, v in (("av", AV),
                                                                              ("tv", TV))
                             for k in _LOG_FIELDS})
-        label = str(sim.intention[i])
+        o = outcomes[i]
+        label = o.tv_intention
         got = case_from_log(log, i, label)
         if got is None:
             dropped.append(seed + i)
             continue
         rows_i, facts = got
         out_frames.append(rows_i)
-        crashed, success = bool(final["crashed"][i]), bool(final["success"][i])
         cases.append({"case_id": i, "seed": seed + i, "label": label, **facts,
                       "label_matches_outcome": label == facts["outcome_label"],
-                      "tv_ahead_at_end": bool(final["tv_ahead"][i]),
-                      "merged_ahead_of_tv": bool(merged_ahead[i]), "crashed": crashed,
-                      "success": success,
-                      "outcome": "collision" if crashed else ("success" if success else "neither"),
-                      "tv_svo_deg": float(sim.svo[i])})
+                      "tv_ahead_at_end": o.tv_ahead_at_end,
+                      "merged_ahead_of_tv": o.merged_ahead_of_tv, "crashed": o.crashed,
+                      "success": o.success, "outcome": o.outcome, "tv_svo_deg": float(svo[i])})
     frame_df = (pd.concat(out_frames, ignore_index=True) if out_frames
                 else pd.DataFrame({c: pd.Series(dtype="float64") for c in FRAME_COLUMNS}))
     return RecordResult(frame_df[list(FRAME_COLUMNS)], pd.DataFrame(cases, columns=list(CASE_COLUMNS)),
