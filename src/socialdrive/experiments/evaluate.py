@@ -27,6 +27,7 @@ from socialdrive.agents.methods import Method, get_method
 from socialdrive.experiments.envs import make_method_env
 from socialdrive.intervals import bootstrap_mean, wilson
 from socialdrive.progress import Progress
+from socialdrive.sim.recorder import RecordEpisodes
 
 EVAL_SEED = 2_000_000_000
 EPISODE_KEYS = ("return", "length", "crashed", "success", "neither", "avg_speed", "tv_intention")
@@ -48,38 +49,26 @@ def evaluate_policy(agent: Agent, method: str | Method, episodes: int = 5000,
     torch.set_num_threads(1)  # small networks: one thread is fastest (see train.py)
     m = get_method(method) if isinstance(method, str) else method
     num_envs = min(num_envs, episodes)
-    env = make_method_env(m, num_envs, backend, env_config, model)
+    env = RecordEpisodes(make_method_env(m, num_envs, backend, env_config, model))
     quota = quotas(episodes, num_envs)
     count = np.zeros(num_envs, dtype=int)
-    ret, length, speed = np.zeros(num_envs), np.zeros(num_envs, int), np.zeros(num_envs)
     rows: list[dict[str, Any]] = []
     bar = Progress(episodes, f"evaluate {m.name}") if progress else None
     try:
         obs, _ = env.reset(seed=seed)
         while len(rows) < episodes:
             actions = agent.act(obs, deterministic=True)
-            obs, rewards, terminated, truncated, infos = env.step(actions)
-            done = np.logical_or(terminated, truncated)
-            step_speed = np.asarray(infos["speed"], dtype=float).copy()
-            if done.any():
-                step_speed[done] = np.asarray(infos["final_info"]["speed"], float)[done]
-            ret += rewards
-            length += 1
-            speed += step_speed
-            for i in np.flatnonzero(done):
+            obs, *_ = env.step(actions)
+            for i, o in env.finished:
                 if count[i] < quota[i]:
-                    fi = infos["final_info"]
-                    crashed, success = bool(fi["crashed"][i]), bool(fi["success"][i])
-                    rows.append({"return": float(ret[i]), "length": int(length[i]),
-                                 "crashed": crashed, "success": success,
-                                 "neither": not crashed and not success,
-                                 "avg_speed": float(speed[i] / length[i]),
-                                 "tv_intention": str(fi["tv_intention"][i]), "env": int(i),
-                                 "index": int(count[i])})
+                    rows.append({"return": o.episode_return, "length": o.steps,
+                                 "crashed": o.crashed, "success": o.success,
+                                 "neither": not o.crashed and not o.success,
+                                 "avg_speed": o.avg_speed, "tv_intention": o.tv_intention,
+                                 "env": i, "index": int(count[i])})
                     if bar is not None:
                         bar.update(1)
                 count[i] += 1
-                ret[i], length[i], speed[i] = 0.0, 0, 0.0
     finally:
         if bar is not None:
             bar.close()

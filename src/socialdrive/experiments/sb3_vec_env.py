@@ -17,6 +17,8 @@ import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.vec_env import VecEnv
 
+from socialdrive.sim.recorder import EpisodeRecorder
+
 
 class SB3VecEnv(VecEnv):
     def __init__(self, env, seed: int | None = None) -> None:
@@ -27,8 +29,7 @@ class SB3VecEnv(VecEnv):
         super().__init__(env.num_envs, obs_space, env.single_action_space)
         self._first_seed = seed
         self._actions: np.ndarray | None = None
-        self._ret = np.zeros(env.num_envs)
-        self._len = np.zeros(env.num_envs, dtype=int)
+        self._recorder = EpisodeRecorder(env.num_envs)
         self._t0 = time.perf_counter()
         self.returns: list[float] = []  # every finished episode's return, in order
 
@@ -38,8 +39,7 @@ class SB3VecEnv(VecEnv):
     def reset(self) -> np.ndarray:
         seed, self._first_seed = self._first_seed, None
         obs, _ = self.env.reset(seed=seed)
-        self._ret[:] = 0.0
-        self._len[:] = 0
+        self._recorder.reset()
         return self._flat(obs)
 
     def step_async(self, actions: np.ndarray) -> None:
@@ -49,18 +49,15 @@ class SB3VecEnv(VecEnv):
         obs, rewards, terminated, truncated, info = self.env.step(self._actions)
         rewards = np.asarray(rewards, dtype=np.float32)
         done = np.logical_or(terminated, truncated)
-        self._ret += rewards
-        self._len += 1
         infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
-        for i in np.flatnonzero(done):
+        # the float32 rewards SB3 sees are the ones summed (as SB3's Monitor sums what it returns)
+        for i, o in self._recorder.step(rewards, terminated, truncated, info):
             infos[i]["terminal_observation"] = np.asarray(
                 info["final_obs"][i], dtype=np.float32).reshape(-1)
             infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
-            infos[i]["episode"] = {"r": float(self._ret[i]), "l": int(self._len[i]),
+            infos[i]["episode"] = {"r": o.episode_return, "l": o.steps,
                                    "t": round(time.perf_counter() - self._t0, 3)}
-            self.returns.append(float(self._ret[i]))
-            self._ret[i] = 0.0
-            self._len[i] = 0
+            self.returns.append(o.episode_return)
         return self._flat(obs), rewards, done, infos
 
     def close(self) -> None:

@@ -43,6 +43,7 @@ from socialdrive.experiments.envs import make_method_env
 from socialdrive.experiments.run_files import RunFiles
 from socialdrive.progress import Progress
 from socialdrive.provenance import command_line, git_revision, machine
+from socialdrive.sim.recorder import RecordEpisodes
 
 MAX_SEED = 899  # training env seeds stay below 1e9; evaluation seeds start at 2e9 (disjoint)
 TRAIN_SEED_STRIDE = 1_000_003
@@ -119,36 +120,6 @@ class TrainSettings:
         d = dataclasses.asdict(self)
         d["hp"] = self.hp.to_dict()
         return d
-
-
-class _EpisodeTracker:
-    """Per-env running return, length and speed; finished episodes as log rows."""
-
-    def __init__(self, n: int) -> None:
-        self.ret = np.zeros(n)
-        self.len = np.zeros(n, dtype=int)
-        self.speed = np.zeros(n)
-
-    def step(self, rewards, speeds) -> None:
-        self.ret += rewards
-        self.len += 1
-        self.speed += speeds
-
-    def finish(self, i: int, info: dict[str, Any]) -> dict[str, Any]:
-        row = {"return": float(self.ret[i]), "length": int(self.len[i]),
-               "crashed": int(bool(info["crashed"][i])), "success": int(bool(info["success"][i])),
-               "avg_speed": float(self.speed[i] / max(self.len[i], 1)),
-               "tv_intention": str(info["tv_intention"][i])}
-        self.ret[i], self.len[i], self.speed[i] = 0.0, 0, 0.0
-        return row
-
-
-def _step_speeds(infos: dict[str, Any], done: np.ndarray) -> np.ndarray:
-    speeds = np.asarray(infos["speed"], dtype=float).copy()
-    if done.any():
-        final = np.asarray(infos["final_info"]["speed"], dtype=float)
-        speeds[done] = final[done]
-    return speeds
 
 
 def _retrain_notice(files: RunFiles, problem: str) -> None:
@@ -230,7 +201,7 @@ def _train_locked(s: TrainSettings, files: RunFiles, method, resume: bool, progr
                 files.status = "done before"  # type: ignore[attr-defined]
                 return files
             _retrain_notice(files, problem)
-    env = make_method_env(method, s.num_envs, s.backend, s.env_config, s.model)
+    env = RecordEpisodes(make_method_env(method, s.num_envs, s.backend, s.env_config, s.model))
     try:
         return _loop(s, files, method, env, resume, progress, max_transitions)
     finally:
@@ -256,9 +227,7 @@ def _loop(s: TrainSettings, files: RunFiles, method, env, resume: bool, progress
     files.write_manifest(manifest)
     writer = _tensorboard(files, len(rows)) if s.tensorboard else None
 
-    n_env = s.num_envs
     obs, infos = env.reset(seed=train_env_seed(s.seed, len(rows)))
-    tracker = _EpisodeTracker(n_env)
     recent = deque((int(r["crashed"]) for r in rows[-100:]), maxlen=100)
     returns = deque((float(r["return"]) for r in rows[-50:]), maxlen=50)
     t0 = time.perf_counter()
@@ -287,13 +256,14 @@ def _loop(s: TrainSettings, files: RunFiles, method, env, resume: bool, progress
             td = time.perf_counter()
             t_env += tc - tb
             t_agent += (tb - ta) + (td - tc)
-            tracker.step(rewards, _step_speeds(infos, done))
-            for i in np.flatnonzero(done):
+            for _, o in env.finished:
                 if len(rows) >= s.episodes:
                     break
-                row = tracker.finish(i, infos["final_info"])
-                row.update(episode=len(rows), env_steps=agent.transitions,
-                           wall_s=round(wall_before + time.perf_counter() - t0, 3))
+                row = {"return": o.episode_return, "length": o.steps, "crashed": int(o.crashed),
+                       "success": int(o.success), "avg_speed": o.avg_speed,
+                       "tv_intention": o.tv_intention, "episode": len(rows),
+                       "env_steps": agent.transitions,
+                       "wall_s": round(wall_before + time.perf_counter() - t0, 3)}
                 rows.append(row)
                 recent.append(row["crashed"])
                 returns.append(row["return"])
