@@ -16,9 +16,10 @@ import pandas as pd
 from tqdm import tqdm
 
 from socialdrive.features.frames import FRAME_COLUMNS_WITH_LC as FRAME_COLUMNS
-from socialdrive.sim.episodes import EpisodeOutcome, run_episode
+from socialdrive.sim.episodes import run_episode
 from socialdrive.sim.highway.policies import make_policy
 from socialdrive.sim.interactions import CASE_COLUMNS, RecordResult, case_from_log
+from socialdrive.sim.recorder import EpisodeOutcome
 
 #: ``config -> env``: makes the environment the episodes run in (one env for all episodes).
 EnvFactory = Callable[[dict], Any]
