@@ -48,3 +48,12 @@ def test_the_settings_validate_at_construction():
         TrainSettings("DQN", checkpoint_every=True)
     with pytest.raises(ValueError, match=r"setting jobs=0: must be an integer >= 1"):
         ReproduceSettings(jobs=0)
+
+
+def test_numpy_numbers_are_numbers_and_bools_are_not():
+    import numpy as np
+
+    assert POSITIVE_INTEGER.admits(np.int64(3)) and not POSITIVE_INTEGER.admits(np.float64(3.0))
+    assert not POSITIVE_INTEGER.admits(True) and not POSITIVE_INTEGER.admits(np.bool_(True))
+    with pytest.raises(ValueError, match=r"setting num_envs=0: must be an integer >= 1"):
+        check_bounds({"num_envs": np.int64(0)}, {"num_envs": POSITIVE_INTEGER})

@@ -9,6 +9,7 @@ what is allowed, e.g. ``setting episodes=0: must be an integer >= 1``.
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -25,9 +26,10 @@ class Bound:
     hi_incl: bool = True
 
     def admits(self, v: Any) -> bool:
-        if isinstance(v, bool) or not isinstance(v, int | float):
+        # numbers.Integral / Real: Python and numpy numbers alike (bools are refused)
+        if isinstance(v, bool) or not isinstance(v, numbers.Real):
             return False
-        if self.kind == "integer" and not isinstance(v, int):
+        if self.kind == "integer" and not isinstance(v, numbers.Integral):
             return False
         if not math.isfinite(v):
             return False

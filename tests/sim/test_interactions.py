@@ -123,7 +123,7 @@ def test_env_factory_is_a_parameter() -> None:
 
 @pytest.mark.parametrize("episodes", [0, -3])
 def test_bad_episode_count(episodes: int) -> None:
-    with pytest.raises(ValueError, match="episodes must be an integer >= 1"):
+    with pytest.raises(ValueError, match=r"episodes=-?[0-9]+: must be an integer >= 1"):
         record_interactions(episodes)
 
 
@@ -143,7 +143,7 @@ def test_cli_record_then_fit(tmp_path) -> None:
 
 @pytest.mark.parametrize("args, message", [
     (["--policy", "nope"], "unknown policy 'nope'"),
-    (["--episodes", "0"], "episodes must be an integer >= 1"),
+    (["--episodes", "0"], "episodes=0: must be an integer >= 1"),
     (["--preset", "nope"], "unknown preset 'nope'"),
     (["--config", "[1]"], "--config must be a JSON object"),
     (["--policy", "keep", "--episodes", "1"], "no episode had a lane change"),

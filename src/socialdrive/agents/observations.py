@@ -23,6 +23,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv, VectorWrapper
 
+from socialdrive.bounds import POSITIVE_INTEGER, check_bounds
 from socialdrive.features.interaction import step_features
 from socialdrive.intent.model import IntentModel
 from socialdrive.intent.posterior import posterior_yield
@@ -164,8 +165,7 @@ class HistoryObservation(_ExtendedObservation):
     """Ablation: the last `k` flat Kinematics observations, newest first (zeros before start)."""
 
     def __init__(self, env: VectorEnv, k: int = 4) -> None:
-        if isinstance(k, bool) or not isinstance(k, int) or k < 1:
-            raise ValueError(f"HistoryObservation: k must be a positive integer, got {k!r}")
+        check_bounds({"k": k}, {"k": POSITIVE_INTEGER}, what="HistoryObservation:")
         self.k = k
         super().__init__(env)
         self._hist = np.zeros((self.num_envs, k, self.base_dim), dtype=np.float32)

@@ -24,6 +24,7 @@ from scipy.stats import t as student_t
 
 from socialdrive.agents.base import Agent
 from socialdrive.agents.methods import Method, get_method
+from socialdrive.bounds import POSITIVE_INTEGER, check_bounds
 from socialdrive.experiments.envs import make_method_env
 from socialdrive.intervals import bootstrap_mean, wilson
 from socialdrive.progress import Progress
@@ -44,8 +45,8 @@ def evaluate_policy(agent: Agent, method: str | Method, episodes: int = 5000,
                     env_config: dict[str, Any] | None = None, model=None,
                     seed: int = EVAL_SEED, progress: bool = False) -> list[dict[str, Any]]:
     """Run `episodes` greedy episodes; one dict per episode (keys `EPISODE_KEYS`)."""
-    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
-        raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
+    check_bounds({"episodes": episodes, "num_envs": num_envs},
+                 {"episodes": POSITIVE_INTEGER, "num_envs": POSITIVE_INTEGER})
     torch.set_num_threads(1)  # small networks: one thread is fastest (see train.py)
     m = get_method(method) if isinstance(method, str) else method
     num_envs = min(num_envs, episodes)

@@ -168,52 +168,52 @@ def _refuse_resume_without_run(files: RunFiles, out: str | Path, method: str, se
                      f"{hint}; drop --resume to start a new run")
 
 
-def train(s: TrainSettings, out: str | Path, resume: bool = False, progress: bool = True,
+def train(settings: TrainSettings, out: str | Path, resume: bool = False, progress: bool = True,
           max_transitions: int | None = None, require_run: bool = False) -> RunFiles:
-    """Train `s.method` for `s.episodes` episodes; returns the run's files.
+    """Train `settings.method` for `settings.episodes` episodes; returns the run's files.
 
     `max_transitions` stops early (benchmarks, tests): the run is then left resumable.
     `require_run` (with `resume`; the CLI's `--resume`): the folder must hold a run to continue.
     Holds the run folder's lock throughout; SIGINT stops it cleanly (`Interrupted`).
     """
     torch.set_num_threads(1)  # 2 cores: parallel runs (--jobs) each get one
-    method = get_method(s.method)
-    files = RunFiles(out, method.name, s.seed)
+    method = get_method(settings.method)
+    files = RunFiles(out, method.name, settings.seed)
     if resume and require_run:
-        _refuse_resume_without_run(files, out, method.name, s.seed)
+        _refuse_resume_without_run(files, out, method.name, settings.seed)
     with files.lock(), _sigint_stops_training():
         if stop_requested():  # a job process told to stop before this run began
             raise Interrupted(f"{files.dir}: not started")
-        return _train_locked(s, files, method, resume, progress, max_transitions)
+        return _train_locked(settings, files, method, resume, progress, max_transitions)
 
 
-def _train_locked(s: TrainSettings, files: RunFiles, method, resume: bool, progress: bool,
+def _train_locked(settings: TrainSettings, files: RunFiles, method, resume: bool, progress: bool,
                   max_transitions: int | None) -> RunFiles:
     files.status = "trained"  # type: ignore[attr-defined]
     if not resume and any(p.exists() for p in (files.checkpoint, files.manifest, files.policy)):
-        raise ValueError(f"{files.dir} already holds a run of {method.name} seed {s.seed}: "
+        raise ValueError(f"{files.dir} already holds a run of {method.name} seed {settings.seed}: "
                          f"pass --resume to continue it, or another --out")
     if resume and files.manifest.exists():
         before = files.read_manifest()
-        _check_same_run(before.get("settings", {}), s.to_dict(), files)
-        if before.get("status") == "done" and before.get("episodes", 0) >= s.episodes:
+        _check_same_run(before.get("settings", {}), settings.to_dict(), files)
+        if before.get("status") == "done" and before.get("episodes", 0) >= settings.episodes:
             problem = _policy_problem(files, method)
             if problem is None:
                 files.timing = {k: before.get(k) for k in _TIMING_KEYS}  # type: ignore[attr-defined]
                 files.status = "done before"  # type: ignore[attr-defined]
                 return files
             _retrain_notice(files, problem)
-    env = RecordEpisodes(make_method_env(method, s.num_envs, s.backend, s.env_config, s.model))
+    env = RecordEpisodes(make_method_env(method, settings.num_envs, settings.backend, settings.env_config, settings.model))
     try:
-        return _loop(s, files, method, env, resume, progress, max_transitions)
+        return _loop(settings, files, method, env, resume, progress, max_transitions)
     finally:
         env.close()
 
 
-def _loop(s: TrainSettings, files: RunFiles, method, env, resume: bool, progress: bool,
+def _loop(settings: TrainSettings, files: RunFiles, method, env, resume: bool, progress: bool,
           max_transitions: int | None) -> RunFiles:
     agent = make_agent(method, env.single_observation_space.shape,
-                       int(env.single_action_space.n), s.hp, seed=s.seed)
+                       int(env.single_action_space.n), settings.hp, seed=settings.seed)
     rows: list[dict[str, Any]] = []
     wall_before = 0.0
     if resume and files.checkpoint.exists():
@@ -223,23 +223,23 @@ def _loop(s: TrainSettings, files: RunFiles, method, env, resume: bool, progress
         if len(rows) != done_eps:
             raise ValueError(f"{files.episodes}: {len(rows)} rows, the checkpoint has {done_eps}")
         wall_before = float(extra.get("wall_s", 0.0))
-    manifest = {"settings": s.to_dict(), "method": method.name, "revision": git_revision(),
+    manifest = {"settings": settings.to_dict(), "method": method.name, "revision": git_revision(),
                 "machine": machine(),
                 "command": command_line(), "status": "running"}
     files.write_manifest(manifest)
-    writer = _tensorboard(files, len(rows)) if s.tensorboard else None
+    writer = _tensorboard(files, len(rows)) if settings.tensorboard else None
 
-    obs, infos = env.reset(seed=train_env_seed(s.seed, len(rows)))
+    obs, infos = env.reset(seed=train_env_seed(settings.seed, len(rows)))
     recent = deque((int(r["crashed"]) for r in rows[-100:]), maxlen=100)
     returns = deque((float(r["return"]) for r in rows[-50:]), maxlen=50)
     t0 = time.perf_counter()
     t_env = t_agent = 0.0
-    bar = Progress(s.episodes, f"{method.name} seed {s.seed}", len(rows)) if progress else None
-    last_ckpt = len(rows) // s.checkpoint_every
+    bar = Progress(settings.episodes, f"{method.name} seed {settings.seed}", len(rows)) if progress else None
+    last_ckpt = len(rows) // settings.checkpoint_every
     steps0 = agent.transitions
     interrupted = False
     try:
-        while len(rows) < s.episodes:
+        while len(rows) < settings.episodes:
             if stop_requested():
                 interrupted = True
                 break
@@ -259,7 +259,7 @@ def _loop(s: TrainSettings, files: RunFiles, method, env, resume: bool, progress
             t_env += tc - tb
             t_agent += (tb - ta) + (td - tc)
             for _, o in env.finished:
-                if len(rows) >= s.episodes:
+                if len(rows) >= settings.episodes:
                     break
                 row = {"return": o.episode_return, "length": o.steps, "crashed": int(o.crashed),
                        "success": int(o.success), "avg_speed": o.avg_speed,
@@ -274,8 +274,8 @@ def _loop(s: TrainSettings, files: RunFiles, method, env, resume: bool, progress
                 if bar is not None:
                     bar.update(1, ret=f"{np.mean(returns):.2f}", collisions=f"{np.mean(recent):.0%}")
             obs = next_obs
-            if len(rows) // s.checkpoint_every > last_ckpt and len(rows) < s.episodes:
-                last_ckpt = len(rows) // s.checkpoint_every
+            if len(rows) // settings.checkpoint_every > last_ckpt and len(rows) < settings.episodes:
+                last_ckpt = len(rows) // settings.checkpoint_every
                 _checkpoint(agent, files, rows, wall_before + time.perf_counter() - t0)
     finally:
         if bar is not None:
@@ -285,7 +285,7 @@ def _loop(s: TrainSettings, files: RunFiles, method, env, resume: bool, progress
     wall = wall_before + time.perf_counter() - t0
     timing = {"wall_s": round(wall, 2), "env_s": round(t_env, 2), "agent_s": round(t_agent, 2),
               "transitions": agent.transitions, "updates": agent.updates}
-    if len(rows) >= s.episodes:
+    if len(rows) >= settings.episodes:
         agent.save(files.policy)
         files.write_episodes(rows)
         _checkpoint(agent, files, rows, wall)
@@ -298,7 +298,7 @@ def _loop(s: TrainSettings, files: RunFiles, method, env, resume: bool, progress
     files.timing = timing  # type: ignore[attr-defined]
     if interrupted:
         files.status = "stopped"  # type: ignore[attr-defined]
-        raise Interrupted(f"{files.dir}: stopped at episode {len(rows)} of {s.episodes} "
+        raise Interrupted(f"{files.dir}: stopped at episode {len(rows)} of {settings.episodes} "
                           f"(checkpoint written)")
     return files
 

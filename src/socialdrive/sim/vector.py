@@ -17,8 +17,8 @@ from collections.abc import Mapping
 from typing import Any
 
 import gymnasium as gym
-import numpy as np
 
+from socialdrive.bounds import POSITIVE_INTEGER, check_bounds
 from socialdrive.sim.constants import INTERACTION_KEYS  # noqa: F401  (part of this module's API)
 
 BACKENDS = ("batch", "highway")
@@ -29,8 +29,7 @@ def make_vec(num_envs: int, backend: str = "batch", config: Mapping[str, Any] | 
     """`num_envs` lane-change envs on `backend`; `seed` seeds the first reset (env i: seed + i,
     each env then draws its episodes from its own stream, on both backends). `render_mode`:
     highway only (the batch backend does not render)."""
-    if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
-        raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+    check_bounds({"num_envs": num_envs}, {"num_envs": POSITIVE_INTEGER})
     if backend == "batch":
         from socialdrive.sim.batch.vector_env import BatchVectorEnv
 

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from socialdrive.bounds import POSITIVE_INTEGER, check_bounds
 from socialdrive.features.frames import FRAME_COLUMNS_WITH_LC as FRAME_COLUMNS
 from socialdrive.sim.batch.policies import make_batch_policy
 from socialdrive.sim.batch.vector_env import BatchVectorEnv
@@ -37,8 +38,7 @@ def _frame(s) -> dict[str, np.ndarray]:
 def record_batch_interactions(episodes: int, policy: str = "merge", seed: int = 0,
                               config: Mapping[str, Any] | None = None) -> RecordResult:
     """`episodes` batch episodes under a scripted policy; one case per lane change."""
-    if isinstance(episodes, bool) or not isinstance(episodes, int | np.integer) or episodes < 1:
-        raise ValueError(f"episodes must be an integer >= 1, got {episodes!r}")
+    check_bounds({"episodes": episodes}, {"episodes": POSITIVE_INTEGER})
     act = make_batch_policy(policy, seed=np.random.SeedSequence([seed, 1]))
     env = RecordEpisodes(BatchVectorEnv(episodes, config, seed=seed))  # env i: stream seed + i
     env.reset()

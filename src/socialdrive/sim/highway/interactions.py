@@ -11,10 +11,10 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from typing import Any
 
-import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
+from socialdrive.bounds import POSITIVE_INTEGER, check_bounds
 from socialdrive.features.frames import FRAME_COLUMNS_WITH_LC as FRAME_COLUMNS
 from socialdrive.sim.episodes import run_episode
 from socialdrive.sim.highway.policies import make_policy
@@ -53,8 +53,7 @@ def record_interactions(
     Raises:
         ValueError: ``episodes < 1``, an unknown policy, or a bad config (naming the key).
     """
-    if isinstance(episodes, bool) or not isinstance(episodes, int | np.integer) or episodes < 1:
-        raise ValueError(f"episodes must be an integer >= 1, got {episodes!r}")
+    check_bounds({"episodes": episodes}, {"episodes": POSITIVE_INTEGER})
     make_policy(policy)  # validates the name before the env is made
     env = env_factory(dict(config or {}))
     frames, cases, dropped = [], [], []
