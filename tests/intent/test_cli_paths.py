@@ -10,8 +10,8 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from socialdrive.cli import app
 from socialdrive.intent.synthetic import synthetic_frames
+from tests.cli_refusal import refused
 
 runner = CliRunner()
 
@@ -24,14 +24,7 @@ def frames_csv(tmp_path: Path) -> Path:
 
 
 def _refused(args: list[str], *needles: str) -> str:
-    res = runner.invoke(app, args)
-    assert res.exit_code == 2, res.output
-    assert isinstance(res.exception, SystemExit), res.exception  # no traceback
-    assert "error: " in res.output
-    for needle in needles:
-        assert needle in res.output, (needle, res.output)
-    assert "wrote" not in res.output
-    return res.output
+    return refused(args, *needles, absent="wrote")
 
 
 def test_fit_out_on_the_frames_is_refused(frames_csv):

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from socialdrive.cli import app
+from tests.cli_refusal import refused
 from tests.ngsim.scenes import basic_scene, write_csv
 
 runner = CliRunner()
@@ -21,14 +21,7 @@ def scene_csv(tmp_path: Path) -> Path:
 
 
 def _refused(args: list[str], *needles: str) -> str:
-    res = runner.invoke(app, args)
-    assert res.exit_code == 2, res.output
-    assert isinstance(res.exception, SystemExit), res.exception  # no traceback
-    assert "error: " in res.output
-    for needle in needles:
-        assert needle in res.output, (needle, res.output)
-    assert "cases:" not in res.output  # refused before reading the input
-    return res.output
+    return refused(args, *needles, absent="cases:")
 
 
 @pytest.mark.parametrize("option", ["--out", "--frames", "--rejected"])
