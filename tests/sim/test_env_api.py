@@ -42,9 +42,11 @@ def test_sb3_dqn_learns_200_steps():
     """SB3's DQN runs 200 env steps on the env, stores them, and takes its gradient steps: one
     per train_freq = 4 env steps once past learning_starts = 50 (at 52, 56, ..., 200: 38)."""
     from stable_baselines3 import DQN
+    from stable_baselines3.common.logger import Logger
 
     env = make_env()
     model = DQN("MlpPolicy", env, learning_starts=50, seed=0, verbose=0)
+    model.set_logger(Logger(folder=None, output_formats=[]))  # no /tmp/SB3-<time> folder
     before = [p.detach().clone() for p in model.q_net.parameters()]
     model.learn(200)
     assert model.num_timesteps == 200

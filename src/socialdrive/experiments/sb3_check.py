@@ -48,14 +48,18 @@ class SB3Policy:
 def _make_model(env, hp: Hyperparams, seed: int):
     import torch
     from stable_baselines3 import DQN
+    from stable_baselines3.common.logger import Logger
 
-    return DQN("MlpPolicy", env, learning_rate=hp.learning_rate, buffer_size=hp.buffer_size,
+    model = DQN("MlpPolicy", env, learning_rate=hp.learning_rate, buffer_size=hp.buffer_size,
                learning_starts=hp.learning_starts, batch_size=hp.batch_size, gamma=hp.gamma,
                train_freq=1, gradient_steps=-1, target_update_interval=hp.target_update,
                exploration_fraction=1e-9, exploration_initial_eps=hp.epsilon,
                exploration_final_eps=hp.epsilon, max_grad_norm=hp.max_grad_norm,
                policy_kwargs={"net_arch": list(hp.hidden), "activation_fn": torch.nn.ReLU},
                seed=seed, device="cpu", verbose=0)
+    # no logging: SB3's default logger makes a folder /tmp/SB3-<time> at every learn()
+    model.set_logger(Logger(folder=None, output_formats=[]))
+    return model
 
 
 def train_sb3(out: str | Path, seed: int, episodes: int, hp: Hyperparams = TABLE_I,
