@@ -26,6 +26,8 @@ from typing import Any
 import numpy as np
 from gymnasium.vector import VectorWrapper
 
+from socialdrive.bounds import POSITIVE_INTEGER, check_bounds
+
 #: the info keys an outcome is made of (besides `speed`), as both backends give them
 OUTCOME_KEYS = ("tv_intention", "crashed", "lane_change_completed", "success", "tv_ahead",
                 "reached_destination")
@@ -64,8 +66,7 @@ class EpisodeRecorder:
     """The running accounting of `num_envs` envs; `step` hands back the episodes that ended."""
 
     def __init__(self, num_envs: int) -> None:
-        if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
-            raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+        check_bounds({"num_envs": num_envs}, {"num_envs": POSITIVE_INTEGER})
         self.num_envs = int(num_envs)
         self.reset()
 
