@@ -111,6 +111,16 @@ def test_step_parity_merge():
     assert stats["lane_changes"] > EPISODES // 2
 
 
+def test_step_parity_cautious():
+    stats = _run_lockstep("cautious", EPISODES)
+    assert stats["lane_changes"] > 0
+
+
+def test_step_parity_oracle():
+    stats = _run_lockstep("oracle", EPISODES)
+    assert stats["lane_changes"] > EPISODES // 2
+
+
 def test_step_parity_keep():
     stats = _run_lockstep("keep", EPISODES)
     assert stats["reached"] > 0 and stats["lane_changes"] == 0

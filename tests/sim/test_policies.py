@@ -10,16 +10,25 @@ from socialdrive.sim.actions import FASTER, IDLE, LANE_LEFT, SLOWER
 from socialdrive.sim.batch.policies import make_batch_policy
 from socialdrive.sim.batch.simulator import BatchSimulator
 from socialdrive.sim.highway.policies import make_policy
-from socialdrive.sim.policies import PolicyState, keep_actions, merge_actions, policy_kernel
+from socialdrive.sim.policies import (
+    SAFE_TIME_GAP,
+    PolicyState,
+    cautious_actions,
+    keep_actions,
+    merge_actions,
+    oracle_actions,
+    policy_kernel,
+)
 from tests.sim.helpers import make_env
 
 
-def _state(rows, start_lane=2):
-    """rows: (av_x, fv_x, tv_x, av_v, fv_v, tv_v, av_target_lane) per env."""
+def _state(rows, start_lane=2, yields=None):
+    """rows: (av_x, fv_x, tv_x, av_v, fv_v, tv_v, av_target_lane) per env; yields: per env."""
     r = np.array(rows, dtype=float)
     target = np.stack([r[:, 6], np.full(len(r), start_lane), np.full(len(r), start_lane - 1)], 1)
+    tv_yields = None if yields is None else np.array(yields, dtype=bool)[:, None]
     return PolicyState(x=r[:, 0:3], v=r[:, 3:6], target_lane=target.astype(np.int64),
-                       start_lane=start_lane)
+                       start_lane=start_lane, tv_yields=tv_yields)
 
 
 def test_keep_slows_down_behind_a_close_or_closing_fv():
@@ -65,3 +74,54 @@ def test_random_streams_are_unchanged():
 def test_unknown_policy_names_the_allowed_ones():
     with pytest.raises(ValueError, match=r"unknown policy 'brave'; allowed: \['merge', 'keep', 'random'\]"):
         policy_kernel("brave")
+
+
+def test_cautious_decisions():
+    """In front only when the TV, not faster, is MERGE_GAP + 1.5 s at its speed behind (bumper)."""
+    assert SAFE_TIME_GAP == 1.5
+    s = _state([
+        (0, 200, -20, 25, 25, 25, 2),  # gap 15 m < 4 + 1.5 * 25 = 41.5: wait (merge: LANE_LEFT)
+        (0, 200, -46.5, 25, 25, 25, 2),  # gap 41.5 m, as fast: LANE_LEFT
+        (0, 200, -46.4, 25, 25, 25, 2),  # gap 41.4 m: IDLE
+        (0, 200, -40, 25, 25, 20, 2),  # TV at 20 m/s: 4 + 30 = 34 <= gap 35: LANE_LEFT
+        (0, 200, -100, 25, 25, 25.5, 2),  # far but faster: IDLE
+        (0, 200, 12, 25, 25, 25, 2),  # TV gone by (gap 7), as fast: LANE_LEFT behind it
+        (0, 200, 12, 25, 25, 20, 2),  # ahead but slower: IDLE
+        (0, 12, -20, 25, 25, 25, 2),  # no gap, FV 7 m ahead: SLOWER
+        (0, 200, -20, 25, 25, 30, 1),  # changing, TV behind, 25 < 29.5: FASTER
+    ])
+    np.testing.assert_array_equal(cautious_actions(s), [IDLE, LANE_LEFT, IDLE, LANE_LEFT, IDLE,
+                                                         LANE_LEFT, IDLE, SLOWER, FASTER])
+    np.testing.assert_array_equal(merge_actions(s)[[0, 2]], [LANE_LEFT, LANE_LEFT])
+
+
+def test_oracle_trusts_the_yielders_only():
+    rows = [(0, 200, -20, 25, 25, 25, 2), (0, 200, -20, 25, 25, 30, 2), (0, 200, 12, 25, 25, 25, 2),
+            (0, 200, -50, 25, 25, 24, 2)]
+    yielding = _state(rows, yields=[True] * 4)
+    passing = _state(rows, yields=[False] * 4)
+    np.testing.assert_array_equal(oracle_actions(yielding), [LANE_LEFT, LANE_LEFT, LANE_LEFT, LANE_LEFT])
+    np.testing.assert_array_equal(oracle_actions(passing), [IDLE, IDLE, LANE_LEFT, LANE_LEFT])
+    mixed = _state(rows, yields=[True, False, False, True])
+    np.testing.assert_array_equal(oracle_actions(mixed), [LANE_LEFT, IDLE, LANE_LEFT, LANE_LEFT])
+    with pytest.raises(ValueError, match="true intention"):
+        oracle_actions(_state(rows))
+
+
+def test_trusting_is_merge_and_names_resolve():
+    assert policy_kernel("trusting") is merge_actions is policy_kernel("merge")
+    assert policy_kernel("cautious") is cautious_actions
+    assert policy_kernel("oracle") is oracle_actions
+
+
+def test_both_backends_give_the_policies_the_true_intention():
+    from socialdrive.sim.batch.policies import policy_state as batch_state
+    from socialdrive.sim.highway.arrays import policy_state
+
+    for intention in ("yielding", "passing"):
+        env = make_env(tv_intention=intention)
+        env.reset(seed=0)
+        np.testing.assert_array_equal(policy_state(env).tv_yields, [[intention == "yielding"]])
+    sim = BatchSimulator(3)
+    sim.intention[:] = ["yielding", "passing", "yielding"]
+    np.testing.assert_array_equal(batch_state(sim).tv_yields, [[True], [False], [True]])

@@ -1,10 +1,13 @@
-"""Scripted AV policies for demos, tests and sanity baselines: `merge`, `keep` and `random`.
+"""Scripted AV policies for demos, tests and sanity baselines: `merge`, `keep` and `random`; and
+the reference policies of the value of information (issue 11): `trusting` (= `merge`), `cautious`
+and `oracle` (`estimate`, which needs the intention model, lives in `socialdrive.experiments.voi`).
 
 Written once over the state arrays of N envs (`PolicyState`), under both backends: the batch
 simulator passes its arrays (`socialdrive.sim.batch.policies.make_batch_policy`), the highway-env
 backend presents its vehicles as the same arrays of shape (1, 3)
 (`socialdrive.sim.highway.policies.make_policy`).  They read the true vehicle states, a
-privileged view of the kinematics, never of the TV's intention.  Actions are DiscreteMetaAction's
+privileged view of the kinematics; of the TV's intention only `oracle` reads it
+(`PolicyState.tv_yields`, which no observation shows).  Actions are DiscreteMetaAction's
 indices (`socialdrive.sim.actions`).
 """
 
@@ -27,8 +30,15 @@ FV_MIN_GAP = 10.0  # m, and below this bumper gap
 #: default), so that it gets clear of the TV (a fixed number, not read from the config)
 HOLD_SPEED_BELOW = 29.5
 MIN_SLACK = 1e-6  # m, the floor of the gap beyond MERGE_GAP (no division by zero)
+#: s, the `cautious` policy's time gap in front of a TV, at the TV's speed, on top of MERGE_GAP:
+#: IDM's desired time headway (highway-env's IDMVehicle.TIME_WANTED), at which a follower that
+#: is not faster than the AV needs no braking at all
+SAFE_TIME_GAP = 1.5
 
+#: the demo's policies (`socialdrive demo` rates each)
 POLICIES = ("merge", "keep", "random")
+#: the reference policies of `socialdrive voi` that live here (`trusting` is `merge`)
+REFERENCE_POLICIES = ("trusting", "cautious", "oracle")
 
 
 @dataclass(frozen=True)
@@ -39,6 +49,9 @@ class PolicyState:
     v: np.ndarray  # m/s, speed
     target_lane: np.ndarray  # int, the lane index each vehicle steers to
     start_lane: int  # the AV's starting lane (the same in every env)
+    #: (N, k) bool, the true intention of each of the k TVs (k = 1: the column TV of x):
+    #: True = yielding.  Only the `oracle` policy reads it; None where the caller has none
+    tv_yields: np.ndarray | None = None
 
     @property
     def n(self) -> int:
@@ -62,28 +75,75 @@ def keep_actions(s: PolicyState) -> np.ndarray:
     return np.where(fv_too_close(s), SLOWER, IDLE)
 
 
-def merge_actions(s: PolicyState) -> np.ndarray:
-    """Change lanes as soon as the gap allows, in front of the TV or behind it; wait otherwise.
+def tv_gaps(s: PolicyState) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(N, k) arrays over the k TVs (k = 1 today): dx = TV x - AV x, dv = TV speed - AV speed
+    (> 0: the TV is faster) and the bumper gap |dx| - VEHICLE_LENGTH."""
+    dx = s.x[:, TV:] - s.x[:, AV:AV + 1]
+    dv = s.v[:, TV:] - s.v[:, AV:AV + 1]
+    return dx, dv, np.abs(dx) - VEHICLE_LENGTH
 
-    The gap in front of the TV allows when its bumper gap is at least `MERGE_GAP` and the TV
-    could stop closing it by braking at `ACCEPTED_DECEL` (v_rel^2 / 2 (gap - MERGE_GAP) below
-    it): the policy trusts the TV to yield, which a yielding TV does and a passing TV does not.
-    The gap behind the TV allows when its bumper gap is at least `MERGE_GAP` and it is not
-    slower than the AV.  Once changing (the AV's target lane is no longer the start lane) it
-    holds speed, speeding up below `HOLD_SPEED_BELOW` while the TV is behind.  It is the
-    scripted probe of TV behaviour, not a good driver.
+
+def front_ok_trusting(s: PolicyState) -> np.ndarray:
+    """(N, k): the gap in front of each TV allows if the TV brakes: bumper gap >= MERGE_GAP and
+    the TV could stop closing it by braking at ACCEPTED_DECEL (v_rel^2 / 2 (gap - MERGE_GAP))."""
+    dx, dv, gap = tv_gaps(s)
+    slack = np.maximum(gap - MERGE_GAP, MIN_SLACK)
+    return (dx < 0) & (gap >= MERGE_GAP) & ((dv <= 0) | (dv * dv / (2 * slack) <= ACCEPTED_DECEL))
+
+
+def front_ok_safe(s: PolicyState) -> np.ndarray:
+    """(N, k): the gap in front of each TV is safe whatever the TV does short of speeding up:
+    the TV is not faster than the AV and the bumper gap is at least MERGE_GAP plus SAFE_TIME_GAP
+    at the TV's speed (the TV need not brake at all)."""
+    dx, dv, gap = tv_gaps(s)
+    return (dx < 0) & (dv <= 0) & (gap >= MERGE_GAP + SAFE_TIME_GAP * s.v[:, TV:])
+
+
+def behind_ok(s: PolicyState) -> np.ndarray:
+    """(N, k): the gap behind each TV allows: the TV has gone by (bumper gap >= MERGE_GAP) and
+    it is not slower than the AV."""
+    dx, dv, gap = tv_gaps(s)
+    return (dx > 0) & (gap >= MERGE_GAP) & (dv >= 0)
+
+
+def gap_rule_actions(s: PolicyState, trust) -> np.ndarray:
+    """Change lanes as soon as a gap allows, in front of a TV or behind it; wait otherwise.
+
+    `trust` (bool, a scalar or (N, k)): toward a trusted TV the gap in front is judged as
+    `front_ok_trusting` (it will brake), toward the others as `front_ok_safe`.  The gap behind a
+    TV is `behind_ok` either way.  Once changing (the AV's target lane is no longer the start
+    lane) it holds speed, speeding up below `HOLD_SPEED_BELOW` while the TV is behind.  With
+    one TV it allows when the TV's gap allows (several TVs: the gap rule over the stream comes
+    with issue 11 item 2).
     """
-    av_x, tv_x, av_v, tv_v = s.x[:, AV], s.x[:, TV], s.v[:, AV], s.v[:, TV]
+    av_x, tv_x, av_v = s.x[:, AV], s.x[:, TV], s.v[:, AV]
     changing = s.target_lane[:, AV] != s.start_lane
     hold = np.where((av_v < HOLD_SPEED_BELOW) & (tv_x < av_x), FASTER, IDLE)
-    dx = tv_x - av_x
-    dv = tv_v - av_v  # > 0: the TV is faster
-    gap = np.abs(dx) - VEHICLE_LENGTH
-    slack = np.maximum(gap - MERGE_GAP, MIN_SLACK)
-    in_front_ok = (dx < 0) & (gap >= MERGE_GAP) & ((dv <= 0) | (dv * dv / (2 * slack) <= ACCEPTED_DECEL))
-    behind_ok = (dx > 0) & (gap >= MERGE_GAP) & (dv >= 0)
+    front = np.where(np.broadcast_to(trust, (s.n, s.x.shape[1] - TV)), front_ok_trusting(s),
+                     front_ok_safe(s))
+    ok = (front | behind_ok(s)).all(axis=1)
     wait = np.where(fv_too_close(s), SLOWER, IDLE)
-    return np.where(changing, hold, np.where(in_front_ok | behind_ok, LANE_LEFT, wait))
+    return np.where(changing, hold, np.where(ok, LANE_LEFT, wait))
+
+
+def merge_actions(s: PolicyState) -> np.ndarray:
+    """`trusting`: the gap rule trusting every TV to yield (`gap_rule_actions`), which a
+    yielding TV does and a passing TV may not.  It is the scripted probe of TV behaviour, not a
+    good driver."""
+    return gap_rule_actions(s, True)
+
+
+def cautious_actions(s: PolicyState) -> np.ndarray:
+    """`cautious`: the gap rule trusting no TV: merges behind a TV that has gone by, or in front
+    of it only where the gap is safe without its braking (`front_ok_safe`)."""
+    return gap_rule_actions(s, False)
+
+
+def oracle_actions(s: PolicyState) -> np.ndarray:
+    """`oracle`: the gap rule trusting exactly the yielding TVs (their true intention)."""
+    if s.tv_yields is None:
+        raise ValueError("the oracle policy needs the TVs' true intention (PolicyState.tv_yields)")
+    return gap_rule_actions(s, s.tv_yields)
 
 
 def random_actions_factory(seed) -> PolicyKernel:
@@ -98,10 +158,15 @@ def random_actions_factory(seed) -> PolicyKernel:
 
 def policy_kernel(name: str, seed=None) -> PolicyKernel:
     """The scripted policy called `name` (ValueError naming the allowed ones otherwise)."""
-    if name == "merge":
+    if name in ("merge", "trusting"):
         return merge_actions
+    if name == "cautious":
+        return cautious_actions
+    if name == "oracle":
+        return oracle_actions
     if name == "keep":
         return keep_actions
     if name == "random":
         return random_actions_factory(seed)
-    raise ValueError(f"unknown policy {name!r}; allowed: {list(POLICIES)}")
+    raise ValueError(f"unknown policy {name!r}; allowed: {list(POLICIES)}, reference policies: "
+                     f"{list(REFERENCE_POLICIES)}")

@@ -4,13 +4,16 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+from socialdrive.sim.config import YIELDING
 from socialdrive.sim.policies import PolicyState, policy_kernel
 
 
 def policy_state(sim) -> PolicyState:
-    """The `BatchSimulator`'s state as the policies read it (views, no copies)."""
+    """The `BatchSimulator`'s state as the policies read it (views, no copies; the TV's true
+    intention from the simulator's `intention` array, shape (N, 1))."""
     s = sim.state
-    return PolicyState(x=s.x, v=s.v, target_lane=s.target_lane, start_lane=sim.start_lane)
+    return PolicyState(x=s.x, v=s.v, target_lane=s.target_lane, start_lane=sim.start_lane,
+                       tv_yields=(sim.intention == YIELDING)[:, None])
 
 
 def make_batch_policy(name: str, seed=None) -> Callable:

@@ -6,6 +6,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from socialdrive.sim.config import YIELDING
 from socialdrive.sim.policies import PolicyState
 
 
@@ -23,6 +24,7 @@ def policy_state(env) -> PolicyState:
         v=np.array([[v.speed for v in vehicles]]),
         target_lane=np.array([[v.target_lane_index[2] for v in vehicles]]),
         start_lane=env.unwrapped.start_lane,
+        tv_yields=np.array([[env.unwrapped.scenario["tv_intention"] == YIELDING]]),
     )
 
 
