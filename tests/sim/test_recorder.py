@@ -219,3 +219,9 @@ def test_recorder_equals_a_plain_loop_on_both_backends(backend, steps):
     assert [(t, i) for t, i, _ in got] == [(t, i) for t, i, _ in sorted(want)]
     for (_, _, o), (_, _, w) in zip(got, want, strict=True):
         assert {key: getattr(o, key) for key in w} == w  # exactly: the same sums in the same order
+
+
+def test_lane_change_step_is_the_first_step_with_the_lane_change_completed():
+    """Hand-worked from `EPISODES`: env 0's first episode completes it at its step 2, env 1's
+    first at its ending step 3 and its second at its step 1; episodes without one give None."""
+    assert [o.lane_change_step for _, _, o in _play(6)] == [1, 2, 3, None, 1, None]

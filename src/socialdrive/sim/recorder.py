@@ -12,7 +12,9 @@ labelled interactions of the batch backend.
   An episode's return is the sum of its rewards, its length the number of its steps, its average
   speed the mean of `info["speed"]` over its steps (the ending step's from `final_info`: with
   SAME_STEP autoreset, `infos` already belongs to the next episode there), and `merged_ahead_of_tv`
-  whether the TV was behind the AV (`not tv_ahead`) at the step the lane change completed first.
+  whether the TV was behind the AV (`not tv_ahead`) at the step the lane change completed first;
+  `lane_change_step` that step (1 = the episode's first step; None without a lane change), which
+  takes no part in comparing outcomes.
 * `RecordEpisodes(env)`: a vector wrapper holding a recorder; after each `step`, `finished` lists
   the episodes that ended in it.
 * `single_env_infos(info, done)`: one Gymnasium env's step as the infos of a 1-env vector step.
@@ -20,7 +22,7 @@ labelled interactions of the batch backend.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
@@ -48,6 +50,8 @@ class EpisodeOutcome:
     steps: int
     episode_return: float
     avg_speed: float
+    #: the step at which `lane_change_completed` first became true (1-based), None if never
+    lane_change_step: int | None = field(default=None, compare=False)
 
     @property
     def outcome(self) -> str:
@@ -77,6 +81,7 @@ class EpisodeRecorder:
         self.speed_sums = np.zeros(n)
         self.lane_changed = np.zeros(n, dtype=bool)
         self.merged_ahead = np.zeros(n, dtype=bool)
+        self.lane_change_step = np.zeros(n, dtype=np.int64)  # 0: none yet
 
     def step(self, rewards: Any, terminated: Any, truncated: Any,
              infos: dict[str, Any]) -> list[tuple[int, EpisodeOutcome]]:
@@ -99,6 +104,7 @@ class EpisodeRecorder:
         first = this_step("lane_change_completed", bool) & ~self.lane_changed
         self.merged_ahead |= first & ~this_step("tv_ahead", bool)
         self.lane_changed |= first
+        self.lane_change_step[first] = self.lengths[first]
         ended = []
         for i in np.flatnonzero(done):
             ended.append((int(i), EpisodeOutcome(
@@ -110,8 +116,10 @@ class EpisodeRecorder:
                 reached_destination=bool(final["reached_destination"][i]),
                 truncated=bool(truncated[i]), steps=int(self.lengths[i]),
                 episode_return=float(self.returns[i]),
-                avg_speed=float(self.speed_sums[i] / self.lengths[i]))))
+                avg_speed=float(self.speed_sums[i] / self.lengths[i]),
+                lane_change_step=int(self.lane_change_step[i]) if self.lane_changed[i] else None)))
             self.returns[i], self.lengths[i], self.speed_sums[i] = 0.0, 0, 0.0
+            self.lane_change_step[i] = 0
             self.lane_changed[i] = self.merged_ahead[i] = False
         return ended
 
