@@ -7,6 +7,7 @@ from socialdrive.cli import experiments as _experiments  # noqa: F401  (register
 from socialdrive.cli import intent as _intent  # noqa: F401
 from socialdrive.cli import ngsim as _ngsim  # noqa: F401
 from socialdrive.cli import sim as _sim  # noqa: F401
+from socialdrive.cli import voi as _voi  # noqa: F401
 from socialdrive.cli.apps import app
 
 

@@ -1,0 +1,213 @@
+"""The value of information (issue 11): the scripted reference policies on the same episodes.
+
+Four policies play the same episodes (the same scenario draws: on the batch backend the
+scenarios of `sample_scenarios(config, default_rng(seed), episodes)`, on highway-env the seeds
+seed .. seed + episodes - 1), so every comparison is paired episode by episode:
+
+* `cautious`, `trusting` and `oracle` from `socialdrive.sim.policies`;
+* `estimate`, the scripted counterpart of DQN-YI: at every step P(yield) of the TV from the
+  intention model (the features of `interaction_state()`, as `IntentionObservation` computes
+  them), then the gap rule trusting the TV when P(yield) >= `threshold`, cautious otherwise.
+
+`voi_success` = success(oracle) - the best blind success (the better of cautious and
+trusting), in points; `recovered` = (success(estimate) - best blind) / (success(oracle) - best
+blind).  Both with a paired percentile bootstrap over episodes: each resample draws episodes
+(the same draw for every policy) and takes the best blind policy of that resample, so the
+choice of the better blind policy is inside the interval.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from socialdrive.bounds import POSITIVE_INTEGER, check_bounds, integer, number
+from socialdrive.intent.model import IntentModel
+from socialdrive.intervals import bootstrap_mean, wilson
+from socialdrive.progress import Progress
+from socialdrive.sim.config import make_config
+from socialdrive.sim.policies import gap_rule_actions
+from socialdrive.sim.recorder import EpisodeOutcome
+
+VOI_POLICIES = ("cautious", "trusting", "oracle", "estimate")
+BLIND = ("cautious", "trusting")
+BACKENDS = ("batch", "highway")
+N_BOOT = 2000
+
+
+def estimate_actions(model: IntentModel, threshold: float, state, interaction: Mapping) -> np.ndarray:
+    """The `estimate` policy on N envs: trusting toward a TV whose P(yield) >= threshold."""
+    from socialdrive.agents.observations import yield_probability
+
+    p = yield_probability(model, {k: np.asarray(v, dtype=np.float64).reshape(state.n)
+                                  for k, v in interaction.items()})
+    return gap_rule_actions(state, (p >= threshold)[:, None])
+
+
+@dataclass(frozen=True)
+class VoiSettings:
+    episodes: int
+    backend: str = "batch"
+    config: Mapping[str, Any] = field(default_factory=dict)
+    seed: int = 0
+    threshold: float = 0.5
+    model: IntentModel | None = None  # None: the packaged "sim" model
+
+    def __post_init__(self) -> None:
+        check_bounds({"episodes": self.episodes, "seed": self.seed, "threshold": self.threshold},
+                     {"episodes": POSITIVE_INTEGER, "seed": integer(0), "threshold": number(0, 1)},
+                     what="voi:")
+        if self.backend not in BACKENDS:
+            raise ValueError(f"backend {self.backend!r}; allowed: {', '.join(BACKENDS)}")
+        make_config(dict(self.config))  # validate before any work
+
+
+def _batch_outcomes(name: str, s: VoiSettings, model: IntentModel) -> list[EpisodeOutcome]:
+    from socialdrive.sim.batch.episodes import run_batch_episodes
+    from socialdrive.sim.batch.policies import policy_state
+
+    policy: Any = name
+    if name == "estimate":
+        def policy(venv):
+            return estimate_actions(model, s.threshold, policy_state(venv.sim),
+                                    venv.interaction_state())
+    return run_batch_episodes(policy, s.episodes, config=s.config, seed=s.seed)
+
+
+def _highway_outcomes(name: str, s: VoiSettings, model: IntentModel,
+                      progress: Progress) -> list[EpisodeOutcome]:
+    import gymnasium as gym
+
+    import socialdrive  # noqa: F401  (registers the env)
+    from socialdrive.sim.constants import ENV_ID
+    from socialdrive.sim.episodes import run_episode
+    from socialdrive.sim.highway.arrays import policy_state
+    from socialdrive.sim.highway.policies import make_policy
+
+    if name == "estimate":
+        def policy(base, obs=None) -> int:
+            return int(estimate_actions(model, s.threshold, policy_state(base),
+                                        base.interaction_state())[0])
+    else:
+        policy = make_policy(name)
+    env = gym.make(ENV_ID, config=dict(s.config))
+    out = []
+    for i in range(s.episodes):
+        out.append(run_episode(env, policy, seed=s.seed + i))
+        progress.update(1, policy=name)
+    env.close()
+    return out
+
+
+def run_voi(s: VoiSettings) -> dict[str, list[EpisodeOutcome]]:
+    """Each policy's outcomes on the same `s.episodes` episodes, in episode order."""
+    model = s.model
+    if model is None:
+        from socialdrive.intent import load_default_model
+
+        model = load_default_model("sim")
+    progress = Progress(s.episodes * len(VOI_POLICIES), f"voi {s.backend}")
+    results = {}
+    try:
+        for name in VOI_POLICIES:
+            if s.backend == "batch":
+                results[name] = _batch_outcomes(name, s, model)
+                progress.update(s.episodes, policy=name)
+            else:
+                results[name] = _highway_outcomes(name, s, model, progress)
+    finally:
+        progress.close()
+    return results
+
+
+@dataclass(frozen=True)
+class PolicySummary:
+    n: int
+    counts: dict[str, int]  # collision, success, neither
+    rates: dict[str, tuple[float, float, float]]  # rate, Wilson 95 % (fractions)
+    lane_change_time: tuple[float, float, float]  # s: mean, bootstrap 95 % (episodes with one)
+    lane_changes: int
+    episode_return: tuple[float, float, float]
+
+
+def summarise_policy(outcomes: list[EpisodeOutcome], policy_frequency: float) -> PolicySummary:
+    n = len(outcomes)
+    counts = {k: sum(o.outcome == k for o in outcomes) for k in ("collision", "success", "neither")}
+    rates = {k: (c / n, *wilson(c, n)) for k, c in counts.items()}
+    times = [o.lane_change_step / policy_frequency for o in outcomes if o.lane_change_step]
+    returns = [o.episode_return for o in outcomes]
+    mean = lambda x: float(np.mean(x)) if len(x) else math.nan  # noqa: E731
+    return PolicySummary(n, counts, rates, (mean(times), *bootstrap_mean(times)), len(times),
+                         (mean(returns), *bootstrap_mean(returns)))
+
+
+@dataclass(frozen=True)
+class Voi:
+    best_blind: str
+    voi_success: tuple[float, float, float]  # points: estimate, 95 % paired bootstrap
+    recovered: tuple[float, float, float]  # fraction: estimate, 95 % over resamples with voi > 0
+    recovered_defined: int  # resamples whose denominator was > 0 (of N_BOOT)
+
+
+def paired_voi(results: Mapping[str, list[EpisodeOutcome]], n_boot: int = N_BOOT,
+               seed: int = 0) -> Voi:
+    """voi_success and recovered with the paired bootstrap over episodes (module docstring)."""
+    success = {k: np.array([o.success and not o.crashed for o in v], dtype=float)
+               for k, v in results.items()}
+    n = len(success["oracle"])
+    if any(len(v) != n for v in success.values()):
+        raise ValueError("paired_voi: the policies played different numbers of episodes")
+    best = max(BLIND, key=lambda k: (success[k].mean(), k == "trusting"))
+
+    def stats(means: Mapping[str, np.ndarray]):
+        blind = np.maximum(means["cautious"], means["trusting"])
+        gain = means["oracle"] - blind
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = (means["estimate"] - blind) / gain
+        return gain, np.where(gain > 0, ratio, np.nan)
+
+    gain, ratio = stats({k: np.array(v.mean()) for k, v in success.items()})
+    rng = np.random.default_rng(seed)
+    boot_means: dict[str, list[np.ndarray]] = {k: [] for k in success}
+    for start in range(0, n_boot, 200):  # chunks: 200 x n indices at a time
+        idx = rng.integers(0, n, size=(min(200, n_boot - start), n))
+        for k, v in success.items():
+            boot_means[k].append(v[idx].mean(axis=1))
+    b_gain, b_ratio = stats({k: np.concatenate(v) for k, v in boot_means.items()})
+    lo, hi = np.quantile(b_gain, [0.025, 0.975])
+    ok = b_ratio[np.isfinite(b_ratio)]
+    r_lo, r_hi = np.quantile(ok, [0.025, 0.975]) if ok.size else (math.nan, math.nan)
+    return Voi(best, (100 * float(gain), 100 * float(lo), 100 * float(hi)),
+               (float(ratio), float(r_lo), float(r_hi)), int(ok.size))
+
+
+def format_voi(s: VoiSettings, results: Mapping[str, list[EpisodeOutcome]]) -> str:
+    """The report `socialdrive voi` prints: a table per policy, then the voi and recovered lines."""
+    freq = float(make_config(dict(s.config))["policy_frequency"])
+    preset = s.config.get("preset") or "paper (default)"
+    lines = [f"voi: preset={preset} backend={s.backend} episodes={s.episodes} seed={s.seed} "
+             f"threshold={s.threshold} (rates %, Wilson 95 %; means, bootstrap 95 %)",
+             f"{'policy':<9} {'collision %':>22} {'success %':>22} {'neither %':>22} "
+             f"{'lane change s (n)':>28} {'return':>26}"]
+    pct = lambda r: f"{100 * r[0]:6.2f} [{100 * r[1]:5.2f}, {100 * r[2]:6.2f}]"  # noqa: E731
+    num = lambda m: f"{m[0]:7.2f} [{m[1]:7.2f}, {m[2]:7.2f}]"  # noqa: E731
+    for name in VOI_POLICIES:
+        p = summarise_policy(list(results[name]), freq)
+        lines.append(f"{name:<9} {pct(p.rates['collision']):>22} {pct(p.rates['success']):>22} "
+                     f"{pct(p.rates['neither']):>22} {num(p.lane_change_time) + f' ({p.lane_changes})':>28} "
+                     f"{num(p.episode_return):>26}")
+    v = paired_voi(results, seed=s.seed)
+    g, r = v.voi_success, v.recovered
+    lines.append(f"best_blind={v.best_blind} (voi_success: success(oracle) - best blind, points, "
+                 f"paired bootstrap over episodes, {N_BOOT} resamples)")
+    lines.append(f"voi_success={g[0]:+.2f} [{g[1]:+.2f}, {g[2]:+.2f}]")
+    note = ""
+    if not g[1] > 0:
+        note = (" (voi_success's interval reaches 0: there is little or no information to "
+                "recover, the fraction is not meaningful)")
+    lines.append(f"recovered={r[0]:.3f} [{r[1]:.3f}, {r[2]:.3f}]{note}")
+    return "\n".join(lines)

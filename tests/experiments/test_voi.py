@@ -1,0 +1,148 @@
+"""`socialdrive voi`: the reference policies on the same episodes and the paired value of
+information."""
+
+from __future__ import annotations
+
+import re
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from socialdrive.cli import app
+from socialdrive.experiments.voi import (
+    VOI_POLICIES,
+    VoiSettings,
+    format_voi,
+    paired_voi,
+    run_voi,
+    summarise_policy,
+)
+from socialdrive.sim.batch.scenario import sample_scenarios
+from socialdrive.sim.config import make_config
+from socialdrive.sim.recorder import EpisodeOutcome
+from tests.cli_refusal import refused
+
+VOI_LINE = re.compile(r"^voi_success=([+-]\d+\.\d\d) \[([+-]\d+\.\d\d), ([+-]\d+\.\d\d)\]$", re.M)
+
+
+@pytest.fixture(scope="module")
+def tiny():
+    s = VoiSettings(episodes=60, seed=3)
+    return s, run_voi(s)
+
+
+def test_tiny_run_rates_add_up_and_the_voi_line_parses(tiny):
+    s, results = tiny
+    for name in VOI_POLICIES:
+        assert len(results[name]) == 60
+        p = summarise_policy(results[name], 2.0)
+        assert sum(p.counts.values()) == 60
+        assert sum(r[0] for r in p.rates.values()) == pytest.approx(1.0)
+        for rate, lo, hi in p.rates.values():
+            assert lo <= rate <= hi
+    text = format_voi(s, results)
+    [(g, lo, hi)] = VOI_LINE.findall(text)
+    assert float(lo) <= float(g) <= float(hi)
+    assert re.search(r"^recovered=\S+ \[\S+, \S+\]", text, re.M)
+    assert re.search(r"^best_blind=(cautious|trusting) ", text, re.M)
+
+
+def test_all_policies_see_the_same_scenarios(tiny):
+    """The pairing: every policy's episode i has the scenario drawn for episode i."""
+    s, results = tiny
+    drawn = list(sample_scenarios(make_config({}), np.random.default_rng(s.seed), 60)["tv_intention"])
+    assert len(set(drawn)) == 2
+    for name in VOI_POLICIES:
+        assert [o.tv_intention for o in results[name]] == drawn, name
+
+
+def test_the_highway_backend_pairs_too():
+    s = VoiSettings(episodes=3, backend="highway", config={"duration": 4}, seed=5)
+    results = run_voi(s)
+    seqs = {name: [o.tv_intention for o in results[name]] for name in VOI_POLICIES}
+    assert len({tuple(v) for v in seqs.values()}) == 1
+    assert VOI_LINE.search(format_voi(s, results))
+
+
+@pytest.mark.parametrize(("intention", "same_as"), [("yielding", "trusting"), ("passing", "cautious")])
+def test_oracle_is_the_blind_rule_that_is_right_by_construction(intention, same_as):
+    """Forced yielders: oracle acts as trusting; forced passers: as cautious (episode by episode),
+    so oracle's success is that policy's and voi_success <= 0 only through the other's."""
+    s = VoiSettings(episodes=40, config={"tv_intention": intention}, seed=1)
+    results = run_voi(s)
+    assert results["oracle"] == results[same_as]
+    v = paired_voi(results)
+    best = max(np.mean([o.outcome == "success" for o in results[k]]) for k in ("cautious", "trusting"))
+    oracle = np.mean([o.outcome == "success" for o in results["oracle"]])
+    assert v.voi_success[0] == pytest.approx(100 * (oracle - best))
+
+
+def _outcomes(success):
+    base = EpisodeOutcome(seed=None, tv_intention="passing", crashed=False,
+                          lane_change_completed=True, success=False, merged_ahead_of_tv=False,
+                          tv_ahead_at_end=False, reached_destination=False, truncated=True,
+                          steps=30, episode_return=0.0, avg_speed=20.0)
+    return [replace(base, success=bool(x)) for x in success]
+
+
+def test_paired_voi_hand_worked():
+    """cautious 1/4, trusting 2/4, oracle 3/4: voi 25 points; estimate as trusting: recovered 0,
+    estimate as oracle: recovered 1."""
+    results = {"cautious": _outcomes([1, 0, 0, 0]), "trusting": _outcomes([1, 1, 0, 0]),
+               "oracle": _outcomes([1, 1, 1, 0]), "estimate": _outcomes([1, 1, 0, 0])}
+    v = paired_voi(results)
+    assert v.best_blind == "trusting"
+    assert v.voi_success[0] == pytest.approx(25.0)
+    assert v.voi_success[1] <= 25.0 <= v.voi_success[2]
+    assert v.recovered[0] == pytest.approx(0.0)
+    results["estimate"] = results["oracle"]
+    assert paired_voi(results).recovered == pytest.approx((1.0, 1.0, 1.0))
+
+
+def test_paired_voi_pairs_the_episodes():
+    """Oracle succeeds wherever the blind policies do and in 10 more of 200 episodes: the paired
+    difference is 0 or 1, 5 points on average, with an interval well above 0 (unpaired, two
+    rates near 50 % would give about +-10 points); estimate gets 5 of the 10: recovered 0.5."""
+    rng = np.random.default_rng(0)
+    blind = rng.integers(0, 2, 200)
+    failed = np.flatnonzero(blind == 0)
+    oracle, est = blind.copy(), blind.copy()
+    oracle[failed[:10]] = 1
+    est[failed[:5]] = 1
+    results = {"cautious": _outcomes(blind), "trusting": _outcomes(blind),
+               "oracle": _outcomes(oracle), "estimate": _outcomes(est)}
+    v = paired_voi(results)
+    assert v.voi_success[0] == pytest.approx(5.0)
+    assert 1.0 < v.voi_success[1] < 5.0 < v.voi_success[2] < 9.0
+    assert v.recovered[0] == pytest.approx(0.5)
+    assert v.recovered[1] < 0.5 < v.recovered[2]
+
+
+def test_paired_voi_refuses_unpaired_results():
+    results = {k: _outcomes([1, 0]) for k in VOI_POLICIES}
+    results["oracle"] = _outcomes([1])
+    with pytest.raises(ValueError, match="different numbers of episodes"):
+        paired_voi(results)
+
+
+def test_cli_prints_the_table_and_the_lines():
+    res = CliRunner().invoke(app, ["voi", "--episodes", "20", "--config", '{"duration": 4}'])
+    assert res.exit_code == 0, res.output
+    for name in VOI_POLICIES:
+        assert re.search(rf"^{name} ", res.output, re.M)
+    assert VOI_LINE.search(res.output) and "revision: " in res.output
+
+
+@pytest.mark.parametrize(("args", "needle"), [
+    (["--episodes", "0"], "episodes=0"),
+    (["--backend", "gpu"], "backend 'gpu'"),
+    (["--threshold", "1.5"], "threshold=1.5"),
+    (["--seed", "-1"], "seed=-1"),
+    (["--config", '{"bogus": 1}'], "bogus"),
+    (["--preset", "nowhere"], "nowhere"),
+    (["--model", "/nonexistent/model.json"], "model.json"),
+])
+def test_bad_options_exit_2(args, needle):
+    refused(["voi", *args], needle, absent="voi_success=")
