@@ -205,9 +205,9 @@ def format_voi(s: VoiSettings, results: Mapping[str, list[EpisodeOutcome]]) -> s
     lines.append(f"best_blind={v.best_blind} (voi_success: success(oracle) - best blind, points, "
                  f"paired bootstrap over episodes, {N_BOOT} resamples)")
     lines.append(f"voi_success={g[0]:+.2f} [{g[1]:+.2f}, {g[2]:+.2f}]")
-    note = ""
+    note = f" (over the {v.recovered_defined} of {N_BOOT} resamples with voi_success > 0)"
     if not g[1] > 0:
-        note = (" (voi_success's interval reaches 0: there is little or no information to "
-                "recover, the fraction is not meaningful)")
+        note = (" (voi_success's interval is not above 0: no information to recover is shown, "
+                "the fraction is not meaningful)")
     lines.append(f"recovered={r[0]:.3f} [{r[1]:.3f}, {r[2]:.3f}]{note}")
     return "\n".join(lines)
