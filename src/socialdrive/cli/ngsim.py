@@ -124,3 +124,71 @@ def bench_ngsim_cmd(
                f"after its imports)")
     typer.echo(f"traced_peak_mb={report['traced_peak_mb']:.1f} (tracemalloc peak of the "
                f"pipeline's own allocations, second subprocess)")
+
+
+@ngsim_app.command("followers")
+@exits_2_on_bad_input
+def followers_cmd(
+    path: Annotated[Path, typer.Argument(help="NGSIM US-101 file (any layout ngsim cases reads)")],
+    out: Annotated[Path, typer.Option("--out", help="folder for followers.csv, followers.md, "
+                                                    "followers.png")],
+    sim_episodes: Annotated[int, typer.Option(
+        "--sim-episodes", min=0, help="also measure this many highway-env episodes of the "
+                                      "default config (0: NGSIM only)")] = 0,
+    sim_policy: Annotated[str, typer.Option("--sim-policy", help="scripted AV policy")
+                          ] = "merge",
+    seed: Annotated[int, typer.Option("--seed", help="first episode seed")] = 0,
+    chunksize: ChunkOpt = DEFAULT_CHUNKSIZE,
+    progress: ProgressOpt = None,
+) -> None:
+    """The new follower's response to every lane change into a main lane (issue 11)."""
+    from socialdrive.atomic import atomic_write_text
+    from socialdrive.ngsim import followers as fl
+    from socialdrive.ngsim.output import write_csv_atomic
+    from socialdrive.ngsim.store import build_store
+    from socialdrive.outputs import check_outputs
+    from socialdrive.provenance import provenance_header
+
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out} is a file; give a folder")
+    names = ["followers.csv", "followers.md", "followers.png"]
+    if sim_episodes:
+        names.append("followers_sim.csv")
+    check_outputs({f"--out {n}": out / n for n in names}, {"PATH": path})
+    sim = _sim_followers(sim_episodes, sim_policy, seed) if sim_episodes else None
+    with echo_data_warnings():
+        store = build_store(path, chunksize=chunksize, progress=progress)
+    tables = fl.measure_followers(store)
+    md = fl.summary_markdown(tables, provenance_header(), fl.onset_sensitivity(store), sim)
+    typer.echo(f"measured {len(tables.followers)} lane changes "
+               f"({len(tables.rejected)} not measured)")
+    typer.echo(f"wrote {write_csv_atomic(tables.followers.round(4), out / 'followers.csv')}")
+    if sim is not None:
+        typer.echo(f"wrote {write_csv_atomic(sim.round(4), out / 'followers_sim.csv')} "
+                   f"({len(sim)} of {sim_episodes} episodes)")
+    typer.echo(f"wrote {atomic_write_text(out / 'followers.md', md)}")
+    typer.echo(f"wrote {fl.plot_followers(tables.followers, out / 'followers.png', other=sim)}")
+
+
+def _sim_followers(episodes: int, policy: str, seed: int):
+    """The follower measurement on highway-env episodes of the default config."""
+    import pandas as pd
+
+    from socialdrive.ngsim.followers import measure_log
+    from socialdrive.sim.constants import VEHICLE_LENGTH
+    from socialdrive.sim.episodes import run_episode
+    from socialdrive.sim.highway.interactions import highway_env_factory
+    from socialdrive.sim.highway.policies import make_policy
+    from socialdrive.sim.interactions import lane_change_frame
+
+    make_policy(policy)  # validates the name first
+    env = highway_env_factory({})
+    rows = []
+    for s in range(seed, seed + episodes):
+        outcome = run_episode(env, make_policy(policy, seed=s), seed=s)
+        log = pd.DataFrame(env.unwrapped.frame_log())
+        lc = lane_change_frame(log["av_lane"].to_numpy())
+        m = None if lc is None else measure_log(log, lc, VEHICLE_LENGTH)
+        if m is not None:
+            rows.append({"seed": s, "label": outcome.tv_intention, "lc_frame": lc, **m})
+    return pd.DataFrame(rows)
