@@ -181,8 +181,10 @@ def test_cli_refuses_bad_output_paths(braking_csv, tmp_path):
 
 
 def test_an_accelerating_follower_that_stops_accelerating_has_no_onset():
-    # reference +1 m/s^2: the threshold is min(1, 0) - 0.5 = -0.5, not 1 - 0.5
-    a = np.r_[np.full(30, 1.0), np.full(55, 0.0)]
+    # +1 m/s^2 up to the frame before the lane-change point (index 20), then 0.  Reference:
+    # the means of indices 10..19, 1 except index 18's (16..20: 0.8) and 19's (0.6): 0.94.
+    # The threshold is min(0.94, 0) - 0.5 = -0.5, not 0.94 - 0.5: no onset.
+    a = np.r_[np.full(20, 1.0), np.full(65, 0.0)]
     m = measure_response(changer_y=100.0, changer_length=5.0, changer_v=20.0, follower_y=80.0,
                          follower_v=25.0, follower_a=a, lc_index=20)
-    assert m["a_ref_mps2"] == pytest.approx(1.0) and not m["onset"]
+    assert m["a_ref_mps2"] == pytest.approx(0.94) and not m["onset"]
