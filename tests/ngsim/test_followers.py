@@ -15,6 +15,7 @@ from socialdrive.cli import app
 from socialdrive.ngsim.followers import (
     FOLLOWER_COLUMNS,
     FollowerRule,
+    background_sample,
     measure_followers,
     measure_log,
     measure_response,
@@ -188,3 +189,18 @@ def test_an_accelerating_follower_that_stops_accelerating_has_no_onset():
     m = measure_response(changer_y=100.0, changer_length=5.0, changer_v=20.0, follower_y=80.0,
                          follower_v=25.0, follower_a=a, lc_index=20)
     assert m["a_ref_mps2"] == pytest.approx(0.94) and not m["onset"]
+
+
+def test_background_sample_measures_lane_keeping_windows(braking_csv):
+    store = build_store(braking_csv)
+    b = background_sample(store, stride=1000)
+    # stride 1000: the first frame of each vehicle with a full window, 12 frames after its
+    # first (frame 112; the ego's window 100..164 is still in lane 1)
+    assert list(b["vehicle_id"]) == [10, 11, 12] and list(b["frame"]) == [112, 112, 112]
+    assert not b["onset"].any() and (b["a_min_mps2"] == 0).all()
+    b = background_sample(store, stride=1)
+    f12 = b[b["vehicle_id"] == 12].set_index("frame")
+    # the window starting at the lane-change point is the follower's: same onset
+    assert f12.loc[200, "onset_delay_s"] == pytest.approx(0.8)
+    ego = b[b["vehicle_id"] == 10]["frame"]
+    assert not ego.between(148, 211).any() and {147, 212} <= set(ego)  # none holds its change

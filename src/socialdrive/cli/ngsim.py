@@ -159,7 +159,9 @@ def followers_cmd(
     with echo_data_warnings():
         store = build_store(path, chunksize=chunksize, progress=progress)
     tables = fl.measure_followers(store)
-    md = fl.summary_markdown(tables, provenance_header(), fl.onset_sensitivity(store), sim)
+    background = fl.background_sample(store)
+    md = fl.summary_markdown(tables, provenance_header(), fl.onset_sensitivity(store), sim,
+                             background=background)
     typer.echo(f"measured {len(tables.followers)} lane changes "
                f"({len(tables.rejected)} not measured)")
     typer.echo(f"wrote {write_csv_atomic(tables.followers.round(4), out / 'followers.csv')}")
@@ -167,7 +169,7 @@ def followers_cmd(
         typer.echo(f"wrote {write_csv_atomic(sim.round(4), out / 'followers_sim.csv')} "
                    f"({len(sim)} of {sim_episodes} episodes)")
     typer.echo(f"wrote {atomic_write_text(out / 'followers.md', md)}")
-    typer.echo(f"wrote {fl.plot_followers(tables.followers, out / 'followers.png', other=sim)}")
+    typer.echo(f"wrote {fl.plot_followers(tables.followers, out / 'followers.png', other=sim, background=background)}")
 
 
 def _sim_followers(episodes: int, policy: str, seed: int):

@@ -273,6 +273,34 @@ def measure_followers(store: TrajectoryStore, rule: FollowerRule | None = None,
                           rejected=pd.DataFrame(rejected, columns=list(REJECT_COLUMNS)))
 
 
+def background_sample(store: TrajectoryStore, rule: FollowerRule | None = None,
+                      stride: int = 20) -> pd.DataFrame:
+    """The braking measures with no lane change: every vehicle, every ``stride``-th frame
+    whose whole window (as for a follower) stays in one main lane and one segment, measured
+    as if a lane change happened there.  The base rate against which a follower's onset and
+    strongest braking are read (columns ``vehicle_id, frame, a_ref_mps2, a_min_mps2,
+    a_min_dv_mps2, onset, onset_delay_s``)."""
+    rule = rule or FollowerRule()
+    lane, seg, frame = store["lane"], store["segment"], store["frame"]
+    rows = []
+    for rec, vid in store.vehicle_ids():
+        lo, hi = store.vehicle_rows(rec, vid)
+        for i in range(lo + rule.before, hi - rule.after, stride):
+            span = slice(i - rule.before, i + rule.after + 1)
+            if (int(lane[i]) not in rule.main_lanes or np.any(lane[span] != lane[i])
+                    or seg[span.start] != seg[span.stop - 1]):
+                continue
+            m = measure_response(changer_y=0.0, changer_length=0.0, changer_v=0.0,
+                                 follower_y=0.0, follower_v=float(store["v"][i]),
+                                 follower_a=store["a"][span], lc_index=rule.before, rule=rule,
+                                 follower_speeds=store["v"][span])
+            rows.append({"vehicle_id": vid, "frame": int(frame[i]),
+                         **{k: m[k] for k in ("a_ref_mps2", "a_min_mps2", "a_min_dv_mps2",
+                                              "onset", "onset_delay_s")}})
+    return pd.DataFrame(rows, columns=["vehicle_id", "frame", "a_ref_mps2", "a_min_mps2",
+                                       "a_min_dv_mps2", "onset", "onset_delay_s"])
+
+
 def summary_table(followers: pd.DataFrame) -> pd.DataFrame:
     """Per quantity and group (all, then each label present): n, median, 10th/90th pct."""
     groups: list[tuple[str, pd.DataFrame]] = [("all", followers)]
@@ -304,7 +332,8 @@ def onset_sensitivity(store: TrajectoryStore, drops: tuple[float, ...] = (0.5, 1
 
 def summary_markdown(tables: FollowerTables, header: str,
                      sensitivity: pd.DataFrame | None = None,
-                     other: pd.DataFrame | None = None, other_name: str = "sim") -> str:
+                     other: pd.DataFrame | None = None, other_name: str = "sim",
+                     background: pd.DataFrame | None = None) -> str:
     """followers.md: provenance, counts, the percentile table, the rules (and, given, the
     onset threshold's sensitivity and a second sample's percentiles)."""
     f, rej = tables.followers, tables.rejected
@@ -336,6 +365,15 @@ def summary_markdown(tables: FollowerTables, header: str,
         lines += [f"| {r.onset_drop_mps2:g} | {r.measured} | {r.onsets} | "
                   f"{r.median_delay_s:.2f} |" for r in sensitivity.itertuples(index=False)]
         lines.append("")
+    if background is not None:
+        b = background
+        lines += ["Background (no lane change: every vehicle's every 20th frame whose window "
+                  "stays in one main lane, measured by the same rule):", "",
+                  "| n | onsets | median delay (s) | a_min p10 | a_min median | a_min p90 |",
+                  "|---:|---:|---:|---:|---:|---:|",
+                  f"| {len(b)} | {b['onset'].mean():.0%} | {b['onset_delay_s'].median():.2f} | "
+                  f"{b['a_min_mps2'].quantile(0.1):.2f} | {b['a_min_mps2'].median():.2f} | "
+                  f"{b['a_min_mps2'].quantile(0.9):.2f} |", ""]
     if other is not None:
         lines += [f"Second sample ({other_name}), same rule: {len(other)} lane changes with the "
                   "TV behind the AV at the lane-change frame.", "",
@@ -348,9 +386,10 @@ def summary_markdown(tables: FollowerTables, header: str,
 
 
 def plot_followers(followers: pd.DataFrame, out: str | os.PathLike[str], *,
-                   other: pd.DataFrame | None = None, names: tuple[str, str] = ("NGSIM", "sim")
-                   ) -> Path:
-    """ECDFs of each quantity of ``followers`` (and of ``other``, same columns, overlaid)."""
+                   other: pd.DataFrame | None = None, names: tuple[str, str] = ("NGSIM", "sim"),
+                   background: pd.DataFrame | None = None) -> Path:
+    """ECDFs of each quantity of ``followers`` (and of ``other``, same columns, overlaid; and
+    of ``background``'s braking measures, dashed, where it has the column)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -376,12 +415,17 @@ def plot_followers(followers: pd.DataFrame, out: str | os.PathLike[str], *,
                     sel = t.loc[t[q].notna() & (t["label"].fillna("") != ""), q]
                     ax.plot(sel, np.full(len(sel), 0.02), "|", color="k", ms=8,
                             label=f"labelled cases (n={int((lab != '').sum())})")
+        if background is not None and q in background.columns:
+            x = np.sort(background[q].dropna().to_numpy(dtype=float))
+            ax.step(x, np.arange(1, len(x) + 1) / len(x), where="post", color="0.5", ls="--",
+                    label=f"NGSIM, no lane change (n={len(x)})")
         ax.set_xlabel(UNITS[q], fontsize=8)
         ax.set_ylim(0, 1.02)
         ax.grid(alpha=0.3)
         ax.tick_params(labelsize=7)
     axes[0].set_ylabel("ECDF")
-    axes[0].legend(fontsize=6, loc="lower right")
+    handles = {h.get_label(): h for ax in axes for h in ax.get_lines()}
+    axes[0].legend(handles.values(), handles.keys(), fontsize=6, loc="lower right")
     fig.suptitle("New follower's response after a lane change", fontsize=9)
     fig.tight_layout()
     path = atomic_write(out, lambda tmp: fig.savefig(tmp, dpi=120, format="png"))
