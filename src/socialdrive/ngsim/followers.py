@@ -418,7 +418,7 @@ def plot_followers(followers: pd.DataFrame, out: str | os.PathLike[str], *,
         if background is not None and q in background.columns:
             x = np.sort(background[q].dropna().to_numpy(dtype=float))
             ax.step(x, np.arange(1, len(x) + 1) / len(x), where="post", color="0.5", ls="--",
-                    label=f"NGSIM, no lane change (n={len(x)})")
+                    label="NGSIM, no lane change (background)")
         ax.set_xlabel(UNITS[q], fontsize=8)
         ax.set_ylim(0, 1.02)
         ax.grid(alpha=0.3)
