@@ -51,7 +51,7 @@ def _run_lockstep(policy: str, episodes: int, config=None, seed0: int = 0):
         np.testing.assert_array_equal(obs_b[i], e.observation_type.observe())
     live = np.ones(episodes, dtype=bool)
     stats = {"collisions": 0, "lane_changes": 0, "fv_lane_changes": 0, "truncated": 0, "reached": 0,
-             "frames": 0}
+             "frames": 0, "tv_min_acc": 0.0}
     while live.any():
         actions = np.array([hw_policies[i](e) if live[i] else 1 for i, e in enumerate(envs)])
         if batch_policy is not None:  # the vectorised policy decides the same on the same states
@@ -72,6 +72,7 @@ def _run_lockstep(policy: str, episodes: int, config=None, seed0: int = 0):
                         assert abs(got - row[f"{role}_{field}"]) <= TOL, (i, f, role, field)
                     assert frames[f]["lane"][i, k] == row[f"{role}_lane"]
                 assert abs(frames[f]["tv_need"][i] - row["tv_need"]) <= TOL
+                stats["tv_min_acc"] = min(stats["tv_min_acc"], row["tv_acc"])
             stats["frames"] += len(log)
             obs_h, rew_h, term_h, trunc_h, info_h = results[i]
             ended = term_h or trunc_h
@@ -119,6 +120,14 @@ def test_step_parity_keep():
 def test_step_parity_random_with_collisions_and_lane_changes():
     stats = _run_lockstep("random", EPISODES)
     assert stats["collisions"] > 0 and stats["lane_changes"] > 0
+
+
+def test_step_parity_assertive_passers():
+    """Passing TVs bounded at 2 m/s^2: both backends agree step by step with the bound active."""
+    config = {"tv_intention": "passing", "tv_passer_max_decel": 2.0, "tv_gap": [5.0, 15.0]}
+    stats = _run_lockstep("merge", EPISODES, config=config, seed0=300)
+    assert stats["lane_changes"] > EPISODES // 2
+    assert stats["tv_min_acc"] == pytest.approx(-2.0, abs=TOL)  # the bound bites, and holds
 
 
 def _cut_in(env) -> int:

@@ -25,6 +25,9 @@ from tests.sim.helpers import make_env
     ({"av_target_speeds": [30, 20]}, ["av_target_speeds", "increasing"]),
     ({"observation": {"type": "Grayscale"}}, ["observation.type", "FastKinematics"]),
     ({"observation": {"bogus": 1}}, ["bogus", "observation"]),
+    ({"tv_passer_max_decel": 0}, ["tv_passer_max_decel", "(0, 10]"]),  # a passer that never brakes
+    ({"tv_passer_max_decel": 12.0}, ["tv_passer_max_decel", "(0, 10]"]),
+    ({"tv_passer_max_decel": "soft"}, ["tv_passer_max_decel", "number"]),
 ])
 def test_bad_config_names_key(config, words):
     with pytest.raises(ValueError) as err:

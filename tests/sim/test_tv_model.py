@@ -92,3 +92,31 @@ def test_svo_acceleration_by_hand():
 def test_tv_acceleration_by_hand(a_idm, need, dx, dv, want):
     p = _params()  # phi = 45 deg, kappa = 2: a = (a_idm + 2 a_other) / 3
     assert tv_model.tv_acceleration(p, a_idm, need, dx, dv, 5.0) == pytest.approx(want, abs=1e-12)
+
+
+def test_passer_braking_bound_hand_worked():
+    """-4.5 bounded at 2 -> -2 for a passer; a yielder keeps -4.5; no bound: unchanged."""
+    a = np.array([-4.5, -4.5, -1.0, 1.5, -2.0])
+    who = np.array(["passing", "yielding", "passing", "passing", "passing"], dtype=object)
+    np.testing.assert_array_equal(tv_model.passer_braking_bound(a, who, 2.0),
+                                  [-2.0, -4.5, -1.0, 1.5, -2.0])
+    np.testing.assert_array_equal(tv_model.passer_braking_bound(a, who, None), a)
+    assert float(tv_model.passer_braking_bound(-6.0, "passing", 2.5)) == -2.5  # one TV (scalars)
+    assert float(tv_model.passer_braking_bound(-6.0, "yielding", 2.5)) == -6.0
+
+
+def test_tv_acceleration_bounds_only_passers():
+    """The AV cut in close ahead: IDM brakes hard; the bound holds the passer at -2 only."""
+    a_idm, need, dx, dv = np.array([-5.0]), 0.0, 8.0, -10.0  # AV in the lane: need 0, a* = a_idm
+    for who, want in (("passing", -2.0), ("yielding", -5.0)):
+        p = _params(intention=who, svo_deg=0.0, passer_max_decel=2.0)
+        assert float(tv_model.tv_acceleration(p, a_idm, need, dx, dv, 5.0)[0]) == want
+    p = _params(intention="passing", svo_deg=0.0)  # default: no bound
+    assert float(tv_model.tv_acceleration(p, a_idm, need, dx, dv, 5.0)[0]) == -5.0
+
+
+def test_passer_bound_read_from_config():
+    from socialdrive.sim.config import make_config
+    p = TVParams.from_config(make_config({"tv_passer_max_decel": 2.0}), "passing", 5.0, 0.5)
+    assert p.passer_max_decel == 2.0
+    assert TVParams.from_config(make_config(), "passing", 5.0, 0.5).passer_max_decel is None

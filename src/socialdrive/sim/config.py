@@ -62,6 +62,7 @@ DEFAULTS: dict[str, Any] = {
     "tv_constrained_headway": 3.0,  # s, the AV counts as stuck below this time gap to its leader
     "tv_signal_offset": 0.25,  # m, lateral offset toward the TV's lane that reads as a signal
     "tv_signal_lateral_speed": 0.25,  # m/s, lateral speed toward the TV's lane that reads as a signal
+    "tv_passer_max_decel": None,  # m/s^2, a passing TV's braking bound; None: IDM's (up to 6)
     # observation (highway-env Kinematics keys)
     "observation": {
         "type": "FastKinematics",
@@ -137,10 +138,12 @@ _BOUNDS: dict[str, Bound] = {
     "tv_constrained_headway": number(0, 30),
     "tv_signal_offset": number(0, 4),
     "tv_signal_lateral_speed": number(0, 10),
+    "tv_passer_max_decel": number(0, 10, lo_incl=False),
     "scaling": number(0.1, 100),
 }
 
-_NULLABLE = {"tv_svo_deg"}  # None: sampled from the class-conditional distribution
+#: None: tv_svo_deg sampled from the class-conditional distribution; tv_passer_max_decel unbounded
+_NULLABLE = {"tv_svo_deg", "tv_passer_max_decel"}
 
 _OBS_KEYS = {
     "type",

@@ -20,6 +20,10 @@ whose maximiser is the weighted mean
 A prosocial TV (large phi) follows a_other and opens a gap; an individualistic TV
 (phi near 0) follows a_self and keeps its speed.  Since a_other <= a_self, a* never exceeds
 the IDM acceleration: both keep IDM's safety toward their own leader.
+
+An assertive passer (`passer_max_decel`, config key ``tv_passer_max_decel``): a passing TV
+brakes at most at that deceleration, whatever its IDM asks for (`passer_braking_bound`); a
+yielding TV keeps IDM's full authority.  None (the default): no bound beyond today's.
 See docs/DESIGN.md, "Target vehicle".
 """
 
@@ -30,6 +34,8 @@ from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
+
+from socialdrive.sim.config import PASSING
 
 Scalar = float | np.ndarray  # a float for one TV, an array for a batch of them
 
@@ -53,6 +59,7 @@ class TVParams:
     constrained_headway: Scalar
     signal_offset: Scalar
     signal_lateral_speed: Scalar
+    passer_max_decel: float | None = None  # m/s^2; None: a passing TV brakes as IDM asks
 
     @classmethod
     def from_config(cls, config: Mapping[str, Any], intention: Any, svo_deg: Scalar,
@@ -151,4 +158,21 @@ def tv_acceleration(
     engaged = np.asarray(dx) >= -p.engage_ahead
     need = np.where(engaged, np.asarray(need, dtype=float), 0.0)
     a_other = need * np.minimum(a_gap, a_idm) + (1.0 - need) * a_idm
-    return svo_acceleration(p.svo_deg, a_idm, a_other, other_weight=p.other_weight)
+    a = svo_acceleration(p.svo_deg, a_idm, a_other, other_weight=p.other_weight)
+    return passer_braking_bound(a, p.intention, p.passer_max_decel)
+
+
+def passer_braking_bound(
+    a: np.ndarray | float,
+    intention: Any,
+    max_decel: float | None,
+) -> np.ndarray:
+    """`a`, bounded below at -max_decel where the TV is passing; yielding TVs unchanged.
+
+    `intention`: a string or an array of them (``"yielding"`` / ``"passing"``); `max_decel`
+    None: no bound (today's behaviour, `a` returned as a float array).
+    """
+    a = np.asarray(a, dtype=float)
+    if max_decel is None:
+        return a
+    return np.where(np.asarray(intention) == PASSING, np.maximum(a, -float(max_decel)), a)

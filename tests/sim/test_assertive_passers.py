@@ -1,0 +1,38 @@
+"""Assertive passers (`tv_passer_max_decel`): the trusting `merge` rule loses its safety net.
+
+Today every TV, yielding or passing, brakes with IDM's full authority once the AV is in its lane,
+so trusting any TV to brake is safe.  With passing TVs bounded at 2 m/s^2 the `merge` policy's
+collisions with passers rise clearly above the default's, while the yielders' episodes are the
+very same (docs/DESIGN.md, "Issue 11: assertive passers").  Measured at 2000 episodes (seed 0):
+passers 0.0 % [0.0, 0.3] -> 6.7 % [5.4, 8.3]; yielders 1.0 % [0.5, 2.0] both.
+"""
+
+from __future__ import annotations
+
+from socialdrive.intervals import wilson
+from socialdrive.sim.batch.episodes import run_batch_episodes
+
+EPISODES = 2000  # about 1 s each on the batch backend
+
+
+def _by_intention(config):
+    outcomes = run_batch_episodes("merge", EPISODES, config=config, seed=0)
+    return {who: [o for o in outcomes if o.tv_intention == who] for who in ("yielding", "passing")}
+
+
+def _collisions(group):
+    k = sum(bool(o.crashed) for o in group)
+    return k / len(group), wilson(k, len(group))
+
+
+def test_bounded_passers_make_trusting_merge_collide():
+    default = _by_intention({})
+    bounded = _by_intention({"tv_passer_max_decel": 2.0})
+    _, (_, hi_default) = _collisions(default["passing"])
+    rate, (lo_bounded, _) = _collisions(bounded["passing"])
+    assert lo_bounded > hi_default, (rate, hi_default)  # intervals apart: clearly above
+    assert rate > 0.03
+    # yielders unchanged: the same scenarios (same seed), the same outcomes episode by episode
+    assert len(default["yielding"]) == len(bounded["yielding"]) > 0
+    for a, b in zip(default["yielding"], bounded["yielding"], strict=True):
+        assert (a.crashed, a.success, a.episode_return) == (b.crashed, b.success, b.episode_return)
