@@ -4,7 +4,9 @@ Today every TV, yielding or passing, brakes with IDM's full authority once the A
 so trusting any TV to brake is safe.  With passing TVs bounded at 2 m/s^2 the `merge` policy's
 collisions with passers rise clearly above the default's, while the yielders' episodes are the
 very same (docs/DESIGN.md, "Issue 11: assertive passers").  Measured at 2000 episodes (seed 0):
-passers 0.0 % [0.0, 0.3] -> 6.7 % [5.4, 8.3]; yielders 1.0 % [0.5, 2.0] both.
+passers 0.0 % [0.0, 0.3] -> 6.7 % [5.4, 8.3]; yielders 1.0 % [0.5, 2.0] both.  A passer that
+also follows the cut-in AV only `tv_reaction_time` late (`tv_passer_delayed_leader`): 10.6 %
+[8.9, 12.5].
 """
 
 from __future__ import annotations
@@ -35,4 +37,15 @@ def test_bounded_passers_make_trusting_merge_collide():
     # yielders unchanged: the same scenarios (same seed), the same outcomes episode by episode
     assert len(default["yielding"]) == len(bounded["yielding"]) > 0
     for a, b in zip(default["yielding"], bounded["yielding"], strict=True):
+        assert (a.crashed, a.success, a.episode_return) == (b.crashed, b.success, b.episode_return)
+
+
+def test_passers_reacting_late_collide_more():
+    """The reaction delay toward the cut-in AV adds collisions on top of the bound; yielders same."""
+    bounded = _by_intention({"tv_passer_max_decel": 2.0})
+    late = _by_intention({"tv_passer_max_decel": 2.0, "tv_passer_delayed_leader": True})
+    _, (_, hi_bounded) = _collisions(bounded["passing"])
+    rate, (lo_late, _) = _collisions(late["passing"])
+    assert lo_late > hi_bounded, (rate, hi_bounded)
+    for a, b in zip(bounded["yielding"], late["yielding"], strict=True):
         assert (a.crashed, a.success, a.episode_return) == (b.crashed, b.success, b.episode_return)

@@ -130,6 +130,14 @@ def test_step_parity_assertive_passers():
     assert stats["tv_min_acc"] == pytest.approx(-2.0, abs=TOL)  # the bound bites, and holds
 
 
+def test_step_parity_passers_react_late():
+    """Passing TVs that follow the cut-in AV only `tv_reaction_time` late, and bounded."""
+    config = {"tv_intention": "passing", "tv_passer_max_decel": 3.0, "tv_passer_delayed_leader": True,
+              "tv_gap": [5.0, 15.0], "tv_reaction_time": [0.5, 1.5]}
+    stats = _run_lockstep("merge", EPISODES, config=config, seed0=400)
+    assert stats["lane_changes"] > EPISODES // 2 and stats["collisions"] > 0
+
+
 def _cut_in(env) -> int:
     """Overtake the FV on the left, cut back in 12 m ahead of it and brake: the FV's MOBIL reacts."""
     av, fv = env.vehicle, env.fv

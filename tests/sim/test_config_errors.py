@@ -28,6 +28,7 @@ from tests.sim.helpers import make_env
     ({"tv_passer_max_decel": 0}, ["tv_passer_max_decel", "(0, 10]"]),  # a passer that never brakes
     ({"tv_passer_max_decel": 12.0}, ["tv_passer_max_decel", "(0, 10]"]),
     ({"tv_passer_max_decel": "soft"}, ["tv_passer_max_decel", "number"]),
+    ({"tv_passer_delayed_leader": 1}, ["tv_passer_delayed_leader", "True or False"]),
 ])
 def test_bad_config_names_key(config, words):
     with pytest.raises(ValueError) as err:

@@ -120,3 +120,15 @@ def test_passer_bound_read_from_config():
     p = TVParams.from_config(make_config({"tv_passer_max_decel": 2.0}), "passing", 5.0, 0.5)
     assert p.passer_max_decel == 2.0
     assert TVParams.from_config(make_config(), "passing", 5.0, 0.5).passer_max_decel is None
+
+
+def test_passer_idm_hand_worked():
+    """Free-road IDM only where a passer has the AV as leader now but not `reaction_time` ago."""
+    a_idm, a_free = np.array([-4.0, -4.0, -4.0, -4.0, -1.0]), np.array([0.5, 0.5, 0.5, 0.5, 0.5])
+    now = np.array([True, True, True, False, True])
+    then = np.array([False, True, False, False, False])
+    who = np.array(["passing", "passing", "yielding", "passing", "passing"], dtype=object)
+    np.testing.assert_array_equal(tv_model.passer_idm(a_idm, a_free, now, then, who, True),
+                                  [0.5, -4.0, -4.0, -4.0, 0.5])
+    np.testing.assert_array_equal(tv_model.passer_idm(a_idm, a_free, now, then, who, False), a_idm)
+    assert float(tv_model.passer_idm(-3.0, 0.2, True, False, "passing", True)) == 0.2  # scalars

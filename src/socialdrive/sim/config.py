@@ -63,6 +63,7 @@ DEFAULTS: dict[str, Any] = {
     "tv_signal_offset": 0.25,  # m, lateral offset toward the TV's lane that reads as a signal
     "tv_signal_lateral_speed": 0.25,  # m/s, lateral speed toward the TV's lane that reads as a signal
     "tv_passer_max_decel": None,  # m/s^2, a passing TV's braking bound; None: IDM's (up to 6)
+    "tv_passer_delayed_leader": False,  # True: a passing TV follows the cut-in AV reaction_time late
     # observation (highway-env Kinematics keys)
     "observation": {
         "type": "FastKinematics",
@@ -242,6 +243,9 @@ def validate_config(config: Mapping[str, Any]) -> None:
             f"config keys 'simulation_frequency' ({sim_f}) and 'policy_frequency' ({pol_f}) "
             "contradict: the first must be a whole multiple of the second"
         )
+    if not isinstance(config["tv_passer_delayed_leader"], bool):
+        raise ValueError(f"config key 'tv_passer_delayed_leader' = "
+                         f"{shown(config['tv_passer_delayed_leader'])}; allowed: True or False")
     if config["tv_intention"] not in (None, *INTENTIONS):
         raise ValueError(
             f"config key 'tv_intention' = {shown(config['tv_intention'])}; allowed: None, {list(INTENTIONS)}"

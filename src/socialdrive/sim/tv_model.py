@@ -23,7 +23,9 @@ the IDM acceleration: both keep IDM's safety toward their own leader.
 
 An assertive passer (`passer_max_decel`, config key ``tv_passer_max_decel``): a passing TV
 brakes at most at that deceleration, whatever its IDM asks for (`passer_braking_bound`); a
-yielding TV keeps IDM's full authority.  None (the default): no bound beyond today's.
+yielding TV keeps IDM's full authority.  None (the default): no bound beyond today's.  With
+``tv_passer_delayed_leader`` a passing TV takes the AV in its lane as its IDM leader only once it
+perceived it there `reaction_time` ago (`passer_idm`); before, it drives on free-road IDM.
 See docs/DESIGN.md, "Target vehicle".
 """
 
@@ -60,6 +62,7 @@ class TVParams:
     signal_offset: Scalar
     signal_lateral_speed: Scalar
     passer_max_decel: float | None = None  # m/s^2; None: a passing TV brakes as IDM asks
+    passer_delayed_leader: bool = False  # True: a passing TV follows the AV only reaction_time late
 
     @classmethod
     def from_config(cls, config: Mapping[str, Any], intention: Any, svo_deg: Scalar,
@@ -176,3 +179,27 @@ def passer_braking_bound(
     if max_decel is None:
         return a
     return np.where(np.asarray(intention) == PASSING, np.maximum(a, -float(max_decel)), a)
+
+
+
+def passer_idm(
+    a_idm: np.ndarray | float,
+    a_free: np.ndarray | float,
+    av_is_leader: np.ndarray | bool,
+    av_was_leader: np.ndarray | bool,
+    intention: Any,
+    delayed: bool,
+) -> np.ndarray:
+    """The TV's IDM wish with a reaction delay toward a cutting-in AV, for passing TVs.
+
+    a_idm: IDM toward the TV's current leader; a_free: free-road IDM.  Where the AV is the
+    leader now (`av_is_leader`) but was not as perceived `reaction_time` ago (`av_was_leader`),
+    a passing TV has not yet reacted to it: free-road IDM.  `delayed` False, or a yielding TV:
+    `a_idm` unchanged.
+    """
+    a_idm = np.asarray(a_idm, dtype=float)
+    if not delayed:
+        return a_idm
+    unseen = (np.asarray(av_is_leader) & ~np.asarray(av_was_leader, dtype=bool)
+              & (np.asarray(intention) == PASSING))
+    return np.where(unseen, np.asarray(a_free, dtype=float), a_idm)

@@ -2,7 +2,8 @@
 
 `fv_act` is IDMVehicle.act (MOBIL's change_lane_policy, then IDM, the minimum over the current and
 the target lane while changing lanes); `tv_act` is TargetVehicle.act (IDM toward its own leader,
-bent by its SVO toward the merging AV as it perceives it `reaction_time` earlier).  Both read the
+bent by its SVO toward the merging AV as it perceives it `reaction_time` earlier; an assertive
+passer's delayed leader and braking bound from `tv_model`).  Both read the
 state `s` (a `BatchState`) and return the new values for the vehicles that are not crashed.
 Several neighbour searches and IDM evaluations are stacked into one call each (fewer numpy calls).
 """
@@ -105,17 +106,17 @@ def perceived_now(s, p: tv_model.TVParams, av_front):
     return need, dx, dv
 
 
-def delayed_percept(s, alive, need_now, dx, dv):
+def delayed_percept(s, alive, need_now, dx, dv, leader_now):
     """Push this frame's percept (TVs not crashed) and read the one `delay_frames` frames old.
 
     A ring buffer of the last delay_frames + 1 percepts per env, as the TV's deque; before it
-    is full the TV sees no merge pressure and the current dx, dv.
+    is full the TV sees no merge pressure, the current dx, dv, and the AV not as its leader.
     """
     size = s.percepts.shape[1]
-    flat = s.percepts.reshape(-1, 3)  # a view: entry (env, slot) at env * size + slot
+    flat = s.percepts.reshape(-1, 4)  # a view: entry (env, slot) at env * size + slot
     base = s.rows * size
     where = base + s.percept_count % size
-    percept = np.stack([need_now, dx, dv], axis=-1)
+    percept = np.stack([need_now, dx, dv, leader_now], axis=-1)
     if alive.all():
         flat[where] = percept
     else:
@@ -124,7 +125,7 @@ def delayed_percept(s, alive, need_now, dx, dv):
     full = s.percept_count >= s.delay_frames + 1
     old = flat[base + (s.percept_count - s.delay_frames - 1) % size]
     return (np.where(full, old[:, 0], 0.0), np.where(full, old[:, 1], dx),
-            np.where(full, old[:, 2], dv))
+            np.where(full, old[:, 2], dv), full & (old[:, 3] > 0.5))
 
 
 def fv_tv_act(s, p: tv_model.TVParams, lanes_count: int):
@@ -151,7 +152,12 @@ def fv_tv_act(s, p: tv_model.TVParams, lanes_count: int):
     a_fv = np.where(changing, np.minimum(a[0], a[2]), a[0]) if k == 3 else a[0]
     need_now, dx, dv = perceived_now(s, p, own_fronts[:, AV])
     alive_tv = ~s.crashed[:, TV]
-    need, dx, dv = delayed_percept(s, alive_tv, need_now, dx, dv)
-    a_tv = tv_model.tv_acceleration(p, a[1], need, dx, dv, VEHICLE_LENGTH)
+    av_leads = own_fronts[:, TV] == AV
+    need, dx, dv, av_led = delayed_percept(s, alive_tv, need_now, dx, dv, av_leads)
+    a_tv_idm = a[1]
+    if p.passer_delayed_leader and av_leads.any():
+        a_free = idm(s, rows, s.delta[:, TV], np.full(n, TV), np.full(n, -1))
+        a_tv_idm = tv_model.passer_idm(a_tv_idm, a_free, av_leads, av_led, p.intention, True)
+    a_tv = tv_model.tv_acceleration(p, a_tv_idm, need, dx, dv, VEHICLE_LENGTH)
     acc = clip(np.stack([a_fv, a_tv], axis=1), -dm.ACC_MAX, dm.ACC_MAX)
     return fv_target, fv_timer, acc, np.where(alive_tv, need, s.need)

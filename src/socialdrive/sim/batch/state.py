@@ -37,7 +37,7 @@ class BatchState:
     speed_index: np.ndarray
     # the TV's perception delay
     delay_frames: np.ndarray
-    percepts: np.ndarray  # (N, B, 3) ring buffer of (need, dx, dv)
+    percepts: np.ndarray  # (N, B, 4) ring buffer of (need, dx, dv, AV is the TV's leader)
     percept_count: np.ndarray
     need: np.ndarray
     # episode
@@ -56,7 +56,7 @@ class BatchState:
             x=f(), y=f(), h=f(), v=f(), lane=i(), target_lane=i(), target_speed=f(), steer=f(),
             acc=f(), crashed=b(), impact=np.zeros((n, 3, 2)), has_impact=b(), timer=f(),
             delta=f(), x_prev=f(), cos_h=f(), sin_h=f(), speed_index=np.zeros(n, dtype=np.int64),
-            delay_frames=np.zeros(n, dtype=np.int64), percepts=np.zeros((n, buffer, 3)),
+            delay_frames=np.zeros(n, dtype=np.int64), percepts=np.zeros((n, buffer, 4)),
             percept_count=np.zeros(n, dtype=np.int64), need=np.zeros(n), steps=np.zeros(n, dtype=np.int64),
             time=np.zeros(n), lane_change_completed=np.zeros(n, dtype=bool), x_start=np.zeros(n),
             rows=np.arange(n),
@@ -67,7 +67,7 @@ class BatchState:
         old = self.percepts.shape[1]
         if size <= old:
             return
-        grown = np.zeros((self.percepts.shape[0], size, 3))
+        grown = np.zeros((self.percepts.shape[0], size, self.percepts.shape[2]))
         for back in range(1, old + 1):  # the percept appended `back` frames ago
             k = self.percept_count - back
             ok = k >= 0

@@ -79,8 +79,9 @@ class TargetVehicle(PureIDMVehicle):
         delay_frames = int(round(params.reaction_time * simulation_frequency))
         self._perceived = deque(maxlen=delay_frames + 1)
 
-    def _perceive(self) -> tuple[float, float, float]:
-        """Current (need, dx, dv) of the AV as the TV sees it now; returns the delayed percept."""
+    def _perceive(self, own_front) -> tuple[float, float, float, bool]:
+        """Stores the current (need, dx, dv, the AV is the TV's leader `own_front`); returns the
+        delayed percept."""
         av, p = self.av, self.params
         lane = self.lane
         av_lane = av.lane
@@ -99,9 +100,9 @@ class TargetVehicle(PureIDMVehicle):
         )
         dx = self.lane_distance_to(av)
         dv = float(np.dot(av.velocity, lane.direction) - np.dot(self.velocity, lane.direction))
-        self._perceived.append((float(need), float(dx), dv))
+        self._perceived.append((float(need), float(dx), dv, own_front is av))
         if len(self._perceived) < self._perceived.maxlen:
-            return 0.0, float(dx), dv  # not yet perceived: no social reaction
+            return 0.0, float(dx), dv, False  # not yet perceived: no social reaction
         return self._perceived[0]
 
     def act(self, action: dict | str | None = None) -> None:
@@ -113,9 +114,13 @@ class TargetVehicle(PureIDMVehicle):
         front, rear = self.road.neighbour_vehicles(self, self.lane_index)
         a_idm = self.acceleration(ego_vehicle=self, front_vehicle=front, rear_vehicle=rear)
         if self.av is not None and self.params is not None:
-            need, dx, dv = self._perceive()
+            p = self.params
+            need, dx, dv, av_was_leader = self._perceive(front)
             self.need = need
-            a = float(tv_model.tv_acceleration(self.params, a_idm, need, dx, dv, self.LENGTH))
+            if p.passer_delayed_leader and front is self.av:
+                a_free = self.acceleration(ego_vehicle=self, front_vehicle=None, rear_vehicle=rear)
+                a_idm = tv_model.passer_idm(a_idm, a_free, True, av_was_leader, p.intention, True)
+            a = float(tv_model.tv_acceleration(p, a_idm, need, dx, dv, self.LENGTH))
         else:
             a = float(a_idm)
         Vehicle.act(self, {"steering": steering,
