@@ -20,6 +20,12 @@ whose maximiser is the weighted mean
 A prosocial TV (large phi) follows a_other and opens a gap; an individualistic TV
 (phi near 0) follows a_self and keeps its speed.  Since a_other <= a_self, a* never exceeds
 the IDM acceleration: both keep IDM's safety toward their own leader.
+
+An assertive passer (`passer_max_decel`, config key ``tv_passer_max_decel``): a passing TV
+brakes at most at that deceleration, whatever its IDM asks for (`passer_braking_bound`); a
+yielding TV keeps IDM's full authority.  None (the default): no bound beyond today's.  With
+``tv_passer_delayed_leader`` a passing TV takes the AV in its lane as its IDM leader only once it
+perceived it there `reaction_time` ago (`passer_idm`); before, it drives on free-road IDM.
 See docs/DESIGN.md, "Target vehicle".
 """
 
@@ -30,6 +36,8 @@ from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
+
+from socialdrive.sim.config import PASSING
 
 Scalar = float | np.ndarray  # a float for one TV, an array for a batch of them
 
@@ -53,6 +61,8 @@ class TVParams:
     constrained_headway: Scalar
     signal_offset: Scalar
     signal_lateral_speed: Scalar
+    passer_max_decel: float | None = None  # m/s^2; None: a passing TV brakes as IDM asks
+    passer_delayed_leader: bool = False  # True: a passing TV follows the AV only reaction_time late
 
     @classmethod
     def from_config(cls, config: Mapping[str, Any], intention: Any, svo_deg: Scalar,
@@ -151,4 +161,45 @@ def tv_acceleration(
     engaged = np.asarray(dx) >= -p.engage_ahead
     need = np.where(engaged, np.asarray(need, dtype=float), 0.0)
     a_other = need * np.minimum(a_gap, a_idm) + (1.0 - need) * a_idm
-    return svo_acceleration(p.svo_deg, a_idm, a_other, other_weight=p.other_weight)
+    a = svo_acceleration(p.svo_deg, a_idm, a_other, other_weight=p.other_weight)
+    return passer_braking_bound(a, p.intention, p.passer_max_decel)
+
+
+def passer_braking_bound(
+    a: np.ndarray | float,
+    intention: Any,
+    max_decel: float | None,
+) -> np.ndarray:
+    """`a`, bounded below at -max_decel where the TV is passing; yielding TVs unchanged.
+
+    `intention`: a string or an array of them (``"yielding"`` / ``"passing"``); `max_decel`
+    None: no bound (today's behaviour, `a` returned as a float array).
+    """
+    a = np.asarray(a, dtype=float)
+    if max_decel is None:
+        return a
+    return np.where(np.asarray(intention) == PASSING, np.maximum(a, -float(max_decel)), a)
+
+
+
+def passer_idm(
+    a_idm: np.ndarray | float,
+    a_free: np.ndarray | float,
+    av_is_leader: np.ndarray | bool,
+    av_was_leader: np.ndarray | bool,
+    intention: Any,
+    delayed: bool,
+) -> np.ndarray:
+    """The TV's IDM wish with a reaction delay toward a cutting-in AV, for passing TVs.
+
+    a_idm: IDM toward the TV's current leader; a_free: free-road IDM.  Where the AV is the
+    leader now (`av_is_leader`) but was not as perceived `reaction_time` ago (`av_was_leader`),
+    a passing TV has not yet reacted to it: free-road IDM.  `delayed` False, or a yielding TV:
+    `a_idm` unchanged.
+    """
+    a_idm = np.asarray(a_idm, dtype=float)
+    if not delayed:
+        return a_idm
+    unseen = (np.asarray(av_is_leader) & ~np.asarray(av_was_leader, dtype=bool)
+              & (np.asarray(intention) == PASSING))
+    return np.where(unseen, np.asarray(a_free, dtype=float), a_idm)
