@@ -16,7 +16,7 @@ from socialdrive.outputs import check_outputs
 @exits_2_on_bad_input
 def simulate(
     preset: str = typer.Option(None, help="paper-case-1 (yielding TV) or paper-case-2 (passing TV)"),
-    policy: str = typer.Option("merge", help="scripted AV policy: merge, keep or random"),
+    policy: str = typer.Option("merge", help="scripted AV policy: merge, keep, random, or a reference policy: cautious, trusting, oracle"),
     out: Path = typer.Option(None, help="video of the episode (.gif or .mp4)"),
     csv: Path = typer.Option(None, help="CSV of every vehicle's state per frame (default: beside --out)"),
     seed: int = typer.Option(0, help="episode seed (the first one with --episodes)"),
@@ -206,7 +206,7 @@ def bench_parity(
 @exits_2_on_bad_input
 def bench_episodes(
     episodes: int = typer.Option(5000, min=1, help="episodes to finish"),
-    policy: str = typer.Option("random", help="scripted policy: merge, keep or random"),
+    policy: str = typer.Option("random", help="scripted policy: merge, keep, random, cautious, trusting or oracle"),
     backend: str = typer.Option("batch", help="batch or highway"),
     num_envs: int = typer.Option(1024, min=1, help="environments stepped together"),
     seed: int = typer.Option(0),
