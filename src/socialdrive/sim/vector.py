@@ -19,7 +19,6 @@ from typing import Any
 import gymnasium as gym
 
 from socialdrive.bounds import POSITIVE_INTEGER, check_bounds
-from socialdrive.sim.constants import INTERACTION_KEYS  # noqa: F401  (part of this module's API)
 
 BACKENDS = ("batch", "highway")
 

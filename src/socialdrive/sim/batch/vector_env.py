@@ -16,7 +16,6 @@ from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from socialdrive.sim.actions import check_actions
 from socialdrive.sim.batch.scenario import EnvStreams, scenarios_from_uniforms
 from socialdrive.sim.batch.simulator import BatchSimulator
 from socialdrive.sim.constants import AV, TV
@@ -87,9 +86,8 @@ class BatchVectorEnv(VectorEnv):
         return obs, vector_info(self._info(), np.ones(self.num_envs, dtype=bool))
 
     def step(self, actions):
-        actions = check_actions(actions, self.num_envs)  # ValueError naming shape, dtype or value
-        self.sim.step(actions)
-        self._actions = actions.copy()
+        self.sim.step(actions)  # checks them: ValueError naming shape, dtype or value
+        self._actions = np.array(actions, dtype=np.int64)  # valid: the simulator took them
         obs = self.sim.observe()
         terms = self.sim.reward_terms()
         reward = np.asarray(self.sim.reward(terms), dtype=np.float64)
