@@ -20,12 +20,15 @@ def is_terminal(stream) -> bool:
 class Progress:
     """`update(done, **postfix)` after each unit of work; `close()` at the end."""
 
-    def __init__(self, total: int, desc: str, initial: int = 0, unit: str = "ep") -> None:
+    def __init__(self, total: int, desc: str, initial: int = 0, unit: str = "ep",
+                 enabled: bool = True) -> None:
+        """`enabled` False: silent (a caller that draws its own progress)."""
         self.desc, self.total, self.unit, self.t0 = desc, total, unit, time.perf_counter()
+        self.enabled = enabled
         self.every = max(1, total // PLAIN_LINES)
         self.done = initial
         self.bar = None
-        if is_terminal(sys.stderr):
+        if enabled and is_terminal(sys.stderr):
             from tqdm import tqdm
 
             self.bar = tqdm(total=total, initial=initial, desc=desc, unit=unit,
@@ -37,7 +40,7 @@ class Progress:
             self.bar.update(n)
             if postfix:
                 self.bar.set_postfix(**postfix)
-        elif self.done % self.every < n or self.done == self.total:
+        elif self.enabled and (self.done % self.every < n or self.done == self.total):
             extra = "".join(f", {k} {v}" for k, v in postfix.items())
             print(f"{self.desc}: {self.done}/{self.total} {self.unit}{extra}, "
                   f"{time.perf_counter() - self.t0:.0f} s", file=sys.stderr, flush=True)

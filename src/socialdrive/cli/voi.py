@@ -40,3 +40,60 @@ def voi_cmd(
                            threshold=threshold, model=loaded)
     results = run_voi(settings)
     typer.echo(provenance_header() + format_voi(settings, results))
+
+
+@app.command("voi-map")
+@exits_2_on_bad_input
+def voi_map_cmd(
+    axis: Annotated[list[str], typer.Option(
+        "--axis", help="KEY=V1,V2,... a config knob and its values (JSON; none for None); "
+                       "1 to 3 of them: rows, columns, panels of the heat map")],
+    out: Annotated[Path, typer.Option("--out", help="the map's CSV; beside it <stem>.png (heat "
+                                                    "map) and <stem>.md (table, provenance)")],
+    episodes: Annotated[int, typer.Option(help="episodes per cell, the same for every policy")] = 4000,
+    preset: Annotated[str | None, typer.Option(help="base scenario preset")] = None,
+    config: Annotated[str | None, typer.Option(help="JSON object of base env config overrides")] = None,
+    backend: Annotated[str, typer.Option(help="batch (numpy, fast) or highway (slow)")] = "batch",
+    seed: Annotated[int, typer.Option(help="scenario seed of every cell")] = 0,
+    threshold: Annotated[float, typer.Option(help="estimate: trust a TV when P(yield) >= this")] = 0.5,
+    model: Annotated[Path | None, typer.Option(help="intention model JSON for estimate "
+                                                    "(default: the packaged sim model)")] = None,
+) -> None:
+    """`socialdrive voi` on every cell of a grid of config knobs: a CSV, a heat map and a table.
+
+    Cells are written as they finish; a rerun with the same settings and --out reuses them."""
+    from socialdrive.atomic import atomic_write_text
+    from socialdrive.experiments import voi_map as vm
+    from socialdrive.experiments.voi import VoiSettings
+    from socialdrive.outputs import check_outputs
+    from socialdrive.progress import Progress
+    from socialdrive.provenance import provenance_header
+
+    if out.suffix.lower() != ".csv":
+        raise ValueError(f"--out {out}: give a .csv file name")
+    png, md = out.with_suffix(".png"), out.with_suffix(".md")
+    inputs = {"--model": model} if model is not None else {}
+    check_outputs({"--out": out, "--out (png)": png, "--out (md)": md}, inputs)
+    loaded = None
+    if model is not None:
+        from socialdrive.intent.model_io import load_model
+
+        loaded = load_model(model)
+    base = VoiSettings(episodes=episodes, backend=backend,
+                       config=env_config_overrides(preset, config), seed=seed,
+                       threshold=threshold, model=loaded)
+    settings = vm.MapSettings(base, tuple(vm.parse_axis(a) for a in axis))
+    bar = Progress(len(settings.cells()), "voi map", unit="cell")
+
+    def on_cell(description: str, row: dict, reused: bool) -> None:
+        bar.update(1, cell=description)
+        typer.echo(f"{description}: voi_success={row['voi_success']:+.2f} "
+                   f"[{row['voi_lo']:+.2f}, {row['voi_hi']:+.2f}]{' (reused)' if reused else ''}")
+
+    try:
+        table = vm.run_map(settings, out, on_cell)
+    finally:
+        bar.close()
+    typer.echo(f"wrote {out}")
+    typer.echo(f"wrote {vm.plot_map(table, settings.axes, png)}")
+    typer.echo(f"wrote {atomic_write_text(md, vm.map_markdown(table, settings, provenance_header()))}")

@@ -103,24 +103,25 @@ def _highway_outcomes(name: str, s: VoiSettings, model: IntentModel,
     return out
 
 
-def run_voi(s: VoiSettings) -> dict[str, list[EpisodeOutcome]]:
-    """Each policy's outcomes on the same `s.episodes` episodes, in episode order."""
+def run_voi(s: VoiSettings, progress: bool = True) -> dict[str, list[EpisodeOutcome]]:
+    """Each policy's outcomes on the same `s.episodes` episodes, in episode order (`progress`
+    False: no bar, as inside the VOI map's own)."""
     model = s.model
     if model is None:
         from socialdrive.intent import load_default_model
 
         model = load_default_model("sim")
-    progress = Progress(s.episodes * len(VOI_POLICIES), f"voi {s.backend}")
+    bar = Progress(s.episodes * len(VOI_POLICIES), f"voi {s.backend}", enabled=progress)
     results = {}
     try:
         for name in VOI_POLICIES:
             if s.backend == "batch":
                 results[name] = _batch_outcomes(name, s, model)
-                progress.update(s.episodes, policy=name)
+                bar.update(s.episodes, policy=name)
             else:
-                results[name] = _highway_outcomes(name, s, model, progress)
+                results[name] = _highway_outcomes(name, s, model, bar)
     finally:
-        progress.close()
+        bar.close()
     return results
 
 

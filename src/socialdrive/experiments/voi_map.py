@@ -1,0 +1,295 @@
+"""The VOI map (issue 11): `socialdrive voi` over a grid of config knobs, as a CSV and a heat map.
+
+Each cell of the grid is a config (the base overrides, then one value per axis) on which the
+four reference policies play the same episodes (`socialdrive.experiments.voi.run_voi`); a row of
+the CSV holds the cell's knob values, each policy's collision / success / neither rates with
+their Wilson 95 % intervals, and voi_success and recovered with their paired bootstrap
+intervals.  Cells are written as they finish (atomically), so an interrupted map resumes: a
+rerun with the same settings and output reuses the rows whose settings match (the `cell` column,
+the JSON of the cell's config, episodes, seed, threshold and model), and runs the others.
+
+The heat map: the first axis down, the second across (one panel per value of the third axis);
+each cell coloured by voi_success and labelled with it and its interval; a cell whose interval
+lies at or above `GOAL` points is framed.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import math
+import os
+import re
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from socialdrive.atomic import atomic_write
+from socialdrive.experiments.voi import (
+    VOI_POLICIES,
+    VoiSettings,
+    paired_voi,
+    run_voi,
+    summarise_policy,
+)
+from socialdrive.sim.config import DEFAULTS, make_config
+
+GOAL = 10.0  # points of success: the issue's goal for voi_success's interval
+MAX_AXES = 3
+OUTCOMES = ("collision", "success", "neither")
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One knob of the map: a config key and the values it takes."""
+
+    key: str
+    values: tuple[Any, ...]
+
+    def label(self, value: Any) -> str:
+        if value is None:
+            return "none"
+        if isinstance(value, list | tuple):
+            return "[" + ", ".join(Axis.label(self, v) for v in value) + "]"
+        return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+def parse_axis(text: str) -> Axis:
+    """``KEY=V1,V2,...`` with JSON values (``none``/``null`` for None; a range as ``[lo,hi]``; a
+    bare word as a string): an `Axis`.
+
+    Raises:
+        ValueError: naming the option text, when it is not of that form, the key is unknown
+            or a value is not JSON.
+    """
+    key, sep, rest = text.partition("=")
+    key = key.strip()
+    if not sep or not key or not rest.strip():
+        raise ValueError(f"--axis {text!r}: give KEY=V1,V2,... e.g. tv_count=1,2,3,4")
+    if key not in DEFAULTS:
+        raise ValueError(f"--axis {text!r}: unknown config key {key!r}; allowed keys: "
+                         f"{sorted(DEFAULTS)}")
+    values = []
+    for raw in _split_top_level(rest):
+        raw = raw.strip()
+        if raw.lower() in ("none", "null"):
+            values.append(None)
+            continue
+        try:
+            values.append(json.loads(raw))
+        except json.JSONDecodeError as exc:
+            if not re.fullmatch(r"[A-Za-z_][\w-]*", raw):
+                raise ValueError(f"--axis {text!r}: value {raw!r} is not a number, a word or "
+                                 "JSON") from exc
+            values.append(raw)  # a bare word: a string (yielding, passing, a preset name)
+    if len(set(map(json.dumps, values))) != len(values):
+        raise ValueError(f"--axis {text!r}: a value is repeated")
+    return Axis(key, tuple(values))
+
+
+def _split_top_level(text: str) -> list[str]:
+    """`text` split at the commas outside brackets: "1,[0.5,1.5],none" -> 3 values."""
+    parts, depth, start = [], 0, 0
+    for i, ch in enumerate(text):
+        depth += ch == "["
+        depth -= ch == "]"
+        if ch == "," and depth == 0:
+            parts.append(text[start:i])
+            start = i + 1
+    return [*parts, text[start:]]
+
+
+@dataclass(frozen=True)
+class MapSettings:
+    """A map: the base `VoiSettings` (its config the base overrides) and up to three axes."""
+
+    base: VoiSettings
+    axes: tuple[Axis, ...]
+
+    def __post_init__(self) -> None:
+        if not 1 <= len(self.axes) <= MAX_AXES:
+            raise ValueError(f"voi map: give 1 to {MAX_AXES} --axis options, got {len(self.axes)}")
+        keys = [a.key for a in self.axes]
+        if len(set(keys)) != len(keys):
+            raise ValueError(f"voi map: an --axis key is repeated ({keys})")
+        for cell in self.cells():  # every cell's config validated before any work
+            try:
+                make_config(cell)
+            except ValueError as exc:
+                raise ValueError(f"voi map cell {self.describe(cell)}: {exc}") from exc
+
+    def cells(self) -> list[dict[str, Any]]:
+        """Each cell's config overrides: the base, then one value per axis (first axis slowest)."""
+        out = []
+        for values in itertools.product(*(a.values for a in self.axes)):
+            out.append({**dict(self.base.config), **dict(zip((a.key for a in self.axes), values,
+                                                             strict=True))})
+        return out
+
+    def describe(self, cell: Mapping[str, Any]) -> str:
+        return " ".join(f"{a.key}={a.label(cell[a.key])}" for a in self.axes)
+
+    def cell_key(self, cell: Mapping[str, Any]) -> str:
+        """What a row's numbers depend on: the cell's config, episodes, seed, threshold, model."""
+        model = "packaged-sim" if self.base.model is None else _model_digest(self.base.model)
+        return json.dumps({"config": dict(sorted(cell.items())), "episodes": self.base.episodes,
+                           "seed": self.base.seed, "threshold": self.base.threshold,
+                           "backend": self.base.backend, "model": model}, sort_keys=True)
+
+
+def _model_digest(model) -> str:
+    from socialdrive.intent.model_io import model_to_dict
+
+    text = json.dumps(model_to_dict(model), sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def cell_row(settings: MapSettings, cell: Mapping[str, Any]) -> dict[str, Any]:
+    """One cell run: its CSV row."""
+    s = replace(settings.base, config=dict(cell))
+    results = run_voi(s, progress=False)
+    freq = float(make_config(dict(cell))["policy_frequency"])
+    row: dict[str, Any] = {a.key: a.label(cell[a.key]) for a in settings.axes}
+    for name in VOI_POLICIES:
+        p = summarise_policy(list(results[name]), freq)
+        for k in OUTCOMES:
+            rate, lo, hi = p.rates[k]
+            row[f"{name}_{k}"], row[f"{name}_{k}_lo"], row[f"{name}_{k}_hi"] = (
+                round(100 * rate, 3), round(100 * lo, 3), round(100 * hi, 3))
+    v = paired_voi(results, seed=s.seed)
+    row["best_blind"] = v.best_blind
+    row["voi_success"], row["voi_lo"], row["voi_hi"] = (round(x, 3) for x in v.voi_success)
+    row["recovered"], row["recovered_lo"], row["recovered_hi"] = (
+        round(x, 4) if math.isfinite(x) else math.nan for x in v.recovered)
+    row["episodes"] = s.episodes
+    row["cell"] = settings.cell_key(cell)
+    return row
+
+
+def run_map(settings: MapSettings, out: str | os.PathLike[str],
+            on_cell: Callable[[str, dict[str, Any], bool], None] | None = None) -> pd.DataFrame:
+    """Every cell, reusing the rows of `out` whose `cell` matches; `out` rewritten after each cell.
+
+    `on_cell(description, row, reused)` is called after each cell (progress).
+    """
+    done: dict[str, dict[str, Any]] = {}
+    path = Path(out)
+    if path.exists():
+        try:
+            old = pd.read_csv(path, keep_default_na=False, na_values=[""],
+                              dtype={a.key: str for a in settings.axes})  # labels, as written
+        except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+            raise ValueError(f"{path}: not a VOI map CSV ({exc}); give another --out") from exc
+        if "cell" not in old.columns:
+            raise ValueError(f"{path}: not a VOI map CSV (no 'cell' column); give another --out")
+        done = {r["cell"]: r for r in old.to_dict("records")}
+    cells = settings.cells()
+    keys = [settings.cell_key(c) for c in cells]
+    rows: dict[str, dict[str, Any]] = {}
+    for cell, key in zip(cells, keys, strict=True):
+        reused = key in done
+        rows[key] = done[key] if reused else cell_row(settings, cell)
+        if not reused:  # this map's rows so far, and the ones still to reuse: nothing is lost
+            later = [done[k] for k in keys if k in done and k not in rows]
+            write_map_csv(pd.DataFrame([*rows.values(), *later]), path)
+        if on_cell is not None:
+            on_cell(settings.describe(cell), rows[key], reused)
+    table = pd.DataFrame([rows[k] for k in keys])
+    write_map_csv(table, path)
+    return table
+
+
+def write_map_csv(table: pd.DataFrame, path: str | os.PathLike[str]) -> Path:
+    return atomic_write(path, lambda tmp: table.to_csv(tmp, index=False))
+
+
+def plot_map(table: pd.DataFrame, axes: Sequence[Axis], out: str | os.PathLike[str],
+             title: str = "") -> Path:
+    """The heat map of voi_success (points): axis 1 down, axis 2 across, a panel per axis-3 value."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    rows_axis = axes[0]
+    cols_axis = axes[1] if len(axes) > 1 else None
+    panel_axis = axes[2] if len(axes) > 2 else None
+    panels = list(panel_axis.values) if panel_axis else [None]
+    col_values = list(cols_axis.values) if cols_axis else [None]
+    t = table.astype({a.key: str for a in axes})
+    vmax = max(GOAL * 1.5, float(np.nanmax(t["voi_success"])) if len(t) else GOAL)
+    vmin = min(0.0, float(np.nanmin(t["voi_success"])) if len(t) else 0.0)
+    width = 1.1 + 1.25 * len(col_values)
+    fig, axs = plt.subplots(1, len(panels), figsize=(width * len(panels) + 1.2,
+                                                     0.75 * len(rows_axis.values) + 1.6),
+                            squeeze=False, constrained_layout=True)
+    image = None
+    for p, panel in enumerate(panels):
+        ax = axs[0][p]
+        grid = np.full((len(rows_axis.values), len(col_values)), np.nan)
+        for i, rv in enumerate(rows_axis.values):
+            for j, cv in enumerate(col_values):
+                sel = t[rows_axis.key] == rows_axis.label(rv)
+                if cols_axis:
+                    sel &= t[cols_axis.key] == cols_axis.label(cv)
+                if panel_axis:
+                    sel &= t[panel_axis.key] == panel_axis.label(panel)
+                hit = t[sel]
+                if hit.empty:
+                    continue
+                r = hit.iloc[0]
+                grid[i, j] = r["voi_success"]
+                dark = r["voi_success"] < (vmin + vmax) / 2  # viridis: dark below the middle
+                ax.text(j, i, f"{r['voi_success']:+.1f}\n[{r['voi_lo']:+.1f}, {r['voi_hi']:+.1f}]",
+                        ha="center", va="center", fontsize=7.5, color="white" if dark else "black")
+                if r["voi_lo"] >= GOAL:
+                    ax.add_patch(plt.Rectangle((j - 0.45, i - 0.45), 0.9, 0.9, fill=False, lw=2.2,
+                                               ec="red"))
+        image = ax.imshow(grid, cmap="viridis", vmin=vmin, vmax=vmax, aspect="auto")
+        ax.set_yticks(range(len(rows_axis.values)),
+                      [rows_axis.label(v) for v in rows_axis.values])
+        ax.set_ylabel(rows_axis.key)
+        if cols_axis:
+            ax.set_xticks(range(len(col_values)), [cols_axis.label(v) for v in col_values])
+            ax.set_xlabel(cols_axis.key)
+        else:
+            ax.set_xticks([])
+        if panel_axis:
+            ax.set_title(f"{panel_axis.key} = {panel_axis.label(panel)}", fontsize=9)
+    fig.colorbar(image, ax=axs[0].tolist(), shrink=0.9,
+                 label="voi_success (points): success(oracle) - best blind")
+    fig.suptitle(title or f"value of information; framed: 95 % interval >= {GOAL:g} points",
+                 fontsize=10)
+    try:
+        return atomic_write(out, lambda tmp: fig.savefig(tmp, dpi=120, format="png"))
+    finally:
+        plt.close(fig)
+
+
+def map_markdown(table: pd.DataFrame, settings: MapSettings, header: str) -> str:
+    """The provenance and, per cell, the knob values, the blind policies' and the oracle's
+    success, voi_success and recovered (the numbers a reader checks against the heat map)."""
+    base = json.dumps(dict(settings.base.config), sort_keys=True) if settings.base.config else "{}"
+    lines = [header.rstrip("\n"), "",
+             f"VOI map: backend={settings.base.backend} episodes={settings.base.episodes} "
+             f"seed={settings.base.seed} threshold={settings.base.threshold} base config {base}",
+             "Rates in %, voi_success in points (paired bootstrap 95 %), recovered = estimate's "
+             "share of it; 'goal' marks an interval at or above "
+             f"{GOAL:g} points.", ""]
+    keys = [a.key for a in settings.axes]
+    lines.append("| " + " | ".join(keys) + " | cautious | trusting | oracle | estimate | "
+                 "voi_success | recovered | goal |")
+    lines.append("|" + "---|" * (len(keys) + 7))
+    for _, r in table.iterrows():
+        rec = ("n/a" if not r["voi_lo"] > 0 or not math.isfinite(r["recovered"])
+               else f"{r['recovered']:.2f} [{r['recovered_lo']:.2f}, {r['recovered_hi']:.2f}]")
+        lines.append("| " + " | ".join(str(r[k]) for k in keys) + " | "
+                     + " | ".join(f"{r[f'{p}_success']:.1f}" for p in VOI_POLICIES)
+                     + f" | {r['voi_success']:+.2f} [{r['voi_lo']:+.2f}, {r['voi_hi']:+.2f}] | "
+                     f"{rec} | {'yes' if r['voi_lo'] >= GOAL else ''} |")
+    return "\n".join(lines) + "\n"
