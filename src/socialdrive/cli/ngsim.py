@@ -194,3 +194,47 @@ def _sim_followers(episodes: int, policy: str, seed: int):
         if m is not None:
             rows.append({"seed": s, "label": outcome.tv_intention, "lc_frame": lc, **m})
     return pd.DataFrame(rows)
+
+
+@ngsim_app.command("headways")
+@exits_2_on_bad_input
+def headways_cmd(
+    path: Annotated[Path, typer.Argument(help="NGSIM US-101 file (any layout ngsim cases reads)")],
+    out: Annotated[Path, typer.Option("--out", help="folder for headways.csv, headways.md, "
+                                                    "headways.png, headways_lc.csv")],
+    lanes: Annotated[str, typer.Option("--lanes", help="lanes measured: 1..5 or 1,2,3")
+                     ] = "1..5",
+    chunksize: ChunkOpt = DEFAULT_CHUNKSIZE,
+    progress: ProgressOpt = None,
+) -> None:
+    """Time headways (bumper gap / follower speed) in NGSIM's lanes, their lognormal fit, and
+    the gaps lane changers accept (issue 11)."""
+    from socialdrive.atomic import atomic_write_text
+    from socialdrive.ngsim import headways as hw
+    from socialdrive.ngsim.output import write_csv_atomic
+    from socialdrive.ngsim.store import build_store
+    from socialdrive.outputs import check_outputs
+    from socialdrive.provenance import provenance_header
+
+    rule = hw.HeadwayRule(lanes=hw.parse_lanes(lanes))
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out} is a file; give a folder")
+    names = ["headways.csv", "headways_lc.csv", "headways.md", "headways.png"]
+    check_outputs({f"--out {n}": out / n for n in names}, {"PATH": path})
+    if not path.exists():
+        raise ValueError(f"{path}: no such file")
+    with echo_data_warnings():
+        store = build_store(path, chunksize=chunksize, progress=progress)
+    tables = hw.measure_headways(store, rule)
+    fits = hw.fit_groups(tables, rule.lanes)
+    all_fit = fits[0][1]
+    typer.echo(f"headways={len(tables.headways)} vehicles={all_fit.groups} "
+               f"median_s={all_fit.median:.3f} {list(map(lambda x: round(x, 3), all_fit.median_ci))} "
+               f"sigma={all_fit.sigma:.3f} {list(map(lambda x: round(x, 3), all_fit.sigma_ci))} "
+               f"p2_s={all_fit.quantiles[0.02]:.3f}")
+    out.mkdir(parents=True, exist_ok=True)
+    typer.echo(f"wrote {write_csv_atomic(tables.headways.round(4), out / 'headways.csv')}")
+    typer.echo(f"wrote {write_csv_atomic(tables.lane_changes.round(4), out / 'headways_lc.csv')}")
+    md = hw.summary_markdown(tables, fits, provenance_header(), rule)
+    typer.echo(f"wrote {atomic_write_text(out / 'headways.md', md)}")
+    typer.echo(f"wrote {hw.plot_headways(tables, fits, out / 'headways.png')}")

@@ -208,7 +208,9 @@ class FollowerTables:
     rejected: pd.DataFrame
 
 
-def _follower_row(store: TrajectoryStore, r_lc: int, to_lane: int) -> int | None:
+def follower_row(store: TrajectoryStore, r_lc: int, to_lane: int) -> int | None:
+    """Store row of the new follower of the lane change at row ``r_lc``: the nearest vehicle
+    behind the changer's front in ``to_lane`` at that frame (None: no vehicle behind)."""
     rec, frame = int(store["recording"][r_lc]), int(store["frame"][r_lc])
     rows = store.rows_at(rec, frame)
     rows = rows[(store["lane"][rows] == to_lane) & (store["y"][rows] < store["y"][r_lc])]
@@ -251,7 +253,7 @@ def measure_followers(store: TrajectoryStore, rule: FollowerRule | None = None,
         r_f = None
         if change.to_lane not in rule.main_lanes:
             reason = R_NOT_MAIN
-        elif (r_f := _follower_row(store, r, change.to_lane)) is None:
+        elif (r_f := follower_row(store, r, change.to_lane)) is None:
             reason = R_NO_FOLLOWER
         elif (span := _follower_span(store, r_f, change.to_lane, rule)) is None:
             reason = R_FOLLOWER_WINDOW
