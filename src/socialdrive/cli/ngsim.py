@@ -8,6 +8,7 @@ RV, RD``).  Bad input exits with code 2 and an ``error: <file>: line N: ...`` me
 
 from __future__ import annotations
 
+import json
 import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -138,6 +139,13 @@ def followers_cmd(
     sim_policy: Annotated[str, typer.Option("--sim-policy", help="scripted AV policy")
                           ] = "merge",
     seed: Annotated[int, typer.Option("--seed", help="first episode seed")] = 0,
+    sim_config: Annotated[list[str] | None, typer.Option(
+        "--sim-config", help="JSON object of env config overrides for the simulated episodes "
+                             "(repeatable: each config overlaid; default: the default config)")
+    ] = None,
+    sim_label: Annotated[list[str] | None, typer.Option(
+        "--sim-label", help="legend name of each --sim-config, in order (default: sim, or "
+                            "sim1, sim2, ... for several)")] = None,
     chunksize: ChunkOpt = DEFAULT_CHUNKSIZE,
     progress: ProgressOpt = None,
 ) -> None:
@@ -151,29 +159,88 @@ def followers_cmd(
 
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {out} is a file; give a folder")
+    configs = sim_configs(sim_config or [], sim_label or [], sim_episodes)
     names = ["followers.csv", "followers.md", "followers.png"]
     if sim_episodes:
         names.append("followers_sim.csv")
     check_outputs({f"--out {n}": out / n for n in names}, {"PATH": path})
-    sim = _sim_followers(sim_episodes, sim_policy, seed) if sim_episodes else None
+    if configs is None:  # neither option: the default config, the output as before
+        sim = _sim_followers(sim_episodes, sim_policy, seed) if sim_episodes else None
+        others = None
+    else:
+        make_policy_check(sim_policy)
+        others = [(label, _sim_followers(sim_episodes, sim_policy, seed, config),
+                   f"config {json.dumps(config, sort_keys=True)}")
+                  for label, config in configs]
+        sim = sim_table(others)
     with echo_data_warnings():
         store = build_store(path, chunksize=chunksize, progress=progress)
     tables = fl.measure_followers(store)
     background = fl.background_sample(store)
-    md = fl.summary_markdown(tables, provenance_header(), fl.onset_sensitivity(store), sim,
-                             background=background)
+    md = fl.summary_markdown(tables, provenance_header(), fl.onset_sensitivity(store),
+                             sim if others is None else None, background=background,
+                             others=others)
     typer.echo(f"measured {len(tables.followers)} lane changes "
                f"({len(tables.rejected)} not measured)")
     typer.echo(f"wrote {write_csv_atomic(tables.followers.round(4), out / 'followers.csv')}")
     if sim is not None:
+        of = (f"{sim_episodes} episodes" if others is None else
+              f"{len(others)} x {sim_episodes} episodes; "
+              + ", ".join(f"{n} {len(t)}" for n, t, _ in others))
         typer.echo(f"wrote {write_csv_atomic(sim.round(4), out / 'followers_sim.csv')} "
-                   f"({len(sim)} of {sim_episodes} episodes)")
+                   f"({len(sim)} of {of})")
     typer.echo(f"wrote {atomic_write_text(out / 'followers.md', md)}")
-    typer.echo(f"wrote {fl.plot_followers(tables.followers, out / 'followers.png', other=sim, background=background)}")
+    overlay = None if others is None else [(n, t) for n, t, _ in others]
+    typer.echo(f"wrote {fl.plot_followers(tables.followers, out / 'followers.png', other=sim if others is None else None, background=background, others=overlay)}")
 
 
-def _sim_followers(episodes: int, policy: str, seed: int):
-    """The follower measurement on highway-env episodes of the default config."""
+def sim_configs(configs: list[str], labels: list[str], episodes: int
+                ) -> list[tuple[str, dict]] | None:
+    """(label, env config overrides) of each ``--sim-config``, validated before any work;
+    None when neither ``--sim-config`` nor ``--sim-label`` is given (the default config, whose
+    output stays as before).  One ``--sim-label`` without ``--sim-config`` names the default
+    config.
+
+    Raises:
+        ValueError: a config is not a JSON object or has a bad key (named), the labels do not
+            match the configs one to one, a label repeats, or no ``--sim-episodes``.
+    """
+    from socialdrive.cli.options import env_config_overrides
+
+    if not configs and not labels:
+        return None
+    if episodes <= 0:
+        raise ValueError("--sim-config/--sim-label need --sim-episodes N > 0")
+    parsed = [env_config_overrides(None, c, option="--sim-config") for c in configs] or [{}]
+    if not labels:
+        labels = ["sim"] if len(parsed) == 1 else [f"sim{i + 1}" for i in range(len(parsed))]
+    if len(labels) != len(parsed):
+        raise ValueError(f"{len(labels)} --sim-label for {len(configs)} --sim-config: give one "
+                         "label per config, in order (or none)")
+    if len(set(labels)) != len(labels) or not all(label.strip() for label in labels):
+        raise ValueError(f"--sim-label {labels}: labels must be non-empty and distinct")
+    return list(zip(labels, parsed, strict=True))
+
+
+def sim_table(others: list[tuple[str, object, str]]):
+    """followers_sim.csv of several configs: a ``config`` column (the label) first."""
+    import pandas as pd
+
+    parts = [t.assign(config=label) for label, t, _ in others]
+    sim = pd.concat(parts, ignore_index=True) if parts else pd.DataFrame()
+    return sim[["config", *[c for c in sim.columns if c != "config"]]]
+
+
+def make_policy_check(policy: str) -> None:
+    """Validate the scripted policy's name before any episode runs."""
+    from socialdrive.sim.highway.policies import make_policy
+
+    make_policy(policy)
+
+
+def _sim_followers(episodes: int, policy: str, seed: int, config: dict | None = None):
+    """The follower measurement on highway-env episodes of ``config`` (overrides; None: the
+    default config)."""
     import pandas as pd
 
     from socialdrive.ngsim.followers import measure_log
@@ -184,7 +251,7 @@ def _sim_followers(episodes: int, policy: str, seed: int):
     from socialdrive.sim.interactions import lane_change_frame
 
     make_policy(policy)  # validates the name first
-    env = highway_env_factory({})
+    env = highway_env_factory(config or {})
     rows = []
     for s in range(seed, seed + episodes):
         outcome = run_episode(env, make_policy(policy, seed=s), seed=s)
@@ -193,7 +260,15 @@ def _sim_followers(episodes: int, policy: str, seed: int):
         m = None if lc is None else measure_log(log, lc, VEHICLE_LENGTH)
         if m is not None:
             rows.append({"seed": s, "label": outcome.tv_intention, "lc_frame": lc, **m})
-    return pd.DataFrame(rows)
+    return pd.DataFrame(rows, columns=list(SIM_COLUMNS))
+
+
+#: Columns of followers_sim.csv (after ``config`` when there are several configs).
+SIM_COLUMNS: tuple[str, ...] = (
+    "seed", "label", "lc_frame", "ego_v_mps", "follower_v_mps", "gap_m", "time_gap_s", "dv_mps",
+    "a_ref_mps2", "a_min_mps2", "a_min_raw_mps2", "a_min_dv_mps2", "onset", "onset_delay_s",
+    "onset_from_initiation_s",
+)
 
 
 @ngsim_app.command("headways")

@@ -5,8 +5,12 @@ from __future__ import annotations
 import json
 
 
-def env_config_overrides(preset: str | None, config_json: str | None) -> dict:
+def env_config_overrides(preset: str | None, config_json: str | None, *,
+                         option: str = "--config") -> dict:
     """The env config overrides of `--preset` and `--config`, validated before any work.
+
+    ``option`` is the name the messages give the JSON option (``--sim-config`` for
+    ``ngsim followers``).
 
     Raises:
         ValueError: ``--config`` is not a JSON object, or the config is invalid (the message
@@ -17,15 +21,15 @@ def env_config_overrides(preset: str | None, config_json: str | None) -> dict:
     try:
         config = json.loads(config_json) if config_json else {}
     except json.JSONDecodeError as exc:
-        raise ValueError(f"--config {config_json!r} is not JSON ({exc}); give a JSON object, "
+        raise ValueError(f"{option} {config_json!r} is not JSON ({exc}); give a JSON object, "
                          "e.g. '{\"tv_speed\": [38, 42]}'") from exc
     if not isinstance(config, dict):
-        raise ValueError("--config must be a JSON object, e.g. '{\"tv_speed\": [38, 42]}'")
+        raise ValueError(f"{option} must be a JSON object, e.g. '{{\"tv_speed\": [38, 42]}}'")
     if preset:
         config["preset"] = preset
     try:
         make_config(config)
     except ValueError as exc:
-        source = "--preset/--config" if preset else "--config"
+        source = f"--preset/{option}" if preset else option
         raise ValueError(f"{source}: {exc}") from exc
     return config

@@ -50,6 +50,7 @@ of one table, with an optional second one (the simulator's) overlaid.
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -335,9 +336,11 @@ def onset_sensitivity(store: TrajectoryStore, drops: tuple[float, ...] = (0.5, 1
 def summary_markdown(tables: FollowerTables, header: str,
                      sensitivity: pd.DataFrame | None = None,
                      other: pd.DataFrame | None = None, other_name: str = "sim",
-                     background: pd.DataFrame | None = None) -> str:
+                     background: pd.DataFrame | None = None,
+                     others: Sequence[tuple[str, pd.DataFrame, str]] | None = None) -> str:
     """followers.md: provenance, counts, the percentile table, the rules (and, given, the
-    onset threshold's sensitivity and a second sample's percentiles)."""
+    onset threshold's sensitivity and a second sample's percentiles; or, with ``others``,
+    (label, table, description) of several samples, one column each)."""
     f, rej = tables.followers, tables.rejected
     lab = f["label"].fillna("").astype(str)
     r = FollowerRule()
@@ -384,14 +387,43 @@ def summary_markdown(tables: FollowerTables, header: str,
             lines.append(f"| {row.quantity} | {row.n} | {row.p10:.2f} | {row.median:.2f} | "
                          f"{row.p90:.2f} |")
         lines.append("")
+    if others:
+        lines += others_markdown(others)
     return "\n".join(lines)
+
+
+def others_markdown(others: Sequence[tuple[str, pd.DataFrame, str]]) -> list[str]:
+    """Lines of followers.md for several simulator samples: what each is, then per quantity
+    one column per sample, ``median [p10, p90] (n)``."""
+    lines = ["Simulator samples, same rule (lane changes with the TV behind the AV at the "
+             "lane-change frame):", ""]
+    lines += [f"- {name}: {len(t)} lane changes; {desc}" for name, t, desc in others]
+    lines += ["", "| quantity | " + " | ".join(name for name, _, _ in others) + " |",
+              "|---|" + "---|" * len(others)]
+    tables = [summary_table(t.assign(label="")).query("group == 'all'").set_index("quantity")
+              for _, t, _ in others]
+    for q in SUMMARY_QUANTITIES:
+        cells = []
+        for tab in tables:
+            r = tab.loc[q]
+            cells.append(f"{r['median']:.2f} [{r['p10']:.2f}, {r['p90']:.2f}] ({int(r['n'])})"
+                         if r["n"] else "- (0)")
+        lines.append(f"| {q} | " + " | ".join(cells) + " |")
+    lines.append("")
+    return lines
+
+
+#: Colours of the overlaid samples (the first is the default ``sim``'s).
+OTHER_COLORS: tuple[str, ...] = ("C3", "C2", "C4", "C1", "C5", "C6", "C8", "C9")
 
 
 def plot_followers(followers: pd.DataFrame, out: str | os.PathLike[str], *,
                    other: pd.DataFrame | None = None, names: tuple[str, str] = ("NGSIM", "sim"),
-                   background: pd.DataFrame | None = None) -> Path:
-    """ECDFs of each quantity of ``followers`` (and of ``other``, same columns, overlaid; and
-    of ``background``'s braking measures, dashed, where it has the column)."""
+                   background: pd.DataFrame | None = None,
+                   others: Sequence[tuple[str, pd.DataFrame]] | None = None) -> Path:
+    """ECDFs of each quantity of ``followers`` (and of ``other``, same columns, overlaid, or of
+    each (name, table) of ``others``; and of ``background``'s braking measures, dashed, where
+    it has the column)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -400,11 +432,13 @@ def plot_followers(followers: pd.DataFrame, out: str | os.PathLike[str], *,
     from socialdrive.atomic import atomic_write
 
     tables = [(names[0], followers, "C0")]
-    if other is not None:
-        missing = set(QUANTITIES) - set(other.columns)
+    samples = [(names[1], other)] if other is not None else []
+    samples += list(others or [])
+    for i, (name, t) in enumerate(samples):
+        missing = set(QUANTITIES) - set(t.columns)
         if missing:
-            raise ValueError(f"second sample lacks column(s) {sorted(missing)}")
-        tables.append((names[1], other, "C3"))
+            raise ValueError(f"second sample {name!r} lacks column(s) {sorted(missing)}")
+        tables.append((name, t, OTHER_COLORS[i % len(OTHER_COLORS)]))
     fig, axes = plt.subplots(1, len(QUANTITIES), figsize=(3.2 * len(QUANTITIES), 3.0))
     for ax, q in zip(axes, QUANTITIES, strict=True):
         for name, t, color in tables:
