@@ -64,6 +64,9 @@ DEFAULTS: dict[str, Any] = {
     "tv_signal_lateral_speed": 0.25,  # m/s, lateral speed toward the TV's lane that reads as a signal
     "tv_passer_max_decel": None,  # m/s^2, a passing TV's braking bound; None: IDM's (up to 6)
     "tv_passer_delayed_leader": False,  # True: a passing TV follows the cut-in AV reaction_time late
+    # what the AV's sensors get wrong (socialdrive.sim.noise): std of the observed other vehicles'
+    "obs_noise_position": 0.0,  # m, x and y
+    "obs_noise_speed": 0.0,  # m/s, vx and vy
     # observation (highway-env Kinematics keys)
     "observation": {
         "type": "FastKinematics",
@@ -141,6 +144,8 @@ _BOUNDS: dict[str, Bound] = {
     "tv_signal_lateral_speed": number(0, 10),
     "tv_passer_max_decel": number(0, 10, lo_incl=False),
     "scaling": number(0.1, 100),
+    "obs_noise_position": number(0, 10),
+    "obs_noise_speed": number(0, 10),
 }
 
 #: None: tv_svo_deg sampled from the class-conditional distribution; tv_passer_max_decel unbounded
@@ -263,6 +268,11 @@ def validate_config(config: Mapping[str, Any]) -> None:
         _check_preset(config["preset"])
     _validate_rendering(config)
     _validate_observation(config["observation"])
+    if ((config["obs_noise_position"] or config["obs_noise_speed"])
+            and config["observation"].get("type") != "FastKinematics"):
+        raise ValueError("config keys 'obs_noise_position'/'obs_noise_speed' need "
+                         "'observation.type' = 'FastKinematics' (highway-env's pandas "
+                         "'Kinematics' observation has no noise)")
 
 
 def _check_preset(preset: Any) -> None:

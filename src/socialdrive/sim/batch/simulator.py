@@ -28,6 +28,7 @@ from socialdrive.sim.batch.scenario import check_scenarios
 from socialdrive.sim.batch.state import MAX_SPEED, BatchState
 from socialdrive.sim.constants import AV, FV, LANE_WIDTH, TV, VEHICLE_LENGTH
 from socialdrive.sim.driver_models import initial_timer
+from socialdrive.sim.noise import ObservationNoise
 from socialdrive.sim.observation import KinematicsObserver
 from socialdrive.sim.reward import reward_terms, total_reward
 from socialdrive.sim.tv_model import TVParams
@@ -54,6 +55,7 @@ class BatchSimulator:
         self.reaction = np.zeros(self.n)
         self.tv_params = TVParams.from_config(c, self.intention, self.svo, self.reaction)
         self.observer = KinematicsObserver(c["observation"], self.lanes)
+        self.noise = ObservationNoise.from_config(c, self.n)  # seeded by the vector env
         self.record = False  # True: keep every frame of the last step in `frame_records`
         self.frame_records: list[dict[str, np.ndarray]] = []
 
@@ -160,8 +162,9 @@ class BatchSimulator:
         """Observations of all envs, or of envs `rows` only."""
         s = self.state
         if rows is None:
-            return self.observer.observe(s.x, s.y, s.cos_h, s.sin_h, s.v)
-        return self.observer.observe(s.x[rows], s.y[rows], s.cos_h[rows], s.sin_h[rows], s.v[rows])
+            return self.observer.observe(*self.noise.apply(s.x, s.y, s.cos_h, s.sin_h, s.v))
+        return self.observer.observe(*self.noise.apply(
+            s.x[rows], s.y[rows], s.cos_h[rows], s.sin_h[rows], s.v[rows], rows=rows))
 
     def reward_terms(self) -> dict[str, np.ndarray]:
         s = self.state

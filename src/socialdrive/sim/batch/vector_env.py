@@ -65,6 +65,7 @@ class BatchVectorEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._first_seed = seed
         self._streams = EnvStreams(self.num_envs, seed)
+        self.sim.noise.seed(seed)  # env i's observation noise from [seed + i, salt]
         self._actions = np.full(self.num_envs, NO_ACTION, dtype=np.int64)
 
     # ------------------------------------------------------------------ API
@@ -74,6 +75,7 @@ class BatchVectorEnv(VectorEnv):
         self._first_seed = None
         if seed is not None:
             self._streams = EnvStreams(self.num_envs, seed)
+            self.sim.noise.seed(seed)
             self.action_space.seed(seed)
         rows = np.arange(self.num_envs)
         if options and "scenarios" in options:

@@ -12,6 +12,7 @@ from gymnasium import spaces
 from highway_env.envs.common.observation import ObservationType
 
 from socialdrive.sim.highway.arrays import kinematics
+from socialdrive.sim.noise import ObservationNoise
 from socialdrive.sim.observation import KinematicsObserver
 
 
@@ -39,6 +40,7 @@ class FastKinematicObservation(ObservationType):
                         "absolute": absolute, "normalize": normalize, "clip": clip,
                         "see_behind": see_behind}
         self._observer: KinematicsObserver | None = None  # made at the first observation
+        self._noise = ObservationNoise.from_config(env.config)  # seeded by each reset(seed=s)
 
     def space(self) -> spaces.Space:
         return spaces.Box(shape=(self.options["vehicles_count"], len(self.options["features"])),
@@ -55,4 +57,5 @@ class FastKinematicObservation(ObservationType):
         if self._observer is None:  # highway-env's default y range: the observer's side lanes
             lanes = len(self.env.road.network.all_side_lanes(ego.lane_index))
             self._observer = KinematicsObserver(self.options, lanes)
-        return self._observer.observe(*kinematics([ego, *others]))[0]
+        arrays = self._noise.apply(*kinematics([ego, *others]), episode_of=self.env)
+        return self._observer.observe(*arrays)[0]
