@@ -177,3 +177,27 @@ def test_record_and_fit_are_deterministic() -> None:
     ma, mb = (model_to_dict(fit_model(t, t["label"])) for t in (a, b))
     assert ma == mb
     assert np.isfinite(a[["SVO", "RA", "RV", "RD"]].to_numpy()).all()
+
+
+def test_cli_preset_is_applied_as_make_config_does(tmp_path) -> None:
+    """`--preset P --config C` records what `{"preset": P, **C}` records; the config is parsed
+    by the shared `env_config_overrides` (a bad one: exit 2 naming the option)."""
+    from socialdrive.sim.batch.interactions import record_batch_interactions
+
+    out = tmp_path / "f.csv"
+    cfg = '{"tv_passer_max_decel": 3.0, "tv_reaction_time": [0.5, 1.5]}'
+    res = runner.invoke(app, ["intent", "record", "--backend", "batch", "--episodes", "4",
+                              "--preset", "paper-case-2", "--config", cfg, "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    want = record_batch_interactions(4, "merge", 0, {"preset": "paper-case-2",
+                                                     "tv_passer_max_decel": 3.0,
+                                                     "tv_reaction_time": [0.5, 1.5]})
+    got = pd.read_csv(out)
+    assert (got["label"] == "passing").all()
+    np.testing.assert_allclose(got["RD"].to_numpy(), want.frames["RD"].to_numpy())
+    res = runner.invoke(app, ["intent", "record", "--preset", "nope", "--out", str(out)])
+    assert res.exit_code == 2
+    assert "--preset/--config: unknown preset 'nope'" in res.output
+    assert "paper-case-1" in res.output and "paper-case-2" in res.output
+    res = runner.invoke(app, ["intent", "record", "--config", "{bad", "--out", str(out)])
+    assert res.exit_code == 2 and "is not JSON" in res.output

@@ -53,7 +53,8 @@ def record_cmd(
     seed: Annotated[int, typer.Option("--seed", help="seed of the first episode")] = 0,
     cases: Annotated[Path | None, typer.Option(
         "--cases", help="cases CSV: one row per case with seed, window and outcome")] = None,
-    preset: Annotated[str | None, typer.Option("--preset", help="scenario preset")] = None,
+    preset: Annotated[str | None, typer.Option(
+        "--preset", help="scenario preset, applied as make_config({'preset': P, **config})")] = None,
     config: Annotated[str | None, typer.Option("--config", help="JSON object of config "
                                                                 "overrides")] = None,
     progress: Annotated[bool | None, typer.Option(
@@ -64,16 +65,11 @@ def record_cmd(
     = "highway",
 ) -> None:
     """Record labelled simulator interactions (label = the TV's hidden intention)."""
-    import json
-
+    from socialdrive.cli.options import env_config_overrides
     from socialdrive.sim.highway.interactions import record_interactions
     from socialdrive.sim.interactions import check_writable, write_table
 
-    overrides = json.loads(config) if config else {}
-    if not isinstance(overrides, dict):
-        raise ValueError("--config must be a JSON object, e.g. '{\"tv_speed\": [38, 42]}'")
-    if preset:
-        overrides["preset"] = preset
+    overrides = env_config_overrides(preset, config)  # an unknown preset: exit 2 naming them
     for path in (out, cases):
         if path is not None:
             check_writable(path)  # first: its "is a folder" / unwritable-folder messages
