@@ -166,3 +166,30 @@ def test_evaluate_scores_per_group(frames_csv: Path, tmp_path: Path) -> None:
     assert lone.exit_code == 2 and "--groups and --group-by go together" in lone.output
     bad = runner.invoke(app, [*args, "--groups", str(groups), "--group-by", "zz"])
     assert bad.exit_code == 2 and "no column 'zz'" in bad.output
+
+
+def test_evaluate_splits_by_group_and_time(frames_csv: Path, tmp_path: Path) -> None:
+    """`--split-csv/--split-png`: per group (here: case parity) and per time bin, with the
+    pooled row equal to the overall score; without them the markdown is today's."""
+    df = pd.read_csv(frames_csv)
+    cases = tmp_path / "cases.csv"
+    ids = sorted(df["case_id"].unique())
+    pd.DataFrame({"case_id": ids, "odd": [i % 2 == 1 for i in range(len(ids))]}).to_csv(
+        cases, index=False)
+    csv, png, md = tmp_path / "s.csv", tmp_path / "s.png", tmp_path / "s.md"
+    plain = runner.invoke(app, ["intent", "evaluate", "--frames", str(frames_csv)])
+    assert "time before the lane change" not in plain.output
+    res = runner.invoke(app, ["intent", "evaluate", "--frames", str(frames_csv), "--groups",
+                              str(cases), "--group-by", "odd", "--split-csv", str(csv),
+                              "--split-png", str(png), "--out", str(md)])
+    assert res.exit_code == 0, res.output
+    assert png.read_bytes()[:8] == PNG_MAGIC
+    t = pd.read_csv(csv)
+    assert set(t["group"].astype(str)) == {"all", "True", "False"}
+    # 31-frame cases span -1.5..+1.5 s: no frame in -3..-2 s, so no such row
+    assert set(t["time_bin"]) == {"all", "-2..-1 s", "-1..+0 s", "+0..+1 s", "+1..+3 s"}
+    pooled = t[(t["group"] == "all") & (t["time_bin"] == "all")]
+    assert (pooled["frames"] == len(df)).all() and (pooled["cases"] == len(ids)).all()
+    per_bin = t[(t["group"] == "all") & (t["time_bin"] != "all") & (t["method"] == "bn_frame")]
+    assert per_bin["frames"].sum() == len(df)  # every frame in one bin
+    assert "label_matches_outcome" not in md.read_text() and "Per `odd`" in md.read_text()

@@ -131,6 +131,14 @@ def evaluate_cmd(
                          "also score per group")] = None,
     group_by: Annotated[str | None, typer.Option(
         "--group-by", help="column of --groups to split the test cases by")] = None,
+    splits: Annotated[bool, typer.Option(
+        "--splits", help="also score per --group-by group and per time bin before the lane "
+                         "change, with 95 % intervals (markdown tables)")] = False,
+    split_csv: Annotated[Path | None, typer.Option(
+        "--split-csv", help="write the split scores here (implies --splits)")] = None,
+    split_png: Annotated[Path | None, typer.Option(
+        "--split-png", help="accuracy vs time before the lane change, one line per group "
+                            "(implies --splits)")] = None,
 ) -> None:
     """Leave-one-case-out (or cross-domain) evaluation against the baselines."""
     from socialdrive.intent.evaluate import EvalSettings, evaluate_frames
@@ -145,8 +153,8 @@ def evaluate_cmd(
     if (groups is None) != (group_by is None):
         raise ValueError("--groups and --group-by go together")
     check_k(k, "--k")
-    check_outputs({"--out": out}, {"--frames": frames, "--test-frames": test_frames,
-                                   "--groups": groups})
+    check_outputs({"--out": out, "--split-csv": split_csv, "--split-png": split_png},
+                  {"--frames": frames, "--test-frames": test_frames, "--groups": groups})
     case_groups = read_case_groups(groups, group_by) if groups and group_by else None
     train = read_frames(frames)
     test = read_frames(test_frames) if test_frames is not None else None
@@ -158,10 +166,36 @@ def evaluate_cmd(
         table = scores_by_group(result.predictions, case_groups)
         text += (f"\nScores per `{group_by}` of the test cases ({groups.name}):\n\n"
                  + group_table_markdown(table, group_by) + "\n")
+    split_table = None
+    if splits or split_csv is not None or split_png is not None:
+        from socialdrive.intent.frames_table import lane_change_frames
+        from socialdrive.intent.splits import split_markdown, split_scores
+
+        name = group_by or "group"
+        split_table = split_scores(result.predictions,
+                                   lane_change_frames(test if test is not None else train),
+                                   case_groups)
+        note = ("" if case_groups is not None else
+                " No --groups: one group (NGSIM cases have label = outcome by construction: "
+                "their label is the outcome rule).")
+        text += ("\nScores split by group and by time before the lane change (95 % "
+                 "intervals: Wilson over frames, bootstrap over cases)." + note + "\n\n"
+                 + split_markdown(split_table, name) + "\n")
     typer.echo(text)
     if out is not None:
         atomic_write_text(out, text)
         typer.echo(f"wrote {out}")
+    if split_table is not None and split_csv is not None:
+        from socialdrive.atomic import atomic_write
+
+        atomic_write(split_csv, lambda tmp: split_table.to_csv(tmp, index=False))
+        typer.echo(f"wrote {split_csv}")
+    if split_table is not None and split_png is not None:
+        from socialdrive.intent.splits import plot_split_accuracy
+
+        plot_split_accuracy(split_table, split_png, group_by or "group",
+                            title=f"{frames.name}: {result.mode}")
+        typer.echo(f"wrote {split_png}")
 
 
 @intent_app.command("plot")
