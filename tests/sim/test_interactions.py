@@ -201,3 +201,18 @@ def test_cli_preset_is_applied_as_make_config_does(tmp_path) -> None:
     assert "paper-case-1" in res.output and "paper-case-2" in res.output
     res = runner.invoke(app, ["intent", "record", "--config", "{bad", "--out", str(out)])
     assert res.exit_code == 2 and "is not JSON" in res.output
+
+
+def test_record_features_paper_res_adds_only_the_res_column(tmp_path) -> None:
+    out = tmp_path / "f.csv"
+    res = runner.invoke(app, ["intent", "record", "--backend", "batch", "--episodes", "3",
+                              "--features", "paper+res", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    got = pd.read_csv(out)
+    assert list(got.columns) == [*FRAME_COLUMNS, "RES"] and got["RES"].notna().all()
+    from socialdrive.sim.batch.interactions import record_batch_interactions
+
+    plain = record_batch_interactions(3, "merge", 0).frames
+    pd.testing.assert_frame_equal(got[list(FRAME_COLUMNS)], plain, check_dtype=False)
+    res = runner.invoke(app, ["intent", "record", "--features", "nope", "--out", str(out)])
+    assert res.exit_code == 2 and "allowed: paper, paper+res" in res.output

@@ -17,6 +17,10 @@ from socialdrive.outputs import check_outputs
 
 FramesOpt = Annotated[Path, typer.Option("--frames", help="frames CSV: case_id, frame, label, "
                                                            "SVO, RA, RV, RD")]
+FeaturesOpt = Annotated[str, typer.Option(
+    "--features", help="evidence set: paper (SVO, RA, RV, RD; the default, the paper's model) "
+                       "or paper+res (plus RES, the TV's deceleration beyond its own "
+                       "car-following; a documented extension)")]
 KOpt = Annotated[int, typer.Option("--k", help="bins per evidence variable (1..1000)")]
 P1Opt = Annotated[float, typer.Option("--p1", help="lower support percentile (eq. 7)")]
 P2Opt = Annotated[float, typer.Option("--p2", help="upper support percentile (eq. 7)")]
@@ -25,16 +29,20 @@ P2Opt = Annotated[float, typer.Option("--p2", help="upper support percentile (eq
 @intent_app.command("fit")
 @exits_2_on_bad_input
 def fit_cmd(frames: FramesOpt, out: Annotated[Path, typer.Option("--out")] = Path("model.json"),
-            k: KOpt = DEFAULT_K, p1: P1Opt = DEFAULT_P1, p2: P2Opt = DEFAULT_P2) -> None:
+            k: KOpt = DEFAULT_K, p1: P1Opt = DEFAULT_P1, p2: P2Opt = DEFAULT_P2,
+            features: FeaturesOpt = "paper") -> None:
     """Fit the Bayesian network on a frames table; write model.json and model.bifxml."""
-    from socialdrive.intent.frames_table import read_frames
+    from socialdrive.features.feature_sets import feature_names
+    from socialdrive.intent.frames_table import read_frames, require_features
     from socialdrive.intent.model import fit_model
     from socialdrive.intent.model_io import bifxml_path, save_model
 
     check_k(k, "--k")
+    feature_names(features)
     check_outputs({"--out": out, "--out (its .bifxml)": bifxml_path(out)}, {"--frames": frames})
     df = read_frames(frames)
-    model = fit_model(df, df["label"], k=k, p1=p1, p2=p2)
+    require_features(df, features, str(frames))
+    model = fit_model(df, df["label"], k=k, p1=p1, p2=p2, feature_set=features)
     json_path, bif = save_model(model, out)
     typer.echo(f"prior P(yielding)={model.prior[1]:.4f} from {len(df)} frames")
     typer.echo(f"wrote {json_path}")
@@ -63,13 +71,16 @@ def record_cmd(
                                                            "seeded SEED + i) or batch (numpy, "
                                                            "episode i from stream SEED + i)")]
     = "highway",
+    features: FeaturesOpt = "paper",
 ) -> None:
     """Record labelled simulator interactions (label = the TV's hidden intention)."""
     from socialdrive.cli.options import env_config_overrides
+    from socialdrive.features.feature_sets import feature_names
     from socialdrive.sim.highway.interactions import record_interactions
     from socialdrive.sim.interactions import check_writable, write_table
 
     overrides = env_config_overrides(preset, config)  # an unknown preset: exit 2 naming them
+    feature_names(features)
     for path in (out, cases):
         if path is not None:
             check_writable(path)  # first: its "is a folder" / unwritable-folder messages
@@ -77,9 +88,11 @@ def record_cmd(
     if backend == "batch":
         from socialdrive.sim.batch.interactions import record_batch_interactions
 
-        result = record_batch_interactions(episodes, policy, seed, overrides)
+        result = record_batch_interactions(episodes, policy, seed, overrides,
+                                           feature_set=features)
     elif backend == "highway":
-        result = record_interactions(episodes, policy, seed, overrides, progress=progress)
+        result = record_interactions(episodes, policy, seed, overrides, progress=progress,
+                                     feature_set=features)
     else:
         raise ValueError(f"--backend {backend!r}; allowed: highway, batch")
     typer.echo(result.summary())
@@ -139,10 +152,12 @@ def evaluate_cmd(
     split_png: Annotated[Path | None, typer.Option(
         "--split-png", help="accuracy vs time before the lane change, one line per group "
                             "(implies --splits)")] = None,
+    features: FeaturesOpt = "paper",
 ) -> None:
     """Leave-one-case-out (or cross-domain) evaluation against the baselines."""
+    from socialdrive.features.feature_sets import feature_names
     from socialdrive.intent.evaluate import EvalSettings, evaluate_frames
-    from socialdrive.intent.frames_table import read_frames
+    from socialdrive.intent.frames_table import read_frames, require_features
     from socialdrive.intent.group_scores import (
         group_table_markdown,
         read_case_groups,
@@ -153,13 +168,17 @@ def evaluate_cmd(
     if (groups is None) != (group_by is None):
         raise ValueError("--groups and --group-by go together")
     check_k(k, "--k")
+    feature_names(features)
     check_outputs({"--out": out, "--split-csv": split_csv, "--split-png": split_png},
                   {"--frames": frames, "--test-frames": test_frames, "--groups": groups})
     case_groups = read_case_groups(groups, group_by) if groups and group_by else None
     train = read_frames(frames)
     test = read_frames(test_frames) if test_frames is not None else None
+    require_features(train, features, str(frames))
+    if test is not None:
+        require_features(test, features, str(test_frames))
     settings = EvalSettings(k=k, p1=p1, p2=p2, temper=temper, forget=forget, eps=eps,
-                            before_lc=before_lc)
+                            before_lc=before_lc, features=features)
     result = evaluate_frames(train, test, settings)
     text = render_markdown(result)
     if case_groups is not None and group_by is not None:

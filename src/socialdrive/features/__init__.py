@@ -3,9 +3,17 @@
 It imports nothing else of the package (the contract is declared for import-linter in
 pyproject.toml).  :mod:`.svo` is the SVO angle (paper eq. 1-3), :mod:`.interaction` the
 evidence SVO, RA, RV, RD of one AV-TV interaction, :mod:`.frames` the frame period, the case
-window and the columns of the frames table.
+window and the columns of the frames table, :mod:`.residual` the extension RES (the TV's
+deceleration beyond its own car-following) and :mod:`.feature_sets` the named evidence sets.
 """
 
+from socialdrive.features.feature_sets import (
+    DEFAULT_FEATURE_SET,
+    EXTRA_FEATURES,
+    FEATURE_SETS,
+    feature_names,
+    feature_set_name,
+)
 from socialdrive.features.frames import (
     CASE_FRAMES,
     CASE_HALF_WINDOW_FRAMES,
@@ -21,9 +29,12 @@ from socialdrive.features.interaction import (
     interaction_features,
     step_features,
 )
+from socialdrive.features.residual import RES, lane_leader, residual_acceleration
 from socialdrive.features.svo import SVO_BOTH_STILL_DEG, svo_angle
 
 __all__ = [
+    "DEFAULT_FEATURE_SET", "EXTRA_FEATURES", "FEATURE_SETS", "RES", "feature_names",
+    "feature_set_name", "lane_leader", "residual_acceleration",
     "CASE_FRAMES", "CASE_HALF_WINDOW_FRAMES", "EVIDENCE_RANGE", "EVIDENCE_UNITS", "FEATURES",
     "FRAME_COLUMNS", "FRAME_COLUMNS_WITH_LC", "FRAME_DT_S", "LC_COLUMN", "SVO_BOTH_STILL_DEG",
     "interaction_features", "step_features", "svo_angle",

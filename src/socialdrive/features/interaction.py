@@ -32,8 +32,10 @@ FEATURES: tuple[str, ...] = ("SVO", "RA", "RV", "RD")
 #: (eq. 2, :mod:`socialdrive.features.svo`); RA, RV, RD may be any finite number.
 EVIDENCE_RANGE: dict[str, tuple[float, float]] = {
     "SVO": (0.0, 90.0), "RA": (-np.inf, np.inf), "RV": (-np.inf, np.inf),
-    "RD": (-np.inf, np.inf)}
-EVIDENCE_UNITS: dict[str, str] = {"SVO": "deg", "RA": "m/s^2", "RV": "m/s", "RD": "m"}
+    "RD": (-np.inf, np.inf), "RES": (-np.inf, np.inf)}
+#: (RES: the extension of :mod:`socialdrive.features.residual`, not one of the paper's FEATURES)
+EVIDENCE_UNITS: dict[str, str] = {"SVO": "deg", "RA": "m/s^2", "RV": "m/s", "RD": "m",
+                                  "RES": "m/s^2"}
 
 
 def _displacements(x: np.ndarray) -> np.ndarray:

@@ -16,7 +16,6 @@ import json
 import numpy as np
 import pyagrum as gum
 
-from socialdrive.features.interaction import FEATURES
 from socialdrive.intent.labels import CLASSES
 from socialdrive.intent.model import IntentModel
 from socialdrive.intent.posterior import Evidence, bin_indices
@@ -34,7 +33,7 @@ def to_bayesnet(model: IntentModel) -> gum.BayesNet:
     bn = gum.BayesNet("yielding_intention")
     i_id = bn.add(gum.LabelizedVariable(INTENTION, "intention of the TV", list(CLASSES)))
     bn.cpt(INTENTION).fillWith(model.prior.tolist())
-    for name in FEATURES:
+    for name in model.features:
         var = model.variables[name]
         desc = "bin edges " + json.dumps(var.edges.tolist())
         v_id = bn.add(gum.LabelizedVariable(name, desc, bin_labels(var.k)))
@@ -54,8 +53,8 @@ class PyAgrumPosterior:
         self._yield_idx = CLASSES.index("yielding")
 
     def posterior_row(self, bins: np.ndarray) -> float:
-        """Posterior for one row of bin indices (FEATURES order; -1 = no evidence)."""
-        ev = {name: int(b) for name, b in zip(FEATURES, bins, strict=True) if b >= 0}
+        """Posterior for one row of bin indices (model.features order; -1 = no evidence)."""
+        ev = {name: int(b) for name, b in zip(self.model.features, bins, strict=True) if b >= 0}
         self.engine.setEvidence(ev)
         self.engine.makeInference()
         return float(self.engine.posterior(INTENTION).toarray()[self._yield_idx])
@@ -63,6 +62,6 @@ class PyAgrumPosterior:
     def posterior_yield(self, evidence: Evidence) -> np.ndarray:
         """P(yielding | E) for every row of evidence (same input forms as the numpy one)."""
         bins = bin_indices(self.model, evidence)
-        flat = bins.reshape(-1, len(FEATURES))
+        flat = bins.reshape(-1, len(self.model.features))
         out = np.array([self.posterior_row(row) for row in flat], dtype=np.float64)
         return out.reshape(bins.shape[:-1])

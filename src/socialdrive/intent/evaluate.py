@@ -24,7 +24,7 @@ import numpy as np
 import pandas as pd
 from scipy.special import expit
 
-from socialdrive.features.interaction import FEATURES
+from socialdrive.features.feature_sets import DEFAULT_FEATURE_SET, feature_names
 from socialdrive.intent.baselines import GaussianNaiveBayes, LogisticRegression
 from socialdrive.intent.frames_table import lane_change_frames
 from socialdrive.intent.metrics import accuracy, brier, median_settle_time_s, roc_auc, settle_time_s
@@ -59,6 +59,8 @@ class EvalSettings:
     eps: float = DEFAULT_EPS
     #: Use only frames at or before each case's lane-change point (fit and test).
     before_lc: bool = False
+    #: The evidence set of every method (socialdrive.features.feature_sets).
+    features: str = DEFAULT_FEATURE_SET
 
 
 @dataclass
@@ -104,12 +106,17 @@ def predict(train: pd.DataFrame, test: pd.DataFrame, s: EvalSettings) -> dict[st
     Both tables must be validated (:func:`socialdrive.intent.frames_table.validate_frames`),
     so that ``test`` is sorted by case and frame, as the filters need.
     """
-    x_tr = train[list(FEATURES)].to_numpy()
-    x_te = test[list(FEATURES)].to_numpy()
+    names = list(feature_names(s.features))
+    x_tr = train[names].to_numpy(dtype=np.float64)
+    x_te = test[names].to_numpy(dtype=np.float64)
     y_tr = train["label"].to_numpy()
     cases = test["case_id"].to_numpy()
-    bn = fit_model(train, y_tr, k=s.k, p1=s.p1, p2=s.p2)
-    bn_llr = log_likelihood_ratio(bn, x_te)
+    bn = fit_model(train, y_tr, k=s.k, p1=s.p1, p2=s.p2, feature_set=s.features)
+    bn_llr = log_likelihood_ratio(bn, x_te)  # NaN evidence: not observed (marginalised)
+    if np.isnan(x_tr).any() or np.isnan(x_te).any():  # the baselines need every value:
+        fill = np.nanmean(x_tr, axis=0)  # a missing one (RES) is the training mean
+        x_tr = np.where(np.isnan(x_tr), fill, x_tr)
+        x_te = np.where(np.isnan(x_te), fill, x_te)
     gnb = GaussianNaiveBayes().fit(x_tr, y_tr)
     gnb_llr = gnb.log_likelihood_ratio(x_te)
     lr = LogisticRegression().fit(x_tr, y_tr)

@@ -8,6 +8,10 @@ once in :mod:`socialdrive.features.frames`):
 * ``label``: 1 / "yielding" or 0 / "passing", constant within a case;
 * ``SVO``, ``RA``, ``RV``, ``RD``: evidence, see :mod:`socialdrive.features.interaction`.
 
+Optional: the extra evidence of :data:`socialdrive.features.feature_sets.EXTRA_FEATURES`
+(``RES``), needed by the feature set ``paper+res``; there an empty / NaN value means not
+observed (an NGSIM leader absent from the file), an infinite or non-numeric one is refused.
+
 Optional: ``lc_frame``, the lane-change point of the case (in ``frame`` units).  Without it the
 lane-change point is the middle of the case's frame range, which is where the paper puts it
 (Sec. V-B: from 30 frames before to 30 frames after the lane-change point).  Extra columns are
@@ -21,6 +25,7 @@ import os
 import numpy as np
 import pandas as pd
 
+from socialdrive.features.feature_sets import EXTRA_FEATURES, feature_names
 from socialdrive.features.frames import FRAME_COLUMNS, LC_COLUMN
 from socialdrive.features.interaction import EVIDENCE_RANGE, FEATURES
 from socialdrive.intent.input_files import existing_file
@@ -48,6 +53,13 @@ def validate_frames(df: pd.DataFrame, source: str = "<frames>") -> pd.DataFrame:
             raise ValueError(f"{source}: column {col!r} has {bad} non-numeric or non-finite "
                              f"value(s)")
         out[col] = vals.astype(np.float64)
+    for col in (c for c in EXTRA_FEATURES if c in out.columns):  # NaN allowed: not observed
+        vals = pd.to_numeric(out[col], errors="coerce")
+        bad = (vals.isna() & out[col].notna()) | np.isinf(vals.fillna(0.0))
+        if bad.any():
+            raise ValueError(f"{source}: column {col!r} has {int(bad.sum())} non-numeric or "
+                             f"infinite value(s) (empty = not observed)")
+        out[col] = vals.astype(np.float64)
     lo, hi = EVIDENCE_RANGE["SVO"]
     outside = (out["SVO"] < lo) | (out["SVO"] > hi)
     if outside.any():
@@ -65,6 +77,21 @@ def validate_frames(df: pd.DataFrame, source: str = "<frames>") -> pd.DataFrame:
     if out.duplicated(["case_id", "frame"]).any():
         raise ValueError(f"{source}: duplicated (case_id, frame) rows")
     return out.sort_values(["case_id", "frame"], kind="stable").reset_index(drop=True)
+
+
+def require_features(df: pd.DataFrame, feature_set: str, source: str = "<frames>",
+                     option: str = "--features") -> tuple[str, ...]:
+    """The names of ``feature_set``; ValueError if ``df`` lacks one of their columns or has
+    none of a column's values observed."""
+    names = feature_names(feature_set, option)
+    missing = [c for c in names if c not in df.columns]
+    if missing:
+        raise ValueError(f"{source}: {option} {feature_set} needs column(s) {missing}; record "
+                         f"them with `socialdrive intent record --features {feature_set}`")
+    empty = [c for c in names if df[c].isna().all()]
+    if empty:
+        raise ValueError(f"{source}: column(s) {empty} have no observed value")
+    return names
 
 
 def read_frames(path: str | os.PathLike[str]) -> pd.DataFrame:

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
+from socialdrive.features.feature_sets import DEFAULT_FEATURE_SET, feature_names, feature_set_name
 from socialdrive.features.interaction import FEATURES
 from socialdrive.intent.discretise import (
     Gaussian,
@@ -62,13 +63,22 @@ class IntentModel:
     p1: float
     p2: float
     variables: dict[str, VariableModel]
-    #: log P(Y in bin | yielding) - log P(Y in bin | passing), shape (len(FEATURES), k).
+    #: The evidence nodes, in order: a feature set of socialdrive.features.feature_sets
+    #: (the paper's SVO, RA, RV, RD unless the model was fitted with another set).
+    features: tuple[str, ...] = FEATURES
+    #: log P(Y in bin | yielding) - log P(Y in bin | passing), shape (len(features), k).
     log_ratio: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
+        feature_set_name(self.features)  # a known set, or ValueError
         table = np.stack([np.log(self.variables[n].cpt[1]) - np.log(self.variables[n].cpt[0])
-                          for n in FEATURES])
+                          for n in self.features])
         object.__setattr__(self, "log_ratio", table)
+
+    @property
+    def feature_set(self) -> str:
+        """The name of the model's feature set ("paper", "paper+res")."""
+        return feature_set_name(self.features)
 
     @property
     def prior_log_odds(self) -> float:
@@ -87,7 +97,8 @@ def discretise_variable(name: str, gaussians: Mapping[str, Gaussian], k: int,
 
 
 def fit_model(features: Mapping[str, ArrayLike], labels: ArrayLike, k: int = DEFAULT_K,
-              p1: float = DEFAULT_P1, p2: float = DEFAULT_P2) -> IntentModel:
+              p1: float = DEFAULT_P1, p2: float = DEFAULT_P2,
+              feature_set: str = DEFAULT_FEATURE_SET) -> IntentModel:
     """Fit the network from per-frame evidence and labels.
 
     Args:
@@ -96,6 +107,8 @@ def fit_model(features: Mapping[str, ArrayLike], labels: ArrayLike, k: int = DEF
         labels: per frame, 1/"yielding" or 0/"passing".
         k: bins per evidence variable.
         p1, p2: support percentiles (eq. 7).
+        feature_set: the evidence nodes (socialdrive.features.feature_sets): "paper" (the
+            default) or "paper+res" (then ``features`` needs a RES column too).
 
     Returns:
         The model; P(I) from the class counts of the frames.
@@ -106,10 +119,11 @@ def fit_model(features: Mapping[str, ArrayLike], labels: ArrayLike, k: int = DEF
     """
     k = check_k(k)
     check_percentiles(p1, p2)
+    names = feature_names(feature_set, "feature_set")
     y = parse_labels(labels)
     n = y.shape[0]
     cols: dict[str, np.ndarray] = {}
-    for name in FEATURES:
+    for name in names:
         if name not in features:
             raise ValueError(f"fit_model: missing feature {name!r}")
         col = np.asarray(features[name], dtype=np.float64)
@@ -122,8 +136,8 @@ def fit_model(features: Mapping[str, ArrayLike], labels: ArrayLike, k: int = DEF
         if cnt < 2:
             raise ValueError(f"fit_model: class {c!r} has {int(cnt)} frame(s), need >= 2")
     variables = {}
-    for name in FEATURES:
+    for name in names:
         gaussians = {c: fit_gaussian(cols[name][y == i], f"{name} | {c}")
                      for i, c in enumerate(CLASSES)}
         variables[name] = discretise_variable(name, gaussians, k, p1, p2)
-    return IntentModel(counts / counts.sum(), int(k), float(p1), float(p2), variables)
+    return IntentModel(counts / counts.sum(), int(k), float(p1), float(p2), variables, names)

@@ -14,6 +14,11 @@ JSON layout::
       }
     }
 
+Optional: ``"features": "paper+res"`` (a feature set of :mod:`socialdrive.features.feature_sets`;
+then ``variables`` holds its nodes, e.g. also ``RES``).  It is written only for a set other than
+the paper's, and a file without it reads as ``"paper"``: every model file written before the key
+existed stays valid and loads unchanged.
+
 The CPT is what inference uses; the Gaussians are kept for reference and plotting.  The
 .bifxml (same stem) is the same network for pyAgrum (``gum.loadBN``); pyAgrum writes its
 tables with 6 significant digits, so the JSON is the exact copy and the one that is loaded.
@@ -35,7 +40,7 @@ import numpy as np
 import pyagrum as gum
 
 from socialdrive.atomic import atomic_write
-from socialdrive.features.interaction import FEATURES
+from socialdrive.features.feature_sets import DEFAULT_FEATURE_SET, FEATURE_SETS
 from socialdrive.intent.bayesnet import to_bayesnet
 from socialdrive.intent.discretise import MAX_K, Gaussian
 from socialdrive.intent.input_files import existing_file
@@ -50,9 +55,12 @@ SUM_TOL = 1e-6
 
 def model_to_dict(model: IntentModel) -> dict[str, Any]:
     """The JSON-ready dict of the model (floats kept at full precision)."""
+    features = ({} if model.feature_set == DEFAULT_FEATURE_SET
+                else {"features": model.feature_set})
     return {
         "format": FORMAT,
         "version": VERSION,
+        **features,
         "prior": {c: float(model.prior[i]) for i, c in enumerate(CLASSES)},
         "k": int(model.k),
         "p1": float(model.p1),
@@ -140,6 +148,11 @@ def model_from_dict(data: Any, source: str = "<model>") -> IntentModel:
     if isinstance(version, bool) or version != VERSION:
         raise ck.fail("version", f"found {version!r}, expected {VERSION} (the model file "
                                  f"version this socialdrive reads)")
+    feature_set = data.get("features", DEFAULT_FEATURE_SET)
+    if not isinstance(feature_set, str) or feature_set not in FEATURE_SETS:
+        raise ck.fail("features", f"found {feature_set!r}, expected one of "
+                                  f"{list(FEATURE_SETS)} (absent: {DEFAULT_FEATURE_SET!r})")
+    names = FEATURE_SETS[feature_set]
     prior_obj = ck.get(data, "prior", "")
     prior = np.array([ck.number(ck.get(prior_obj, c, "prior"), f"prior.{c}") for c in CLASSES])
     ck.distribution(prior, "prior")
@@ -152,7 +165,7 @@ def model_from_dict(data: Any, source: str = "<model>") -> IntentModel:
         raise ck.fail("p1/p2", f"need 0 < p1 < p2 < 1, got p1={p1}, p2={p2}")
     variables_obj = ck.get(data, "variables", "")
     variables: dict[str, VariableModel] = {}
-    for name in FEATURES:
+    for name in names:
         key = f"variables.{name}"
         var = ck.get(variables_obj, name, "variables")
         edges = ck.vector(ck.get(var, "edges", key), k_raw + 1, f"{key}.edges")
@@ -179,7 +192,7 @@ def model_from_dict(data: Any, source: str = "<model>") -> IntentModel:
             row = ck.vector(ck.get(cpt_obj, c, f"{key}.cpt"), k_raw, ckey)
             rows.append(ck.distribution(row, ckey))
         variables[name] = VariableModel(name, edges, gaussians, np.stack(rows))
-    return IntentModel(prior, k_raw, p1, p2, variables)
+    return IntentModel(prior, k_raw, p1, p2, variables, names)
 
 
 def load_model(path: str | os.PathLike[str]) -> IntentModel:

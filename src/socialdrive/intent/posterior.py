@@ -52,13 +52,18 @@ def check_evidence_value(name: str, value: float, option: str | None = None) -> 
                          f"{_range_text(name)}")
 
 
+def _limits(names: tuple[str, ...]) -> tuple[tuple[str, float, float, bool], ...]:
+    return tuple((n, *EVIDENCE_RANGE[n], not np.isinf(EVIDENCE_RANGE[n]).all()) for n in names)
+
+
 #: (name, low, high, bounded) per variable in FEATURES order, for the per-call check.
-_LIMITS = tuple((n, *EVIDENCE_RANGE[n], not np.isinf(EVIDENCE_RANGE[n]).all()) for n in FEATURES)
+_LIMITS = _limits(FEATURES)
 
 
-def check_evidence(cols: list[np.ndarray]) -> None:
+def check_evidence(cols: list[np.ndarray], names: tuple[str, ...] = FEATURES) -> None:
     """Raise ValueError on a value outside :data:`EVIDENCE_RANGE` (NaN is allowed)."""
-    for (name, lo, hi, bounded), x in zip(_LIMITS, cols, strict=True):
+    limits = _LIMITS if names == FEATURES else _limits(names)
+    for (name, lo, hi, bounded), x in zip(limits, cols, strict=True):
         # fast path first (this runs at every simulator step); fmin/fmax skip NaN
         if x.size == 0:
             continue
@@ -78,27 +83,28 @@ def check_evidence(cols: list[np.ndarray]) -> None:
                          f"{_range_text(name)}")
 
 
-def evidence_columns(evidence: Evidence) -> list[np.ndarray]:
-    """The evidence as one float array per variable in FEATURES order, broadcast together.
+def evidence_columns(evidence: Evidence, names: tuple[str, ...] = FEATURES) -> list[np.ndarray]:
+    """The evidence as one float array per variable in ``names`` order (the paper's FEATURES
+    unless a model has another feature set), broadcast together.
 
-    Accepts a mapping (dict / DataFrame) with keys SVO, RA, RV, RD, or an array whose last
-    axis has length 4 in that order.
+    Accepts a mapping (dict / DataFrame) with keys SVO, RA, RV, RD (and the set's extra ones),
+    or an array whose last axis has length ``len(names)`` in that order.
 
     Raises:
         ValueError: a missing key, a wrong last axis, shapes that do not broadcast, a value
             outside :data:`EVIDENCE_RANGE` (see :func:`check_evidence`).
     """
     if isinstance(evidence, Mapping) or hasattr(evidence, "columns"):
-        missing = [n for n in FEATURES if n not in evidence]  # type: ignore[operator]
+        missing = [n for n in names if n not in evidence]  # type: ignore[operator]
         if missing:
             raise ValueError(f"evidence: missing variable(s) {missing}")
-        cols = [np.asarray(evidence[n], dtype=np.float64) for n in FEATURES]  # type: ignore[index]
+        cols = [np.asarray(evidence[n], dtype=np.float64) for n in names]  # type: ignore[index]
     else:
         arr = np.asarray(evidence, dtype=np.float64)
-        if arr.ndim == 0 or arr.shape[-1] != len(FEATURES):
-            raise ValueError(f"evidence: last axis must hold {FEATURES}, got shape {arr.shape}")
-        cols = [arr[..., j] for j in range(len(FEATURES))]
-    check_evidence(cols)
+        if arr.ndim == 0 or arr.shape[-1] != len(names):
+            raise ValueError(f"evidence: last axis must hold {names}, got shape {arr.shape}")
+        cols = [arr[..., j] for j in range(len(names))]
+    check_evidence(cols, names)
     try:
         return list(np.broadcast_arrays(*cols))
     except ValueError as exc:
@@ -106,10 +112,11 @@ def evidence_columns(evidence: Evidence) -> list[np.ndarray]:
 
 
 def bin_indices(model: IntentModel, evidence: Evidence) -> np.ndarray:
-    """Bins, shape (..., 4): outside the support -> edge bins, NaN -> -1 (missing)."""
-    cols = evidence_columns(evidence)
+    """Bins, shape (..., len(model.features)): outside the support -> edge bins, NaN -> -1
+    (missing)."""
+    cols = evidence_columns(evidence, model.features)
     out = []
-    for name, x in zip(FEATURES, cols, strict=True):
+    for name, x in zip(model.features, cols, strict=True):
         edges = model.variables[name].edges
         idx = np.searchsorted(edges[1:-1], x, side="right")
         out.append(np.where(np.isnan(x), -1, idx))
@@ -118,9 +125,9 @@ def bin_indices(model: IntentModel, evidence: Evidence) -> np.ndarray:
 
 def log_likelihood_ratio(model: IntentModel, evidence: Evidence) -> np.ndarray:
     """sum_Y log P(b_Y | yielding) - log P(b_Y | passing), NaN evidence skipped."""
-    cols = evidence_columns(evidence)
+    cols = evidence_columns(evidence, model.features)
     total = np.zeros(cols[0].shape, dtype=np.float64)
-    for j, (name, x) in enumerate(zip(FEATURES, cols, strict=True)):
+    for j, (name, x) in enumerate(zip(model.features, cols, strict=True)):
         edges = model.variables[name].edges
         idx = np.searchsorted(edges[1:-1], x, side="right")
         term = model.log_ratio[j][idx]

@@ -40,7 +40,8 @@ def render_markdown(result: EvaluationResult, title: str = "Intention model eval
         "",
         f"Mode: {result.mode}. BN: k={s.k} equal-width bins, p1={s.p1}, p2={s.p2}. "
         f"Filter: temper={s.temper}, forget={s.forget}, eps={s.eps}. "
-        f"Frames: {'up to the lane-change point only' if s.before_lc else 'all'}.",
+        f"Frames: {'up to the lane-change point only' if s.before_lc else 'all'}."
+        + ("" if s.features == "paper" else f" Features: {s.features}."),
         "",
         f"Data: {summary}.",
         "",

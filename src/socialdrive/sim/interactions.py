@@ -41,8 +41,10 @@ import numpy as np
 import pandas as pd
 
 from socialdrive.atomic import atomic_write
+from socialdrive.features.feature_sets import DEFAULT_FEATURE_SET, feature_names
 from socialdrive.features.frames import CASE_HALF_WINDOW_FRAMES as HALF_WINDOW
 from socialdrive.features.interaction import FEATURES, interaction_features
+from socialdrive.features.residual import RES, lane_leader, residual_acceleration
 
 #: Columns of the cases table, one row per recorded case.
 CASE_COLUMNS: tuple[str, ...] = (
@@ -65,11 +67,35 @@ def interaction_window(n_frames: int, lc: int, half: int = HALF_WINDOW) -> tuple
     return max(0, lc - half), min(n_frames - 1, lc + half)
 
 
+#: The roles whose `<role>_x, <role>_speed, <role>_lane` columns may be the TV's leader.
+LEADER_ROLES: tuple[str, ...] = ("av", "fv")
+
+
+def residual_from_log(w: pd.DataFrame) -> np.ndarray:
+    """RES (:mod:`socialdrive.features.residual`) over a window of the frame log: the TV's
+    leader among :data:`LEADER_ROLES` by lane index, its desired speed the window's first
+    speed."""
+    missing = [f"{r}_{k}" for r in LEADER_ROLES for k in ("x", "speed", "lane")
+               if f"{r}_{k}" not in w.columns] + [c for c in ("tv_lane",) if c not in w.columns]
+    if missing:
+        raise ValueError(f"frame log lacks column(s) {missing} (needed for {RES})")
+    others = {k: np.column_stack([w[f"{r}_{k}"].to_numpy() for r in LEADER_ROLES])
+              for k in ("x", "speed", "lane")}
+    has, gap, lead_v = lane_leader(w["tv_x"].to_numpy(), w["tv_lane"].to_numpy(),
+                                   others["x"], others["speed"], others["lane"])
+    tv_v = w["tv_speed"].to_numpy(dtype=np.float64)
+    return residual_acceleration(tv_v, w["tv_acc"].to_numpy(), tv_v[0], has, gap, lead_v)
+
+
 def case_from_log(log: pd.DataFrame, case_id: int, label: str,
-                  half: int = HALF_WINDOW) -> tuple[pd.DataFrame, dict[str, Any]] | None:
+                  half: int = HALF_WINDOW, feature_set: str = DEFAULT_FEATURE_SET,
+                  ) -> tuple[pd.DataFrame, dict[str, Any]] | None:
     """The frames rows and the window facts of one episode's frame log, or None without a
     lane change.  ``log`` has one row per simulation frame with ``av_x, av_speed, av_acc,
-    av_lane, tv_x, tv_speed, tv_acc`` (the columns of ``LaneChangeEnv.frame_log()``)."""
+    av_lane, tv_x, tv_speed, tv_acc`` (the columns of ``LaneChangeEnv.frame_log()``), and for
+    ``feature_set="paper+res"`` also ``tv_lane`` and the :data:`LEADER_ROLES`' ``x, speed,
+    lane``: the rows then carry a RES column after ``lc_frame``."""
+    names = feature_names(feature_set, "feature_set")
     missing = [c for c in ("av_x", "av_speed", "av_acc", "av_lane", "tv_x", "tv_speed",
                            "tv_acc") if c not in log.columns]
     if missing:
@@ -87,6 +113,8 @@ def case_from_log(log: pd.DataFrame, case_id: int, label: str,
                          "frame": np.arange(start, end + 1, dtype=np.int64),
                          "label": label, **{k: feats[k] for k in FEATURES},
                          "lc_frame": np.full(n, lc, dtype=np.int64)})
+    if RES in names:
+        rows[RES] = residual_from_log(w)
     av_x, tv_x = log["av_x"].to_numpy(), log["tv_x"].to_numpy()
     facts = {"lc_frame": lc, "start_frame": start, "end_frame": end, "n_frames": n,
              "outcome_label": "passing" if tv_x[end] > av_x[end] else "yielding",

@@ -17,10 +17,11 @@ import numpy as np
 import pandas as pd
 
 from socialdrive.bounds import POSITIVE_INTEGER, check_bounds
+from socialdrive.features.feature_sets import DEFAULT_FEATURE_SET, feature_names
 from socialdrive.features.frames import FRAME_COLUMNS_WITH_LC as FRAME_COLUMNS
 from socialdrive.sim.batch.policies import make_batch_policy
 from socialdrive.sim.batch.vector_env import BatchVectorEnv
-from socialdrive.sim.constants import AV, TV
+from socialdrive.sim.constants import AV, FV, TV
 from socialdrive.sim.interactions import (
     CASE_COLUMNS,
     RecordResult,
@@ -36,9 +37,13 @@ def _frame(s) -> dict[str, np.ndarray]:
 
 
 def record_batch_interactions(episodes: int, policy: str = "merge", seed: int = 0,
-                              config: Mapping[str, Any] | None = None) -> RecordResult:
-    """`episodes` batch episodes under a scripted policy; one case per lane change."""
+                              config: Mapping[str, Any] | None = None,
+                              feature_set: str = DEFAULT_FEATURE_SET) -> RecordResult:
+    """`episodes` batch episodes under a scripted policy; one case per lane change.
+
+    ``feature_set="paper+res"``: the frames also carry RES (`case_from_log`)."""
     check_bounds({"episodes": episodes}, {"episodes": POSITIVE_INTEGER})
+    extra = feature_names(feature_set, "feature_set")[len(feature_names(DEFAULT_FEATURE_SET)):]
     act = make_batch_policy(policy, seed=np.random.SeedSequence([seed, 1]))
     env = RecordEpisodes(BatchVectorEnv(episodes, config, seed=seed))  # env i: stream seed + i
     env.reset()
@@ -61,12 +66,12 @@ def record_batch_interactions(episodes: int, policy: str = "merge", seed: int = 
     out_frames, cases, dropped = [], [], []
     for i in range(episodes):
         t = slice(0, int(n_frames[i]))
-        log = pd.DataFrame({f"{role}_{k}": stack[k][t, i, v] for role, v in (("av", AV),
-                                                                             ("tv", TV))
+        log = pd.DataFrame({f"{role}_{k}": stack[k][t, i, v]
+                            for role, v in (("av", AV), ("fv", FV), ("tv", TV))
                             for k in _LOG_FIELDS})
         o = outcomes[i]
         label = o.tv_intention
-        got = case_from_log(log, i, label)
+        got = case_from_log(log, i, label, feature_set=feature_set)
         if got is None:
             dropped.append(seed + i)
             continue
@@ -78,6 +83,7 @@ def record_batch_interactions(episodes: int, policy: str = "merge", seed: int = 
                       "merged_ahead_of_tv": o.merged_ahead_of_tv, "crashed": o.crashed,
                       "success": o.success, "outcome": o.outcome, "tv_svo_deg": float(svo[i])})
     frame_df = (pd.concat(out_frames, ignore_index=True) if out_frames
-                else pd.DataFrame({c: pd.Series(dtype="float64") for c in FRAME_COLUMNS}))
-    return RecordResult(frame_df[list(FRAME_COLUMNS)], pd.DataFrame(cases, columns=list(CASE_COLUMNS)),
-                        episodes, dropped)
+                else pd.DataFrame({c: pd.Series(dtype="float64")
+                                   for c in (*FRAME_COLUMNS, *extra)}))
+    return RecordResult(frame_df[[*FRAME_COLUMNS, *extra]],
+                        pd.DataFrame(cases, columns=list(CASE_COLUMNS)), episodes, dropped)

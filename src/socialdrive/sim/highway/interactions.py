@@ -15,6 +15,7 @@ import pandas as pd
 from tqdm import tqdm
 
 from socialdrive.bounds import POSITIVE_INTEGER, check_bounds
+from socialdrive.features.feature_sets import DEFAULT_FEATURE_SET, feature_names
 from socialdrive.features.frames import FRAME_COLUMNS_WITH_LC as FRAME_COLUMNS
 from socialdrive.sim.episodes import run_episode
 from socialdrive.sim.highway.policies import make_policy
@@ -47,14 +48,18 @@ def record_interactions(
     config: Mapping[str, Any] | None = None,
     env_factory: EnvFactory = highway_env_factory,
     progress: bool | None = False,
+    feature_set: str = DEFAULT_FEATURE_SET,
 ) -> RecordResult:
     """Run episodes ``seed .. seed + episodes - 1`` under a scripted policy; one case each.
+
+    ``feature_set="paper+res"``: the frames also carry RES (`case_from_log`).
 
     Raises:
         ValueError: ``episodes < 1``, an unknown policy, or a bad config (naming the key).
     """
     check_bounds({"episodes": episodes}, {"episodes": POSITIVE_INTEGER})
     make_policy(policy)  # validates the name before the env is made
+    extra = feature_names(feature_set, "feature_set")[len(feature_names(DEFAULT_FEATURE_SET)):]
     env = env_factory(dict(config or {}))
     frames, cases, dropped = [], [], []
     seeds = range(seed, seed + episodes)
@@ -63,7 +68,7 @@ def record_interactions(
                                      leave=False)):
         outcome = run_episode(env, make_policy(policy, seed=s), seed=s)
         log = pd.DataFrame(env.unwrapped.frame_log())
-        got = case_from_log(log, case_id, outcome.tv_intention)
+        got = case_from_log(log, case_id, outcome.tv_intention, feature_set=feature_set)
         if got is None:
             dropped.append(s)
             continue
@@ -74,6 +79,7 @@ def record_interactions(
                       **_outcome_facts(outcome, env.unwrapped.scenario)})
     env.close()
     frame_df = (pd.concat(frames, ignore_index=True) if frames
-                else pd.DataFrame({c: pd.Series(dtype="float64") for c in FRAME_COLUMNS}))
+                else pd.DataFrame({c: pd.Series(dtype="float64")
+                                   for c in (*FRAME_COLUMNS, *extra)}))
     case_df = pd.DataFrame(cases, columns=list(CASE_COLUMNS))
-    return RecordResult(frame_df[list(FRAME_COLUMNS)], case_df, episodes, dropped)
+    return RecordResult(frame_df[[*FRAME_COLUMNS, *extra]], case_df, episodes, dropped)
