@@ -29,6 +29,8 @@ def test_res_by_hand() -> None:
     assert residual_acceleration(30.0, -3.0, 30.0, True, 10.0, 20.0) == pytest.approx(3.0)
     # NaN leader state (NGSIM: the preceding vehicle is not in the file): NaN
     assert np.isnan(residual_acceleration(30.0, -3.0, 30.0, True, np.nan, np.nan))
+    assert np.isnan(residual_acceleration(30.0, -3.0, 30.0, True, np.nan, 25.0))
+    assert not np.isnan(residual_acceleration(30.0, -3.0, 30.0, False, np.nan, np.nan))
 
 
 def test_idm_is_the_simulators_on_a_straight_road() -> None:

@@ -171,3 +171,21 @@ def test_two_recording_periods_with_the_same_ids_stay_apart(tmp_path):
     assert result.stats.recordings == {1118846978900, 1118846978900 + 900_000}
     assert result.cases[["recording", "ego_id", "label"]].values.tolist() == [
         [1118846978900, 10, "yielding"], [1118846978900 + 900_000, 10, "passing"]]
+
+
+def test_frames_res_from_the_tvs_preceding(tmp_path):
+    """RES = TV acceleration minus IDM toward its `Preceding`: free road (0 at its own speed)
+    before the ego enters, the ego 20 ft ahead at equal speed after (IDM's wish far below
+    -6 m/s^2, clipped: RES = 0 - (-6) = +6), NaN where the `Preceding` is not in the file."""
+    scene = basic_scene()
+    gone = (scene["Vehicle_ID"] == 12) & scene["Frame_ID"].between(210, 214)
+    scene.loc[gone, "Preceding"] = 99  # a vehicle absent from the file
+    f = run_pipeline(write_csv(scene, tmp_path / "s.csv"), feature_set="paper+res").frames
+    assert list(f.columns) == ["case_id", "frame", "label", "SVO", "RA", "RV", "RD", "RES"]
+    res = f.set_index("frame")["RES"]
+    np.testing.assert_allclose(res.loc[170:199], 0.0, atol=1e-9)
+    np.testing.assert_allclose(res.loc[200:209], 6.0)
+    assert res.loc[210:214].isna().all()
+    np.testing.assert_allclose(res.loc[215:230], 6.0)
+    plain = run_pipeline(write_csv(scene, tmp_path / "p.csv")).frames
+    assert "RES" not in plain.columns

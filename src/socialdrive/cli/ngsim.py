@@ -57,16 +57,22 @@ def cases_cmd(
     ] = None,
     chunksize: ChunkOpt = DEFAULT_CHUNKSIZE,
     progress: ProgressOpt = None,
+    features: Annotated[str, typer.Option(
+        "--features", help="evidence set of --frames: paper (SVO, RA, RV, RD) or paper+res "
+                           "(plus RES, the TV's deceleration beyond its own car-following)")]
+    = "paper",
 ) -> None:
     """Extract lane-change conflict cases (paper Section V) and label them."""
+    from socialdrive.features.feature_sets import feature_names
     from socialdrive.ngsim.output import write_csv_atomic
     from socialdrive.ngsim.pipeline import run_pipeline
     from socialdrive.outputs import check_outputs
 
+    feature_names(features)
     check_outputs({"--out": out, "--frames": frames, "--rejected": rejected}, {"PATH": path})
     with echo_data_warnings():
         result = run_pipeline(path, with_frames=frames is not None, chunksize=chunksize,
-                              progress=progress)
+                              progress=progress, feature_set=features)
     typer.echo(result.summary())
     typer.echo(f"wrote {write_csv_atomic(result.cases, out)}")
     if frames is not None and result.frames is not None:

@@ -65,7 +65,8 @@ def idm_default(v: ArrayLike, target_speed: ArrayLike, has_leader: ArrayLike,
               / (2 * np.sqrt(p["acc_max"] * p["comfort_decel"])))
     g = _not_zero(np.where(has, np.asarray(gap, dtype=np.float64), 1.0))
     a = np.where(has, free - p["acc_max"] * (d_star / g) ** 2, free)
-    return np.clip(a, -IDM_AUTHORITY, IDM_AUTHORITY)
+    unknown = has & (np.isnan(np.asarray(gap, dtype=np.float64)) | np.isnan(d_star))
+    return np.where(unknown, np.nan, np.clip(a, -IDM_AUTHORITY, IDM_AUTHORITY))
 
 
 def residual_acceleration(tv_v: ArrayLike, tv_a: ArrayLike, target_speed: ArrayLike,

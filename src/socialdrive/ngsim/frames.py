@@ -7,6 +7,12 @@ from the package's shared definition,
 (m), speed ``v`` (m/s) and acceleration ``a`` (m/s^2) of the ego (``av_*``, the lane
 changer) and of the conflicting vehicle (``tv_*``).  Units: SVO in degrees, RA in m/s^2,
 RV in m/s, RD in m (all AV minus TV).
+
+With ``feature_set="paper+res"`` the rows also carry RES
+(:mod:`socialdrive.features.residual`): the TV's acceleration minus the IDM acceleration toward
+its own leader, the vehicle in its ``Preceding`` column at that frame (the ego once it is in the
+TV's lane), free road where ``Preceding`` is 0.  Where that leader is absent from the file at
+the frame, RES is NaN (not observed: the intention model marginalises the node out).
 """
 
 from __future__ import annotations
@@ -14,12 +20,31 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from socialdrive.features.feature_sets import DEFAULT_FEATURE_SET, feature_names
 from socialdrive.features.frames import FRAME_COLUMNS
 from socialdrive.features.interaction import FEATURES, interaction_features
+from socialdrive.features.residual import RES, residual_acceleration
 from socialdrive.ngsim.store import TrajectoryStore
 
 
-def case_frames(store: TrajectoryStore, cases: pd.DataFrame) -> pd.DataFrame:
+def tv_residual(store: TrajectoryStore, tv: slice) -> np.ndarray:
+    """RES over the TV's store rows ``tv`` (one vehicle, consecutive frames)."""
+    rec = int(store["recording"][tv.start])
+    lead, frames = store["preceding"][tv], store["frame"][tv]
+    y, v = store["y"], store["v"]
+    has = lead != 0
+    gap = np.full(lead.shape, np.nan)
+    lead_v = np.full(lead.shape, np.nan)
+    for j in np.flatnonzero(has):
+        r = store.row(rec, int(lead[j]), int(frames[j]))
+        if r is not None:
+            gap[j], lead_v[j] = y[r] - y[tv.start + j], v[r]
+    tv_v = v[tv].astype(np.float64)
+    return residual_acceleration(tv_v, store["a"][tv], tv_v[0], has, gap, lead_v)
+
+
+def case_frames(store: TrajectoryStore, cases: pd.DataFrame,
+                feature_set: str = DEFAULT_FEATURE_SET) -> pd.DataFrame:
     """Feature rows of every case (``cases`` from :func:`~socialdrive.ngsim.cases.extract_cases`).
 
     Raises:
@@ -29,6 +54,7 @@ def case_frames(store: TrajectoryStore, cases: pd.DataFrame) -> pd.DataFrame:
     missing = {"ego_store_row", "tv_store_row"} - set(cases.columns)
     if missing:
         raise ValueError(f"cases table lacks {sorted(missing)}: pass extract_cases(...).cases")
+    extra = feature_names(feature_set, "feature_set")[len(FEATURES):]
     parts: list[pd.DataFrame] = []
     frame, y, v, a = store["frame"], store["y"], store["v"], store["a"]
     for case in cases.itertuples(index=False):
@@ -41,9 +67,12 @@ def case_frames(store: TrajectoryStore, cases: pd.DataFrame) -> pd.DataFrame:
                              f"{case.start_frame}..{case.end_frame}")
         feats = interaction_features(
             av_x=y[ego], av_v=v[ego], av_a=a[ego], tv_x=y[tv], tv_v=v[tv], tv_a=a[tv])
+        if RES in extra:
+            feats = {**feats, RES: tv_residual(store, tv)}
         parts.append(pd.DataFrame({
             "case_id": np.full(n, case.case_id, dtype=np.int64), "frame": expected,
-            "label": case.label, **{k: feats[k] for k in FEATURES}}))
+            "label": case.label, **{k: feats[k] for k in (*FEATURES, *extra)}}))
+    columns = [*FRAME_COLUMNS, *extra]
     if not parts:
-        return pd.DataFrame({c: pd.Series(dtype="float64") for c in FRAME_COLUMNS})
-    return pd.concat(parts, ignore_index=True)[list(FRAME_COLUMNS)]
+        return pd.DataFrame({c: pd.Series(dtype="float64") for c in columns})
+    return pd.concat(parts, ignore_index=True)[columns]

@@ -47,6 +47,7 @@ def run_pipeline(
     chunksize: int = DEFAULT_CHUNKSIZE,
     progress: bool | None = False,
     on_chunk: Callable[[int], None] | None = None,
+    feature_set: str = "paper",
 ) -> PipelineResult:
     """Read an NGSIM file and extract its lane-change conflict cases (and frames).
 
@@ -55,6 +56,6 @@ def run_pipeline(
     """
     store = build_store(path, chunksize=chunksize, progress=progress, on_chunk=on_chunk)
     tables = extract_cases(store, rule)
-    frames = case_frames(store, tables.cases) if with_frames else None
+    frames = case_frames(store, tables.cases, feature_set) if with_frames else None
     return PipelineResult(cases=tables.cases[list(CASE_COLUMNS)], frames=frames,
                           rejected=tables.rejected, stats=store.stats)
