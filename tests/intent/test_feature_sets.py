@@ -116,3 +116,24 @@ def test_cli_features_option(tmp_path) -> None:
     res = runner.invoke(app, ["intent", "evaluate", "--frames", str(plain), "--features",
                               "paper+res"])
     assert res.exit_code == 2 and "needs column(s) ['RES']" in res.output
+
+
+def test_cli_posterior_res(tmp_path) -> None:
+    frames = tmp_path / "f.csv"
+    _res_frames(6).to_csv(frames, index=False)
+    out = tmp_path / "m.json"
+    assert runner.invoke(app, ["intent", "fit", "--frames", str(frames), "--features",
+                               "paper+res", "--out", str(out), "--k", "5"]).exit_code == 0
+    args = ["intent", "posterior", "--model", str(out), "--svo", "45", "--ra", "0", "--rv",
+            "0", "--rd", "0"]
+    m = load_model(out)
+    ev = {"SVO": [45.0], "RA": [0.0], "RV": [0.0], "RD": [0.0]}
+    for extra, r in (([], np.nan), (["--res", "-1.5"], -1.5)):
+        res = runner.invoke(app, [*args, *extra])
+        assert res.exit_code == 0, res.output
+        want = float(posterior_yield(m, {**ev, "RES": [r]})[0])
+        assert float(res.output.strip().splitlines()[-1]) == pytest.approx(want, abs=1e-6)
+    res = runner.invoke(app, ["intent", "posterior", "--model",
+                              str(default_model_path("sim")), "--svo", "45", "--ra", "0",
+                              "--rv", "0", "--rd", "0", "--res", "1"])
+    assert res.exit_code == 2 and "without RES" in res.output

@@ -111,8 +111,11 @@ def posterior_cmd(
     ra: Annotated[float, typer.Option("--ra", help="relative acceleration AV-TV (m/s^2)")],
     rv: Annotated[float, typer.Option("--rv", help="relative speed AV-TV (m/s)")],
     rd: Annotated[float, typer.Option("--rd", help="relative distance AV-TV (m)")],
+    res: Annotated[float | None, typer.Option(
+        "--res", help="RES, the TV's acceleration beyond its IDM car-following (m/s^2); only "
+                      "for a paper+res model, where leaving it out means not observed")] = None,
 ) -> None:
-    """P(yielding | SVO, RA, RV, RD), printed as the last line."""
+    """P(yielding | SVO, RA, RV, RD [, RES]), printed as the last line."""
     from socialdrive.intent.model_io import load_model
     from socialdrive.intent.posterior import bin_indices, check_evidence_value, posterior_yield
 
@@ -121,6 +124,13 @@ def posterior_cmd(
         check_evidence_value(name, value, option)
     m = load_model(model)
     ev = {"SVO": [svo], "RA": [ra], "RV": [rv], "RD": [rd]}
+    if "RES" in m.features:
+        ev["RES"] = [float("nan") if res is None else res]
+        if res is not None:
+            check_evidence_value("RES", res, "--res")
+    elif res is not None:
+        raise ValueError(f"--res: the model {model} has the feature set {m.feature_set!r}, "
+                         f"without RES")
     bins = bin_indices(m, ev)[0]
     typer.echo("bins " + " ".join(f"{n}={int(b)}" for n, b in zip(ev, bins, strict=True)))
     typer.echo(f"{float(posterior_yield(m, ev)[0]):.6f}")
