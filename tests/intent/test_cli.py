@@ -193,3 +193,4 @@ def test_evaluate_splits_by_group_and_time(frames_csv: Path, tmp_path: Path) -> 
     per_bin = t[(t["group"] == "all") & (t["time_bin"] != "all") & (t["method"] == "bn_frame")]
     assert per_bin["frames"].sum() == len(df)  # every frame in one bin
     assert "label_matches_outcome" not in md.read_text() and "Per `odd`" in md.read_text()
+    assert "revision: " in md.read_text() and "command: " in md.read_text()

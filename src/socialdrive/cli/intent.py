@@ -207,9 +207,12 @@ def evaluate_cmd(
         note = ("" if case_groups is not None else
                 " No --groups: one group (NGSIM cases have label = outcome by construction: "
                 "their label is the outcome rule).")
+        from socialdrive.provenance import git_revision, provenance_header
+
         text += ("\nScores split by group and by time before the lane change (95 % "
                  "intervals: Wilson over frames, bootstrap over cases)." + note + "\n\n"
-                 + split_markdown(split_table, name) + "\n")
+                 + split_markdown(split_table, name) + "\n\n```\n" + provenance_header()
+                 + "```\n")
     typer.echo(text)
     if out is not None:
         atomic_write_text(out, text)
@@ -223,7 +226,8 @@ def evaluate_cmd(
         from socialdrive.intent.splits import plot_split_accuracy
 
         plot_split_accuracy(split_table, split_png, group_by or "group",
-                            title=f"{frames.name}: {result.mode}")
+                            title=f"{frames.name}: {result.mode}, features {features} "
+                                  f"(revision {git_revision()})")
         typer.echo(f"wrote {split_png}")
 
 
