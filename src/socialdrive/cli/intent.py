@@ -17,6 +17,10 @@ from socialdrive.outputs import check_outputs
 
 FramesOpt = Annotated[Path, typer.Option("--frames", help="frames CSV: case_id, frame, label, "
                                                            "SVO, RA, RV, RD")]
+FeaturesOpt = Annotated[str, typer.Option(
+    "--features", help="evidence set: paper (SVO, RA, RV, RD; the default, the paper's model) "
+                       "or paper+res (plus RES, the TV's deceleration beyond its own "
+                       "car-following; a documented extension)")]
 KOpt = Annotated[int, typer.Option("--k", help="bins per evidence variable (1..1000)")]
 P1Opt = Annotated[float, typer.Option("--p1", help="lower support percentile (eq. 7)")]
 P2Opt = Annotated[float, typer.Option("--p2", help="upper support percentile (eq. 7)")]
@@ -25,16 +29,20 @@ P2Opt = Annotated[float, typer.Option("--p2", help="upper support percentile (eq
 @intent_app.command("fit")
 @exits_2_on_bad_input
 def fit_cmd(frames: FramesOpt, out: Annotated[Path, typer.Option("--out")] = Path("model.json"),
-            k: KOpt = DEFAULT_K, p1: P1Opt = DEFAULT_P1, p2: P2Opt = DEFAULT_P2) -> None:
+            k: KOpt = DEFAULT_K, p1: P1Opt = DEFAULT_P1, p2: P2Opt = DEFAULT_P2,
+            features: FeaturesOpt = "paper") -> None:
     """Fit the Bayesian network on a frames table; write model.json and model.bifxml."""
-    from socialdrive.intent.frames_table import read_frames
+    from socialdrive.features.feature_sets import feature_names
+    from socialdrive.intent.frames_table import read_frames, require_features
     from socialdrive.intent.model import fit_model
     from socialdrive.intent.model_io import bifxml_path, save_model
 
     check_k(k, "--k")
+    feature_names(features)
     check_outputs({"--out": out, "--out (its .bifxml)": bifxml_path(out)}, {"--frames": frames})
     df = read_frames(frames)
-    model = fit_model(df, df["label"], k=k, p1=p1, p2=p2)
+    require_features(df, features, str(frames))
+    model = fit_model(df, df["label"], k=k, p1=p1, p2=p2, feature_set=features)
     json_path, bif = save_model(model, out)
     typer.echo(f"prior P(yielding)={model.prior[1]:.4f} from {len(df)} frames")
     typer.echo(f"wrote {json_path}")
@@ -53,7 +61,8 @@ def record_cmd(
     seed: Annotated[int, typer.Option("--seed", help="seed of the first episode")] = 0,
     cases: Annotated[Path | None, typer.Option(
         "--cases", help="cases CSV: one row per case with seed, window and outcome")] = None,
-    preset: Annotated[str | None, typer.Option("--preset", help="scenario preset")] = None,
+    preset: Annotated[str | None, typer.Option(
+        "--preset", help="scenario preset, applied as make_config({'preset': P, **config})")] = None,
     config: Annotated[str | None, typer.Option("--config", help="JSON object of config "
                                                                 "overrides")] = None,
     progress: Annotated[bool | None, typer.Option(
@@ -62,18 +71,16 @@ def record_cmd(
                                                            "seeded SEED + i) or batch (numpy, "
                                                            "episode i from stream SEED + i)")]
     = "highway",
+    features: FeaturesOpt = "paper",
 ) -> None:
     """Record labelled simulator interactions (label = the TV's hidden intention)."""
-    import json
-
+    from socialdrive.cli.options import env_config_overrides
+    from socialdrive.features.feature_sets import feature_names
     from socialdrive.sim.highway.interactions import record_interactions
     from socialdrive.sim.interactions import check_writable, write_table
 
-    overrides = json.loads(config) if config else {}
-    if not isinstance(overrides, dict):
-        raise ValueError("--config must be a JSON object, e.g. '{\"tv_speed\": [38, 42]}'")
-    if preset:
-        overrides["preset"] = preset
+    overrides = env_config_overrides(preset, config)  # an unknown preset: exit 2 naming them
+    feature_names(features)
     for path in (out, cases):
         if path is not None:
             check_writable(path)  # first: its "is a folder" / unwritable-folder messages
@@ -81,9 +88,11 @@ def record_cmd(
     if backend == "batch":
         from socialdrive.sim.batch.interactions import record_batch_interactions
 
-        result = record_batch_interactions(episodes, policy, seed, overrides)
+        result = record_batch_interactions(episodes, policy, seed, overrides,
+                                           feature_set=features)
     elif backend == "highway":
-        result = record_interactions(episodes, policy, seed, overrides, progress=progress)
+        result = record_interactions(episodes, policy, seed, overrides, progress=progress,
+                                     feature_set=features)
     else:
         raise ValueError(f"--backend {backend!r}; allowed: highway, batch")
     typer.echo(result.summary())
@@ -102,8 +111,11 @@ def posterior_cmd(
     ra: Annotated[float, typer.Option("--ra", help="relative acceleration AV-TV (m/s^2)")],
     rv: Annotated[float, typer.Option("--rv", help="relative speed AV-TV (m/s)")],
     rd: Annotated[float, typer.Option("--rd", help="relative distance AV-TV (m)")],
+    res: Annotated[float | None, typer.Option(
+        "--res", help="RES, the TV's acceleration beyond its IDM car-following (m/s^2); only "
+                      "for a paper+res model, where leaving it out means not observed")] = None,
 ) -> None:
-    """P(yielding | SVO, RA, RV, RD), printed as the last line."""
+    """P(yielding | SVO, RA, RV, RD [, RES]), printed as the last line."""
     from socialdrive.intent.model_io import load_model
     from socialdrive.intent.posterior import bin_indices, check_evidence_value, posterior_yield
 
@@ -112,6 +124,13 @@ def posterior_cmd(
         check_evidence_value(name, value, option)
     m = load_model(model)
     ev = {"SVO": [svo], "RA": [ra], "RV": [rv], "RD": [rd]}
+    if "RES" in m.features:
+        ev["RES"] = [float("nan") if res is None else res]
+        if res is not None:
+            check_evidence_value("RES", res, "--res")
+    elif res is not None:
+        raise ValueError(f"--res: the model {model} has the feature set {m.feature_set!r}, "
+                         f"without RES")
     bins = bin_indices(m, ev)[0]
     typer.echo("bins " + " ".join(f"{n}={int(b)}" for n, b in zip(ev, bins, strict=True)))
     typer.echo(f"{float(posterior_yield(m, ev)[0]):.6f}")
@@ -135,10 +154,20 @@ def evaluate_cmd(
                          "also score per group")] = None,
     group_by: Annotated[str | None, typer.Option(
         "--group-by", help="column of --groups to split the test cases by")] = None,
+    splits: Annotated[bool, typer.Option(
+        "--splits", help="also score per --group-by group and per time bin before the lane "
+                         "change, with 95 % intervals (markdown tables)")] = False,
+    split_csv: Annotated[Path | None, typer.Option(
+        "--split-csv", help="write the split scores here (implies --splits)")] = None,
+    split_png: Annotated[Path | None, typer.Option(
+        "--split-png", help="accuracy vs time before the lane change, one line per group "
+                            "(implies --splits)")] = None,
+    features: FeaturesOpt = "paper",
 ) -> None:
     """Leave-one-case-out (or cross-domain) evaluation against the baselines."""
+    from socialdrive.features.feature_sets import feature_names
     from socialdrive.intent.evaluate import EvalSettings, evaluate_frames
-    from socialdrive.intent.frames_table import read_frames
+    from socialdrive.intent.frames_table import read_frames, require_features
     from socialdrive.intent.group_scores import (
         group_table_markdown,
         read_case_groups,
@@ -149,23 +178,57 @@ def evaluate_cmd(
     if (groups is None) != (group_by is None):
         raise ValueError("--groups and --group-by go together")
     check_k(k, "--k")
-    check_outputs({"--out": out}, {"--frames": frames, "--test-frames": test_frames,
-                                   "--groups": groups})
+    feature_names(features)
+    check_outputs({"--out": out, "--split-csv": split_csv, "--split-png": split_png},
+                  {"--frames": frames, "--test-frames": test_frames, "--groups": groups})
     case_groups = read_case_groups(groups, group_by) if groups and group_by else None
     train = read_frames(frames)
     test = read_frames(test_frames) if test_frames is not None else None
+    require_features(train, features, str(frames))
+    if test is not None:
+        require_features(test, features, str(test_frames))
     settings = EvalSettings(k=k, p1=p1, p2=p2, temper=temper, forget=forget, eps=eps,
-                            before_lc=before_lc)
+                            before_lc=before_lc, features=features)
     result = evaluate_frames(train, test, settings)
     text = render_markdown(result)
     if case_groups is not None and group_by is not None:
         table = scores_by_group(result.predictions, case_groups)
         text += (f"\nScores per `{group_by}` of the test cases ({groups.name}):\n\n"
                  + group_table_markdown(table, group_by) + "\n")
+    split_table = None
+    if splits or split_csv is not None or split_png is not None:
+        from socialdrive.intent.frames_table import lane_change_frames
+        from socialdrive.intent.splits import split_markdown, split_scores
+
+        name = group_by or "group"
+        split_table = split_scores(result.predictions,
+                                   lane_change_frames(test if test is not None else train),
+                                   case_groups)
+        note = ("" if case_groups is not None else
+                " No --groups: one group (NGSIM cases have label = outcome by construction: "
+                "their label is the outcome rule).")
+        from socialdrive.provenance import git_revision, provenance_header
+
+        text += ("\nScores split by group and by time before the lane change (95 % "
+                 "intervals: Wilson over frames, bootstrap over cases)." + note + "\n\n"
+                 + split_markdown(split_table, name) + "\n\n```\n" + provenance_header()
+                 + "```\n")
     typer.echo(text)
     if out is not None:
         atomic_write_text(out, text)
         typer.echo(f"wrote {out}")
+    if split_table is not None and split_csv is not None:
+        from socialdrive.atomic import atomic_write
+
+        atomic_write(split_csv, lambda tmp: split_table.to_csv(tmp, index=False))
+        typer.echo(f"wrote {split_csv}")
+    if split_table is not None and split_png is not None:
+        from socialdrive.intent.splits import plot_split_accuracy
+
+        plot_split_accuracy(split_table, split_png, group_by or "group",
+                            title=f"{frames.name}: {result.mode}, features {features} "
+                                  f"(revision {git_revision()})")
+        typer.echo(f"wrote {split_png}")
 
 
 @intent_app.command("plot")
