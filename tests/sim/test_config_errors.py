@@ -29,6 +29,12 @@ from tests.sim.helpers import make_env
     ({"tv_passer_max_decel": 12.0}, ["tv_passer_max_decel", "(0, 10]"]),
     ({"tv_passer_max_decel": "soft"}, ["tv_passer_max_decel", "number"]),
     ({"tv_passer_delayed_leader": 1}, ["tv_passer_delayed_leader", "True or False"]),
+    ({"tv_count": 0}, ["tv_count", "[1, 8]"]),
+    ({"tv_count": 9}, ["tv_count", "[1, 8]"]),
+    ({"tv_count": 2.0}, ["tv_count", "integers"]),
+    ({"tv_headway_median": 0}, ["tv_headway_median", "(0, 10]"]),
+    ({"tv_headway_sigma": -0.1}, ["tv_headway_sigma", "[0, 3]"]),
+    ({"tv_headway_min": 11}, ["tv_headway_min", "[0, 10]"]),
 ])
 def test_bad_config_names_key(config, words):
     with pytest.raises(ValueError) as err:

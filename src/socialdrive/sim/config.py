@@ -11,7 +11,10 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
+import numpy as np
+
 from socialdrive.bounds import POSITIVE_INTEGER, Bound, integer, number
+from socialdrive.sim.constants import VEHICLE_LENGTH
 from socialdrive.text import shown
 
 YIELDING = "yielding"
@@ -64,6 +67,13 @@ DEFAULTS: dict[str, Any] = {
     "tv_signal_lateral_speed": 0.25,  # m/s, lateral speed toward the TV's lane that reads as a signal
     "tv_passer_max_decel": None,  # m/s^2, a passing TV's braking bound; None: IDM's (up to 6)
     "tv_passer_delayed_leader": False,  # True: a passing TV follows the cut-in AV reaction_time late
+    # a stream of target-lane vehicles (docs/DESIGN.md, "Issue 11: the stream"): TV 0 as above,
+    # TV j >= 1 behind TV j-1 at a lognormal time headway (bumper gap over its own speed)
+    # h = max(tv_headway_min, tv_headway_median * exp(tv_headway_sigma * z)), z standard normal
+    "tv_count": 1,
+    "tv_headway_median": 1.5,  # s
+    "tv_headway_sigma": 0.5,
+    "tv_headway_min": 0.5,  # s
     # observation (highway-env Kinematics keys)
     "observation": {
         "type": "FastKinematics",
@@ -140,6 +150,9 @@ _BOUNDS: dict[str, Bound] = {
     "tv_signal_offset": number(0, 4),
     "tv_signal_lateral_speed": number(0, 10),
     "tv_passer_max_decel": number(0, 10, lo_incl=False),
+    "tv_headway_median": number(0, 10, lo_incl=False),
+    "tv_headway_sigma": number(0, 3),
+    "tv_headway_min": number(0, 10),
     "scaling": number(0.1, 100),
 }
 
@@ -159,6 +172,20 @@ _OBS_KEYS = {
 }
 _OBS_TYPES = ("FastKinematics", "Kinematics")
 _OBS_FEATURES = ("presence", "x", "y", "vx", "vy")
+
+
+def stream_gaps(config: Mapping[str, Any], tv_gap0, speeds, z):
+    """The TVs' centre distances behind the AV at reset, shape (n, k), for both backends.
+
+    TV 0 at `tv_gap0` (n,); TV j >= 1 (speeds (n, k), standard normals z (n, k - 1)) behind TV j-1
+    at the time headway h = max(tv_headway_min, tv_headway_median exp(tv_headway_sigma z)) over
+    its own speed: gap_j = gap_{j-1} + VEHICLE_LENGTH + h_{j-1} speed_j.
+    """
+    speeds = np.asarray(speeds, dtype=float)
+    h = np.maximum(config["tv_headway_min"], config["tv_headway_median"]
+                   * np.exp(config["tv_headway_sigma"] * np.asarray(z, dtype=float)))
+    gap0 = np.asarray(tv_gap0, dtype=float)[:, None]
+    return np.concatenate([gap0, gap0 + np.cumsum(VEHICLE_LENGTH + h * speeds[:, 1:], axis=1)], axis=1)
 
 
 def preset_names() -> list[str]:
@@ -200,7 +227,8 @@ def _check_number(key: str, value: Any) -> float:
 _ANY_NUMBER = number()
 #: the integer keys and their bounds (the picture's size in pixels: every frame is held in
 #: memory until the video is written)
-_INTEGERS: dict[str, Bound] = {"lanes_count": integer(2, 10), "screen_width": integer(16, 4096),
+_INTEGERS: dict[str, Bound] = {"lanes_count": integer(2, 10), "tv_count": integer(1, 8),
+                               "screen_width": integer(16, 4096),
                                "screen_height": integer(16, 4096)}
 _UNITS = {"screen_width": " (pixels)", "screen_height": " (pixels)"}
 
@@ -231,6 +259,7 @@ def validate_config(config: Mapping[str, Any]) -> None:
     if unknown:
         raise ValueError(f"unknown config key(s) {unknown}; allowed keys: {sorted(DEFAULTS)}")
     _check_integer("lanes_count", config["lanes_count"])
+    _check_integer("tv_count", config["tv_count"])
     for key in _BOUNDS:  # every bounded key: a range, a nullable number, or a number
         if key in RANGE_KEYS:
             range_of(key, config[key])

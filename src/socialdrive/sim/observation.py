@@ -2,10 +2,10 @@
 
 Both backends call `KinematicsObserver.observe`: the batch simulator with its state arrays, the
 highway-env env through `socialdrive.sim.highway.observation.FastKinematicObservation` (its
-vehicles as arrays of shape (1, 3)).  It returns exactly what highway-env's pandas
+vehicles as arrays of shape (1, V), V = 2 + tv_count).  It returns exactly what highway-env's pandas
 `KinematicObservation` returns for the same state and options (tests/sim/test_observation.py):
 row 0 the AV (absolute); then the other vehicles within PERCEPTION_DISTANCE, nearest first along
-the AV's lane (stable: the FV before the TV on ties), relative to the AV; normalised by lmap to
+the AV's lane (stable in road order on ties: the FV, then the TVs), relative to the AV; normalised by lmap to
 [-1, 1] with highway-env's ranges, clipped, zero rows for missing vehicles; float32.
 """
 
@@ -18,11 +18,9 @@ import numpy as np
 
 from socialdrive.sim.constants import (
     AV,
-    FV,
     LANE_WIDTH,
     MAX_SPEED,
     PERCEPTION_DISTANCE,
-    TV,
     VEHICLE_LENGTH,
 )
 
@@ -52,27 +50,28 @@ class KinematicsObserver:
         return (self.count, len(self.features))
 
     def observe(self, x, y, cos_h, sin_h, v) -> np.ndarray:
-        """(N, vehicles_count, features) float32 from (N, 3) arrays over the AV, FV, TV."""
-        n = x.shape[0]
+        """(N, vehicles_count, features) float32 from (N, V) arrays over the AV (column 0) and
+        the other vehicles in road order (the FV, then the TVs)."""
+        n, size = x.shape
         dist = x - x[:, [AV]]
         dy = y - y[:, [AV]]
         close = np.sqrt(dist * dist + dy * dy) < PERCEPTION_DISTANCE
         if not self.see_behind:
             close &= dist > -2 * VEHICLE_LENGTH
-        key = np.abs(dist)
-        cf, ct = close[:, FV], close[:, TV]
-        fv_first = cf & (~ct | (key[:, FV] <= key[:, TV]))
-        order = np.empty((n, 3), dtype=np.int64)
+        close = close[:, 1:]  # the others (the AV itself is row 0)
+        # highway-env's close_vehicles_to: sorted by |distance along the lane|, stable in road
+        # order on ties; the vehicles out of range last
+        key = np.where(close, np.abs(dist[:, 1:]), np.inf)
+        order = np.empty((n, size), dtype=np.int64)
         order[:, 0] = AV
-        order[:, 1] = np.where(fv_first, FV, TV)
-        order[:, 2] = np.where(fv_first, TV, FV)
-        present = np.arange(3)[None, :] <= np.minimum(cf.astype(np.int64) + ct, self.count - 1)[:, None]
+        order[:, 1:] = 1 + np.argsort(key, axis=1, kind="stable")
+        present = np.arange(size)[None, :] <= np.minimum(close.sum(axis=1), self.count - 1)[:, None]
         columns = {"x": x, "y": y, "vx": v * cos_h, "vy": v * sin_h}
         out = np.zeros((n, self.count, len(self.features)))
-        k = min(3, self.count)
+        k = min(size, self.count)
         for j, feature in enumerate(self.features):
             if feature == "presence":
-                col = np.ones((n, 3))
+                col = np.ones((n, size))
             else:
                 col = np.take_along_axis(columns[feature], order, axis=1)
                 if not self.absolute:

@@ -4,7 +4,7 @@ and `oracle` (`estimate`, which needs the intention model, lives in `socialdrive
 
 Written once over the state arrays of N envs (`PolicyState`), under both backends: the batch
 simulator passes its arrays (`socialdrive.sim.batch.policies.make_batch_policy`), the highway-env
-backend presents its vehicles as the same arrays of shape (1, 3)
+backend presents its vehicles as the same arrays of shape (1, V)
 (`socialdrive.sim.highway.policies.make_policy`).  They read the true vehicle states, a
 privileged view of the kinematics; of the TV's intention only `oracle` reads it
 (`PolicyState.tv_yields`, which no observation shows).  Actions are DiscreteMetaAction's
@@ -43,13 +43,14 @@ REFERENCE_POLICIES = ("trusting", "cautious", "oracle")
 
 @dataclass(frozen=True)
 class PolicyState:
-    """What the scripted policies read, for N envs: (N, 3) arrays over AV, FV, TV."""
+    """What the scripted policies read, for N envs: (N, V) arrays over the AV, the FV and the k
+    TVs (V = 2 + k)."""
 
     x: np.ndarray  # m, longitudinal position (centre)
     v: np.ndarray  # m/s, speed
     target_lane: np.ndarray  # int, the lane index each vehicle steers to
     start_lane: int  # the AV's starting lane (the same in every env)
-    #: (N, k) bool, the true intention of each of the k TVs (k = 1: the column TV of x):
+    #: (N, k) bool, the true intention of each of the k TVs (columns TV: of x):
     #: True = yielding.  Only the `oracle` policy reads it; None where the caller has none
     tv_yields: np.ndarray | None = None
 
@@ -76,7 +77,7 @@ def keep_actions(s: PolicyState) -> np.ndarray:
 
 
 def tv_gaps(s: PolicyState) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(N, k) arrays over the k TVs (k = 1 today): dx = TV x - AV x, dv = TV speed - AV speed
+    """(N, k) arrays over the k TVs: dx = TV x - AV x, dv = TV speed - AV speed
     (> 0: the TV is faster) and the bumper gap |dx| - VEHICLE_LENGTH."""
     dx = s.x[:, TV:] - s.x[:, AV:AV + 1]
     dv = s.v[:, TV:] - s.v[:, AV:AV + 1]
@@ -112,13 +113,14 @@ def gap_rule_actions(s: PolicyState, trust) -> np.ndarray:
     `trust` (bool, a scalar or (N, k)): toward a trusted TV the gap in front is judged as
     `front_ok_trusting` (it will brake), toward the others as `front_ok_safe`.  The gap behind a
     TV is `behind_ok` either way.  Once changing (the AV's target lane is no longer the start
-    lane) it holds speed, speeding up below `HOLD_SPEED_BELOW` while the TV is behind.  With
-    one TV it allows when the TV's gap allows (several TVs: the gap rule over the stream comes
-    with issue 11 item 2).
+    lane) it holds speed, speeding up below `HOLD_SPEED_BELOW` while any TV is behind.  With a
+    stream of TVs it allows when every TV's gap allows: the TVs that have gone by leave room
+    behind them, those behind it leave room in front of them (a gap between two TVs).
     """
-    av_x, tv_x, av_v = s.x[:, AV], s.x[:, TV], s.v[:, AV]
+    av_v = s.v[:, AV]
+    any_behind = (s.x[:, TV:] < s.x[:, AV:AV + 1]).any(axis=1)
     changing = s.target_lane[:, AV] != s.start_lane
-    hold = np.where((av_v < HOLD_SPEED_BELOW) & (tv_x < av_x), FASTER, IDLE)
+    hold = np.where((av_v < HOLD_SPEED_BELOW) & any_behind, FASTER, IDLE)
     front = np.where(np.broadcast_to(trust, (s.n, s.x.shape[1] - TV)), front_ok_trusting(s),
                      front_ok_safe(s))
     ok = (front | behind_ok(s)).all(axis=1)

@@ -1,6 +1,7 @@
 """highway-env's collision handling between rotated 5 m x 2 m boxes, on arrays.
 
-`RoadObject.handle_collisions` for each pair in road order ((0,1), (0,2), (1,2)): a spherical
+`RoadObject.handle_collisions` for each pair in road order ((0,1), (0,2), ..., (1,2), ...; of
+the V vehicles): a spherical
 pre-check, then the separating-axis test of `utils.are_polygons_intersecting` on the two
 rectangles and their displacements over the next frame.  Intersecting now: both vehicles crash.
 Intersecting within the frame ("will intersect"): each gets half the minimum translation as an
@@ -9,12 +10,28 @@ Intersecting within the frame ("will intersect"): each gets half the minimum tra
 
 from __future__ import annotations
 
+from functools import cache
+
 import numpy as np
 
 from socialdrive.sim.constants import VEHICLE_LENGTH, VEHICLE_WIDTH
 
 DIAGONAL = np.sqrt(VEHICLE_LENGTH**2 + VEHICLE_WIDTH**2)
-PAIRS = ((0, 1), (0, 2), (1, 2))
+
+
+@cache
+def pairs(size: int) -> tuple[tuple[int, int], ...]:
+    """The vehicle pairs of `Road.step`'s collision loop, in its order (i < j, i first)."""
+    return tuple((i, j) for i in range(size) for j in range(i + 1, size))
+
+
+@cache
+def _pair_index(size: int) -> tuple[np.ndarray, np.ndarray]:
+    p = pairs(size)
+    return np.array([i for i, _ in p]), np.array([j for _, j in p])
+
+
+PAIRS = pairs(3)
 _CORNERS = np.array([[-VEHICLE_LENGTH / 2, -VEHICLE_WIDTH / 2], [-VEHICLE_LENGTH / 2, +VEHICLE_WIDTH / 2],
                      [+VEHICLE_LENGTH / 2, +VEHICLE_WIDTH / 2], [+VEHICLE_LENGTH / 2, -VEHICLE_WIDTH / 2]])
 
@@ -84,23 +101,22 @@ def clearly_separated(dx, dy, ca, sa, cb, sb, rx, ry):
     return sep
 
 
-_I, _J = np.array([i for i, _ in PAIRS]), np.array([j for _, j in PAIRS])
-
-
 def handle_collisions(x, y, cos_h, sin_h, speed, crashed, impact, has_impact, dt: float):
     """All pairs in road order; updates `crashed`, `impact` (N, V, 2), `has_impact` in place.
 
-    The pre-checks run on all (N, 3) pairs at once; the separating-axis tests of the pairs left
+    The pre-checks run on all (N, V (V - 1) / 2) pairs at once; the separating-axis tests of the pairs left
     run in one call (they read positions only); their effects are then applied pair by pair in
     road order (a later impact overwrites an earlier one).
     """
-    dx, dy = x[:, _J] - x[:, _I], y[:, _J] - y[:, _I]
-    close = ~(np.sqrt(dx ** 2 + dy ** 2) > DIAGONAL + speed[:, _I] * dt)  # RoadObject._is_colliding
+    size = x.shape[1]
+    first, second = _pair_index(size)
+    dx, dy = x[:, second] - x[:, first], y[:, second] - y[:, first]
+    close = ~(np.sqrt(dx ** 2 + dy ** 2) > DIAGONAL + speed[:, first] * dt)  # RoadObject._is_colliding
     r, k = np.nonzero(close)
     if r.size == 0:
         return
-    a, b = _I[k], _J[k]
-    fa, fb = r * 3 + a, r * 3 + b  # flat indices into the (N, 3) arrays
+    a, b = first[k], second[k]
+    fa, fb = r * size + a, r * size + b  # flat indices into the (N, V) arrays
     ca, sa = cos_h.ravel().take(fa), sin_h.ravel().take(fa)
     cb, sb = cos_h.ravel().take(fb), sin_h.ravel().take(fb)
     va, vb = speed.ravel().take(fa), speed.ravel().take(fb)
@@ -115,7 +131,8 @@ def handle_collisions(x, y, cos_h, sin_h, speed, crashed, impact, has_impact, dt
     da = np.stack([dax[test], day[test]], axis=-1)
     db = np.stack([dbx[test], dby[test]], axis=-1)
     hit, will, translation = separating_axis(ax, ay, bx, by, da, db)
-    for p, (i, j) in enumerate(PAIRS):  # road order: a later pair's impact overwrites an earlier one's
+    for p in np.unique(k):  # road order: a later pair's impact overwrites an earlier one's
+        i, j = pairs(size)[p]
         sel = k == p
         w = sel & will
         impact[r[w], i] = translation[w] / 2

@@ -3,12 +3,15 @@
 `fv_act` is IDMVehicle.act (MOBIL's change_lane_policy, then IDM, the minimum over the current and
 the target lane while changing lanes); `tv_act` is TargetVehicle.act (IDM toward its own leader,
 bent by its SVO toward the merging AV as it perceives it `reaction_time` earlier; an assertive
-passer's delayed leader and braking bound from `tv_model`).  Both read the
+passer's delayed leader and braking bound from `tv_model`), for each of the k TVs of a stream at
+once (their arrays (N, k)).  Both read the
 state `s` (a `BatchState`) and return the new values for the vehicles that are not crashed.
 Several neighbour searches and IDM evaluations are stacked into one call each (fewer numpy calls).
 """
 
 from __future__ import annotations
+
+from functools import cache
 
 import numpy as np
 
@@ -24,7 +27,8 @@ def idm(s, rows, delta, ego, front):
 
     ego, front: (M,) vehicle indices, -1 for none (no ego: 0, as highway-env).
     """
-    e, f = rows * 3 + np.maximum(ego, 0), rows * 3 + np.maximum(front, 0)
+    size = s.x.shape[1]
+    e, f = rows * size + np.maximum(ego, 0), rows * size + np.maximum(front, 0)
     v, x, c, sn = s.v.ravel(), s.x.ravel(), s.cos_h.ravel(), s.sin_h.ravel()
     a = dm.idm_acceleration(
         v.take(e), s.target_speed.ravel().take(e), delta, has_front=front >= 0,
@@ -63,7 +67,7 @@ def fv_target_lane(s, lanes_count: int, own_front):
     # a lane change under way: abort if another vehicle is already changing into that lane close ahead
     if changing.any():
         abort = np.zeros_like(alive)
-        for j in (AV, TV):
+        for j in (j for j in range(s.x.shape[1]) if j != i):  # every other vehicle
             d = s.x[:, j] - x
             d_star = dm.desired_gap(v, (s.cos_h[:, i], s.sin_h[:, i]), s.v[:, j],
                                     (s.cos_h[:, j], s.sin_h[:, j]))
@@ -89,33 +93,39 @@ def fv_target_lane(s, lanes_count: int, own_front):
 
 
 def perceived_now(s, p: tv_model.TVParams, av_front):
-    """(need, dx, dv) of the AV as the TV sees it at this frame (TargetVehicle._perceive)."""
-    lane_av, lane_tv = s.lane[:, AV], s.lane[:, TV]
+    """(need, dx, dv) of the AV as each TV sees it at this frame (TargetVehicle._perceive), (N, k)."""
+    lane_av, lane_tv = s.lane[:, AV:AV + 1], s.lane[:, TV:]
     toward = np.sign(LANE_WIDTH * lane_tv - LANE_WIDTH * lane_av)
-    lateral = s.y[:, AV] - LANE_WIDTH * lane_av
-    lateral_speed = s.v[:, AV] * s.sin_h[:, AV]
+    lateral = (s.y[:, AV] - LANE_WIDTH * s.lane[:, AV])[:, None]
+    lateral_speed = (s.v[:, AV] * s.sin_h[:, AV])[:, None]
     has_leader = av_front >= 0
     f = np.maximum(av_front, 0)
     gap = np.where(has_leader, s.x[s.rows, f] - s.x[:, AV], np.inf)
     leader_speed = np.where(has_leader, s.v[s.rows, f], 0.0)
     constrained = tv_model.is_constrained(gap, s.v[:, AV], leader_speed, has_leader, p)
-    need = tv_model.merge_pressure(lateral * toward, lateral_speed * toward, constrained,
+    need = tv_model.merge_pressure(lateral * toward, lateral_speed * toward, constrained[:, None],
                                    lane_av == lane_tv, p)
-    dx = s.x[:, AV] - s.x[:, TV]
-    dv = s.v[:, AV] * s.cos_h[:, AV] - s.v[:, TV] * s.cos_h[:, TV]
+    dx = s.x[:, AV:AV + 1] - s.x[:, TV:]
+    dv = (s.v[:, AV] * s.cos_h[:, AV])[:, None] - s.v[:, TV:] * s.cos_h[:, TV:]
     return need, dx, dv
 
 
-def delayed_percept(s, alive, need_now, dx, dv, leader_now):
-    """Push this frame's percept (TVs not crashed) and read the one `delay_frames` frames old.
+@cache
+def _ring_base(n: int, size: int, k: int) -> np.ndarray:
+    return np.arange(n)[:, None] * (size * k) + np.arange(k)[None, :]
 
-    A ring buffer of the last delay_frames + 1 percepts per env, as the TV's deque; before it
+
+def delayed_percept(s, alive, need_now, dx, dv, leader_now):
+    """Push this frame's percepts (TVs not crashed) and read the ones `delay_frames` frames old.
+
+    A ring buffer of the last delay_frames + 1 percepts per TV, as the TV's deque; before it
     is full the TV sees no merge pressure, the current dx, dv, and the AV not as its leader.
+    All arguments and results (N, k).
     """
-    size = s.percepts.shape[1]
-    flat = s.percepts.reshape(-1, 4)  # a view: entry (env, slot) at env * size + slot
-    base = s.rows * size
-    where = base + s.percept_count % size
+    n, size, k, _ = s.percepts.shape
+    flat = s.percepts.reshape(-1, 4)  # a view: entry (env, slot, tv) at (env * size + slot) * k + tv
+    base = _ring_base(n, size, k)  # (env * size) * k + tv
+    where = base + (s.percept_count % size) * k
     percept = np.stack([need_now, dx, dv, leader_now], axis=-1)
     if alive.all():
         flat[where] = percept
@@ -123,41 +133,46 @@ def delayed_percept(s, alive, need_now, dx, dv, leader_now):
         flat[where[alive]] = percept[alive]
     s.percept_count = s.percept_count + alive
     full = s.percept_count >= s.delay_frames + 1
-    old = flat[base + (s.percept_count - s.delay_frames - 1) % size]
-    return (np.where(full, old[:, 0], 0.0), np.where(full, old[:, 1], dx),
-            np.where(full, old[:, 2], dv), full & (old[:, 3] > 0.5))
+    old = flat[base + ((s.percept_count - s.delay_frames - 1) % size) * k]
+    return (np.where(full, old[..., 0], 0.0), np.where(full, old[..., 1], dx),
+            np.where(full, old[..., 2], dv), full & (old[..., 3] > 0.5))
 
 
 def fv_tv_act(s, p: tv_model.TVParams, lanes_count: int):
-    """The FV's (target_lane, timer), the FV's and the TV's accelerations (N, 2), the TV's need.
+    """The FV's (target_lane, timer), the accelerations (N, 1 + k) of the FV and the k TVs, the
+    TVs' need (N, k).
 
     A crashed vehicle decides nothing (IDMVehicle.act returns at once): its target lane, timer,
     percepts and need stay; its steering and acceleration are overridden by `bicycle_step`.
     """
     n, rows = s.v.shape[0], s.rows
+    size = s.x.shape[1]
+    k = size - TV
     own_fronts = own_lane_fronts(s.x, s.y, s.lane)
     fv_front = own_fronts[:, FV]
     fv_target, fv_timer = fv_target_lane(s, lanes_count, fv_front)
-    # IDM of the FV in its lane (and its target lane), of the TV in its lane
+    # IDM of the FV in its lane (and its target lane), of each TV in its lane
     changing = s.lane[:, FV] != fv_target
-    fronts = [fv_front, own_fronts[:, TV]]
-    egos, deltas = [FV, TV], [s.delta[:, FV], s.delta[:, TV]]
+    tvs = np.arange(TV, size)
+    fronts = [fv_front, own_fronts[:, TV:].T.ravel()]
+    egos, deltas = [np.full(n, FV), np.repeat(tvs, n)], [s.delta[:, FV], s.delta[:, TV:].T.ravel()]
     if changing.any():
         fronts.append(neighbours(s.x, s.y, FV, fv_target)[0])
-        egos.append(FV)
+        egos.append(np.full(n, FV))
         deltas.append(s.delta[:, FV])
-    k = len(egos)
-    a = idm(s, np.tile(rows, k), np.concatenate(deltas), np.repeat(np.array(egos), n),
-            np.concatenate(fronts)).reshape(k, n)
-    a_fv = np.where(changing, np.minimum(a[0], a[2]), a[0]) if k == 3 else a[0]
+    m = 1 + k + (len(egos) == 3)
+    a = idm(s, np.tile(rows, m), np.concatenate(deltas), np.concatenate(egos),
+            np.concatenate(fronts)).reshape(m, n)
+    a_fv = np.where(changing, np.minimum(a[0], a[-1]), a[0]) if len(egos) == 3 else a[0]
     need_now, dx, dv = perceived_now(s, p, own_fronts[:, AV])
-    alive_tv = ~s.crashed[:, TV]
-    av_leads = own_fronts[:, TV] == AV
+    alive_tv = ~s.crashed[:, TV:]
+    av_leads = own_fronts[:, TV:] == AV
     need, dx, dv, av_led = delayed_percept(s, alive_tv, need_now, dx, dv, av_leads)
-    a_tv_idm = a[1]
+    a_tv_idm = a[1:1 + k].T
     if p.passer_delayed_leader and av_leads.any():
-        a_free = idm(s, rows, s.delta[:, TV], np.full(n, TV), np.full(n, -1))
+        a_free = idm(s, np.tile(rows, k), s.delta[:, TV:].T.ravel(), np.repeat(tvs, n),
+                     np.full(n * k, -1)).reshape(k, n).T
         a_tv_idm = tv_model.passer_idm(a_tv_idm, a_free, av_leads, av_led, p.intention, True)
     a_tv = tv_model.tv_acceleration(p, a_tv_idm, need, dx, dv, VEHICLE_LENGTH)
-    acc = clip(np.stack([a_fv, a_tv], axis=1), -dm.ACC_MAX, dm.ACC_MAX)
+    acc = clip(np.concatenate([a_fv[:, None], a_tv], axis=1), -dm.ACC_MAX, dm.ACC_MAX)
     return fv_target, fv_timer, acc, np.where(alive_tv, need, s.need)

@@ -9,11 +9,11 @@ from socialdrive.sim.policies import PolicyState, policy_kernel
 
 
 def policy_state(sim) -> PolicyState:
-    """The `BatchSimulator`'s state as the policies read it (views, no copies; the TV's true
-    intention from the simulator's `intention` array, shape (N, 1))."""
+    """The `BatchSimulator`'s state as the policies read it (views, no copies; the TVs' true
+    intentions from the simulator's `intentions` array, shape (N, k))."""
     s = sim.state
     return PolicyState(x=s.x, v=s.v, target_lane=s.target_lane, start_lane=sim.start_lane,
-                       tv_yields=(sim.intention == YIELDING)[:, None])
+                       tv_yields=sim.intentions == YIELDING)
 
 
 def make_batch_policy(name: str, seed=None) -> Callable:

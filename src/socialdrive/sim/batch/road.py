@@ -7,6 +7,8 @@ episode (`follow_road` never switches lanes), which `BatchSimulator` checks.
 
 from __future__ import annotations
 
+from functools import cache
+
 import numpy as np
 
 from socialdrive.sim.constants import LANE_WIDTH, VEHICLE_LENGTH
@@ -52,32 +54,48 @@ def reachable(x, y, lane):
 def neighbours(x, y, ego: int, lane, rows=None):
     """Road.neighbour_vehicles(vehicle `ego`, lane): indices of the front and rear vehicles, -1 if none.
 
-    x, y: (N, 3); `ego` a vehicle index; `lane` (M,) the lane searched in envs `rows` (default
+    x, y: (N, V); `ego` a vehicle index; `lane` (M,) the lane searched in envs `rows` (default
     all).  A candidate counts when on that lane with a 1 m margin; front: the smallest x >= the
     ego's (the later one in road order on ties, as highway-env's `<=`), rear: the largest x below
-    it (the earlier one on ties, as its `>`).
+    it (the earlier one on ties, as its `>`).  The candidates are scanned in road order.
     """
-    j1, j2 = (j for j in range(3) if j != ego)
-    if rows is None:
-        s, x1, x2, y1, y2 = x[:, ego], x[:, j1], x[:, j2], y[:, j1], y[:, j2]
-    else:
-        s, x1, x2, y1, y2 = x[rows, ego], x[rows, j1], x[rows, j2], y[rows, j1], y[rows, j2]
-    ok1 = on_lane(x1, y1, lane, margin=1.0)
-    ok2 = on_lane(x2, y2, lane, margin=1.0)
-    a1, a2 = ok1 & (s <= x1), ok2 & (s <= x2)
-    b1, b2 = ok1 & (x1 < s), ok2 & (x2 < s)
-    front = np.where(a1 & a2, np.where(x2 <= x1, j2, j1), np.where(a2, j2, np.where(a1, j1, -1)))
-    rear = np.where(b1 & b2, np.where(x2 > x1, j2, j1), np.where(b2, j2, np.where(b1, j1, -1)))
+    if rows is not None:
+        x, y = x[rows], y[rows]
+    s = x[:, ego]
+    front = rear = np.full(s.shape, -1)
+    best_front, best_rear = np.full(s.shape, np.inf), np.full(s.shape, -np.inf)
+    for j in range(x.shape[1]):
+        if j == ego:
+            continue
+        xj = x[:, j]
+        ok = on_lane(xj, y[:, j], lane, margin=1.0)
+        f = ok & (s <= xj) & (xj <= best_front)
+        r = ok & (xj < s) & (xj > best_rear)
+        front, best_front = np.where(f, j, front), np.where(f, xj, best_front)
+        rear, best_rear = np.where(r, j, rear), np.where(r, xj, best_rear)
     return front, rear
 
 
-_OTHER1, _OTHER2 = np.array([1, 0, 0]), np.array([2, 2, 1])  # the other two, in road order
+@cache
+def _others(size: int) -> tuple[np.ndarray, ...]:
+    """For m = 0..size-2: the m-th other vehicle of each ego, in road order, (size,) indices."""
+    rest = [[j for j in range(size) if j != e] for e in range(size)]
+    return tuple(np.array([r[m] for r in rest]) for m in range(size - 1))
 
 
 def own_lane_fronts(x, y, lane):
-    """`neighbours(x, y, e, lane[:, e])[0]` for the three vehicles e at once: (N, 3) indices."""
-    x1, x2, y1, y2 = x[:, _OTHER1], x[:, _OTHER2], y[:, _OTHER1], y[:, _OTHER2]
-    a1 = on_lane(x1, y1, lane, margin=1.0) & (x <= x1)
-    a2 = on_lane(x2, y2, lane, margin=1.0) & (x <= x2)
-    return np.where(a1 & a2, np.where(x2 <= x1, _OTHER2, _OTHER1),
-                    np.where(a2, _OTHER2, np.where(a1, _OTHER1, -1)))
+    """`neighbours(x, y, e, lane[:, e])[0]` for all V vehicles e at once: (N, V) indices.
+
+    The same scan as `neighbours`, over each ego's other vehicles in road order (the m-th other
+    of every ego at once): the smallest x >= the ego's among those on its lane, the later one on ties.
+    """
+    front = best = None
+    for other in _others(x.shape[1]):
+        xo = x[:, other]
+        ok = on_lane(xo, y[:, other], lane, margin=1.0) & (x <= xo)
+        if front is None:
+            front, best = np.where(ok, other, -1), np.where(ok, xo, np.inf)
+        else:
+            ok &= xo <= best
+            front, best = np.where(ok, other, front), np.where(ok, xo, best)
+    return front

@@ -4,6 +4,12 @@ The same distributions as `LaneChangeEnv._reset`: intention ~ Bernoulli(p_yield)
 SVO ~ the class-conditional normal clipped to [0, 90] unless fixed, the range keys uniform, IDM's
 exponent delta of the FV and the TV uniform in IDMVehicle.DELTA_RANGE.  The MOBIL timers are
 highway-env's deterministic function of the initial position unless given.
+
+A stream (``tv_count`` k > 1): each extra TV j = 1..k-1 has its own intention, SVO, speed,
+reaction time and delta, drawn as TV 0's, and its time headway behind TV j-1,
+h = max(tv_headway_min, tv_headway_median exp(tv_headway_sigma z)), z standard normal;
+`tv_gap[:, j]` is TV j's centre distance behind the AV (TV j-1's plus VEHICLE_LENGTH plus h
+times TV j's speed).  The TV keys are then arrays of shape (n, k).
 """
 
 from __future__ import annotations
@@ -17,51 +23,89 @@ from scipy.special import ndtri
 from socialdrive.sim import config as cfg
 from socialdrive.sim.driver_models import DELTA_RANGE
 
-#: the keys of a scenario (LaneChangeEnv.scenario's), each an array of shape (N,)
+#: the keys of a scenario (LaneChangeEnv.scenario's), each an array of shape (N,) (the TV keys
+#: (N, k) for a stream of k > 1 TVs)
 SCENARIO_KEYS = ("tv_intention", "tv_svo_deg", "tv_reaction_time", "av_speed", "fv_gap",
                  "fv_speed", "tv_gap", "tv_speed", "fv_delta", "tv_delta")
 #: optional keys: the MOBIL timers (default: highway-env's function of the initial position)
 OPTIONAL_KEYS = ("fv_timer", "tv_timer")
+#: the keys with one value per TV: shape (N, k) for k > 1 TVs
+TV_KEYS = ("tv_intention", "tv_svo_deg", "tv_reaction_time", "tv_gap", "tv_speed", "tv_delta",
+           "tv_timer")
 
 
-#: uniform draws per scenario, in this order (columns of `scenarios_from_uniforms`'s input)
+#: uniform draws per scenario of one TV, in this order (columns of `scenarios_from_uniforms`'s input)
 UNIFORM_COLUMNS = ("intention", "svo", "av_speed", "fv_gap", "fv_speed", "tv_gap", "tv_speed",
                    "tv_reaction_time", "fv_delta", "tv_delta")
+#: the uniforms of each extra TV j >= 1 of a stream, after UNIFORM_COLUMNS, in this order
+EXTRA_TV_COLUMNS = ("intention", "svo", "headway", "speed", "reaction", "delta")
+
+
+def uniform_columns(tv_count: int = 1) -> tuple[str, ...]:
+    """The uniform columns of a scenario of `tv_count` TVs: UNIFORM_COLUMNS, then each extra
+    TV's EXTRA_TV_COLUMNS suffixed by its index (``intention1``, ..., ``delta1``, ``intention2``, ...)."""
+    return UNIFORM_COLUMNS + tuple(f"{name}{j}" for j in range(1, tv_count)
+                                   for name in EXTRA_TV_COLUMNS)
 
 
 def sample_scenarios(config: Mapping[str, Any], rng: np.random.Generator, n: int) -> dict:
     """N scenarios drawn from `rng` (vectorised; not the same stream as the highway-env backend)."""
-    return scenarios_from_uniforms(config, rng.random((n, len(UNIFORM_COLUMNS))))
+    return scenarios_from_uniforms(config, rng.random((n, len(uniform_columns(config["tv_count"])))))
 
 
-def scenarios_from_uniforms(config: Mapping[str, Any], u: np.ndarray) -> dict:
-    """Scenarios from uniforms in [0, 1), shape (n, len(UNIFORM_COLUMNS)), by inverse transforms
-    (the SVO's normal by its inverse CDF), so that any stream of uniforms can drive them."""
-    u = np.asarray(u, dtype=float)
-    if u.ndim != 2 or u.shape[1] != len(UNIFORM_COLUMNS):
-        raise ValueError(f"uniforms must have shape (n, {len(UNIFORM_COLUMNS)}), got {u.shape}")
-    n = u.shape[0]
-    col = {name: u[:, j] for j, name in enumerate(UNIFORM_COLUMNS)}
+def _intentions_and_svo(config: Mapping[str, Any], u_intention, u_svo):
+    """(intention (object), SVO) from two uniform columns of equal shape."""
     if config["tv_intention"] is not None:
-        yielding = np.full(n, config["tv_intention"] == cfg.YIELDING)
+        yielding = np.full(u_intention.shape, config["tv_intention"] == cfg.YIELDING)
     else:
-        yielding = col["intention"] < config["p_yield"]
+        yielding = u_intention < config["p_yield"]
     if config["tv_svo_deg"] is not None:
-        svo = np.full(n, float(config["tv_svo_deg"]))
+        svo = np.full(u_svo.shape, float(config["tv_svo_deg"]))
     else:
         mean = np.where(yielding, config["svo_yielding_mean"], config["svo_passing_mean"])
         std = np.where(yielding, config["svo_yielding_std"], config["svo_passing_std"])
-        svo = np.clip(mean + std * ndtri(col["svo"]), 0.0, 90.0)
-    out: dict[str, Any] = {
-        "tv_intention": np.where(yielding, cfg.YIELDING, cfg.PASSING).astype(object),
-        "tv_svo_deg": svo,
-    }
+        svo = np.clip(mean + std * ndtri(u_svo), 0.0, 90.0)
+    return np.where(yielding, cfg.YIELDING, cfg.PASSING).astype(object), svo
+
+
+def _uniform(config: Mapping[str, Any], key: str, u) -> np.ndarray:
+    low, high = cfg.range_of(key, config[key])
+    return np.full(u.shape, float(low)) if low == high else low + (high - low) * u
+
+
+def scenarios_from_uniforms(config: Mapping[str, Any], u: np.ndarray) -> dict:
+    """Scenarios from uniforms in [0, 1), shape (n, len(uniform_columns(tv_count))), by inverse
+    transforms (the normals by their inverse CDF), so that any stream of uniforms can drive them."""
+    u = np.asarray(u, dtype=float)
+    k = config["tv_count"]
+    width = len(uniform_columns(k))
+    if u.ndim != 2 or u.shape[1] != width:
+        raise ValueError(f"uniforms must have shape (n, {width}) for tv_count={k}, got {u.shape}")
+    n = u.shape[0]
+    col = {name: u[:, j] for j, name in enumerate(UNIFORM_COLUMNS)}
+    intention, svo = _intentions_and_svo(config, col["intention"], col["svo"])
+    out: dict[str, Any] = {"tv_intention": intention, "tv_svo_deg": svo}
     for key in ("av_speed", "fv_gap", "fv_speed", "tv_gap", "tv_speed", "tv_reaction_time"):
-        low, high = cfg.range_of(key, config[key])
-        out[key] = np.full(n, float(low)) if low == high else low + (high - low) * col[key]
+        out[key] = _uniform(config, key, col[key])
     lo, hi = DELTA_RANGE
     out["fv_delta"] = lo + (hi - lo) * col["fv_delta"]
     out["tv_delta"] = lo + (hi - lo) * col["tv_delta"]
+    if k == 1:
+        return out
+    extra = u[:, len(UNIFORM_COLUMNS):].reshape(n, k - 1, len(EXTRA_TV_COLUMNS))
+    e = {name: extra[:, :, j] for j, name in enumerate(EXTRA_TV_COLUMNS)}
+    more_intention, more_svo = _intentions_and_svo(config, e["intention"], e["svo"])
+    speeds = np.concatenate([out["tv_speed"][:, None], _uniform(config, "tv_speed", e["speed"])], axis=1)
+    out.update({
+        "tv_intention": np.concatenate([intention[:, None], more_intention], axis=1),
+        "tv_svo_deg": np.concatenate([svo[:, None], more_svo], axis=1),
+        "tv_reaction_time": np.concatenate(
+            [out["tv_reaction_time"][:, None], _uniform(config, "tv_reaction_time", e["reaction"])],
+            axis=1),
+        "tv_gap": cfg.stream_gaps(config, out["tv_gap"], speeds, ndtri(e["headway"])),
+        "tv_speed": speeds,
+        "tv_delta": np.concatenate([out["tv_delta"][:, None], lo + (hi - lo) * e["delta"]], axis=1),
+    })
     return out
 
 
@@ -72,8 +116,7 @@ class EnvStreams:
 
     BLOCK = 32
 
-    def __init__(self, n: int, seed: int | None) -> None:
-        width = len(UNIFORM_COLUMNS)
+    def __init__(self, n: int, seed: int | None, width: int = len(UNIFORM_COLUMNS)) -> None:
         self.rngs = [np.random.default_rng(None if seed is None else seed + i) for i in range(n)]
         self.buf = np.stack([g.random((self.BLOCK, width)) for g in self.rngs])
         self.pos = np.zeros(n, dtype=np.int64)
@@ -89,8 +132,9 @@ class EnvStreams:
         return out
 
 
-def check_scenarios(scenarios: Mapping[str, Any], n: int) -> dict:
-    """Arrays of shape (n,) for every key; ValueError naming a missing key or a wrong shape."""
+def check_scenarios(scenarios: Mapping[str, Any], n: int, tv_count: int = 1) -> dict:
+    """Arrays of shape (n,) for every key, (n, tv_count) for the `TV_KEYS` of a stream
+    (tv_count > 1); ValueError naming a missing key or a wrong shape."""
     missing = [k for k in SCENARIO_KEYS if k not in scenarios]
     if missing:
         raise ValueError(f"scenario key(s) {missing} missing; required: {list(SCENARIO_KEYS)}")
@@ -100,10 +144,12 @@ def check_scenarios(scenarios: Mapping[str, Any], n: int) -> dict:
     out = {}
     for key, value in scenarios.items():
         arr = np.asarray(value, dtype=object if key == "tv_intention" else float)
-        if arr.shape != (n,):
-            raise ValueError(f"scenario key {key!r} has shape {arr.shape}; expected ({n},)")
+        shape = (n, tv_count) if tv_count > 1 and key in TV_KEYS else (n,)
+        if arr.shape != shape:
+            raise ValueError(f"scenario key {key!r} has shape {arr.shape}; expected {shape} "
+                             f"(tv_count={tv_count})")
         out[key] = arr
-    bad = set(out["tv_intention"]) - set(cfg.INTENTIONS)
+    bad = set(out["tv_intention"].ravel()) - set(cfg.INTENTIONS)
     if bad:
         raise ValueError(f"scenario key 'tv_intention' has {sorted(bad)}; allowed {list(cfg.INTENTIONS)}")
     return out

@@ -1,8 +1,9 @@
 """`BatchSimulator`: N lane-change episodes stepped in lockstep, exactly as `LaneChangeEnv`.
 
 One policy step = `simulation_frequency / policy_frequency` frames; at each frame the AV, then the
-FV, then the TV decide (the AV's meta-action applied at frame 0), then all three move, then the
-collision pairs are checked; after every frame the lane-change-completed flag is updated.
+FV, then the TVs decide (the AV's meta-action applied at frame 0), then all V = 2 + tv_count
+vehicles move, then the collision pairs are checked; after every frame the lane-change-completed
+flag is updated (and, when it turns true, the TV the AV merged in front of is noted).
 """
 
 from __future__ import annotations
@@ -24,13 +25,16 @@ from socialdrive.sim.batch.dynamics import (
     steering_control,
 )
 from socialdrive.sim.batch.road import LANE_LENGTH, closest_lane, on_lane
-from socialdrive.sim.batch.scenario import check_scenarios
-from socialdrive.sim.batch.state import MAX_SPEED, BatchState
+from socialdrive.sim.batch.scenario import TV_KEYS, check_scenarios
+from socialdrive.sim.batch.state import BatchState, max_speeds
 from socialdrive.sim.constants import AV, FV, LANE_WIDTH, TV, VEHICLE_LENGTH
 from socialdrive.sim.driver_models import initial_timer
 from socialdrive.sim.observation import KinematicsObserver
 from socialdrive.sim.reward import reward_terms, total_reward
 from socialdrive.sim.tv_model import TVParams
+
+#: info["follower_intention"] before the lane change, or when no TV was behind the AV then
+NO_FOLLOWER = "none"
 
 
 class BatchSimulator:
@@ -47,38 +51,67 @@ class BatchSimulator:
         self.frames = int(round(c["simulation_frequency"] / c["policy_frequency"]))
         self.dt = 1.0 / c["simulation_frequency"]
         self.target_speeds = np.asarray(c["av_target_speeds"], dtype=float)
+        self.tv_count = k = c["tv_count"]
+        self.max_speed = max_speeds(k)
         _, high = cfg.range_of("tv_reaction_time", c["tv_reaction_time"])
-        self.state = BatchState.empty(self.n, int(round(high * c["simulation_frequency"])) + 1)
-        self.intention = np.full(self.n, cfg.PASSING, dtype=object)
-        self.svo = np.zeros(self.n)
-        self.reaction = np.zeros(self.n)
-        self.tv_params = TVParams.from_config(c, self.intention, self.svo, self.reaction)
+        self.state = BatchState.empty(self.n, int(round(high * c["simulation_frequency"])) + 1, k)
+        # each TV's hidden intention, SVO and reaction time, (N, k); TVParams holds these arrays
+        self.intentions = np.full((self.n, k), cfg.PASSING, dtype=object)
+        self.svos = np.zeros((self.n, k))
+        self.reactions = np.zeros((self.n, k))
+        self.tv_params = TVParams.from_config(c, self.intentions, self.svos, self.reactions)
+        #: per env: the TVs' intentions joined by "," (info["tv_intentions"]); the intention of
+        #: the TV the AV merged in front of, "none" before the lane change or without one behind
+        self.intentions_joined = np.full(self.n, "", dtype=object)
+        self.follower_intention = np.full(self.n, NO_FOLLOWER, dtype=object)
         self.observer = KinematicsObserver(c["observation"], self.lanes)
         self.record = False  # True: keep every frame of the last step in `frame_records`
         self.frame_records: list[dict[str, np.ndarray]] = []
 
+    @property
+    def intention(self) -> np.ndarray:
+        """TV 0's intention (N,), a view of `intentions`."""
+        return self.intentions[:, 0]
+
+    @property
+    def svo(self) -> np.ndarray:
+        """TV 0's SVO (N,), a view of `svos`."""
+        return self.svos[:, 0]
+
+    @property
+    def reaction(self) -> np.ndarray:
+        """TV 0's reaction time (N,), a view of `reactions`."""
+        return self.reactions[:, 0]
+
     # ------------------------------------------------------------------ reset
     def reset(self, rows: np.ndarray, scenarios: Mapping[str, Any]) -> None:
-        """Start new episodes in envs `rows` from `scenarios` (arrays of len(rows))."""
+        """Start new episodes in envs `rows` from `scenarios` (arrays of len(rows); the TV keys
+        (len(rows), tv_count) for a stream)."""
         rows = np.asarray(rows, dtype=np.int64)
-        sc = check_scenarios(scenarios, rows.size)
+        k = self.tv_count
+        sc = check_scenarios(scenarios, rows.size, k)
+        for key in TV_KEYS:  # (n, k) on every count
+            if key in sc:
+                sc[key] = sc[key].reshape(rows.size, k)
         c, s = self.config, self.state
         x0 = c["av_x"]
-        ys = np.array([LANE_WIDTH * self.start_lane] * 2 + [LANE_WIDTH * self.tv_lane])
-        xs = np.stack([np.full(rows.size, float(x0)), x0 + sc["fv_gap"], x0 - sc["tv_gap"]], axis=1)
+        ys = np.array([LANE_WIDTH * self.start_lane] * 2 + [LANE_WIDTH * self.tv_lane] * k)
+        xs = np.concatenate([np.full((rows.size, 1), float(x0)), x0 + sc["fv_gap"][:, None],
+                             x0 - sc["tv_gap"]], axis=1)
         s.x[rows] = xs
         s.y[rows] = ys
         s.h[rows] = 0.0
         s.cos_h[rows] = np.cos(0.0)
         s.sin_h[rows] = np.sin(0.0)
-        s.v[rows] = np.stack([sc["av_speed"], sc["fv_speed"], sc["tv_speed"]], axis=1)
+        s.v[rows] = np.concatenate([sc["av_speed"][:, None], sc["fv_speed"][:, None], sc["tv_speed"]],
+                                   axis=1)
         lanes = closest_lane(xs, np.broadcast_to(ys, xs.shape), 0.0, self.lanes)
         s.lane[rows] = lanes
         s.target_lane[rows] = lanes
         idx = speed_to_index(sc["av_speed"], self.target_speeds)
         s.speed_index[rows] = idx
-        s.target_speed[rows] = np.stack(
-            [self.target_speeds[idx], sc["fv_speed"], sc["tv_speed"]], axis=1)
+        s.target_speed[rows] = np.concatenate(
+            [self.target_speeds[idx][:, None], sc["fv_speed"][:, None], sc["tv_speed"]], axis=1)
         s.steer[rows] = 0.0
         s.acc[rows] = 0.0
         s.crashed[rows] = False
@@ -86,9 +119,10 @@ class BatchSimulator:
         s.has_impact[rows] = False
         timer = initial_timer(xs, ys)
         fv_timer = sc.get("fv_timer", timer[:, FV])
-        tv_timer = sc.get("tv_timer", timer[:, TV])
-        s.timer[rows] = np.stack([np.zeros(rows.size), fv_timer, tv_timer], axis=1)
-        s.delta[rows] = np.stack([np.full(rows.size, 4.0), sc["fv_delta"], sc["tv_delta"]], axis=1)
+        tv_timer = sc.get("tv_timer", timer[:, TV:])
+        s.timer[rows] = np.concatenate([np.zeros((rows.size, 1)), fv_timer[:, None], tv_timer], axis=1)
+        s.delta[rows] = np.concatenate([np.full((rows.size, 1), 4.0), sc["fv_delta"][:, None],
+                                        sc["tv_delta"]], axis=1)
         s.x_prev[rows] = xs
         delay = np.round(sc["tv_reaction_time"] * c["simulation_frequency"]).astype(np.int64)
         s.grow_buffer(int(delay.max()) + 1)
@@ -99,9 +133,11 @@ class BatchSimulator:
         s.time[rows] = 0.0
         s.lane_change_completed[rows] = False
         s.x_start[rows] = x0
-        self.intention[rows] = sc["tv_intention"]
-        self.svo[rows] = sc["tv_svo_deg"]
-        self.reaction[rows] = sc["tv_reaction_time"]
+        self.intentions[rows] = sc["tv_intention"]
+        self.svos[rows] = sc["tv_svo_deg"]
+        self.reactions[rows] = sc["tv_reaction_time"]
+        self.intentions_joined[rows] = [",".join(r) for r in sc["tv_intention"]]
+        self.follower_intention[rows] = NO_FOLLOWER
 
     # ------------------------------------------------------------------ dynamics
     def step(self, actions) -> None:
@@ -131,7 +167,7 @@ class BatchSimulator:
         s.timer[:, 1:] += dt  # IDMVehicle.step
         s.x_prev = s.x.copy()
         x, y, h, v, s.steer, s.acc = bicycle_step(s.x, s.y, s.h, s.v, steer, acc, s.crashed,
-                                                  MAX_SPEED, dt)
+                                                  self.max_speed, dt)
         if s.has_impact.any():
             x = x + np.where(s.has_impact, s.impact[..., 0], 0.0)
             y = y + np.where(s.has_impact, s.impact[..., 1], 0.0)
@@ -147,13 +183,27 @@ class BatchSimulator:
         # the lane change counts as done within 1 m of the new lane's centre
         av_lane = s.lane[:, AV]
         moved = ~s.lane_change_completed & (av_lane != self.start_lane)
-        s.lane_change_completed |= moved & (np.abs(s.y[:, AV] - LANE_WIDTH * av_lane) < 1.0)
+        done = moved & (np.abs(s.y[:, AV] - LANE_WIDTH * av_lane) < 1.0)
+        if done.any():
+            self._note_follower(np.flatnonzero(done))
+        s.lane_change_completed |= done
         if self.record:
             self.frame_records.append({"x": s.x.copy(), "y": s.y.copy(), "heading": s.h.copy(),
                                        "speed": s.v.copy(), "acc": s.acc.copy(),
-                                       "lane": s.lane.copy(), "tv_need": s.need.copy(),
+                                       "lane": s.lane.copy(), "tv_need": s.need[:, 0].copy(),
+                                       "need": s.need.copy(),
                                        "frame": s.steps.copy(),
                                        "lane_change_completed": s.lane_change_completed.copy()})
+
+    def _note_follower(self, rows: np.ndarray) -> None:
+        """The intention of the nearest TV behind the AV (centres; the first in road order on
+        ties) in envs `rows`, where the lane change has just completed; "none" if none is behind."""
+        s = self.state
+        tv_x, av_x = s.x[rows, TV:], s.x[rows, AV][:, None]
+        behind = tv_x < av_x
+        j = np.argmax(np.where(behind, tv_x, -np.inf), axis=1)
+        self.follower_intention[rows] = np.where(behind.any(axis=1), self.intentions[rows, j],
+                                                 NO_FOLLOWER)
 
     # ------------------------------------------------------------------ MDP
     def observe(self, rows: np.ndarray | None = None) -> np.ndarray:
@@ -193,6 +243,8 @@ class BatchSimulator:
             "lane_change_completed": s.lane_change_completed.copy(),
             "success": s.lane_change_completed & ~crashed,
             "tv_intention": self.intention.copy(),
+            "tv_intentions": self.intentions_joined.copy(),
+            "follower_intention": self.follower_intention.copy(),
             "tv_ahead": s.x[:, TV] > s.x[:, AV],
             "reached_destination": self.reached_destination(),
             "reward_terms": {k: np.asarray(v, dtype=float).copy() for k, v in terms.items()},

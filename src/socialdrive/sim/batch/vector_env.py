@@ -16,7 +16,7 @@ from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from socialdrive.sim.batch.scenario import EnvStreams, scenarios_from_uniforms
+from socialdrive.sim.batch.scenario import EnvStreams, scenarios_from_uniforms, uniform_columns
 from socialdrive.sim.batch.simulator import BatchSimulator
 from socialdrive.sim.constants import AV, TV
 
@@ -64,7 +64,8 @@ class BatchVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._first_seed = seed
-        self._streams = EnvStreams(self.num_envs, seed)
+        self._width = len(uniform_columns(self.config["tv_count"]))
+        self._streams = EnvStreams(self.num_envs, seed, self._width)
         self._actions = np.full(self.num_envs, NO_ACTION, dtype=np.int64)
 
     # ------------------------------------------------------------------ API
@@ -73,7 +74,7 @@ class BatchVectorEnv(VectorEnv):
             seed = self._first_seed
         self._first_seed = None
         if seed is not None:
-            self._streams = EnvStreams(self.num_envs, seed)
+            self._streams = EnvStreams(self.num_envs, seed, self._width)
             self.action_space.seed(seed)
         rows = np.arange(self.num_envs)
         if options and "scenarios" in options:

@@ -1,4 +1,4 @@
-"""The highway-env env's vehicles as the kernels' arrays, shape (1, 3) (AV, FV, TV)."""
+"""The highway-env env's vehicles as the kernels' arrays, shape (1, V) (AV, FV, the TVs)."""
 
 from __future__ import annotations
 
@@ -11,9 +11,9 @@ from socialdrive.sim.policies import PolicyState
 
 
 def scenario_vehicles(env) -> tuple:
-    """The AV, the FV and the TV of a `LaneChangeEnv` (wrapped or not), in the arrays' order."""
+    """The AV, the FV and the TVs of a `LaneChangeEnv` (wrapped or not), in the arrays' order."""
     base = env.unwrapped
-    return base.vehicle, base.fv, base.tv
+    return (base.vehicle, base.fv, *base.tvs)
 
 
 def policy_state(env) -> PolicyState:
@@ -24,7 +24,7 @@ def policy_state(env) -> PolicyState:
         v=np.array([[v.speed for v in vehicles]]),
         target_lane=np.array([[v.target_lane_index[2] for v in vehicles]]),
         start_lane=env.unwrapped.start_lane,
-        tv_yields=np.array([[env.unwrapped.scenario["tv_intention"] == YIELDING]]),
+        tv_yields=np.array([[i == YIELDING for i in env.unwrapped.tv_intentions]]),
     )
 
 

@@ -3,7 +3,9 @@
 A straight road of `lanes_count` lanes of 4 m (lane 0 leftmost, centres at y = 4 i).  The AV
 (an MDPVehicle, the agent) starts in the rightmost lane behind a slower forward vehicle (FV);
 a target vehicle (TV) drives behind it in the adjacent lane and, depending on its hidden
-intention, yields or passes.  See docs/DESIGN.md for every choice the paper leaves open.
+intention, yields or passes.  With ``tv_count`` k > 1 a stream of k TVs drives there, TV j
+behind TV j-1 at a lognormal time headway, each with its own hidden intention (`env.tvs`;
+`env.tv` is TV 0).  See docs/DESIGN.md for every choice the paper leaves open.
 """
 
 from __future__ import annotations
@@ -32,9 +34,15 @@ _RENDER_KEYS = {
     "manual_control",
 }
 
-#: the per-frame trace: one tuple per simulation frame, these fields per vehicle role
+#: the per-frame trace: one tuple per simulation frame, these fields per vehicle role (then
+#: tv_need; a stream's TV j >= 1 follows as role ``tv<j>`` with its fields and ``tv<j>_need``)
 TRACE_FIELDS = ("x", "y", "vx", "vy", "heading", "speed", "acc", "lane")
 ROLES = ("av", "fv", "tv")
+
+#: the TV keys of `LaneChangeEnv.scenario`: lists of length tv_count when tv_count > 1
+STREAM_KEYS = ("tv_intention", "tv_svo_deg", "tv_reaction_time", "tv_gap", "tv_speed", "tv_delta")
+#: info["follower_intention"] before the lane change, or when no TV was behind the AV then
+NO_FOLLOWER = "none"
 
 #: column of each `<role>_<field>` in a trace tuple (column 0 is t)
 _TRACE_INDEX = {f"{r}_{f}": 1 + k * len(TRACE_FIELDS) + j
@@ -101,6 +109,16 @@ class LaneChangeEnv(AbstractEnv):
         std = self.config[f"svo_{intention}_std"]
         return float(np.clip(self.np_random.normal(mean, std), 0.0, 90.0))
 
+    def _extra_tv_draws(self) -> tuple[str, float, float, float, float]:
+        """A stream's TV j >= 1: (intention, SVO, headway z, speed, reaction time), drawn in this
+        order after TV 0's draws."""
+        c = self.config
+        u = self.np_random.uniform()
+        intention = c["tv_intention"] or (cfg.YIELDING if u < c["p_yield"] else cfg.PASSING)
+        svo = self._sample_svo(intention)
+        z = float(self.np_random.normal())
+        return intention, svo, z, self._sample("tv_speed"), self._sample("tv_reaction_time")
+
     def _reset(self) -> None:
         c = self.config
         lanes = c["lanes_count"]
@@ -116,6 +134,12 @@ class LaneChangeEnv(AbstractEnv):
         fv_gap, fv_speed = self._sample("fv_gap"), self._sample("fv_speed")
         tv_gap, tv_speed = self._sample("tv_gap"), self._sample("tv_speed")
         reaction = self._sample("tv_reaction_time")
+        extra = [self._extra_tv_draws() for _ in range(1, c["tv_count"])]  # after TV 0's
+        intentions = [intention] + [e[0] for e in extra]
+        svos = [svo] + [e[1] for e in extra]
+        speeds = [tv_speed] + [e[3] for e in extra]
+        reactions = [reaction] + [e[4] for e in extra]
+        gaps = [float(g) for g in cfg.stream_gaps(c, [tv_gap], [speeds], [[e[2] for e in extra]])[0]]
         self.start_lane = lanes - 1
         self.tv_lane = lanes - 2
         x0 = c["av_x"]
@@ -124,23 +148,31 @@ class LaneChangeEnv(AbstractEnv):
         tv_lane = net.get_lane(("0", "1", self.tv_lane))
         av = self.action_type.vehicle_class(self.road, av_lane.position(x0, 0), 0.0, av_speed)
         fv = ForwardVehicle(self.road, av_lane.position(x0 + fv_gap, 0), 0.0, fv_speed)
-        tv = TargetVehicle(self.road, tv_lane.position(x0 - tv_gap, 0), 0.0, tv_speed)
+        tvs = [TargetVehicle(self.road, tv_lane.position(x0 - g, 0), 0.0, v)
+               for g, v in zip(gaps, speeds, strict=True)]
         fv.randomize_behavior()
-        tv.randomize_behavior()
-        params = TVParams.from_config(c, intention, svo, reaction)
-        tv.attach(av, params, c["simulation_frequency"])
-        tv.color = (160, 90, 220)
-        self.road.vehicles.extend([av, fv, tv])
+        for tv in tvs:  # road order
+            tv.randomize_behavior()
+        for tv, i, phi, r in zip(tvs, intentions, svos, reactions, strict=True):
+            tv.attach(av, TVParams.from_config(c, i, phi, r), c["simulation_frequency"])
+            tv.color = (160, 90, 220)
+        self.road.vehicles.extend([av, fv, *tvs])
         self.controlled_vehicles = [av]
-        self.fv, self.tv = fv, tv
+        self.fv, self.tvs, self.tv = fv, tvs, tvs[0]
+        self.tv_intentions = tuple(intentions)
+        self.follower_intention = NO_FOLLOWER
         self.x_start = x0
         self.lane_change_completed = False
         self.scenario = {
             "tv_intention": intention, "tv_svo_deg": svo, "tv_reaction_time": reaction,
             "av_speed": av_speed, "fv_gap": fv_gap, "fv_speed": fv_speed,
             "tv_gap": tv_gap, "tv_speed": tv_speed,
-            "fv_delta": float(fv.DELTA), "tv_delta": float(tv.DELTA),
+            "fv_delta": float(fv.DELTA), "tv_delta": float(tvs[0].DELTA),
         }
+        if len(tvs) > 1:  # a stream: one value per TV
+            self.scenario.update({
+                "tv_intention": intentions, "tv_svo_deg": svos, "tv_reaction_time": reactions,
+                "tv_gap": gaps, "tv_speed": speeds, "tv_delta": [float(tv.DELTA) for tv in tvs]})
         self.trace = []
         self._last_terms = None  # set by _reward at every step
         self._record_frame()
@@ -174,15 +206,24 @@ class LaneChangeEnv(AbstractEnv):
         if not self.lane_change_completed and av.lane_index[2] != self.start_lane:
             lat = av.lane.local_coordinates(av.position)[1]
             self.lane_change_completed = abs(lat) < LANE_CHANGE_DONE_OFFSET
+            if self.lane_change_completed:  # the TV it merged in front of: the nearest behind
+                behind = [(tv.position[0], i) for i, tv in enumerate(self.tvs)
+                          if tv.position[0] < av.position[0]]
+                if behind:
+                    nearest = max(behind, key=lambda b: b[0])[1]  # the first in road order on ties
+                    self.follower_intention = self.tv_intentions[nearest]
 
     def _record_frame(self) -> None:
         t = self.steps / self.config["simulation_frequency"]
         row: list[float] = [t]
-        for v in (self.vehicle, self.fv, self.tv):
+        for v in (self.vehicle, self.fv, self.tv, *self.tvs[1:]):
             vx, vy = v.velocity
             row += [v.position[0], v.position[1], vx, vy, v.heading, v.speed,
                     float(v.action["acceleration"]), v.lane_index[2]]
-        row.append(self.tv.need)
+            if v is self.tv:
+                row.append(self.tv.need)
+        for v in self.tvs[1:]:
+            row.append(v.need)
         self.trace.append(tuple(row))
 
     def interaction_state(self) -> dict[str, float]:
@@ -201,8 +242,11 @@ class LaneChangeEnv(AbstractEnv):
         return {k: float(v) for k, v in state.items()}
 
     def frame_log(self) -> list[dict[str, float]]:
-        """Every simulation frame of the episode so far: t, `<role>_<field>` and tv_need."""
-        names = ["t"] + [f"{r}_{f}" for r in ROLES for f in TRACE_FIELDS] + ["tv_need"]
+        """Every simulation frame of the episode so far: t, `<role>_<field>` and tv_need; a
+        stream's TV j >= 1 as `tv<j>_<field>` and `tv<j>_need`."""
+        extra = [f"tv{j}" for j in range(1, len(self.tvs))]
+        names = (["t"] + [f"{r}_{f}" for r in ROLES for f in TRACE_FIELDS] + ["tv_need"]
+                 + [f"{r}_{f}" for r in extra for f in TRACE_FIELDS] + [f"{r}_need" for r in extra])
         return [dict(zip(names, row, strict=True)) for row in self.trace]
 
     # ------------------------------------------------------------------ MDP
@@ -239,7 +283,9 @@ class LaneChangeEnv(AbstractEnv):
             "crashed": bool(av.crashed),
             "lane_change_completed": bool(self.lane_change_completed),
             "success": bool(self.lane_change_completed and not av.crashed),
-            "tv_intention": self.scenario["tv_intention"],
+            "tv_intention": self.tv_intentions[0],
+            "tv_intentions": ",".join(self.tv_intentions),
+            "follower_intention": self.follower_intention,
             "tv_ahead": bool(self.tv.position[0] > av.position[0]),
             "reached_destination": bool(self._reached_destination()),
             "reward_terms": self._last_terms or self._reward_terms(),

@@ -1,7 +1,7 @@
 """highway-env's Kinematics observation type for `LaneChangeEnv`, computed by the shared kernel.
 
-`FastKinematicObservation` (observation type "FastKinematics") reads the observer and the two
-other vehicles of the road into arrays of shape (1, 3) and calls
+`FastKinematicObservation` (observation type "FastKinematics") reads the observer and the
+other vehicles of the road (in road order) into arrays of shape (1, V) and calls
 `socialdrive.sim.observation.KinematicsObserver`, without highway-env's pandas path.
 """
 
@@ -48,10 +48,7 @@ class FastKinematicObservation(ObservationType):
         if not self.env.road:
             return np.zeros(self.space().shape, dtype=np.float32)
         ego = self.observer_vehicle
-        others = [v for v in self.env.road.vehicles if v is not ego]
-        if len(others) != 2:
-            raise ValueError(f"FastKinematicObservation needs the scenario's 3 vehicles, "
-                             f"the road has {len(others) + 1}")
+        others = [v for v in self.env.road.vehicles if v is not ego]  # any number, road order
         if self._observer is None:  # highway-env's default y range: the observer's side lanes
             lanes = len(self.env.road.network.all_side_lanes(ego.lane_index))
             self._observer = KinematicsObserver(self.options, lanes)
