@@ -51,7 +51,8 @@ def _run_lockstep(policy: str, episodes: int, config=None, seed0: int = 0):
         np.testing.assert_array_equal(obs_b[i], e.observation_type.observe())
     live = np.ones(episodes, dtype=bool)
     stats = {"collisions": 0, "lane_changes": 0, "fv_lane_changes": 0, "truncated": 0, "reached": 0,
-             "frames": 0, "tv_min_acc": 0.0}
+             "frames": 0, "tv_min_acc": 0.0, "followers": set()}
+    merged: dict[int, int | None] = {}
     while live.any():
         actions = np.array([hw_policies[i](e) if live[i] else 1 for i, e in enumerate(envs)])
         if batch_policy is not None:  # the vectorised policy decides the same on the same states
@@ -65,16 +66,23 @@ def _run_lockstep(policy: str, episodes: int, config=None, seed0: int = 0):
             e = envs[i]
             log = e.frame_log()[starts[i]:]
             assert len(log) == len(frames)
+            roles = (*ROLES, *(f"tv{j}" for j in range(1, len(e.tvs))))  # a stream's TVs 1..k-1
+            assert frames[0]["x"].shape[1] == len(roles)
             for f, row in enumerate(log):
-                for k, role in enumerate(ROLES):
+                for k, role in enumerate(roles):
                     for field in FIELDS:
                         got = frames[f]["heading" if field == "heading" else field][i, k]
                         assert abs(got - row[f"{role}_{field}"]) <= TOL, (i, f, role, field)
                     assert frames[f]["lane"][i, k] == row[f"{role}_lane"]
                 assert abs(frames[f]["tv_need"][i] - row["tv_need"]) <= TOL
+                for j, role in enumerate(roles[2:]):
+                    assert abs(frames[f]["need"][i, j] - row[f"{role}_need"]) <= TOL, (i, f, role)
                 stats["tv_min_acc"] = min(stats["tv_min_acc"], row["tv_acc"])
             stats["frames"] += len(log)
             obs_h, rew_h, term_h, trunc_h, info_h = results[i]
+            if info_h["lane_change_completed"] and i not in merged:  # which TV it merged in front of
+                behind = [j for j, tv in enumerate(e.tvs) if tv.position[0] < e.vehicle.position[0]]
+                merged[i] = max(behind, key=lambda j: e.tvs[j].position[0]) if behind else None
             ended = term_h or trunc_h
             assert bool(final[i]) == ended
             o = info_b["final_obs"][i] if ended else obs_b[i]
@@ -83,7 +91,7 @@ def _run_lockstep(policy: str, episodes: int, config=None, seed0: int = 0):
             assert rew_b[i] == pytest.approx(rew_h, abs=TOL)
             assert (term_b[i], trunc_b[i]) == (term_h, trunc_h)
             for key in ("crashed", "lane_change_completed", "success", "tv_intention", "tv_ahead",
-                        "reached_destination", "action"):
+                        "reached_destination", "action", "tv_intentions", "follower_intention"):
                 assert inf[key][i] == info_h[key], key
             assert inf["speed"][i] == pytest.approx(info_h["speed"], abs=TOL)
             for key, value in info_h["reward_terms"].items():
@@ -98,12 +106,14 @@ def _run_lockstep(policy: str, episodes: int, config=None, seed0: int = 0):
                     assert state[f"{role}_a"][i] == pytest.approx(last[f"{role}_acc"], abs=TOL)
             else:
                 live[i] = False
+                stats["followers"].add(info_h["follower_intention"])
                 stats["collisions"] += info_h["crashed"]
                 stats["lane_changes"] += info_h["lane_change_completed"]
                 stats["truncated"] += trunc_h
                 stats["reached"] += info_h["reached_destination"]
                 stats["fv_lane_changes"] += any(r["fv_lane"] != e.frame_log()[0]["fv_lane"]
                                                 for r in e.frame_log())
+    stats["merged_in_front_of"] = set(merged.values())  # TV indices (None: no TV behind)
     return stats
 
 
@@ -245,3 +255,58 @@ def test_step_parity_observation_options(obs):
 def test_step_parity_other_lane_counts(lanes):
     stats = _run_lockstep("random", 12, config={"lanes_count": lanes}, seed0=700)
     assert stats["lane_changes"] > 0
+
+
+#: a dense stream in which the AV meets several TVs: it merges in front of TV 0 or of TV 1
+STREAM = {"tv_gap": [0.0, 20.0], "tv_speed": [28.0, 34.0], "av_speed": [26.0, 30.0],
+          "tv_headway_median": 0.8, "tv_headway_min": 0.3}
+
+
+@pytest.mark.parametrize("tv_count", [2, 4])
+@pytest.mark.parametrize("policy", ["merge", "keep", "random", "cautious", "oracle"])
+def test_step_parity_stream(policy, tv_count):
+    """A stream of TVs: every vehicle, the TVs' needs, the observations and infos agree step by
+    step (also `tv_intentions` and `follower_intention`)."""
+    episodes = 3 if policy == "keep" else 4
+    stats = _run_lockstep(policy, episodes, config={"tv_count": tv_count, **STREAM},
+                          seed0=804 if policy == "random" else 800)
+    if policy == "keep":
+        assert stats["lane_changes"] == 0 and stats["followers"] == {"none"}
+    else:
+        assert stats["lane_changes"] > 0
+        assert stats["merged_in_front_of"] & {1, 2, 3}  # into a gap behind TV 0
+    if policy == "random":
+        assert stats["collisions"] > 0
+
+
+def test_step_parity_stream_of_assertive_passers():
+    """Bounded, late-reacting passers in a stream of three: the per-TV delayed leader holds."""
+    config = {**STREAM, "tv_count": 3, "tv_intention": "passing", "tv_passer_max_decel": 3.0,
+              "tv_passer_delayed_leader": True, "tv_reaction_time": [0.5, 1.5]}
+    stats = _run_lockstep("merge", 4, config=config, seed0=900)
+    assert stats["lane_changes"] > 0 and stats["followers"] <= {"passing", "none"}
+
+
+def test_collision_parity_on_random_boxes_of_a_stream():
+    """Five vehicles (a stream of three TVs): all ten pairs in highway-env's road order, a later
+    pair's impact overwriting an earlier one's."""
+    rng = np.random.default_rng(1)
+    n, size, dt = 200, 5, 0.1
+    x = rng.uniform(0, 12, size=(n, size))
+    y = rng.uniform(0, 4, size=(n, size))
+    h = rng.normal(0, 0.4, size=(n, size))
+    v = rng.uniform(0, 40, size=(n, size))
+    crashed = np.zeros((n, size), dtype=bool)
+    impact = np.zeros((n, size, 2))
+    has_impact = np.zeros((n, size), dtype=bool)
+    handle_collisions(x, y, np.cos(h), np.sin(h), v, crashed, impact, has_impact, dt)
+    kinds = set()
+    for r in range(n):
+        vs = _hw_collide(list(zip(x[r], y[r], h[r], v[r], strict=True)), dt)
+        for k, veh in enumerate(vs):
+            assert crashed[r, k] == veh.crashed
+            assert has_impact[r, k] == (veh.impact is not None)
+            if veh.impact is not None:
+                np.testing.assert_allclose(impact[r, k], veh.impact, rtol=0, atol=1e-12)
+            kinds.add((veh.crashed, veh.impact is not None))
+    assert kinds == {(False, False), (True, True), (False, True)}

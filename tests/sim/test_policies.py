@@ -125,3 +125,64 @@ def test_both_backends_give_the_policies_the_true_intention():
     sim = BatchSimulator(3)
     sim.intention[:] = ["yielding", "passing", "yielding"]
     np.testing.assert_array_equal(batch_state(sim).tv_yields, [[True], [False], [True]])
+
+
+def _stream(rows, start_lane=2, yields=None):
+    """rows: (av_x, av_v, av_target_lane, [(tv_x, tv_v), ...]) per env, FV 200 m ahead at 25 m/s;
+    yields: per env, one bool per TV."""
+    x = np.array([[r[0], 200.0, *(t[0] for t in r[3])] for r in rows])
+    v = np.array([[r[1], 25.0, *(t[1] for t in r[3])] for r in rows])
+    k = x.shape[1] - 2
+    target = np.array([[r[2], start_lane] + [start_lane - 1] * k for r in rows], dtype=np.int64)
+    return PolicyState(x=x, v=v, target_lane=target, start_lane=start_lane,
+                       tv_yields=None if yields is None else np.array(yields, dtype=bool))
+
+
+def test_gap_rule_in_a_stream():
+    """Hand-worked: TV 0 has gone by 12 m ahead (bumper gap 7 m), TV 1 follows behind the AV."""
+    s = _stream([
+        (0, 25, 2, [(12, 25), (-20, 25)]),  # behind TV 0, in front of TV 1 (gap 15, as fast): LANE_LEFT
+        (0, 25, 2, [(12, 25), (-20, 30)]),  # TV 1 dv 5: 25 / 22 = 1.14 <= 3: LANE_LEFT
+        (0, 25, 2, [(12, 25), (-20, 35)]),  # TV 1 dv 10: 100 / 22 = 4.5 > 3: too fast, IDLE
+        (0, 25, 2, [(12, 25), (-8, 25)]),  # TV 1 bumper gap 3 m < 4 m: too close, IDLE
+        (0, 25, 2, [(12, 20), (-20, 25)]),  # TV 0 ahead but slower: no room behind it, IDLE
+        (0, 25, 1, [(12, 25), (-20, 25)]),  # changing, TV 1 behind, 25 < 29.5: FASTER
+        (0, 25, 1, [(30, 25), (12, 25)]),  # changing, every TV ahead: IDLE
+    ])
+    np.testing.assert_array_equal(merge_actions(s), [LANE_LEFT, LANE_LEFT, IDLE, IDLE, IDLE,
+                                                      FASTER, IDLE])
+    three = _stream([(0, 25, 2, [(30, 25), (12, 25), (-20, 25)]),  # a gap between TV 1 and 2
+                     (0, 25, 2, [(30, 25), (-8, 25), (-40, 25)])])  # TV 1 too close (gap 3)
+    np.testing.assert_array_equal(merge_actions(three), [LANE_LEFT, IDLE])
+    # cautious: TV 1 must be MERGE_GAP + 1.5 s * 25 = 41.5 m (bumper) behind and not faster
+    c = _stream([(0, 25, 2, [(12, 25), (-20, 25)]), (0, 25, 2, [(12, 25), (-46.5, 25)]),
+                 (0, 25, 2, [(12, 25), (-46.4, 25)])])
+    np.testing.assert_array_equal(cautious_actions(c), [IDLE, LANE_LEFT, IDLE])
+
+
+def test_oracle_in_a_stream_trusts_only_the_yielders():
+    """TV 0 gone by; TV 1 20 m behind and 5 m/s faster (fine if it brakes, not safe without);
+    TV 2 60 m behind, as fast (gap 55 >= 41.5: safe either way)."""
+    row = (0, 25, 2, [(12, 25), (-20, 30), (-60, 25)])
+    s = lambda yields: _stream([row], yields=[yields])  # noqa: E731
+    assert oracle_actions(s([False, True, False]))[0] == LANE_LEFT  # TV 1 yields: it will brake
+    assert oracle_actions(s([True, False, True]))[0] == IDLE  # TV 1 passes: refused
+    assert oracle_actions(s([False, False, False]))[0] == IDLE
+    assert merge_actions(s(None))[0] == LANE_LEFT and cautious_actions(s(None))[0] == IDLE
+
+
+def test_both_backends_give_the_policies_every_tvs_intention():
+    from socialdrive.sim.batch.policies import policy_state as batch_state
+    from socialdrive.sim.highway.arrays import policy_state
+
+    env = make_env(tv_count=3)
+    env.reset(seed=0)
+    base = env.unwrapped
+    state = policy_state(env)
+    assert state.x.shape == (1, 5) and len(base.tvs) == 3 and base.tv is base.tvs[0]
+    np.testing.assert_array_equal(state.tv_yields, [[i == "yielding" for i in base.tv_intentions]])
+    sim = BatchSimulator(2, {"tv_count": 3})
+    sim.intentions[:] = [["yielding", "passing", "passing"], ["passing", "passing", "yielding"]]
+    np.testing.assert_array_equal(batch_state(sim).tv_yields, [[True, False, False],
+                                                              [False, False, True]])
+    assert list(sim.intention) == ["yielding", "passing"]  # TV 0's
