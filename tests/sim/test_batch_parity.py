@@ -81,8 +81,12 @@ def _run_lockstep(policy: str, episodes: int, config=None, seed0: int = 0):
             stats["frames"] += len(log)
             obs_h, rew_h, term_h, trunc_h, info_h = results[i]
             if info_h["lane_change_completed"] and i not in merged:  # which TV it merged in front of
-                behind = [j for j, tv in enumerate(e.tvs) if tv.position[0] < e.vehicle.position[0]]
-                merged[i] = max(behind, key=lambda j: e.tvs[j].position[0]) if behind else None
+                f = next(f for f in range(len(log)) if frames[f]["lane_change_completed"][i])
+                xs = [log[f][f"{role}_x"] for role in roles[2:]]
+                behind = [j for j, x in enumerate(xs) if x < log[f]["av_x"]]
+                merged[i] = max(behind, key=lambda j: xs[j]) if behind else None
+                assert info_h["follower_intention"] == (
+                    "none" if merged[i] is None else e.tv_intentions[merged[i]])
             ended = term_h or trunc_h
             assert bool(final[i]) == ended
             o = info_b["final_obs"][i] if ended else obs_b[i]
