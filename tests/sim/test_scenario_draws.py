@@ -135,3 +135,81 @@ def test_forced_intention_and_fixed_values_on_both_backends():
                        ("tv_gap", 12.0)):
         assert env.scenario[key] == value
         assert (b[key] == value).all(), key
+
+
+# ---------------------------------------------------------------- a stream (tv_count > 1)
+#: TV j >= 1's headway floor binds in about 20 % of draws (ln(0.8 / 1.2) / 0.6 = -0.68)
+STREAM = {"tv_count": 3, "p_yield": 0.6, "tv_headway_median": 1.2, "tv_headway_sigma": 0.6,
+          "tv_headway_min": 0.8, "tv_speed": [30.0, 40.0]}
+STREAM_RESETS, STREAM_ROUNDS = 800, 500
+
+
+@cache
+def _highway_stream() -> dict[str, np.ndarray]:
+    env = LaneChangeEnv(dict(STREAM))
+    rows = []
+    for i in range(STREAM_RESETS):
+        env.reset(seed=4321 if i == 0 else None)
+        rows.append(dict(env.scenario))
+    return {k: np.array([r[k] for r in rows]) for k in rows[0]}
+
+
+@cache
+def _batch_stream() -> dict[str, np.ndarray]:
+    vec = BatchVectorEnv(BATCH_ENVS, dict(STREAM), seed=999)
+    rows = np.arange(BATCH_ENVS)
+    draws = [vec._sample(rows) for _ in range(STREAM_ROUNDS)]
+    return {k: np.concatenate([d[k] for d in draws]) for k in draws[0]}
+
+
+def _headways(d: dict[str, np.ndarray]) -> np.ndarray:
+    """(n, k - 1) time headways of TVs 1.. behind the TV ahead, from the spawn distances."""
+    from socialdrive.sim.constants import VEHICLE_LENGTH
+
+    gaps, speeds = d["tv_gap"], d["tv_speed"]
+    return (gaps[:, 1:] - gaps[:, :-1] - VEHICLE_LENGTH) / speeds[:, 1:]
+
+
+def test_stream_headways():
+    """h = max(min, median exp(sigma z)): the share at the floor by binomial tests, the rest
+    against the lognormal above the floor (KS), and the batch against highway-env's draws."""
+    c = cfg.make_config(STREAM)
+    median, sigma, floor = c["tv_headway_median"], c["tv_headway_sigma"], c["tv_headway_min"]
+    p_floor = norm.cdf(math.log(floor / median) / sigma)
+
+    def above_cdf(h):
+        return (norm.cdf(np.log(h / median) / sigma) - p_floor) / (1 - p_floor)
+
+    hw, b = _headways(_highway_stream()), _headways(_batch_stream())
+    assert hw.shape == (STREAM_RESETS, 2) and b.shape[1] == 2
+    for j in range(2):
+        assert ks_2samp(b[:, j], hw[:, j]).pvalue > ALPHA
+        for h in (hw[:, j], b[:, j]):
+            at_floor = np.isclose(h, floor, rtol=0, atol=1e-9)
+            assert h.min() > floor - 1e-9
+            assert binomtest(int(at_floor.sum()), h.size, p_floor).pvalue > ALPHA
+            assert kstest(h[~at_floor], above_cdf).pvalue > ALPHA
+
+
+def test_stream_extra_tvs():
+    """Each extra TV's intention ~ Bernoulli(p_yield), and its SVO per intention, speed,
+    reaction time and delta as highway-env draws them."""
+    c, hw, b = cfg.make_config(STREAM), _highway_stream(), _batch_stream()
+    for j in (1, 2):
+        k_hw = int((hw["tv_intention"][:, j] == cfg.YIELDING).sum())
+        k_b = int((b["tv_intention"][:, j] == cfg.YIELDING).sum())
+        n_hw, n_b = hw["tv_intention"].shape[0], b["tv_intention"].shape[0]
+        assert _two_proportion_p(k_b, n_b, k_hw, n_hw) > ALPHA
+        assert binomtest(k_b, n_b, c["p_yield"]).pvalue > ALPHA
+        assert binomtest(k_hw, n_hw, c["p_yield"]).pvalue > ALPHA
+        for intention in cfg.INTENTIONS:
+            sel_hw, sel_b = hw["tv_intention"][:, j] == intention, b["tv_intention"][:, j] == intention
+            assert ks_2samp(b["tv_svo_deg"][sel_b, j], hw["tv_svo_deg"][sel_hw, j]).pvalue > ALPHA
+        for key in ("tv_speed", "tv_reaction_time", "tv_delta"):
+            assert ks_2samp(b[key][:, j], hw[key][:, j]).pvalue > ALPHA, (key, j)
+        low, high = cfg.range_of("tv_speed", c["tv_speed"])
+        assert kstest(b["tv_speed"][:, j], uniform(low, high - low).cdf).pvalue > ALPHA
+    # the TVs' intentions are independent draws: TV 1's does not follow TV 0's
+    same = (b["tv_intention"][:, 0] == b["tv_intention"][:, 1]).mean()
+    p = c["p_yield"]
+    assert abs(same - (p * p + (1 - p) ** 2)) < 4 * math.sqrt(0.25 / b["tv_intention"].shape[0])
