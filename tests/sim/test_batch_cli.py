@@ -30,6 +30,16 @@ def test_bench_env_last_line_is_speedup():
     assert any(line.startswith("batch_bytes_per_env=") for line in lines)
 
 
+def test_bench_env_on_a_stream():
+    res = runner.invoke(app, ["bench", "env", "--num-envs", "3", "--batch-steps", "3",
+                              "--highway-steps", "2", "--config", '{"tv_count": 4}'])
+    assert res.exit_code == 0, res.output
+    lines = res.output.strip().splitlines()
+    assert 'config={"tv_count": 4}' in lines and lines[-1].startswith("speedup=")
+    res = runner.invoke(app, ["bench", "env", "--config", '{"tv_count": 12}'])
+    assert res.exit_code == 2 and "tv_count" in res.output
+
+
 def test_bench_env_rejects_unknown_backend():
     res = runner.invoke(app, ["bench", "env", "--backends", "batch,gpu"])
     assert res.exit_code == 2

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import typer
@@ -138,17 +139,23 @@ def bench_env(
     batch_steps: int = typer.Option(300, min=2, help="vector steps timed on the batch backend"),
     highway_steps: int = typer.Option(3, min=2, help="vector steps timed on the highway backend"),
     seed: int = typer.Option(0),
+    preset: str = typer.Option(None, help="the env preset benchmarked (default: the default scenario)"),
+    config: str = typer.Option(None, help="JSON object of env config overrides, e.g. '{\"tv_count\": 4}'"),
 ) -> None:
     """Env steps/s and memory per env of the backends; the last line is speedup=batch/highway."""
     from socialdrive.sim.bench import bench_backends
     from socialdrive.sim.vector import BACKENDS
 
+    overrides = env_config_overrides(preset, config)
     names = [b.strip() for b in backends.split(",") if b.strip()]
     bad = [b for b in names if b not in BACKENDS]
     if bad or not names:
         raise ValueError(f"--backends {backends!r}: allowed a comma-separated subset of {list(BACKENDS)}")
-    r = bench_backends(names, num_envs, {"batch": batch_steps, "highway": highway_steps}, seed=seed)
+    r = bench_backends(names, num_envs, {"batch": batch_steps, "highway": highway_steps}, seed=seed,
+                       config=overrides or None)
     typer.echo(f"num_envs={num_envs}")
+    if overrides:
+        typer.echo(f"config={json.dumps(overrides, sort_keys=True)}")
     for name in names:
         typer.echo(f"{name}_steps_per_s={r[name]['steps_per_s']:.1f}")
         typer.echo(f"{name}_bytes_per_env={r[name]['bytes_per_env']:.0f}")

@@ -40,11 +40,12 @@ def bench_observation(steps: int) -> dict[str, float]:
     return {"fast": fast_rate, "stock": stock_rate, "speedup": fast_rate / stock_rate}
 
 
-def _vector_rate(backend: str, num_envs: int, steps: int, seed: int) -> float:
+def _vector_rate(backend: str, num_envs: int, steps: int, seed: int,
+                 config: dict | None = None) -> float:
     """Env steps/s of `steps` vector steps of seeded random actions (autoresets included)."""
     from socialdrive.sim.vector import make_vec
 
-    env = make_vec(num_envs, backend=backend, seed=seed)
+    env = make_vec(num_envs, backend=backend, config=config, seed=seed)
     env.reset()
     rng = np.random.default_rng(seed)
     actions = rng.integers(0, 5, size=(steps, num_envs))
@@ -55,7 +56,7 @@ def _vector_rate(backend: str, num_envs: int, steps: int, seed: int) -> float:
     return (steps - 1) * num_envs / (time.perf_counter() - start)
 
 
-def _bytes_per_env(backend: str, num_envs: int, seed: int) -> float:
+def _bytes_per_env(backend: str, num_envs: int, seed: int, config: dict | None = None) -> float:
     """Python heap (tracemalloc) held by a reset and stepped vector env, per environment."""
     import gc
     import tracemalloc
@@ -65,7 +66,7 @@ def _bytes_per_env(backend: str, num_envs: int, seed: int) -> float:
     gc.collect()
     tracemalloc.start()
     base = tracemalloc.get_traced_memory()[0]
-    env = make_vec(num_envs, backend=backend, seed=seed)
+    env = make_vec(num_envs, backend=backend, config=config, seed=seed)
     env.reset()
     env.step(np.ones(num_envs, dtype=np.int64))
     held = tracemalloc.get_traced_memory()[0] - base
@@ -75,10 +76,11 @@ def _bytes_per_env(backend: str, num_envs: int, seed: int) -> float:
 
 
 def bench_backends(backends: list[str], num_envs: int, steps: dict[str, int],
-                   seed: int = 0) -> dict[str, dict[str, float]]:
-    """Env steps/s and bytes per env of each backend, measured in one run."""
+                   seed: int = 0, config: dict | None = None) -> dict[str, dict[str, float]]:
+    """Env steps/s and bytes per env of each backend on the env `config` (overrides; None: the
+    default scenario), measured in one run."""
     out = {}
     for backend in backends:
-        out[backend] = {"steps_per_s": _vector_rate(backend, num_envs, steps[backend], seed),
-                        "bytes_per_env": _bytes_per_env(backend, num_envs, seed)}
+        out[backend] = {"steps_per_s": _vector_rate(backend, num_envs, steps[backend], seed, config),
+                        "bytes_per_env": _bytes_per_env(backend, num_envs, seed, config)}
     return out
