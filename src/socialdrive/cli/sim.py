@@ -30,6 +30,7 @@ def simulate(
 ) -> None:
     """Play the lane change with a scripted policy; write a video and a CSV; print the outcome."""
     import gymnasium as gym
+    import numpy as np
 
     import socialdrive  # noqa: F401
     from socialdrive.sim.constants import ENV_ID
@@ -78,8 +79,10 @@ def simulate(
     env = gym.make(ENV_ID, config=overrides, render_mode="rgb_array" if out else None)
     o = record_episode(env, make_policy(policy, seed=seed), seed=seed, video=out, csv=csv)
     scen = env.unwrapped.scenario
-    typer.echo(f"TV: {scen['tv_intention']} (SVO {scen['tv_svo_deg']:.0f} deg), "
-               f"{scen['tv_gap']:.1f} m behind at {scen['tv_speed']:.1f} m/s")
+    per_tv = {k: np.atleast_1d(scen[k]) for k in ("tv_intention", "tv_svo_deg", "tv_gap", "tv_speed")}
+    for j in range(len(per_tv["tv_gap"])):  # one line per TV of a stream
+        typer.echo(f"TV{j if j else ''}: {per_tv['tv_intention'][j]} (SVO {per_tv['tv_svo_deg'][j]:.0f} "
+                   f"deg), {per_tv['tv_gap'][j]:.1f} m behind at {per_tv['tv_speed'][j]:.1f} m/s")
     for path in (out, csv):
         if path is not None:
             typer.echo(f"wrote {path}")
