@@ -8,7 +8,8 @@ numbers from highway-env itself.
 #: The Gymnasium id of the highway-env environment (registered by ``import socialdrive``).
 ENV_ID = "socialdrive/LaneChange-v0"
 
-#: The vehicle axis of every (N, 3) state array, on both backends: the AV, the FV, the TV.
+#: The vehicle axis of every (N, V) state array, on both backends: the AV, the FV, the TV (with a
+#: stream of `tv_count` TVs, TV is the first of them, TV 0; TV j is column TV + j, V = 2 + tv_count).
 AV, FV, TV = 0, 1, 2
 
 VEHICLE_LENGTH = 5.0  # m, highway_env Vehicle.LENGTH (and AbstractLane.VEHICLE_LENGTH)

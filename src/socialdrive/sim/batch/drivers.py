@@ -111,6 +111,18 @@ def perceived_now(s, p: tv_model.TVParams, av_front):
 
 
 @cache
+def _egos(n: int, size: int, target: bool) -> np.ndarray:
+    """The IDM egos of `fv_tv_act`, each repeated over the n envs: the FV, the TVs, and the FV
+    again (toward its target lane's leader) if `target`."""
+    return np.repeat(np.array([FV, *range(TV, size)] + [FV] * target), n)
+
+
+@cache
+def _tiled_rows(n: int, m: int) -> np.ndarray:
+    return np.tile(np.arange(n), m)
+
+
+@cache
 def _ring_base(n: int, size: int, k: int) -> np.ndarray:
     return np.arange(n)[:, None] * (size * k) + np.arange(k)[None, :]
 
@@ -145,7 +157,7 @@ def fv_tv_act(s, p: tv_model.TVParams, lanes_count: int):
     A crashed vehicle decides nothing (IDMVehicle.act returns at once): its target lane, timer,
     percepts and need stay; its steering and acceleration are overridden by `bicycle_step`.
     """
-    n, rows = s.v.shape[0], s.rows
+    n = s.v.shape[0]
     size = s.x.shape[1]
     k = size - TV
     own_fronts = own_lane_fronts(s.x, s.y, s.lane)
@@ -153,24 +165,21 @@ def fv_tv_act(s, p: tv_model.TVParams, lanes_count: int):
     fv_target, fv_timer = fv_target_lane(s, lanes_count, fv_front)
     # IDM of the FV in its lane (and its target lane), of each TV in its lane
     changing = s.lane[:, FV] != fv_target
-    tvs = np.arange(TV, size)
-    fronts = [fv_front, own_fronts[:, TV:].T.ravel()]
-    egos, deltas = [np.full(n, FV), np.repeat(tvs, n)], [s.delta[:, FV], s.delta[:, TV:].T.ravel()]
-    if changing.any():
-        fronts.append(neighbours(s.x, s.y, FV, fv_target)[0])
-        egos.append(np.full(n, FV))
-        deltas.append(s.delta[:, FV])
-    m = 1 + k + (len(egos) == 3)
-    a = idm(s, np.tile(rows, m), np.concatenate(deltas), np.concatenate(egos),
-            np.concatenate(fronts)).reshape(m, n)
-    a_fv = np.where(changing, np.minimum(a[0], a[-1]), a[0]) if len(egos) == 3 else a[0]
+    target = bool(changing.any())  # the FV's IDM toward its target lane's leader too
+    egos = _egos(n, size, target)  # FV, the TVs (, FV again), each over the n envs
+    fronts = own_fronts[:, egos[::n][:1 + k]].T.ravel()
+    if target:
+        fronts = np.concatenate([fronts, neighbours(s.x, s.y, FV, fv_target)[0]])
+    m = egos.size // n
+    a = idm(s, _tiled_rows(n, m), s.delta[:, egos[::n]].T.ravel(), egos, fronts).reshape(m, n)
+    a_fv = np.where(changing, np.minimum(a[0], a[-1]), a[0]) if target else a[0]
     need_now, dx, dv = perceived_now(s, p, own_fronts[:, AV])
     alive_tv = ~s.crashed[:, TV:]
     av_leads = own_fronts[:, TV:] == AV
     need, dx, dv, av_led = delayed_percept(s, alive_tv, need_now, dx, dv, av_leads)
     a_tv_idm = a[1:1 + k].T
     if p.passer_delayed_leader and av_leads.any():
-        a_free = idm(s, np.tile(rows, k), s.delta[:, TV:].T.ravel(), np.repeat(tvs, n),
+        a_free = idm(s, _tiled_rows(n, k), s.delta[:, TV:].T.ravel(), egos[n:n * (1 + k)],
                      np.full(n * k, -1)).reshape(k, n).T
         a_tv_idm = tv_model.passer_idm(a_tv_idm, a_free, av_leads, av_led, p.intention, True)
     a_tv = tv_model.tv_acceleration(p, a_tv_idm, need, dx, dv, VEHICLE_LENGTH)
