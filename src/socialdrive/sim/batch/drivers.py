@@ -122,6 +122,9 @@ def _tiled_rows(n: int, m: int) -> np.ndarray:
     return np.tile(np.arange(n), m)
 
 
+_PERCEPT = np.dtype((np.void, 4 * 8))  # one percept (need, dx, dv, leader) of float64
+
+
 @cache
 def _ring_base(n: int, size: int, k: int) -> np.ndarray:
     return np.arange(n)[:, None] * (size * k) + np.arange(k)[None, :]
@@ -138,14 +141,17 @@ def delayed_percept(s, alive, need_now, dx, dv, leader_now):
     flat = s.percepts.reshape(-1, 4)  # a view: entry (env, slot, tv) at (env * size + slot) * k + tv
     base = _ring_base(n, size, k)  # (env * size) * k + tv
     where = base + (s.percept_count % size) * k
-    percept = np.stack([need_now, dx, dv, leader_now], axis=-1)
+    # each percept's 4 floats as one 32-byte item: `put` and `take` move whole rows, much faster
+    # than fancy indexing on a (M, 4) array (the same bytes)
+    slots = flat.view(_PERCEPT).reshape(-1)
+    percept = np.stack([need_now, dx, dv, leader_now], axis=-1).view(_PERCEPT)[..., 0]
     if alive.all():
-        flat[where] = percept
+        slots.put(where, percept)
     else:
-        flat[where[alive]] = percept[alive]
+        slots.put(where[alive], percept[alive])
     s.percept_count = s.percept_count + alive
     full = s.percept_count >= s.delay_frames + 1
-    old = flat[base + ((s.percept_count - s.delay_frames - 1) % size) * k]
+    old = flat.take(base + ((s.percept_count - s.delay_frames - 1) % size) * k, axis=0)
     return (np.where(full, old[..., 0], 0.0), np.where(full, old[..., 1], dx),
             np.where(full, old[..., 2], dv), full & (old[..., 3] > 0.5))
 
