@@ -11,6 +11,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from typing import Any
 
+import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
@@ -37,7 +38,7 @@ def highway_env_factory(config: dict) -> Any:
 def _outcome_facts(o: EpisodeOutcome, scenario: Mapping[str, Any]) -> dict[str, Any]:
     return {"tv_ahead_at_end": o.tv_ahead_at_end, "merged_ahead_of_tv": o.merged_ahead_of_tv,
             "crashed": o.crashed, "success": o.success, "outcome": o.outcome,
-            "tv_svo_deg": float(scenario.get("tv_svo_deg", float("nan")))}
+            "tv_svo_deg": float(np.atleast_1d(scenario.get("tv_svo_deg", float("nan")))[0])}  # TV 0's
 
 
 def record_interactions(
