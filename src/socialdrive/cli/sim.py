@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import typer
@@ -29,6 +30,7 @@ def simulate(
 ) -> None:
     """Play the lane change with a scripted policy; write a video and a CSV; print the outcome."""
     import gymnasium as gym
+    import numpy as np
 
     import socialdrive  # noqa: F401
     from socialdrive.sim.constants import ENV_ID
@@ -77,8 +79,10 @@ def simulate(
     env = gym.make(ENV_ID, config=overrides, render_mode="rgb_array" if out else None)
     o = record_episode(env, make_policy(policy, seed=seed), seed=seed, video=out, csv=csv)
     scen = env.unwrapped.scenario
-    typer.echo(f"TV: {scen['tv_intention']} (SVO {scen['tv_svo_deg']:.0f} deg), "
-               f"{scen['tv_gap']:.1f} m behind at {scen['tv_speed']:.1f} m/s")
+    per_tv = {k: np.atleast_1d(scen[k]) for k in ("tv_intention", "tv_svo_deg", "tv_gap", "tv_speed")}
+    for j in range(len(per_tv["tv_gap"])):  # one line per TV of a stream
+        typer.echo(f"TV{j if j else ''}: {per_tv['tv_intention'][j]} (SVO {per_tv['tv_svo_deg'][j]:.0f} "
+                   f"deg), {per_tv['tv_gap'][j]:.1f} m behind at {per_tv['tv_speed'][j]:.1f} m/s")
     for path in (out, csv):
         if path is not None:
             typer.echo(f"wrote {path}")
@@ -138,17 +142,23 @@ def bench_env(
     batch_steps: int = typer.Option(300, min=2, help="vector steps timed on the batch backend"),
     highway_steps: int = typer.Option(3, min=2, help="vector steps timed on the highway backend"),
     seed: int = typer.Option(0),
+    preset: str = typer.Option(None, help="the env preset benchmarked (default: the default scenario)"),
+    config: str = typer.Option(None, help="JSON object of env config overrides, e.g. '{\"tv_count\": 4}'"),
 ) -> None:
     """Env steps/s and memory per env of the backends; the last line is speedup=batch/highway."""
     from socialdrive.sim.bench import bench_backends
     from socialdrive.sim.vector import BACKENDS
 
+    overrides = env_config_overrides(preset, config)
     names = [b.strip() for b in backends.split(",") if b.strip()]
     bad = [b for b in names if b not in BACKENDS]
     if bad or not names:
         raise ValueError(f"--backends {backends!r}: allowed a comma-separated subset of {list(BACKENDS)}")
-    r = bench_backends(names, num_envs, {"batch": batch_steps, "highway": highway_steps}, seed=seed)
+    r = bench_backends(names, num_envs, {"batch": batch_steps, "highway": highway_steps}, seed=seed,
+                       config=overrides or None)
     typer.echo(f"num_envs={num_envs}")
+    if overrides:
+        typer.echo(f"config={json.dumps(overrides, sort_keys=True)}")
     for name in names:
         typer.echo(f"{name}_steps_per_s={r[name]['steps_per_s']:.1f}")
         typer.echo(f"{name}_bytes_per_env={r[name]['bytes_per_env']:.0f}")
