@@ -1,4 +1,6 @@
 # The two commands of the README: `make demo` and `make test`.  Each creates .venv when missing.
+# (`--dist loadgroup`: the tests of one `xdist_group`, e.g. the Ray executor's, which share one
+# local Ray, run in one pytest worker; every other test is spread as with the default.)
 PY ?= python3.11
 VENV := .venv
 BIN := $(VENV)/bin
@@ -23,7 +25,7 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/lint-imports
-	$(BIN)/python -m pytest -q -n 2
+	$(BIN)/python -m pytest -q -n 2 --dist loadgroup
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

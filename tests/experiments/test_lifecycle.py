@@ -220,7 +220,7 @@ def _sleeps():
 
 
 def test_a_failing_job_stops_the_running_ones_and_its_error_is_raised():
-    from socialdrive.experiments.runs import run_jobs
+    from socialdrive.experiments.executors import run_jobs
 
     t0 = time.time()
     with pytest.raises(ValueError, match="bad input in job 1"):

@@ -178,9 +178,19 @@ def reproduce_cmd(
         help="re-evaluate each method's best and worst seed on highway-env")] = True,
     config: Annotated[str | None, typer.Option(
         help="JSON object of env config overrides, for training and evaluation")] = None,
+    executor: Annotated[str, typer.Option(
+        "--executor", help="process (processes on this machine, --jobs at a time) or ray (Ray "
+                           "tasks: a local Ray of --jobs CPUs, or the cluster at --address)")
+                        ] = "process",
+    address: Annotated[str | None, typer.Option(
+        "--address", help="with --executor ray: the Ray cluster's address (host:port, auto); "
+                          "its nodes must mount the results folder at the same path")] = None,
 ) -> None:
     """Train and evaluate every method over seeds; write Table II, reward curves, case studies."""
+    from socialdrive.experiments.executors import check_executor
     from socialdrive.experiments.reproduce import QUICK, ReproduceSettings, reproduce
+
+    check_executor(executor, address)
 
     kw = dict(QUICK) if quick else {}
     for name, v in (("seeds", seeds), ("train_episodes", train_episodes),
@@ -195,7 +205,7 @@ def reproduce_cmd(
                                  env_config=env_config_overrides(None, config), **kw)
     with _exits_130_on_ctrl_c("rerun the same command to continue (finished runs and "
                               "evaluations are reused, the others resume from their checkpoint)"):
-        reproduce(settings, log=typer.echo)
+        reproduce(settings, log=typer.echo, executor=executor, address=address)
 
 
 @app.command("table")

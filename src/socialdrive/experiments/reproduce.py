@@ -24,8 +24,9 @@ from socialdrive.atomic import atomic_write_text
 from socialdrive.bounds import POSITIVE_INTEGER, check_bounds
 from socialdrive.experiments.case_studies import write_cases
 from socialdrive.experiments.curves import plot_reward_curves
+from socialdrive.experiments.executors import check_executor, run_jobs
 from socialdrive.experiments.run_files import ResultsFiles, RunFiles
-from socialdrive.experiments.runs import EvalSettings, evaluate_run, run_job, run_jobs
+from socialdrive.experiments.runs import EvalSettings, evaluate_run, run_job
 from socialdrive.experiments.sb3_check import METHOD as SB3_METHOD
 from socialdrive.experiments.sb3_check import sb3_job
 from socialdrive.experiments.table2 import (
@@ -79,10 +80,17 @@ HIGHWAY_CHECK_ENVS = 16  # highway-env steps its envs one by one: more envs buy 
 QUICK = {"seeds": 1, "train_episodes": 150, "eval_episodes": 100, "checkpoint_every": 50}
 
 
-def reproduce(settings: ReproduceSettings, log=print) -> dict[str, Any]:
+def reproduce(settings: ReproduceSettings, log=print, executor: str = "process",
+              address: str | None = None) -> dict[str, Any]:
+    """The protocol. `executor`, `address`: how its jobs run (`executors.run_jobs`: processes
+    on this machine, or Ray tasks on the Ray at `address`, a local one when None); not a
+    setting of the results, which are the same either way."""
+    check_executor(executor, address)
     t0 = time.perf_counter()
     results = ResultsFiles(settings.out)
-    runs_dir = results.runs
+    # a Ray worker's working directory need not be this one (on a cluster: another machine)
+    runs_dir = results.runs.resolve() if executor == "ray" else results.runs
+    run = partial(run_jobs, executor=executor, address=address)
     jobs: list = []
     methods = settings.methods + (
         tuple(m.name for m in ABLATIONS if m.name not in settings.methods)
@@ -90,7 +98,8 @@ def reproduce(settings: ReproduceSettings, log=print) -> dict[str, Any]:
     for name in methods:
         for seed in range(settings.seeds):
             jobs.append(partial(run_job, _train_settings(settings, name, seed), str(runs_dir),
-                                _eval_settings(settings), settings.jobs == 1))
+                                _eval_settings(settings),
+                                settings.jobs == 1 and executor == "process"))
     if settings.sb3:
         for seed in range(settings.seeds):
             jobs.append(partial(sb3_job, str(runs_dir), seed, settings.train_episodes,
@@ -98,19 +107,21 @@ def reproduce(settings: ReproduceSettings, log=print) -> dict[str, Any]:
                                 dict(settings.env_config), settings.num_envs))
     log(f"{len(jobs)} runs ({len(methods) + settings.sb3} methods x {settings.seeds} seeds), "
         f"{settings.jobs} at a time; {settings.train_episodes} training and "
-        f"{settings.eval_episodes} evaluation episodes each, backend {settings.backend}")
+        f"{settings.eval_episodes} evaluation episodes each, backend {settings.backend}"
+        + (f"; as Ray tasks ({address or f'a local Ray of {settings.jobs} CPUs'})"
+           if executor == "ray" else ""))
 
     def done(r: dict[str, Any]) -> None:
         e = r["eval"]["summary"]
         log(f"  {r['method']} seed {r['seed']}: collision {e['collision_rate']:.1%}, success "
             f"{e['success_rate']:.1%}, avg reward {e['avg_reward']:.2f}")
 
-    run_jobs(jobs, settings.jobs, on_done=done)
+    run(jobs, settings.jobs, on_done=done)
     t_runs = time.perf_counter() - t0
     runs = {m: list(range(settings.seeds))
             for m in methods + ((SB3_METHOD,) if settings.sb3 else ())}
     if settings.highway_check and settings.backend != HIGHWAY:
-        _highway_check(settings, runs_dir, log)
+        _highway_check(settings, runs_dir, log, run)
     train_sum = training_wall_s(runs_dir, {m: runs[m] for m in methods})
     header = (f"command: `{command_line()}`  \nrevision: "
               f"`{git_revision()}`  \nwall time of this command: "
@@ -154,18 +165,18 @@ def _returns(files: RunFiles) -> np.ndarray:
     return np.array([float(r["return"]) for r in files.read_episodes()])
 
 
-def _highway_check(settings: ReproduceSettings, runs_dir: Path, log) -> None:
+def _highway_check(settings: ReproduceSettings, runs_dir: Path, log, run=run_jobs) -> None:
     """Best and worst seed (by success rate) of each method, evaluated again on highway-env
-    (in parallel processes, `settings.jobs` at a time; each evaluation is cached beside its run);
-    `table2.write_tables` notes them."""
+    (jobs of `run`, `executors.run_jobs` by default: `settings.jobs` processes at a time; each
+    evaluation is cached beside its run); `table2.write_tables` notes them."""
     ev = EvalSettings(settings.eval_episodes, HIGHWAY_CHECK_ENVS, HIGHWAY,
                       env_config=dict(settings.env_config))
     per_run = {m: {k: run_evaluation(runs_dir, m, k, settings.backend)["summary"]
                    for k in range(settings.seeds)} for m in settings.methods}
     picks = highway_picks(per_run)
     log(f"highway-env check: {len(picks)} evaluations of {settings.eval_episodes} episodes")
-    run_jobs([partial(_evaluate_job, str(runs_dir), method, seed, ev, settings.model)
-              for method, seed in picks], settings.jobs)
+    run([partial(_evaluate_job, str(runs_dir), method, seed, ev, settings.model)
+         for method, seed in picks], settings.jobs)
 
 
 def _evaluate_job(runs_dir: str, method: str, seed: int, ev: EvalSettings,

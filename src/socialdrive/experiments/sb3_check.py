@@ -109,7 +109,7 @@ def _train_sb3_locked(files: RunFiles, model_path: Path, seed: int, episodes: in
 
 def sb3_job(out: str, seed: int, episodes: int, ev: EvalSettings, hp: Hyperparams = TABLE_I,
             env_config: dict[str, Any] | None = None, num_envs: int = 8) -> dict[str, Any]:
-    """Train then evaluate one SB3 seed (a job for `runs.run_jobs`)."""
+    """Train then evaluate one SB3 seed (a job for `executors.run_jobs`)."""
     with RunFiles(out, METHOD, seed).lock():
         model_path = train_sb3(out, seed, episodes, hp, env_config, ev.backend, num_envs)
         if stop_requested():

@@ -67,6 +67,11 @@ def stop_requested() -> bool:
     return _STOP.is_set()
 
 
+def clear_stop() -> None:
+    """Forget an earlier stop request (a Ray worker process runs task after task)."""
+    _STOP.clear()
+
+
 def _is_stop_handler(handler: Any) -> bool:
     return handler is request_stop or bool(getattr(handler, "stops_training", False))
 
@@ -75,7 +80,7 @@ def _is_stop_handler(handler: Any) -> bool:
 def _sigint_stops_training() -> Iterator[None]:
     """Within: SIGINT only sets the stop flag, which the loop reads at every step (no exception
     in the middle of an update or a file write). Outside the main thread: nothing (signals go
-    to the main thread). In a job process (`runs.run_jobs`) the flag is the process's: a SIGINT
+    to the main thread). In a job process (`executors.run_jobs`) the flag is the process's: a SIGINT
     received before training began stops it too."""
     if threading.current_thread() is not threading.main_thread():
         yield

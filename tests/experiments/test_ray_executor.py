@@ -1,0 +1,265 @@
+"""The Ray executor (issue 12): the same jobs as Ray tasks give the same tables as the process
+executor; a worker killed mid-run is retried and its run resumes from its checkpoint; a job that
+raises is reported, not retried; Ctrl-C leaves the runs resumable; the CLI's refusals.
+
+One local Ray for the module (its start costs seconds), in one pytest-xdist worker
+(`xdist_group`, with `make test`'s `--dist loadgroup`)."""
+
+import json
+import os
+import signal
+import sys
+import threading
+import time
+from functools import partial
+from pathlib import Path
+
+import pytest
+import ray
+import torch
+from typer.testing import CliRunner
+
+from socialdrive.agents.hyperparams import TABLE_I
+from socialdrive.agents.persistence import load_payload
+from socialdrive.cli import app
+from socialdrive.experiments import executors
+from socialdrive.experiments import train as train_module
+from socialdrive.experiments.executors import run_jobs
+from socialdrive.experiments.reproduce import ReproduceSettings, reproduce
+from socialdrive.experiments.run_files import RunFiles
+from socialdrive.experiments.runs import EvalSettings, run_job
+from socialdrive.experiments.train import Interrupted, TrainSettings
+from tests.experiments.conftest import FAST_ENV
+
+pytestmark = pytest.mark.xdist_group("ray")
+
+ROOT = Path(__file__).resolve().parents[2]
+# early learning, so that the policy has had gradient updates before and after a resume
+HP = TABLE_I.replace(learning_starts=10, batch_size=8)
+
+
+@pytest.fixture(scope="module")
+def local_ray():
+    """A local Ray of 2 CPUs, started by the executor's own code; its workers can import this
+    module (the jobs below are its functions), so the repository root is on their path."""
+    before = os.environ.get("PYTHONPATH")
+    os.environ["PYTHONPATH"] = os.pathsep.join(p for p in (str(ROOT), before) if p)
+    try:
+        assert executors._start_ray(ray, None, 2)
+    finally:
+        if before is None:
+            del os.environ["PYTHONPATH"]
+        else:
+            os.environ["PYTHONPATH"] = before
+    yield ray
+    ray.shutdown()
+
+
+def _same_policy(a: Path, b: Path) -> bool:
+    """The policies' tensors are equal (the files' bytes are not: torch.save names its zip
+    records after the temporary file's random name and writes a serialization id)."""
+    pa, pb = (_leaves(load_payload(p)["policy"]) for p in (a, b))
+    return pa.keys() == pb.keys() and all(torch.equal(pa[k], pb[k]) for k in pa)
+
+
+def _leaves(tree, prefix: str = "") -> dict:
+    if isinstance(tree, dict):
+        return {k: v for key, sub in tree.items() for k, v in _leaves(sub, f"{prefix}/{key}").items()}
+    return {prefix: tree}
+
+
+def _evaluations(runs: Path) -> dict[str, dict]:
+    return {str(p.relative_to(runs)): json.loads(p.read_text())["summary"]
+            for p in sorted(runs.glob("*/seed*/eval_*.json"))}
+
+
+def test_a_tiny_protocol_through_ray_gives_the_process_executors_tables(
+        tmp_path, local_ray, intent_model_path):
+    def settings(out):
+        return ReproduceSettings(out=out, methods=("DQN", "DQN-YI"), seeds=1, train_episodes=3,
+                                 eval_episodes=4, eval_num_envs=2, jobs=1, checkpoint_every=2,
+                                 model=str(intent_model_path), env_config=FAST_ENV, cases=False)
+
+    # --jobs 1: the process executor runs the jobs in this process (spawning job processes
+    # costs seconds of imports each; tests/experiments/test_lifecycle.py runs them)
+    reproduce(settings(tmp_path / "process"), log=lambda *_: None)
+    lines = []
+    reproduce(settings(tmp_path / "ray"), log=lines.append, executor="ray")
+    assert "as Ray tasks" in lines[0]
+    a, b = tmp_path / "process", tmp_path / "ray"
+    assert (a / "table2.csv").read_bytes() == (b / "table2.csv").read_bytes()
+    # table2.md after its header (the command, the wall times)
+    assert ((a / "table2.md").read_text().splitlines()[5:]
+            == (b / "table2.md").read_text().splitlines()[5:])
+    evals = _evaluations(a / "runs")
+    assert len(evals) == 3 + 2  # DQN, DQN-YI, SB3 DQN on batch; the highway-env check's two
+    assert evals == _evaluations(b / "runs")
+    for run in ("dqn/seed0", "dqn-yi/seed0"):
+        assert _same_policy(a / "runs" / run / "policy.pt", b / "runs" / run / "policy.pt")
+
+
+def _dies_once_after_its_first_checkpoint(marker: str, job):
+    """A job whose process SIGKILLs itself right after the run's first checkpoint, once: the
+    marker file (episodes at the checkpoint, pid) keeps the retry from dying again."""
+    if not os.path.exists(marker):
+        write = train_module._checkpoint
+
+        def checkpoint_then_die(agent, files, rows, wall):
+            write(agent, files, rows, wall)
+            Path(marker).write_text(json.dumps({"episodes": len(rows), "pid": os.getpid()}))
+            os.kill(os.getpid(), signal.SIGKILL)
+
+        train_module._checkpoint = checkpoint_then_die
+    return {**job(), "pid": os.getpid()}
+
+
+def _without_wall_times(rows: list[dict]) -> list[dict]:
+    return [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]
+
+
+class _Died(BaseException):
+    """Stands for a SIGKILL in this process: nothing after it is written."""
+
+
+def _settings() -> tuple[TrainSettings, EvalSettings]:
+    return (TrainSettings("DQN", seed=3, episodes=12, num_envs=2, checkpoint_every=4,
+                          env_config=FAST_ENV, tensorboard=False, hp=HP),
+            EvalSettings(episodes=10, num_envs=5, env_config=FAST_ENV))
+
+
+def test_a_worker_killed_mid_run_is_retried_and_resumes_from_its_checkpoint(
+        tmp_path, local_ray, monkeypatch):
+    ts, ev = _settings()
+    marker = tmp_path / "killed.json"
+    job = partial(_dies_once_after_its_first_checkpoint, str(marker),
+                  partial(run_job, ts, str(tmp_path / "ray"), ev))
+    [result] = run_jobs([job], 2, executor="ray")
+    killed = json.loads(marker.read_text())
+    assert 4 <= killed["episodes"] < 12 and result["pid"] != killed["pid"]
+    files = RunFiles(tmp_path / "ray", "DQN", 3)
+    assert files.read_manifest()["status"] == "done"
+    # the reference: the same run stopped dead after its first checkpoint, here, then resumed
+    write = train_module._checkpoint
+
+    def checkpoint_then_die(agent, files, rows, wall):
+        write(agent, files, rows, wall)
+        raise _Died
+
+    monkeypatch.setattr(train_module, "_checkpoint", checkpoint_then_die)
+    with pytest.raises(_Died):
+        run_job(ts, str(tmp_path / "here"), ev)
+    ref = RunFiles(tmp_path / "here", "DQN", 3)
+    assert int(load_payload(ref.checkpoint)["extra"]["episodes"]) == killed["episodes"]
+    assert ref.read_manifest()["status"] == "running"  # as the killed worker left it
+    monkeypatch.setattr(train_module, "_checkpoint", write)
+    again = run_job(ts, str(tmp_path / "here"), ev)
+    assert _same_policy(files.policy, ref.policy)
+    assert _without_wall_times(files.read_episodes()) == _without_wall_times(ref.read_episodes())
+    assert result["eval"]["summary"] == again["eval"]["summary"]
+
+
+def _raises(counter: str):
+    with open(counter, "a") as f:
+        f.write("x")
+    raise ValueError("bad input in a Ray task")
+
+
+def _busy(seconds: float = 120.0):
+    """Python code (a SIGINT handler runs between its steps), as a training loop."""
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < seconds:
+        time.sleep(0.05)
+    return {}
+
+
+def _always_dies():
+    os.kill(os.getpid(), signal.SIGKILL)
+
+
+def test_a_job_that_raises_is_reported_not_retried_and_stops_the_others(tmp_path, local_ray):
+    counter = tmp_path / "tries"
+    t0 = time.monotonic()
+    with pytest.raises(ValueError, match="bad input in a Ray task"):
+        run_jobs([_busy, partial(_raises, str(counter)), _busy], 2, executor="ray")
+    assert counter.read_text() == "x"  # one try
+    assert time.monotonic() - t0 < 60  # the busy job was stopped, the queued one not started
+
+
+def test_a_job_whose_worker_dies_on_every_try_is_reported_as_the_process_executor_does(
+        local_ray, monkeypatch):
+    monkeypatch.setattr(executors, "RAY_MAX_RETRIES", 1)  # each try costs a worker's start
+    with pytest.raises(ChildProcessError, match="job 1 of 1 \\(_always_dies\\) died 2 times "
+                                                "\\(Ray ran it again 1 times.*rerun the same "
+                                                "command to resume it"):
+        run_jobs([_always_dies], 2, executor="ray")
+
+
+def _sleeps_in_c(started: str):
+    Path(started).write_text("started")
+    time.sleep(120)  # one C call: a SIGINT handler runs only after it
+
+
+def _ctrl_c_when(cond):
+    def wait_then_sigint():
+        deadline = time.time() + 90
+        while time.time() < deadline and not cond():
+            time.sleep(0.05)
+        os.kill(os.getpid(), signal.SIGINT)
+
+    threading.Thread(target=wait_then_sigint, daemon=True).start()
+
+
+def test_after_ctrl_c_a_task_that_does_not_stop_is_killed_after_the_grace_period(
+        tmp_path, local_ray):
+    started = tmp_path / "started"
+    _ctrl_c_when(started.exists)
+    t0 = time.monotonic()
+    with pytest.raises(Interrupted, match="0 of 1 jobs finished"):
+        run_jobs([partial(_sleeps_in_c, str(started))], 2, executor="ray", grace_s=1.0)
+    assert started.exists() and time.monotonic() - t0 < 60
+
+
+def test_ctrl_c_stops_the_running_tasks_with_a_checkpoint_and_the_queued_never_start(
+        tmp_path, local_ray):
+    def settings(method):
+        return TrainSettings(method, episodes=400, num_envs=2, checkpoint_every=4,
+                             env_config=FAST_ENV, tensorboard=False)
+
+    methods = ("DQN", "Double DQN", "Dueling DQN")  # 2 CPUs: the third is queued
+    jobs = [partial(run_job, settings(m), str(tmp_path), None) for m in methods]
+    first, second, queued = (RunFiles(tmp_path, m, 0) for m in methods)
+
+    _ctrl_c_when(lambda: first.checkpoint.exists() and second.checkpoint.exists())
+    t0 = time.monotonic()
+    with pytest.raises(Interrupted, match="0 of 3 jobs finished"):
+        run_jobs(jobs, 2, executor="ray")
+    assert time.monotonic() - t0 < 90
+    for files in (first, second):  # stopped cleanly: a checkpoint of every logged episode
+        m = files.read_manifest()
+        assert m["status"] == "stopped" and m["stopped_by"] == "SIGINT"
+        k = int(load_payload(files.checkpoint)["extra"]["episodes"])
+        assert 4 <= k == len(files.read_episodes()) == m["episodes"] < 400
+    assert not queued.manifest.exists()
+
+
+runner = CliRunner()
+REPRODUCE = ["reproduce", "--quick", "--methods", "DQN", "--no-sb3"]
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["--address", "127.0.0.1:6379"], "only with --executor ray"),
+    (["--executor", "process", "--address", "auto"], "only with --executor ray"),
+    (["--executor", "spark"], "unknown executor 'spark'"),
+])
+def test_the_cli_refuses_an_unknown_executor_and_an_address_without_ray(tmp_path, args, needle):
+    r = runner.invoke(app, REPRODUCE + args + ["--out", str(tmp_path / "o")])
+    assert r.exit_code == 2, r.output
+    assert needle in r.output and not (tmp_path / "o").exists()
+
+
+def test_the_cli_names_the_install_command_when_ray_is_missing(tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "ray", None)  # `import ray` raises ImportError
+    r = runner.invoke(app, REPRODUCE + ["--executor", "ray", "--out", str(tmp_path / "o")])
+    assert r.exit_code == 2, r.output
+    assert "Ray is not installed" in r.output and "pip install 'ray>=2.40,<3'" in r.output
+    assert not (tmp_path / "o").exists()
