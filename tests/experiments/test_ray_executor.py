@@ -195,8 +195,8 @@ def test_a_job_whose_worker_dies_on_every_try_is_reported_as_the_process_executo
 
 
 def _sleeps_in_c(started: str):
-    Path(started).write_text("started")
-    time.sleep(120)  # one C call: a SIGINT handler runs only after it
+    Path(started).write_text(str(os.getpid()))
+    time.sleep(60)  # one C call: a SIGINT handler runs only after it
 
 
 def _ctrl_c_when(cond):
@@ -216,7 +216,19 @@ def test_after_ctrl_c_a_task_that_does_not_stop_is_killed_after_the_grace_period
     t0 = time.monotonic()
     with pytest.raises(Interrupted, match="0 of 1 jobs finished"):
         run_jobs([partial(_sleeps_in_c, str(started))], 2, executor="ray", grace_s=1.0)
-    assert started.exists() and time.monotonic() - t0 < 60
+    assert time.monotonic() - t0 < 40
+    _wait_until_gone(int(started.read_text()))  # its worker was killed
+
+
+def _wait_until_gone(pid: int, timeout: float = 15.0) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return
+        time.sleep(0.1)
+    pytest.fail(f"process {pid} still runs {timeout} s after it was to be killed")
 
 
 def test_ctrl_c_stops_the_running_tasks_with_a_checkpoint_and_the_queued_never_start(
