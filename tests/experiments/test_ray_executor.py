@@ -262,6 +262,7 @@ REPRODUCE = ["reproduce", "--quick", "--methods", "DQN", "--no-sb3"]
     (["--address", "127.0.0.1:6379"], "only with --executor ray"),
     (["--executor", "process", "--address", "auto"], "only with --executor ray"),
     (["--executor", "spark"], "unknown executor 'spark'"),
+    (["--executor", "ray", "--address", "127.0.0.1:1"], "--address 127.0.0.1:1: no Ray there"),
 ])
 def test_the_cli_refuses_an_unknown_executor_and_an_address_without_ray(tmp_path, args, needle):
     r = runner.invoke(app, REPRODUCE + args + ["--out", str(tmp_path / "o")])

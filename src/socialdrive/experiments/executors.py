@@ -19,6 +19,7 @@ import multiprocessing.connection as mp_connection
 import os
 import pickle
 import signal
+import socket
 import sys
 import threading
 import time
@@ -51,7 +52,8 @@ KILL_AFTER_SIGINTS = 3
 
 
 def check_executor(executor: str, address: str | None = None) -> None:
-    """A ValueError for an unknown executor, an address without Ray, or Ray not importable."""
+    """A ValueError for an unknown executor, an address without Ray, Ray not importable, or a
+    `host:port` address where nothing answers."""
     if executor not in EXECUTORS:
         raise ValueError(f"unknown executor {executor!r}: use one of {', '.join(EXECUTORS)}")
     if address and executor != "ray":
@@ -59,6 +61,8 @@ def check_executor(executor: str, address: str | None = None) -> None:
                          f"executor runs on this machine)")
     if executor == "ray":
         import_ray()
+        if address:
+            _check_reachable(address)
 
 
 def import_ray():
@@ -325,6 +329,11 @@ class _RayJobs(_Jobs):
             kind, payload = self.ray.get(ref)
         except exceptions.TaskCancelledError:
             kind, payload = "error", Interrupted("cancelled")
+        except exceptions.RayTaskError as exc:  # before the job ran, e.g. its module not found
+            kind, payload = "error", RuntimeError(
+                f"job {i + 1} of {len(self.jobs)} ({_describe(self.jobs[i])}) failed in its Ray "
+                f"worker ({type(exc.cause).__name__}: {exc.cause}); is the project installed "
+                f"on every node of the cluster?")
         except exceptions.RayError as exc:  # its worker died on every try (or its node)
             self._outcome(i, "died", None, f"died {RAY_MAX_RETRIES + 1} times (Ray ran it "
                                            f"again {RAY_MAX_RETRIES} times; "
@@ -353,6 +362,19 @@ def _start_ray(ray, address: str | None, n_procs: int) -> bool:
     except ConnectionError as exc:
         raise ValueError(f"--address {address}: cannot connect to Ray ({exc})") from exc
     return True
+
+
+def _check_reachable(address: str, timeout_s: float = 5.0) -> None:
+    """A `host:port` address that no server answers is refused now (`ray.init` would retry
+    for minutes); `auto` and `ray://...` are left to Ray."""
+    host, sep, port = address.rpartition(":")
+    if not sep or not port.isdigit() or "/" in address:
+        return
+    try:
+        socket.create_connection((host, int(port)), timeout=timeout_s).close()
+    except OSError as exc:
+        raise ValueError(f"--address {address}: no Ray there ({exc}); start one with `ray start "
+                         f"--head` and give the address it prints") from exc
 
 
 def _first_line(exc: BaseException) -> str:
