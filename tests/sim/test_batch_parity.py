@@ -273,7 +273,7 @@ def test_step_parity_stream(policy, tv_count):
     step (also `tv_intentions` and `follower_intention`)."""
     episodes = 3 if policy == "keep" else 4
     stats = _run_lockstep(policy, episodes, config={"tv_count": tv_count, **STREAM},
-                          seed0=804 if policy == "random" else 800)
+                          seed0={"random": 804, "oracle": 830}.get(policy, 800))
     if policy == "keep":
         assert stats["lane_changes"] == 0 and stats["followers"] == {"none"}
     else:

@@ -186,3 +186,23 @@ def test_both_backends_give_the_policies_every_tvs_intention():
     np.testing.assert_array_equal(batch_state(sim).tv_yields, [[True, False, False],
                                                               [False, False, True]])
     assert list(sim.intention) == ["yielding", "passing"]  # TV 0's
+
+
+def test_only_the_gaps_two_boundaries_matter_in_a_stream():
+    """Hand-worked: the follower (nearest TV at or behind the AV) and the leader (nearest TV
+    ahead) bound the gap; a faster TV behind the follower, or a slower TV ahead of the leader,
+    does not close it."""
+    rows = [
+        (0, 25, 2, [(-50, 25), (-100, 30)]),  # follower TV 0: bumper gap 45 >= 41.5, as fast: safe
+        (0, 25, 2, [(12, 25), (60, 20)]),  # leader TV 0 gone by (gap 7, as fast); TV 1 slower, ahead
+        (0, 25, 2, [(-100, 30), (-50, 25)]),  # the same as row 0 with the columns swapped
+        (0, 25, 2, [(-50, 30), (-100, 25)]),  # follower 5 m/s faster: not safe; trusted: ok
+    ]
+    s = _stream(rows, yields=[[False, False], [False, False], [False, False], [True, False]])
+    np.testing.assert_array_equal(cautious_actions(s), [LANE_LEFT, LANE_LEFT, LANE_LEFT, IDLE])
+    np.testing.assert_array_equal(oracle_actions(s), [LANE_LEFT, LANE_LEFT, LANE_LEFT, LANE_LEFT])
+    # trust only counts toward the follower: a yielding TV far behind does not make room
+    far = _stream([(0, 25, 2, [(-20, 35), (-60, 25)])], yields=[[False, True]])
+    assert oracle_actions(far)[0] == IDLE
+    assert oracle_actions(_stream([(0, 25, 2, [(-20, 30), (-60, 25)])], yields=[[True, False]]))[0] \
+        == LANE_LEFT

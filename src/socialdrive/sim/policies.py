@@ -107,23 +107,42 @@ def behind_ok(s: PolicyState) -> np.ndarray:
     return (dx > 0) & (gap >= MERGE_GAP) & (dv >= 0)
 
 
-def gap_rule_actions(s: PolicyState, trust) -> np.ndarray:
-    """Change lanes as soon as a gap allows, in front of a TV or behind it; wait otherwise.
+def gap_boundaries(s: PolicyState) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The gap the AV would merge into, for N envs: (follower, has_follower, leader, has_leader).
 
-    `trust` (bool, a scalar or (N, k)): toward a trusted TV the gap in front is judged as
-    `front_ok_trusting` (it will brake), toward the others as `front_ok_safe`.  The gap behind a
-    TV is `behind_ok` either way.  Once changing (the AV's target lane is no longer the start
-    lane) it holds speed, speeding up below `HOLD_SPEED_BELOW` while any TV is behind.  With a
-    stream of TVs it allows when every TV's gap allows: the TVs that have gone by leave room
-    behind them, those behind it leave room in front of them (a gap between two TVs).
+    The follower is the nearest TV at or behind the AV (dx <= 0, the largest such dx), the
+    leader the nearest TV ahead of it (dx > 0, the smallest); indices into the k TV columns
+    (0 where there is none, with has_* False).  With one TV exactly one of the two exists.
+    """
+    dx = s.x[:, TV:] - s.x[:, AV:AV + 1]
+    behind = dx <= 0
+    follower = np.argmax(np.where(behind, dx, -np.inf), axis=1)
+    leader = np.argmin(np.where(behind, np.inf, dx), axis=1)
+    return follower, behind.any(axis=1), leader, (~behind).any(axis=1)
+
+
+def gap_rule_actions(s: PolicyState, trust) -> np.ndarray:
+    """Change lanes as soon as the gap beside the AV allows; wait otherwise.
+
+    The gap is bounded by two TVs at most (`gap_boundaries`): the follower, which must leave
+    room in front of it, and the leader, which must have gone by (`behind_ok`); the TVs beyond
+    them do not matter (they are behind the follower or ahead of the leader).  `trust` (bool, a
+    scalar or (N, k)): toward a trusted follower the room in front is judged as
+    `front_ok_trusting` (it will brake), toward the others as `front_ok_safe`.  With one TV this
+    is: room in front of it if it is behind, room behind it if it is ahead.  Once changing (the
+    AV's target lane is no longer the start lane) it holds speed, speeding up below
+    `HOLD_SPEED_BELOW` while any TV is behind.
     """
     av_v = s.v[:, AV]
+    rows = np.arange(s.n)
+    follower, has_follower, leader, has_leader = gap_boundaries(s)
     any_behind = (s.x[:, TV:] < s.x[:, AV:AV + 1]).any(axis=1)
     changing = s.target_lane[:, AV] != s.start_lane
     hold = np.where((av_v < HOLD_SPEED_BELOW) & any_behind, FASTER, IDLE)
     front = np.where(np.broadcast_to(trust, (s.n, s.x.shape[1] - TV)), front_ok_trusting(s),
                      front_ok_safe(s))
-    ok = (front | behind_ok(s)).all(axis=1)
+    ok = ((~has_follower | front[rows, follower])
+          & (~has_leader | behind_ok(s)[rows, leader]))
     wait = np.where(fv_too_close(s), SLOWER, IDLE)
     return np.where(changing, hold, np.where(ok, LANE_LEFT, wait))
 
