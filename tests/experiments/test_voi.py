@@ -66,15 +66,16 @@ def test_the_highway_backend_pairs_too():
     assert VOI_LINE.search(format_voi(s, results))
 
 
-@pytest.mark.parametrize(("intention", "same_as"), [("yielding", "trusting"), ("passing", "cautious")])
+@pytest.mark.parametrize(("intention", "same_as"), [("yielding", "trusting"), ("passing", "wary")])
 def test_oracle_is_the_blind_rule_that_is_right_by_construction(intention, same_as):
-    """Forced yielders: oracle acts as trusting; forced passers: as cautious (episode by episode),
+    """Forced yielders: oracle acts as trusting; forced passers: as wary (episode by episode),
     so oracle's success is that policy's and voi_success <= 0 only through the other's."""
     s = VoiSettings(episodes=40, config={"tv_intention": intention}, seed=1)
     results = run_voi(s)
     assert results["oracle"] == results[same_as]
     v = paired_voi(results)
-    best = max(np.mean([o.outcome == "success" for o in results[k]]) for k in ("cautious", "trusting"))
+    best = max(np.mean([o.outcome == "success" for o in results[k]])
+               for k in ("cautious", "trusting", "wary"))
     oracle = np.mean([o.outcome == "success" for o in results["oracle"]])
     assert v.voi_success[0] == pytest.approx(100 * (oracle - best))
 
@@ -88,9 +89,10 @@ def _outcomes(success):
 
 
 def test_paired_voi_hand_worked():
-    """cautious 1/4, trusting 2/4, oracle 3/4: voi 25 points; estimate as trusting: recovered 0,
-    estimate as oracle: recovered 1."""
+    """cautious 1/4, wary 1/4, trusting 2/4, oracle 3/4: voi 25 points; estimate as trusting:
+    recovered 0, estimate as oracle: recovered 1."""
     results = {"cautious": _outcomes([1, 0, 0, 0]), "trusting": _outcomes([1, 1, 0, 0]),
+               "wary": _outcomes([0, 0, 1, 0]),
                "oracle": _outcomes([1, 1, 1, 0]), "estimate": _outcomes([1, 1, 0, 0])}
     v = paired_voi(results)
     assert v.best_blind == "trusting"
@@ -99,6 +101,10 @@ def test_paired_voi_hand_worked():
     assert v.recovered[0] == pytest.approx(0.0)
     results["estimate"] = results["oracle"]
     assert paired_voi(results).recovered == pytest.approx((1.0, 1.0, 1.0))
+    # a better wary blind rule (3/4) leaves the oracle nothing: the best of the three counts
+    results["wary"] = _outcomes([1, 0, 1, 1])
+    v = paired_voi(results)
+    assert v.best_blind == "wary" and v.voi_success[0] == pytest.approx(0.0)
 
 
 def test_paired_voi_pairs_the_episodes():
@@ -111,7 +117,7 @@ def test_paired_voi_pairs_the_episodes():
     oracle, est = blind.copy(), blind.copy()
     oracle[failed[:10]] = 1
     est[failed[:5]] = 1
-    results = {"cautious": _outcomes(blind), "trusting": _outcomes(blind),
+    results = {"cautious": _outcomes(blind), "trusting": _outcomes(blind), "wary": _outcomes(blind),
                "oracle": _outcomes(oracle), "estimate": _outcomes(est)}
     v = paired_voi(results)
     assert v.voi_success[0] == pytest.approx(5.0)

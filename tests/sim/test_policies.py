@@ -11,24 +11,31 @@ from socialdrive.sim.batch.policies import make_batch_policy
 from socialdrive.sim.batch.simulator import BatchSimulator
 from socialdrive.sim.highway.policies import make_policy
 from socialdrive.sim.policies import (
+    LANE_CROSSING_TIME,
     SAFE_TIME_GAP,
+    PasserModel,
     PolicyState,
     cautious_actions,
     keep_actions,
     merge_actions,
     oracle_actions,
+    passer_model,
     policy_kernel,
+    wary_actions,
 )
 from tests.sim.helpers import make_env
 
+#: a passer model worked by hand below: brakes at most 2.5 m/s^2, 1.5 s after the decision
+PASSER = PasserModel(decel=2.5, delay=1.5)
 
-def _state(rows, start_lane=2, yields=None):
+
+def _state(rows, start_lane=2, yields=None, passer=PASSER):
     """rows: (av_x, fv_x, tv_x, av_v, fv_v, tv_v, av_target_lane) per env; yields: per env."""
     r = np.array(rows, dtype=float)
     target = np.stack([r[:, 6], np.full(len(r), start_lane), np.full(len(r), start_lane - 1)], 1)
     tv_yields = None if yields is None else np.array(yields, dtype=bool)[:, None]
     return PolicyState(x=r[:, 0:3], v=r[:, 3:6], target_lane=target.astype(np.int64),
-                       start_lane=start_lane, tv_yields=tv_yields)
+                       start_lane=start_lane, tv_yields=tv_yields, passer=passer)
 
 
 def test_keep_slows_down_behind_a_close_or_closing_fv():
@@ -95,15 +102,27 @@ def test_cautious_decisions():
     np.testing.assert_array_equal(merge_actions(s)[[0, 2]], [LANE_LEFT, LANE_LEFT])
 
 
-def test_oracle_trusts_the_yielders_only():
+def test_oracle_trusts_the_yielders_and_is_wary_of_the_passers():
+    """Passer model 2.5 m/s^2 after 1.5 s. Row 1: bumper gap 15, slack 11, dv 5: a passer
+    closes 5 * 1.5 + 25 / 5 = 12.5 m > 11: refused; a yielder (25 / 22 <= 3): accepted."""
     rows = [(0, 200, -20, 25, 25, 25, 2), (0, 200, -20, 25, 25, 30, 2), (0, 200, 12, 25, 25, 25, 2),
-            (0, 200, -50, 25, 25, 24, 2)]
-    yielding = _state(rows, yields=[True] * 4)
-    passing = _state(rows, yields=[False] * 4)
-    np.testing.assert_array_equal(oracle_actions(yielding), [LANE_LEFT, LANE_LEFT, LANE_LEFT, LANE_LEFT])
-    np.testing.assert_array_equal(oracle_actions(passing), [IDLE, IDLE, LANE_LEFT, LANE_LEFT])
-    mixed = _state(rows, yields=[True, False, False, True])
-    np.testing.assert_array_equal(oracle_actions(mixed), [LANE_LEFT, IDLE, LANE_LEFT, LANE_LEFT])
+            (0, 200, -50, 25, 25, 24, 2), (0, 200, -30, 25, 25, 30, 2)]
+    yielding = _state(rows, yields=[True] * 5)
+    passing = _state(rows, yields=[False] * 5)
+    np.testing.assert_array_equal(oracle_actions(yielding), [LANE_LEFT] * 5)
+    # row 4: gap 25, slack 21 >= 12.5: a passer leaves room enough (cautious would want 41.5 m)
+    np.testing.assert_array_equal(oracle_actions(passing), [LANE_LEFT, IDLE, LANE_LEFT, LANE_LEFT,
+                                                            LANE_LEFT])
+    np.testing.assert_array_equal(wary_actions(passing), oracle_actions(passing))
+    np.testing.assert_array_equal(cautious_actions(passing), [IDLE, IDLE, LANE_LEFT, LANE_LEFT, IDLE])
+    mixed = _state(rows, yields=[True, False, False, True, False])
+    np.testing.assert_array_equal(oracle_actions(mixed), [LANE_LEFT, IDLE, LANE_LEFT, LANE_LEFT,
+                                                          LANE_LEFT])
+    # the bound and the delay both count: at 2.5 m/s^2 with no delay, 5 m closes within 11 m
+    quick = _state(rows, yields=[False] * 5, passer=PasserModel(decel=2.5, delay=0.0))
+    assert oracle_actions(quick)[1] == LANE_LEFT
+    hard = _state(rows, yields=[False] * 5, passer=PasserModel(decel=6.0, delay=1.5))
+    assert oracle_actions(hard)[1] == LANE_LEFT  # 7.5 + 25 / 12 = 9.58 <= 11
     with pytest.raises(ValueError, match="true intention"):
         oracle_actions(_state(rows))
 
@@ -127,7 +146,7 @@ def test_both_backends_give_the_policies_the_true_intention():
     np.testing.assert_array_equal(batch_state(sim).tv_yields, [[True], [False], [True]])
 
 
-def _stream(rows, start_lane=2, yields=None):
+def _stream(rows, start_lane=2, yields=None, passer=PASSER):
     """rows: (av_x, av_v, av_target_lane, [(tv_x, tv_v), ...]) per env, FV 200 m ahead at 25 m/s;
     yields: per env, one bool per TV."""
     x = np.array([[r[0], 200.0, *(t[0] for t in r[3])] for r in rows])
@@ -135,7 +154,8 @@ def _stream(rows, start_lane=2, yields=None):
     k = x.shape[1] - 2
     target = np.array([[r[2], start_lane] + [start_lane - 1] * k for r in rows], dtype=np.int64)
     return PolicyState(x=x, v=v, target_lane=target, start_lane=start_lane,
-                       tv_yields=None if yields is None else np.array(yields, dtype=bool))
+                       tv_yields=None if yields is None else np.array(yields, dtype=bool),
+                       passer=passer)
 
 
 def test_gap_rule_in_a_stream():
@@ -161,8 +181,8 @@ def test_gap_rule_in_a_stream():
 
 
 def test_oracle_in_a_stream_trusts_only_the_yielders():
-    """TV 0 gone by; TV 1 20 m behind and 5 m/s faster (fine if it brakes, not safe without);
-    TV 2 60 m behind, as fast (gap 55 >= 41.5: safe either way)."""
+    """TV 0 gone by; TV 1 20 m behind and 5 m/s faster (fine if it yields; a passer closes
+    12.5 m > the slack of 11 m); TV 2 60 m behind, as fast (gap 55 >= 41.5: safe either way)."""
     row = (0, 25, 2, [(12, 25), (-20, 30), (-60, 25)])
     s = lambda yields: _stream([row], yields=[yields])  # noqa: E731
     assert oracle_actions(s([False, True, False]))[0] == LANE_LEFT  # TV 1 yields: it will brake
@@ -206,3 +226,19 @@ def test_only_the_gaps_two_boundaries_matter_in_a_stream():
     assert oracle_actions(far)[0] == IDLE
     assert oracle_actions(_stream([(0, 25, 2, [(-20, 30), (-60, 25)])], yields=[[True, False]]))[0] \
         == LANE_LEFT
+
+
+def test_the_passer_model_comes_from_the_config_on_both_backends():
+    from socialdrive.sim.batch.policies import policy_state as batch_state
+    from socialdrive.sim.highway.arrays import policy_state
+
+    assert passer_model({"tv_passer_max_decel": None, "tv_reaction_time": [0.3, 0.8]}) == \
+        PasserModel(6.0, LANE_CROSSING_TIME)  # IDM's ACC_MAX, no delayed leader
+    config = {"tv_passer_max_decel": 2.5, "tv_reaction_time": [0.5, 1.5],
+              "tv_passer_delayed_leader": True}
+    assert passer_model(config) == PasserModel(2.5, LANE_CROSSING_TIME + 1.5)
+    assert passer_model({**config, "tv_reaction_time": 0.7}).delay == LANE_CROSSING_TIME + 0.7
+    env = make_env(**config)
+    env.reset(seed=0)
+    assert policy_state(env).passer == PasserModel(2.5, 2.0)
+    assert batch_state(BatchSimulator(2, config)).passer == PasserModel(2.5, 2.0)

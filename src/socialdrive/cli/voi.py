@@ -25,8 +25,8 @@ def voi_cmd(
     model: Annotated[Path | None, typer.Option(help="intention model JSON for estimate "
                                                     "(default: the packaged sim model)")] = None,
 ) -> None:
-    """Collision, success and neither rates of cautious, trusting, oracle and estimate on the
-    same episodes, then voi_success (oracle - best blind) and recovered (estimate's share)."""
+    """Collision, success and neither rates of cautious, trusting, wary, oracle and estimate on
+    the same episodes, then voi_success (oracle - best blind) and recovered (estimate's share)."""
     from socialdrive.experiments.voi import VoiSettings, format_voi, run_voi
     from socialdrive.provenance import provenance_header
 

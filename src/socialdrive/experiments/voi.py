@@ -4,13 +4,14 @@ Four policies play the same episodes (the same scenario draws: on the batch back
 scenarios of `sample_scenarios(config, default_rng(seed), episodes)`, on highway-env the seeds
 seed .. seed + episodes - 1), so every comparison is paired episode by episode:
 
-* `cautious`, `trusting` and `oracle` from `socialdrive.sim.policies`;
+* `cautious`, `trusting`, `wary` and `oracle` from `socialdrive.sim.policies`;
 * `estimate`, the scripted counterpart of DQN-YI: at every step P(yield) of the TV from the
   intention model (the features of `interaction_state()`, as `IntentionObservation` computes
-  them), then the gap rule trusting the TV when P(yield) >= `threshold`, cautious otherwise.
+  them), then the gap rule trusting the TV when P(yield) >= `threshold`, wary otherwise (the
+  oracle's rule with the estimated intention).
 
-`voi_success` = success(oracle) - the best blind success (the better of cautious and
-trusting), in points; `recovered` = (success(estimate) - best blind) / (success(oracle) - best
+`voi_success` = success(oracle) - the best blind success (the best of cautious, trusting and
+wary), in points; `recovered` = (success(estimate) - best blind) / (success(oracle) - best
 blind).  Both with a paired percentile bootstrap over episodes: each resample draws episodes
 (the same draw for every policy) and takes the best blind policy of that resample, so the
 choice of the better blind policy is inside the interval.
@@ -33,19 +34,20 @@ from socialdrive.sim.config import make_config
 from socialdrive.sim.policies import gap_rule_actions
 from socialdrive.sim.recorder import EpisodeOutcome
 
-VOI_POLICIES = ("cautious", "trusting", "oracle", "estimate")
-BLIND = ("cautious", "trusting")
+VOI_POLICIES = ("cautious", "trusting", "wary", "oracle", "estimate")
+BLIND = ("cautious", "trusting", "wary")
 BACKENDS = ("batch", "highway")
 N_BOOT = 2000
 
 
 def estimate_actions(model: IntentModel, threshold: float, state, interaction: Mapping) -> np.ndarray:
-    """The `estimate` policy on N envs: trusting toward a TV whose P(yield) >= threshold."""
+    """The `estimate` policy on N envs: trusting toward a TV whose P(yield) >= threshold, wary
+    toward the others (the oracle's rule with the estimated intention)."""
     from socialdrive.agents.observations import yield_probability
 
     p = yield_probability(model, {k: np.asarray(v, dtype=np.float64).reshape(state.n)
                                   for k, v in interaction.items()})
-    return gap_rule_actions(state, (p >= threshold)[:, None])
+    return gap_rule_actions(state, (p >= threshold)[:, None], wary=True)
 
 
 @dataclass(frozen=True)
@@ -165,7 +167,7 @@ def paired_voi(results: Mapping[str, list[EpisodeOutcome]], n_boot: int = N_BOOT
     best = max(BLIND, key=lambda k: (success[k].mean(), k == "trusting"))
 
     def stats(means: Mapping[str, np.ndarray]):
-        blind = np.maximum(means["cautious"], means["trusting"])
+        blind = np.max([means[k] for k in BLIND], axis=0)
         gain = means["oracle"] - blind
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = (means["estimate"] - blind) / gain

@@ -282,9 +282,9 @@ def map_markdown(table: pd.DataFrame, settings: MapSettings, header: str) -> str
              "share of it; 'goal' marks an interval at or above "
              f"{GOAL:g} points.", ""]
     keys = [a.key for a in settings.axes]
-    lines.append("| " + " | ".join(keys) + " | cautious | trusting | oracle | estimate | "
+    lines.append("| " + " | ".join(keys) + " | " + " | ".join(VOI_POLICIES) + " | "
                  "voi_success | recovered | goal |")
-    lines.append("|" + "---|" * (len(keys) + 7))
+    lines.append("|" + "---|" * (len(keys) + len(VOI_POLICIES) + 3))
     for _, r in table.iterrows():
         rec = ("n/a" if not r["voi_lo"] > 0 or not math.isfinite(r["recovered"])
                else f"{r['recovered']:.2f} [{r['recovered_lo']:.2f}, {r['recovered_hi']:.2f}]")

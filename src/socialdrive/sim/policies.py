@@ -13,13 +13,15 @@ indices (`socialdrive.sim.actions`).
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from socialdrive.sim.actions import ACTION_NAMES, FASTER, IDLE, LANE_LEFT, SLOWER
 from socialdrive.sim.constants import AV, FV, TV, VEHICLE_LENGTH
+from socialdrive.sim.driver_models import ACC_MAX
 
 MERGE_GAP = 4.0  # m, bumper gap the merge policy accepts
 ACCEPTED_DECEL = 3.0  # m/s^2, braking the merge policy expects of a TV behind it
@@ -34,11 +36,34 @@ MIN_SLACK = 1e-6  # m, the floor of the gap beyond MERGE_GAP (no division by zer
 #: IDM's desired time headway (highway-env's IDMVehicle.TIME_WANTED), at which a follower that
 #: is not faster than the AV needs no braking at all
 SAFE_TIME_GAP = 1.5
+#: s, from the AV's LANE_LEFT decision to its centre crossing the marking, when a passing TV
+#: first treats it as its leader (0.4 s measured on highway-env's lane change; one policy step)
+LANE_CROSSING_TIME = 0.5
 
 #: the demo's policies (`socialdrive demo` rates each)
 POLICIES = ("merge", "keep", "random")
 #: the reference policies of `socialdrive voi` that live here (`trusting` is `merge`)
-REFERENCE_POLICIES = ("trusting", "cautious", "oracle")
+REFERENCE_POLICIES = ("trusting", "cautious", "wary", "oracle")
+
+
+@dataclass(frozen=True)
+class PasserModel:
+    """How a passing TV answers a cut-in, as the `wary` rule and the `oracle` assume it: it
+    brakes at most `decel` (m/s^2), `delay` (s) after the AV's lane-change decision."""
+
+    decel: float = ACC_MAX
+    delay: float = LANE_CROSSING_TIME
+
+
+def passer_model(config: Mapping[str, Any]) -> PasserModel:
+    """The configured passers' worst case: braking bound `tv_passer_max_decel` (None: IDM's
+    ACC_MAX); delay LANE_CROSSING_TIME, plus the longest `tv_reaction_time` when
+    `tv_passer_delayed_leader` (the passer follows the cut-in AV that late)."""
+    decel = config.get("tv_passer_max_decel")
+    reaction = config.get("tv_reaction_time", 0.0)
+    longest = float(max(reaction)) if isinstance(reaction, list | tuple) else float(reaction)
+    delay = LANE_CROSSING_TIME + (longest if config.get("tv_passer_delayed_leader") else 0.0)
+    return PasserModel(float(decel) if decel is not None else ACC_MAX, delay)
 
 
 @dataclass(frozen=True)
@@ -53,6 +78,8 @@ class PolicyState:
     #: (N, k) bool, the true intention of each of the k TVs (columns TV: of x):
     #: True = yielding.  Only the `oracle` policy reads it; None where the caller has none
     tv_yields: np.ndarray | None = None
+    #: the passers' worst case (from the config: `passer_model`), read by `wary` and `oracle`
+    passer: PasserModel = PasserModel()
 
     @property
     def n(self) -> int:
@@ -100,6 +127,17 @@ def front_ok_safe(s: PolicyState) -> np.ndarray:
     return (dx < 0) & (dv <= 0) & (gap >= MERGE_GAP + SAFE_TIME_GAP * s.v[:, TV:])
 
 
+def front_ok_wary(s: PolicyState) -> np.ndarray:
+    """(N, k): the gap in front of each TV allows if the TV is a passer (`PolicyState.passer`):
+    bumper gap >= MERGE_GAP and, if it is faster, it closes dv * delay before braking at its
+    bound and dv^2 / (2 decel) while braking, within the slack beyond MERGE_GAP."""
+    dx, dv, gap = tv_gaps(s)
+    slack = gap - MERGE_GAP
+    closing = np.maximum(dv, 0.0)
+    need = closing * s.passer.delay + closing * closing / (2 * s.passer.decel)
+    return (dx < 0) & (gap >= MERGE_GAP) & ((dv <= 0) | (need <= slack))
+
+
 def behind_ok(s: PolicyState) -> np.ndarray:
     """(N, k): the gap behind each TV allows: the TV has gone by (bumper gap >= MERGE_GAP) and
     it is not slower than the AV."""
@@ -121,14 +159,15 @@ def gap_boundaries(s: PolicyState) -> tuple[np.ndarray, np.ndarray, np.ndarray, 
     return follower, behind.any(axis=1), leader, (~behind).any(axis=1)
 
 
-def gap_rule_actions(s: PolicyState, trust) -> np.ndarray:
+def gap_rule_actions(s: PolicyState, trust, wary: bool = False) -> np.ndarray:
     """Change lanes as soon as the gap beside the AV allows; wait otherwise.
 
     The gap is bounded by two TVs at most (`gap_boundaries`): the follower, which must leave
     room in front of it, and the leader, which must have gone by (`behind_ok`); the TVs beyond
     them do not matter (they are behind the follower or ahead of the leader).  `trust` (bool, a
     scalar or (N, k)): toward a trusted follower the room in front is judged as
-    `front_ok_trusting` (it will brake), toward the others as `front_ok_safe`.  With one TV this
+    `front_ok_trusting` (it will brake), toward the others as `front_ok_safe` (it may not brake
+    at all) or, with `wary`, as `front_ok_wary` (it brakes as a passer does).  With one TV this
     is: room in front of it if it is behind, room behind it if it is ahead.  Once changing (the
     AV's target lane is no longer the start lane) it holds speed, speeding up below
     `HOLD_SPEED_BELOW` while any TV is behind.
@@ -140,7 +179,7 @@ def gap_rule_actions(s: PolicyState, trust) -> np.ndarray:
     changing = s.target_lane[:, AV] != s.start_lane
     hold = np.where((av_v < HOLD_SPEED_BELOW) & any_behind, FASTER, IDLE)
     front = np.where(np.broadcast_to(trust, (s.n, s.x.shape[1] - TV)), front_ok_trusting(s),
-                     front_ok_safe(s))
+                     front_ok_wary(s) if wary else front_ok_safe(s))
     ok = ((~has_follower | front[rows, follower])
           & (~has_leader | behind_ok(s)[rows, leader]))
     wait = np.where(fv_too_close(s), SLOWER, IDLE)
@@ -160,11 +199,18 @@ def cautious_actions(s: PolicyState) -> np.ndarray:
     return gap_rule_actions(s, False)
 
 
+def wary_actions(s: PolicyState) -> np.ndarray:
+    """`wary`: the gap rule treating every TV as a passer (`front_ok_wary`): blind, but it
+    knows how passers brake."""
+    return gap_rule_actions(s, False, wary=True)
+
+
 def oracle_actions(s: PolicyState) -> np.ndarray:
-    """`oracle`: the gap rule trusting exactly the yielding TVs (their true intention)."""
+    """`oracle`: the gap rule with each TV's true intention: trusting toward a yielder, wary
+    toward a passer."""
     if s.tv_yields is None:
         raise ValueError("the oracle policy needs the TVs' true intention (PolicyState.tv_yields)")
-    return gap_rule_actions(s, s.tv_yields)
+    return gap_rule_actions(s, s.tv_yields, wary=True)
 
 
 def random_actions_factory(seed) -> PolicyKernel:
@@ -183,6 +229,8 @@ def policy_kernel(name: str, seed=None) -> PolicyKernel:
         return merge_actions
     if name == "cautious":
         return cautious_actions
+    if name == "wary":
+        return wary_actions
     if name == "oracle":
         return oracle_actions
     if name == "keep":

@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from socialdrive.sim.config import YIELDING
-from socialdrive.sim.policies import PolicyState, policy_kernel
+from socialdrive.sim.policies import PolicyState, passer_model, policy_kernel
 
 
 def policy_state(sim) -> PolicyState:
@@ -13,7 +13,7 @@ def policy_state(sim) -> PolicyState:
     intentions from the simulator's `intentions` array, shape (N, k))."""
     s = sim.state
     return PolicyState(x=s.x, v=s.v, target_lane=s.target_lane, start_lane=sim.start_lane,
-                       tv_yields=sim.intentions == YIELDING)
+                       tv_yields=sim.intentions == YIELDING, passer=passer_model(sim.config))
 
 
 def make_batch_policy(name: str, seed=None) -> Callable:

@@ -7,7 +7,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from socialdrive.sim.config import YIELDING
-from socialdrive.sim.policies import PolicyState
+from socialdrive.sim.policies import PolicyState, passer_model
 
 
 def scenario_vehicles(env) -> tuple:
@@ -25,6 +25,7 @@ def policy_state(env) -> PolicyState:
         target_lane=np.array([[v.target_lane_index[2] for v in vehicles]]),
         start_lane=env.unwrapped.start_lane,
         tv_yields=np.array([[i == YIELDING for i in env.unwrapped.tv_intentions]]),
+        passer=passer_model(env.unwrapped.config),
     )
 
 
