@@ -29,3 +29,42 @@ def test_speed_cap_allows_paper_speeds():
     for _ in range(4):
         env.step(1)
     assert tv.speed > 40.0  # a 42 m/s passer is not clipped to highway-env's 40 m/s
+
+
+def test_the_new_presets_hold_their_documented_values():
+    """Against the NGSIM numbers quoted in DESIGN ("Issue 11: the presets"), typed by hand."""
+    from socialdrive.sim.config import DEFAULTS, make_config
+
+    paper = make_config({"preset": "paper"})
+    assert {k: v for k, v in paper.items() if k != "preset"} == \
+        {k: v for k, v in make_config().items() if k != "preset"}
+    inter = make_config({"preset": "interactive"})
+    assert (inter["tv_count"], inter["tv_passer_max_decel"], inter["tv_passer_delayed_leader"],
+            inter["tv_reaction_time"]) == (1, 2.5, True, [0.5, 1.5])
+    dense = make_config({"preset": "dense"})
+    assert (dense["tv_count"], dense["tv_headway_median"], dense["tv_headway_sigma"],
+            dense["tv_headway_min"], dense["av_x"]) == (4, 1.45, 0.49, 0.52, 600.0)
+    assert dense["observation"] == {**DEFAULTS["observation"], "vehicles_count": 6}
+    # a user's observation override is laid over the preset's, not over the defaults
+    mixed = make_config({"preset": "dense", "observation": {"absolute": True}})
+    assert mixed["observation"]["vehicles_count"] == 6 and mixed["observation"]["absolute"]
+
+
+def test_dense_starts_the_whole_stream_on_the_road():
+    """Lanes begin at x = 0 and a vehicle behind x = -5 m is on no lane: every TV of the dense
+    preset starts on the road (2000 episodes; at av_x = 400 m TV 3 started behind x = 5 m in 1.2 % of them)."""
+    from socialdrive.sim.batch.vector_env import BatchVectorEnv
+
+    env = BatchVectorEnv(2000, {"preset": "dense"}, seed=3)
+    env.reset()
+    x = env.sim.state.x[:, 2:]
+    assert x.shape == (2000, 4) and (x > 5.0).all()
+    assert env.observation_space.shape[1:] == (6, 4)
+
+
+@pytest.mark.parametrize("preset", ["interactive", "dense"])
+def test_the_new_presets_step_alike_on_both_backends(preset):
+    from tests.sim.test_batch_parity import _run_lockstep
+
+    stats = _run_lockstep("oracle", 3, config={"preset": preset}, seed0=40)
+    assert stats["lane_changes"] > 0

@@ -96,7 +96,32 @@ DEFAULTS: dict[str, Any] = {
     "preset": None,
 }
 
+#: the passers of the new presets (docs/DESIGN.md, "Issue 11: the presets"): NGSIM's new
+#: followers brake at most 2.49 m/s^2 (median of 37; p10-p90 1.47-3.25) and start 1.1 s after
+#: the lane change (median; the sim's reaction range 0.5-1.5 s)
+ASSERTIVE_PASSERS: dict[str, Any] = {
+    "tv_passer_max_decel": 2.5,
+    "tv_passer_delayed_leader": True,
+    "tv_reaction_time": [0.5, 1.5],
+}
+#: NGSIM US-101 time headways (results/calibration/headways.md): lognormal median 1.45 s,
+#: sigma 0.49, the 2nd percentile 0.52 s as the floor
+NGSIM_HEADWAYS: dict[str, Any] = {
+    "tv_headway_median": 1.45,
+    "tv_headway_sigma": 0.49,
+    "tv_headway_min": 0.52,
+}
+DENSE_TV_COUNT = 4
+
 PRESETS: dict[str, dict[str, Any]] = {
+    # today's default world, by name (the paper's Table II set-up)
+    "paper": {},
+    # one TV; the passers assertive (bounded, late) as NGSIM's followers
+    "interactive": dict(ASSERTIVE_PASSERS),
+    # a stream of four TVs at NGSIM headways, the same passers; the AV far enough down the road
+    # that the whole stream starts on it (lanes begin at x = 0); the observation holds them all
+    "dense": {**ASSERTIVE_PASSERS, **NGSIM_HEADWAYS, "tv_count": DENSE_TV_COUNT, "av_x": 600.0,
+              "observation": {"vehicles_count": 2 + DENSE_TV_COUNT}},
     # Paper, Section VII, case 1: AV at 80 m and 30 m/s, FV 50 m ahead at 25 m/s,
     # a yielding TV 10 m behind at 42 m/s.
     "paper-case-1": {
@@ -209,10 +234,12 @@ def make_config(overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
     preset = overrides.get("preset")
     if preset is not None:
         _check_preset(preset)
-        config.update(PRESETS[preset])
+        for key, value in PRESETS[preset].items():
+            config[key] = ({**config["observation"], **value} if key == "observation"
+                           else value)
     for key, value in overrides.items():
         if key == "observation" and isinstance(value, Mapping):
-            config["observation"] = {**DEFAULTS["observation"], **value}
+            config["observation"] = {**config["observation"], **value}
         else:
             config[key] = value
     validate_config(config)
