@@ -100,14 +100,21 @@ def _run_lockstep(policy: str, episodes: int, config=None, seed0: int = 0):
             assert inf["speed"][i] == pytest.approx(info_h["speed"], abs=TOL)
             for key, value in info_h["reward_terms"].items():
                 assert inf["reward_terms"][key][i] == pytest.approx(value, abs=TOL), key
+            k = len(roles) - 2  # tv_count: a stream's tv_* interaction entries are (N, k)
+            for key, value in info_h["interaction"].items():  # info / final_info, both backends
+                assert inf["interaction"][key].shape == ((episodes,) if k == 1 or key[:3] == "av_"
+                                                         else (episodes, k)), key
+                assert np.shape(value) == (() if k == 1 or key[:3] == "av_" else (k,)), key
+                np.testing.assert_allclose(inf["interaction"][key][i], value, rtol=0, atol=TOL)
             if not ended:
                 state = vec.interaction_state()
                 last, prev = e.frame_log()[-1], e.frame_log()[-2]
-                for role in ("av", "tv"):
-                    assert state[f"{role}_x"][i] == pytest.approx(last[f"{role}_x"], abs=TOL)
-                    assert state[f"{role}_x_prev"][i] == pytest.approx(prev[f"{role}_x"], abs=TOL)
-                    assert state[f"{role}_v"][i] == pytest.approx(last[f"{role}_speed"], abs=TOL)
-                    assert state[f"{role}_a"][i] == pytest.approx(last[f"{role}_acc"], abs=TOL)
+                for key, field, row in (("x", "x", last), ("x_prev", "x", prev),
+                                        ("v", "speed", last), ("a", "acc", last)):
+                    assert state[f"av_{key}"][i] == pytest.approx(row[f"av_{field}"], abs=TOL)
+                    want = [row[f"{role}_{field}"] for role in roles[2:]]  # TV j in column j
+                    got = np.atleast_1d(state[f"tv_{key}"][i])
+                    np.testing.assert_allclose(got, want, rtol=0, atol=TOL, err_msg=key)
             else:
                 live[i] = False
                 stats["followers"].add(info_h["follower_intention"])

@@ -8,7 +8,8 @@ Both autoreset in SAME_STEP mode, give the same info keys and dtypes (`info["act
 reset on both; `info["interaction"]` holds `interaction_state()` of the step, and of the
 last step under `final_info`), and offer `interaction_state()`: float64 arrays (num_envs,) named av_x_prev, av_x,
 tv_x_prev, tv_x, av_v, tv_v, av_a, tv_a (the x of the last two simulation frames, 0.1 s apart,
-and the current speed and acceleration, as `LaneChangeEnv.frame_log()` records them).
+and the current speed and acceleration, as `LaneChangeEnv.frame_log()` records them); with a
+stream (`tv_count` k > 1) the tv_* ones are (num_envs, k), TV j in column j. Both offer `tv_count`.
 """
 
 from __future__ import annotations

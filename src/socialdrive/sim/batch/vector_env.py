@@ -42,7 +42,9 @@ def _take(info: Mapping[str, Any], rows: np.ndarray, n: int) -> dict[str, Any]:
         if isinstance(value, Mapping):
             out[key] = _take(value, rows, n)
             continue
-        arr = np.zeros(n, dtype=value.dtype) if value.dtype != object else np.full(n, None, dtype=object)
+        shape = (n, *value.shape[1:])  # (n,) or, for a stream's tv_* arrays, (n, tv_count)
+        arr = (np.zeros(shape, dtype=value.dtype) if value.dtype != object
+               else np.full(shape, None, dtype=object))
         arr[rows] = value[rows]
         out[key] = arr
     return out
@@ -68,6 +70,7 @@ class BatchVectorEnv(VectorEnv):
         self._streams = EnvStreams(self.num_envs, seed, self._width)
         self.sim.noise.seed(seed)  # env i's observation noise from [seed + i, salt]
         self._actions = np.full(self.num_envs, NO_ACTION, dtype=np.int64)
+        self.tv_count = int(self.config["tv_count"])
 
     # ------------------------------------------------------------------ API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -128,11 +131,15 @@ class BatchVectorEnv(VectorEnv):
         return info
 
     def interaction_state(self) -> dict[str, np.ndarray]:
-        """The AV's and TV's x at the last two frames, speed and acceleration, (num_envs,) each."""
+        """The AV's and TV's x at the last two frames, speed and acceleration, (num_envs,) each.
+
+        With a stream (`tv_count` k > 1) the tv_* entries are (num_envs, k): TV j in column j,
+        in the stream order of the state arrays; the av_* entries stay (num_envs,)."""
         s = self.sim.state
+        tv = TV if self.tv_count == 1 else slice(TV, TV + self.tv_count)
         return {
             "av_x_prev": s.x_prev[:, AV].copy(), "av_x": s.x[:, AV].copy(),
-            "tv_x_prev": s.x_prev[:, TV].copy(), "tv_x": s.x[:, TV].copy(),
-            "av_v": s.v[:, AV].copy(), "tv_v": s.v[:, TV].copy(),
-            "av_a": s.acc[:, AV].copy(), "tv_a": s.acc[:, TV].copy(),
+            "tv_x_prev": s.x_prev[:, tv].copy(), "tv_x": s.x[:, tv].copy(),
+            "av_v": s.v[:, AV].copy(), "tv_v": s.v[:, tv].copy(),
+            "av_a": s.acc[:, AV].copy(), "tv_a": s.acc[:, tv].copy(),
         }

@@ -20,6 +20,7 @@ from highway_env.road.road import Road, RoadNetwork
 
 from socialdrive.sim import config as cfg
 from socialdrive.sim.actions import check_action
+from socialdrive.sim.constants import INTERACTION_KEYS
 from socialdrive.sim.highway.observation import FastKinematicObservation
 from socialdrive.sim.highway.vehicles import ForwardVehicle, TargetVehicle
 from socialdrive.sim.reward import reward_terms, total_reward
@@ -47,6 +48,14 @@ NO_FOLLOWER = "none"
 #: column of each `<role>_<field>` in a trace tuple (column 0 is t)
 _TRACE_INDEX = {f"{r}_{f}": 1 + k * len(TRACE_FIELDS) + j
                 for k, r in enumerate(ROLES) for j, f in enumerate(TRACE_FIELDS)}
+
+
+
+def _stream_index(j: int, field: str) -> int:
+    """Column of `tv<j>_<field>` (a stream's TV j >= 1) in a trace tuple: after t, the three
+    roles' fields and tv_need come TV 1's fields, TV 2's, ... (then their needs)."""
+    return 1 + len(ROLES) * len(TRACE_FIELDS) + 1 + (j - 1) * len(TRACE_FIELDS) + TRACE_FIELDS.index(field)
+
 
 NO_ACTION = -1  # info["action"] after a reset (an int, so vector envs can stack it)
 
@@ -230,16 +239,26 @@ class LaneChangeEnv(AbstractEnv):
         """The AV's and TV's longitudinal position at the last two simulation frames, and their
         current speed and acceleration: the inputs of `socialdrive.features.interaction.step_features`.
 
-        Right after a reset there is one frame only, and prev = current.
+        Right after a reset there is one frame only, and prev = current.  With a stream
+        (`tv_count` k > 1) the tv_* entries are float64 arrays (k,), TV j at index j (the stream
+        order); the av_* entries stay floats.
         """
         last = self.trace[-1]
         prev = self.trace[-2] if len(self.trace) > 1 else last
         i = _TRACE_INDEX
         state = {"av_x_prev": prev[i["av_x"]], "av_x": last[i["av_x"]],
-                 "tv_x_prev": prev[i["tv_x"]], "tv_x": last[i["tv_x"]],
-                 "av_v": last[i["av_speed"]], "tv_v": last[i["tv_speed"]],
-                 "av_a": last[i["av_acc"]], "tv_a": last[i["tv_acc"]]}
-        return {k: float(v) for k, v in state.items()}
+                 "av_v": last[i["av_speed"]], "av_a": last[i["av_acc"]]}
+        if len(self.tvs) == 1:
+            state.update({"tv_x_prev": prev[i["tv_x"]], "tv_x": last[i["tv_x"]],
+                          "tv_v": last[i["tv_speed"]], "tv_a": last[i["tv_acc"]]})
+            return {k: float(state[k]) for k in INTERACTION_KEYS}
+        cols = {f: [i[f"tv_{f}"]] + [_stream_index(j, f) for j in range(1, len(self.tvs))]
+                for f in ("x", "speed", "acc")}
+        tv = {"tv_x_prev": [prev[c] for c in cols["x"]], "tv_x": [last[c] for c in cols["x"]],
+              "tv_v": [last[c] for c in cols["speed"]], "tv_a": [last[c] for c in cols["acc"]]}
+        out = {k: float(v) for k, v in state.items()}
+        out.update({k: np.array(v, dtype=np.float64) for k, v in tv.items()})
+        return {k: out[k] for k in INTERACTION_KEYS}
 
     def frame_log(self) -> list[dict[str, float]]:
         """Every simulation frame of the episode so far: t, `<role>_<field>` and tv_need; a

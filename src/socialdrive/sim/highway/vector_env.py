@@ -26,6 +26,7 @@ class HighwayVectorEnv(SyncVectorEnv):
         super().__init__([lambda: gym.make(ENV_ID, config=config, render_mode=render_mode)
                           for _ in range(num_envs)], autoreset_mode=AutoresetMode.SAME_STEP)
         self._first_seed = seed
+        self.tv_count = int(self.envs[0].unwrapped.config["tv_count"])
 
     def reset(self, *, seed=None, options=None):
         if seed is None and self._first_seed is not None:
@@ -38,6 +39,7 @@ class HighwayVectorEnv(SyncVectorEnv):
         return super().step(check_actions(actions, self.num_envs))
 
     def interaction_state(self) -> dict[str, np.ndarray]:
-        """Each env's `LaneChangeEnv.interaction_state()` (its last two trace rows), stacked."""
-        states = [env.unwrapped.interaction_state() for env in self.envs]
+        """Each env's `LaneChangeEnv.interaction_state()` (its last two trace rows), stacked:
+        (num_envs,) arrays, and for a stream (`tv_count` k > 1) the tv_* ones (num_envs, k)."""
+        states = [env.unwrapped.interaction_state() for env in self.envs]  # stream: tv_* (k,)
         return {k: np.array([st[k] for st in states], dtype=np.float64) for k in INTERACTION_KEYS}
