@@ -1,10 +1,12 @@
 """What each method sees: vector-env wrappers that extend the Kinematics observation.
 
-* `IntentionObservation` (DQN-YI): the flat Kinematics observation plus P(yield) of the TV,
+* `IntentionObservation` (DQN-YI): the flat Kinematics observation plus P(yield) of the TV (of
+  each TV of a stream of `tv_count` k, pair by pair: k numbers),
   computed online at every step, for every environment of the batch in one call, from the AV's
   and TV's last two simulation frames (`info["interaction"]`) with the feature function and the
   numpy posterior of `socialdrive.intent` (the very functions the NGSIM evaluation uses).
-* `OracleObservation` (ablation, the upper bound): plus the TV's true intention (1 = yielding).
+* `OracleObservation` (ablation, the upper bound): plus the TV's true intention (1 = yielding;
+  a stream: each TV's, k numbers).
 * `HistoryObservation` (ablation): the last `k` Kinematics observations, newest first, zeros
   before the episode's first step: does the Bayesian network add anything beyond history?
 * `FlatObservation` (the baselines): the same Kinematics observation, flattened.
@@ -17,6 +19,7 @@ a learner bootstraps a truncated episode from the observation it would have seen
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 import gymnasium as gym
@@ -36,20 +39,61 @@ def _require_same_step(env: VectorEnv) -> None:
         raise ValueError(f"observation wrappers need autoreset mode SAME_STEP, the env has {mode!r}")
 
 
-def _interaction(info: dict[str, Any], n: int, where: str) -> dict[str, np.ndarray]:
-    inter = info.get("interaction")
-    if not isinstance(inter, dict):
-        raise ValueError(f"{where}: the env's info has no 'interaction' entry")
+def interaction_arrays(inter: Mapping[str, Any], n: int, tv_count: int = 1,
+                       where: str = "interaction") -> dict[str, np.ndarray]:
+    """The `INTERACTION_KEYS` of an interaction state as float64 arrays: av_* (n,), tv_* (n,)
+    for one TV and (n, tv_count) for a stream (TV j in column j).  ValueError naming the key
+    when one is missing or of another size."""
     missing = [k for k in INTERACTION_KEYS if k not in inter]
     if missing:
         raise ValueError(f"{where}: info['interaction'] lacks {missing}")
-    return {k: np.asarray(inter[k], dtype=np.float64).reshape(n) for k in INTERACTION_KEYS}
+    out = {}
+    for key in INTERACTION_KEYS:
+        shape = (n, tv_count) if tv_count > 1 and key.startswith("tv_") else (n,)
+        arr = np.asarray(inter[key], dtype=np.float64)
+        if arr.size != int(np.prod(shape)):
+            raise ValueError(f"{where}: info['interaction'][{key!r}] has shape {arr.shape}, "
+                             f"expected {shape} (tv_count={tv_count})")
+        out[key] = arr.reshape(shape)
+    return out
 
 
-def yield_probability(model: IntentModel, state: dict[str, np.ndarray]) -> np.ndarray:
-    """P(yield) of the TV for a batch of interaction states (keys `INTERACTION_KEYS`)."""
-    ev = step_features(*(state[k] for k in INTERACTION_KEYS))
+def _interaction(info: dict[str, Any], n: int, where: str, tv_count: int = 1
+                 ) -> dict[str, np.ndarray]:
+    inter = info.get("interaction")
+    if not isinstance(inter, dict):
+        raise ValueError(f"{where}: the env's info has no 'interaction' entry")
+    return interaction_arrays(inter, n, tv_count, where)
+
+
+def yield_probability(model: IntentModel, state: Mapping[str, np.ndarray]) -> np.ndarray:
+    """P(yield) of the TV for a batch of interaction states (keys `INTERACTION_KEYS`): (N,)
+    for one TV; for a stream (tv_* entries (N, k), av_* (N,)) pair by pair, (N, k): column j is
+    the network applied to the AV and TV j (`step_features` on av_* and tv_*[:, j])."""
+    tv = {k: np.asarray(state[k], dtype=np.float64) for k in INTERACTION_KEYS if k[:3] == "tv_"}
+    av = {k: np.asarray(state[k], dtype=np.float64) for k in INTERACTION_KEYS if k[:3] == "av_"}
+    ndim = max(v.ndim for v in tv.values())
+    if ndim == 2:  # a stream: the AV's (N,) against every TV's column (not along the last axis)
+        av = {k: v.reshape(v.shape + (1,) * (ndim - v.ndim)) for k, v in av.items()}
+    both = {**av, **tv}
+    ev = step_features(*(both[k] for k in INTERACTION_KEYS))
     return posterior_yield(model, ev)
+
+
+def env_tv_count(env: VectorEnv, tv_count: int | None = None) -> int:
+    """The number of TVs of `env` (its `tv_count`, which both backends' vector envs expose), or
+    `tv_count` when given (it must then agree with the env's)."""
+    own = getattr(env.unwrapped, "tv_count", None)
+    if tv_count is not None:
+        check_bounds({"tv_count": tv_count}, {"tv_count": POSITIVE_INTEGER},
+                     what="observation wrapper:")
+        if own is not None and int(own) != tv_count:
+            raise ValueError(f"tv_count={tv_count} but the env has tv_count={own}")
+        return int(tv_count)
+    if own is None:
+        raise ValueError(f"{type(env.unwrapped).__name__} does not say its tv_count; pass "
+                         "tv_count= to the observation wrapper")
+    return int(own)
 
 
 class _ExtendedObservation(VectorWrapper):
@@ -118,47 +162,72 @@ class FlatObservation(_ExtendedObservation):
 
 
 class IntentionObservation(_ExtendedObservation):
-    """DQN-YI's state: the flat Kinematics observation and P(yield) of the TV, in [0, 1]."""
+    """DQN-YI's state: the flat Kinematics observation and P(yield) of the TV, in [0, 1]; with a
+    stream of k TVs, P(yield) of each, TV j's (pair AV-TV j) at column base_dim + j."""
 
-    extra_dim = 1
-
-    def __init__(self, env: VectorEnv, model: IntentModel) -> None:
+    def __init__(self, env: VectorEnv, model: IntentModel, tv_count: int | None = None) -> None:
         if not isinstance(model, IntentModel):
             raise ValueError(f"IntentionObservation needs an IntentModel, got {type(model).__name__}")
         self.model = model
+        self.tv_count = env_tv_count(env, tv_count)
+        self.extra_dim = self.tv_count
         super().__init__(env)
 
     def _p(self, info: dict[str, Any], where: str) -> np.ndarray:
-        return yield_probability(self.model, _interaction(info, self.num_envs, where))
+        """(num_envs, tv_count)"""
+        p = yield_probability(self.model, _interaction(info, self.num_envs, where, self.tv_count))
+        return p.reshape(self.num_envs, self.tv_count)
 
     def _current(self, obs, infos):
         p = self._p(infos, "IntentionObservation")
-        return np.concatenate([obs, p[:, None].astype(np.float32)], axis=1)
+        return np.concatenate([obs, p.astype(np.float32)], axis=1)
 
     def _final(self, final_obs, final_info, done):
         p = self._p(final_info, "IntentionObservation (final_info)")
-        return np.concatenate([final_obs, np.where(done, p, 0.0)[:, None].astype(np.float32)],
+        return np.concatenate([final_obs, np.where(done[:, None], p, 0.0).astype(np.float32)],
                               axis=1)
 
 
-def _intention_flag(info: dict[str, Any], n: int, where: str) -> np.ndarray:
-    if "tv_intention" not in info:
-        raise ValueError(f"{where}: the env's info has no 'tv_intention'")
-    labels = np.asarray(info["tv_intention"], dtype=object).reshape(n)
-    return np.array([1.0 if lab == "yielding" else 0.0 for lab in labels], dtype=np.float32)
+def _intention_flag(info: dict[str, Any], n: int, where: str, tv_count: int = 1,
+                    rows: np.ndarray | None = None) -> np.ndarray:
+    """(n, tv_count): 1 where the TV yields; a stream's from `info["tv_intentions"]` (comma-
+    joined), only in `rows` (the others, e.g. final_info's envs that did not end, are 0)."""
+    if tv_count == 1:
+        if "tv_intention" not in info:
+            raise ValueError(f"{where}: the env's info has no 'tv_intention'")
+        labels = np.asarray(info["tv_intention"], dtype=object).reshape(n)
+        return np.array([1.0 if lab == "yielding" else 0.0 for lab in labels],
+                        dtype=np.float32)[:, None]
+    if "tv_intentions" not in info:
+        raise ValueError(f"{where}: the env's info has no 'tv_intentions'")
+    joined = np.asarray(info["tv_intentions"], dtype=object).reshape(n)
+    out = np.zeros((n, tv_count), dtype=np.float32)
+    for i in range(n) if rows is None else np.flatnonzero(rows):
+        labels = str(joined[i]).split(",")
+        if len(labels) != tv_count:
+            raise ValueError(f"{where}: info['tv_intentions'] of env {i} holds {len(labels)} "
+                             f"intentions, expected tv_count={tv_count}")
+        out[i] = [1.0 if lab == "yielding" else 0.0 for lab in labels]
+    return out
 
 
 class OracleObservation(_ExtendedObservation):
-    """Ablation: the flat Kinematics observation and the TV's true intention (1 = yielding)."""
+    """Ablation: the flat Kinematics observation and the TV's true intention (1 = yielding); with
+    a stream of k TVs, each TV's, TV j's at column base_dim + j."""
 
-    extra_dim = 1
+    def __init__(self, env: VectorEnv, tv_count: int | None = None) -> None:
+        self.tv_count = env_tv_count(env, tv_count)
+        self.extra_dim = self.tv_count
+        super().__init__(env)
 
     def _current(self, obs, infos):
-        return np.concatenate([obs, _intention_flag(infos, self.num_envs, "Oracle")[:, None]], 1)
+        return np.concatenate([obs, _intention_flag(infos, self.num_envs, "Oracle",
+                                                    self.tv_count)], 1)
 
     def _final(self, final_obs, final_info, done):
-        flag = _intention_flag(final_info, self.num_envs, "Oracle (final_info)")
-        return np.concatenate([final_obs, np.where(done, flag, 0.0)[:, None]], axis=1)
+        flag = _intention_flag(final_info, self.num_envs, "Oracle (final_info)", self.tv_count,
+                               rows=done)
+        return np.concatenate([final_obs, np.where(done[:, None], flag, 0.0)], axis=1)
 
 
 class HistoryObservation(_ExtendedObservation):

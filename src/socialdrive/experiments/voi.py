@@ -7,7 +7,8 @@ seed .. seed + episodes - 1), so every comparison is paired episode by episode:
 * `cautious`, `trusting` and `oracle` from `socialdrive.sim.policies`;
 * `estimate`, the scripted counterpart of DQN-YI: at every step P(yield) of the TV from the
   intention model (the features of `interaction_state()`, as `IntentionObservation` computes
-  them), then the gap rule trusting the TV when P(yield) >= `threshold`, cautious otherwise.
+  them), then the gap rule trusting the TV when P(yield) >= `threshold`, cautious otherwise;
+  in a stream, P(yield) of each TV (pair by pair) and the trust TV by TV.
 
 `voi_success` = success(oracle) - the best blind success (the better of cautious and
 trusting), in points; `recovered` = (success(estimate) - best blind) / (success(oracle) - best
@@ -30,6 +31,7 @@ from socialdrive.intent.model import IntentModel
 from socialdrive.intervals import bootstrap_mean, wilson
 from socialdrive.progress import Progress
 from socialdrive.sim.config import make_config
+from socialdrive.sim.constants import TV
 from socialdrive.sim.policies import gap_rule_actions
 from socialdrive.sim.recorder import EpisodeOutcome
 
@@ -40,12 +42,13 @@ N_BOOT = 2000
 
 
 def estimate_actions(model: IntentModel, threshold: float, state, interaction: Mapping) -> np.ndarray:
-    """The `estimate` policy on N envs: trusting toward a TV whose P(yield) >= threshold."""
-    from socialdrive.agents.observations import yield_probability
+    """The `estimate` policy on N envs: trusting toward a TV whose P(yield) >= threshold; with
+    a stream of k TVs, TV by TV (P(yield) of each AV-TV j pair, trust (N, k))."""
+    from socialdrive.agents.observations import interaction_arrays, yield_probability
 
-    p = yield_probability(model, {k: np.asarray(v, dtype=np.float64).reshape(state.n)
-                                  for k, v in interaction.items()})
-    return gap_rule_actions(state, (p >= threshold)[:, None])
+    k = state.x.shape[1] - TV  # the TVs of the state arrays: AV, FV, TV 0 .. TV k-1
+    p = yield_probability(model, interaction_arrays(interaction, state.n, k, "estimate"))
+    return gap_rule_actions(state, (p >= threshold).reshape(state.n, k))
 
 
 @dataclass(frozen=True)
