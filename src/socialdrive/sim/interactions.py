@@ -24,6 +24,10 @@ unchanged.  The choices, mirrored on the NGSIM pipeline (docs/DESIGN.md, section
   carries ``lc_frame`` (the reader's optional column): without it the reader would put the
   lane-change point at the middle of the frame range.
 * Episodes with no lane change are dropped and counted (``RecordResult.dropped_seeds``).
+* **A stream** (`tv_count` > 1): the case is the AV and the TV it merges in front of, the
+  nearest TV behind it at the lane-change frame, or, if none is behind, the nearest ahead
+  (:func:`case_tv`); the label is that TV's hidden intention, and the cases table says which
+  TV it is (:data:`STREAM_CASE_COLUMNS`).  With one TV, TV 0 always, as before.
 
 This module is the cut, shared by both backends' recorders: `record_interactions` in
 :mod:`socialdrive.sim.highway.interactions` (episode by episode) and `record_batch_interactions`
@@ -52,6 +56,9 @@ CASE_COLUMNS: tuple[str, ...] = (
     "outcome_label", "label_matches_outcome", "tv_behind_at_start", "tv_ahead_at_end",
     "merged_ahead_of_tv", "crashed", "success", "outcome", "episode_frames", "tv_svo_deg",
 )
+#: A stream's cases table (`tv_count` > 1): also which TV the case is (`case_tv`) and whether it
+#: is the AV's new follower (True) or, no TV being behind at the lane change, its new leader.
+STREAM_CASE_COLUMNS: tuple[str, ...] = (*CASE_COLUMNS, "case_tv", "case_tv_is_follower")
 
 def lane_change_frame(av_lane: np.ndarray) -> int | None:
     """Index of the first frame whose lane differs from frame 0's, or None if there is none."""
@@ -73,18 +80,73 @@ LEADER_ROLES: tuple[str, ...] = ("av", "fv")
 
 def residual_from_log(w: pd.DataFrame) -> np.ndarray:
     """RES (:mod:`socialdrive.features.residual`) over a window of the frame log: the TV's
-    leader among :data:`LEADER_ROLES` by lane index, its desired speed the window's first
-    speed."""
-    missing = [f"{r}_{k}" for r in LEADER_ROLES for k in ("x", "speed", "lane")
+    leader among :data:`LEADER_ROLES` (and, in a stream, the other TVs: the case TV's leader
+    may be the TV ahead of it) by lane index, its desired speed the window's first speed."""
+    roles = (*LEADER_ROLES, *tv_roles(w)[1:])
+    missing = [f"{r}_{k}" for r in roles for k in ("x", "speed", "lane")
                if f"{r}_{k}" not in w.columns] + [c for c in ("tv_lane",) if c not in w.columns]
     if missing:
         raise ValueError(f"frame log lacks column(s) {missing} (needed for {RES})")
-    others = {k: np.column_stack([w[f"{r}_{k}"].to_numpy() for r in LEADER_ROLES])
+    others = {k: np.column_stack([w[f"{r}_{k}"].to_numpy() for r in roles])
               for k in ("x", "speed", "lane")}
     has, gap, lead_v = lane_leader(w["tv_x"].to_numpy(), w["tv_lane"].to_numpy(),
                                    others["x"], others["speed"], others["lane"])
     tv_v = w["tv_speed"].to_numpy(dtype=np.float64)
     return residual_acceleration(tv_v, w["tv_acc"].to_numpy(), tv_v[0], has, gap, lead_v)
+
+
+def tv_roles(log: pd.DataFrame) -> list[str]:
+    """The TVs of a frame log in stream order: ``tv`` (TV 0), then ``tv1``, ``tv2``, ... while
+    their ``<role>_x`` columns are there."""
+    roles = ["tv"]
+    while f"tv{len(roles)}_x" in log.columns:
+        roles.append(f"tv{len(roles)}")
+    return roles
+
+
+def case_tv(log: pd.DataFrame, lc: int) -> tuple[int, bool]:
+    """(j, is_follower): which TV a stream's case is, at the lane-change frame `lc`.
+
+    The TV the AV merges in front of, its new follower: the nearest TV behind the AV
+    (``tv_x - av_x <= 0``; the first in stream order on ties); if none is behind (the AV merged
+    behind them all), the nearest TV ahead, its new leader, which the AV let go by
+    (``is_follower`` False).  With one TV this is always TV 0, as before streams."""
+    av_x = float(log["av_x"].iloc[lc])
+    xs = np.array([float(log[f"{r}_x"].iloc[lc]) for r in tv_roles(log)])
+    behind = xs - av_x <= 0
+    if behind.any():
+        return int(np.argmax(np.where(behind, xs, -np.inf))), True
+    return int(np.argmin(xs)), False
+
+
+def as_case_log(log: pd.DataFrame, j: int) -> pd.DataFrame:
+    """The frame log with TV j's columns as ``tv_*`` (the case's TV) and TV 0's under TV j's
+    role (``tv<j>_*``): every other TV stays a possible leader for RES.  ``j = 0``: `log`."""
+    if j == 0:
+        return log
+    role = f"tv{j}"
+    swap = {}
+    for col in log.columns:
+        if col.startswith("tv_"):
+            swap[col] = f"{role}_{col[3:]}"
+        elif col.startswith(f"{role}_"):
+            swap[col] = f"tv_{col[len(role) + 1:]}"
+    return log.rename(columns=swap)
+
+
+def stream_case(log: pd.DataFrame) -> tuple[pd.DataFrame, dict[str, Any]]:
+    """A stream's frame log as the log of its case (`as_case_log` of `case_tv`) and the facts
+    the cases table adds for a stream (``case_tv``, ``case_tv_is_follower``, and
+    ``tv_ahead_at_end`` / ``merged_ahead_of_tv`` of the case's TV: at the episode's last frame,
+    at the lane-change frame).  Without a lane change: the log unchanged, no facts."""
+    lc = lane_change_frame(log["av_lane"].to_numpy())
+    if lc is None:
+        return log, {}
+    j, follower = case_tv(log, lc)
+    w = as_case_log(log, j)
+    return w, {"case_tv": j, "case_tv_is_follower": follower,
+               "tv_ahead_at_end": bool(w["tv_x"].iloc[-1] > w["av_x"].iloc[-1]),
+               "merged_ahead_of_tv": follower}
 
 
 def case_from_log(log: pd.DataFrame, case_id: int, label: str,
@@ -142,7 +204,16 @@ class RecordResult:
             f"{len(self.frames)}; clipped windows: {int((c['n_frames'] < 2 * HALF_WINDOW + 1).sum()) if len(c) else 0}",
             f"label (intention) equals the NGSIM outcome rule (TV behind at the window's end) "
             f"in {agree}/{len(c)} cases",
+            *self._stream_lines(),
         ])
+
+    def _stream_lines(self) -> list[str]:
+        c = self.cases
+        if "case_tv" not in c.columns:
+            return []
+        follower = int(c["case_tv_is_follower"].sum()) if len(c) else 0
+        return [f"stream: the case's TV is the AV's new follower in {follower} cases, its new "
+                f"leader (no TV behind at the lane change) in {len(c) - follower}"]
 
 
 def check_writable(path: str | os.PathLike[str]) -> Path:

@@ -24,8 +24,10 @@ from socialdrive.sim.batch.vector_env import BatchVectorEnv
 from socialdrive.sim.constants import AV, FV, TV
 from socialdrive.sim.interactions import (
     CASE_COLUMNS,
+    STREAM_CASE_COLUMNS,
     RecordResult,
     case_from_log,
+    stream_case,
 )
 from socialdrive.sim.recorder import EpisodeOutcome, RecordEpisodes
 
@@ -48,7 +50,10 @@ def record_batch_interactions(episodes: int, policy: str = "merge", seed: int = 
     env = RecordEpisodes(BatchVectorEnv(episodes, config, seed=seed))  # env i: stream seed + i
     env.reset()
     sim = env.unwrapped.sim
-    svo = sim.svo.copy()  # the first episodes' (an autoreset draws the next ones)
+    svos = sim.svos.copy()  # the first episodes' (an autoreset draws the next ones)
+    intentions = sim.intentions.copy()
+    k = sim.tv_count
+    roles = (("av", AV), ("fv", FV), ("tv", TV), *((f"tv{j}", TV + j) for j in range(1, k)))
     sim.record = True
     frames = [_frame(sim.state)]
     n_frames = np.zeros(episodes, dtype=np.int64)
@@ -62,15 +67,18 @@ def record_batch_interactions(episodes: int, policy: str = "merge", seed: int = 
             if outcomes[i] is None:
                 outcomes[i], n_frames[i] = outcome, len(frames)
                 left -= 1
-    stack = {k: np.stack([f[k] for f in frames]) for k in _LOG_FIELDS}  # (T, N, 3)
+    stack = {f: np.stack([fr[f] for fr in frames]) for f in _LOG_FIELDS}  # (T, N, V)
     out_frames, cases, dropped = [], [], []
     for i in range(episodes):
         t = slice(0, int(n_frames[i]))
-        log = pd.DataFrame({f"{role}_{k}": stack[k][t, i, v]
-                            for role, v in (("av", AV), ("fv", FV), ("tv", TV))
-                            for k in _LOG_FIELDS})
+        log = pd.DataFrame({f"{role}_{f}": stack[f][t, i, v] for role, v in roles
+                            for f in _LOG_FIELDS})
         o = outcomes[i]
-        label = o.tv_intention
+        label, j, stream = o.tv_intention, 0, {}
+        if k > 1:  # the case's TV: the AV's new follower (`case_tv`)
+            log, stream = stream_case(log)
+            j = stream.get("case_tv", 0)
+            label = str(intentions[i, j])
         got = case_from_log(log, i, label, feature_set=feature_set)
         if got is None:
             dropped.append(seed + i)
@@ -81,9 +89,11 @@ def record_batch_interactions(episodes: int, policy: str = "merge", seed: int = 
                       "label_matches_outcome": label == facts["outcome_label"],
                       "tv_ahead_at_end": o.tv_ahead_at_end,
                       "merged_ahead_of_tv": o.merged_ahead_of_tv, "crashed": o.crashed,
-                      "success": o.success, "outcome": o.outcome, "tv_svo_deg": float(svo[i])})
+                      "success": o.success, "outcome": o.outcome,
+                      "tv_svo_deg": float(svos[i, j]), **stream})
     frame_df = (pd.concat(out_frames, ignore_index=True) if out_frames
                 else pd.DataFrame({c: pd.Series(dtype="float64")
                                    for c in (*FRAME_COLUMNS, *extra)}))
+    columns = STREAM_CASE_COLUMNS if k > 1 else CASE_COLUMNS
     return RecordResult(frame_df[[*FRAME_COLUMNS, *extra]],
-                        pd.DataFrame(cases, columns=list(CASE_COLUMNS)), episodes, dropped)
+                        pd.DataFrame(cases, columns=list(columns)), episodes, dropped)

@@ -18,9 +18,16 @@ from tqdm import tqdm
 from socialdrive.bounds import POSITIVE_INTEGER, check_bounds
 from socialdrive.features.feature_sets import DEFAULT_FEATURE_SET, feature_names
 from socialdrive.features.frames import FRAME_COLUMNS_WITH_LC as FRAME_COLUMNS
+from socialdrive.sim.config import make_config
 from socialdrive.sim.episodes import run_episode
 from socialdrive.sim.highway.policies import make_policy
-from socialdrive.sim.interactions import CASE_COLUMNS, RecordResult, case_from_log
+from socialdrive.sim.interactions import (
+    CASE_COLUMNS,
+    STREAM_CASE_COLUMNS,
+    RecordResult,
+    case_from_log,
+    stream_case,
+)
 from socialdrive.sim.recorder import EpisodeOutcome
 
 #: ``config -> env``: makes the environment the episodes run in (one env for all episodes).
@@ -36,10 +43,10 @@ def highway_env_factory(config: dict) -> Any:
     return gym.make(ENV_ID, config=dict(config))
 
 
-def _outcome_facts(o: EpisodeOutcome, scenario: Mapping[str, Any]) -> dict[str, Any]:
+def _outcome_facts(o: EpisodeOutcome, scenario: Mapping[str, Any], j: int = 0) -> dict[str, Any]:
     return {"tv_ahead_at_end": o.tv_ahead_at_end, "merged_ahead_of_tv": o.merged_ahead_of_tv,
             "crashed": o.crashed, "success": o.success, "outcome": o.outcome,
-            "tv_svo_deg": float(np.atleast_1d(scenario.get("tv_svo_deg", float("nan")))[0])}  # TV 0's
+            "tv_svo_deg": float(np.atleast_1d(scenario.get("tv_svo_deg", float("nan")))[j])}  # TV j's
 
 
 def record_interactions(
@@ -62,6 +69,7 @@ def record_interactions(
     make_policy(policy)  # validates the name before the env is made
     extra = feature_names(feature_set, "feature_set")[len(feature_names(DEFAULT_FEATURE_SET)):]
     env = env_factory(dict(config or {}))
+    is_stream = make_config(dict(config or {}))["tv_count"] > 1
     frames, cases, dropped = [], [], []
     seeds = range(seed, seed + episodes)
     disable = None if progress is None else not progress  # None: a bar only on a terminal
@@ -69,18 +77,24 @@ def record_interactions(
                                      leave=False)):
         outcome = run_episode(env, make_policy(policy, seed=s), seed=s)
         log = pd.DataFrame(env.unwrapped.frame_log())
-        got = case_from_log(log, case_id, outcome.tv_intention, feature_set=feature_set)
+        stream: dict[str, Any] = {}
+        label, j = outcome.tv_intention, 0
+        if is_stream:  # the case's TV: the AV's new follower (`case_tv`)
+            log, stream = stream_case(log)
+            j = stream.get("case_tv", 0)
+            label = env.unwrapped.tv_intentions[j]
+        got = case_from_log(log, case_id, label, feature_set=feature_set)
         if got is None:
             dropped.append(s)
             continue
         rows, facts = got
         frames.append(rows)
-        cases.append({"case_id": case_id, "seed": s, "label": outcome.tv_intention, **facts,
-                      "label_matches_outcome": outcome.tv_intention == facts["outcome_label"],
-                      **_outcome_facts(outcome, env.unwrapped.scenario)})
+        cases.append({"case_id": case_id, "seed": s, "label": label, **facts,
+                      "label_matches_outcome": label == facts["outcome_label"],
+                      **_outcome_facts(outcome, env.unwrapped.scenario, j), **stream})
     env.close()
     frame_df = (pd.concat(frames, ignore_index=True) if frames
                 else pd.DataFrame({c: pd.Series(dtype="float64")
                                    for c in (*FRAME_COLUMNS, *extra)}))
-    case_df = pd.DataFrame(cases, columns=list(CASE_COLUMNS))
+    case_df = pd.DataFrame(cases, columns=list(STREAM_CASE_COLUMNS if is_stream else CASE_COLUMNS))
     return RecordResult(frame_df[[*FRAME_COLUMNS, *extra]], case_df, episodes, dropped)
