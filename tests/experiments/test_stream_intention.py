@@ -163,12 +163,14 @@ def test_estimate_trusts_tv_by_tv(model, monkeypatch):
     seen = []
     real = voi.gap_rule_actions
 
-    def spy(s, trust):
-        seen.append(np.array(trust))
-        return real(s, trust)
+    def spy(s, trust, **kwargs):
+        seen.append((np.array(trust), kwargs))
+        return real(s, trust, **kwargs)
 
     monkeypatch.setattr(voi, "gap_rule_actions", spy)
     actions = voi.estimate_actions(model, 0.5, state, inter)
     expected = np.array([[True, False], [False, True]])
-    assert len(seen) == 1 and seen[0].shape == (2, 2) and (seen[0] == expected).all()
-    np.testing.assert_array_equal(actions, gap_rule_actions(state, expected))
+    assert len(seen) == 1
+    trust, kwargs = seen[0]
+    assert trust.shape == (2, 2) and (trust == expected).all()
+    np.testing.assert_array_equal(actions, gap_rule_actions(state, expected, **kwargs))

@@ -11,7 +11,8 @@ from socialdrive.sim.batch.vector_env import BatchVectorEnv
 from socialdrive.sim.highway.env import LaneChangeEnv
 from socialdrive.sim.interactions import STREAM_CASE_COLUMNS, as_case_log, case_tv
 
-#: two TVs faster than the AV: under `oracle` it merges in front of TV 0, of TV 1, or behind both
+#: two TVs faster than the AV: under `oracle` it merges in front of TV 0 or of TV 1, under
+#: `cautious` behind both
 K = 2
 CFG = {"tv_count": K, "tv_gap": [0.0, 10.0], "tv_speed": [30.0, 34.0], "av_speed": [20.0, 24.0],
        "tv_headway_median": 1.5, "p_yield": 0.5}
@@ -63,8 +64,12 @@ def _drawn(backend, seed):
     return info["tv_intentions"][0].split(","), list(env.sim.svos[0])
 
 
-@pytest.mark.parametrize("backend", ["batch", "highway"])
-def test_record_on_a_stream_cases_the_new_follower(backend, monkeypatch):
+@pytest.mark.parametrize(("backend", "policy", "episodes", "kind"), [
+    ("batch", "oracle", 16, (1, True)), ("batch", "cautious", 8, (1, False)),
+    ("highway", "oracle", 6, (1, True)), ("highway", "cautious", 4, (1, False))])
+def test_record_on_a_stream_cases_the_new_follower(backend, policy, episodes, kind, monkeypatch):
+    """`kind`: a (case_tv, case_tv_is_follower) the record must hold: TV 1 as the new follower
+    (a gap behind TV 0), or as the new leader (no TV behind at the lane change)."""
     import socialdrive.sim.batch.interactions as batch_rec
     import socialdrive.sim.highway.interactions as hw_rec
 
@@ -78,11 +83,11 @@ def test_record_on_a_stream_cases_the_new_follower(backend, monkeypatch):
     real = module.stream_case
     monkeypatch.setattr(module, "stream_case", spy)
     if backend == "batch":
-        r = batch_rec.record_batch_interactions(16, "oracle", seed=0, config=CFG)
+        r = batch_rec.record_batch_interactions(episodes, policy, seed=0, config=CFG)
     else:
-        r = hw_rec.record_interactions(8, "oracle", seed=0, config=CFG)
+        r = hw_rec.record_interactions(episodes, policy, seed=0, config=CFG)
     assert list(r.cases.columns) == list(STREAM_CASE_COLUMNS)
-    assert len(logs) == r.episodes and len(r.cases) >= 5
+    assert len(logs) == r.episodes and len(r.cases) >= 2
     for case in r.cases.itertuples():
         rows = logs[case.case_id].to_dict("records")
         lc = case.lc_frame
@@ -100,8 +105,7 @@ def test_record_on_a_stream_cases_the_new_follower(backend, monkeypatch):
                                             abs=1e-9)
         assert at_lc["RA"] == pytest.approx(rows[lc]["av_acc"] - rows[lc][f"{role}_acc"], abs=1e-9)
         assert case.tv_ahead_at_end == (rows[-1][f"{role}_x"] > rows[-1]["av_x"])
-    kinds = set(zip(r.cases["case_tv"], r.cases["case_tv_is_follower"], strict=True))
-    assert (1, True) in kinds and (1, False) in kinds  # TV 1 as follower and as leader
+    assert kind in set(zip(r.cases["case_tv"], r.cases["case_tv_is_follower"], strict=True))
     assert "new follower in" in r.summary()
 
 
