@@ -38,8 +38,9 @@ def voi_cmd(
     settings = VoiSettings(episodes=episodes, backend=backend,
                            config=env_config_overrides(preset, config), seed=seed,
                            threshold=threshold, model=loaded)
+    header = provenance_header()  # the revision that runs, not the one there when it ends
     results = run_voi(settings)
-    typer.echo(provenance_header() + format_voi(settings, results))
+    typer.echo(header + format_voi(settings, results))
 
 
 @app.command("voi-map")
@@ -83,6 +84,7 @@ def voi_map_cmd(
                        config=env_config_overrides(preset, config), seed=seed,
                        threshold=threshold, model=loaded)
     settings = vm.MapSettings(base, tuple(vm.parse_axis(a) for a in axis))
+    header = provenance_header()  # the revision that runs, not the one there when it ends
     bar = Progress(len(settings.cells()), "voi map", unit="cell")
 
     def on_cell(description: str, row: dict, reused: bool) -> None:
@@ -96,4 +98,4 @@ def voi_map_cmd(
         bar.close()
     typer.echo(f"wrote {out}")
     typer.echo(f"wrote {vm.plot_map(table, settings.axes, png)}")
-    typer.echo(f"wrote {atomic_write_text(md, vm.map_markdown(table, settings, provenance_header()))}")
+    typer.echo(f"wrote {atomic_write_text(md, vm.map_markdown(table, settings, header))}")
