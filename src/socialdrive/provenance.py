@@ -25,8 +25,12 @@ def git_revision() -> str:
 
 
 def command_line() -> str:
-    """The command as typed (program name without its path)."""
-    return " ".join([Path(sys.argv[0]).name, *map(shlex.quote, sys.argv[1:])])
+    """The command as typed (program name without its path; `python -m socialdrive.cli` and
+    the like show as `socialdrive`)."""
+    name = Path(sys.argv[0]).name
+    if name in ("__main__.py", "-m", "-c"):
+        name = "socialdrive"
+    return " ".join([name, *map(shlex.quote, sys.argv[1:])])
 
 
 def provenance_header() -> str:
