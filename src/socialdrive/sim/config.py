@@ -103,6 +103,9 @@ ASSERTIVE_PASSERS: dict[str, Any] = {
     "tv_passer_max_decel": 2.5,
     "tv_passer_delayed_leader": True,
     "tv_reaction_time": [0.5, 1.5],
+    # and the yielders brake no harder than NGSIM's strongest tenth of followers (p10 -3.25);
+    # the default 6 m/s^2 is beyond every one of the 37 measured
+    "tv_max_yield_decel": 3.25,
 }
 #: NGSIM US-101 time headways (results/calibration/headways.md): lognormal median 1.45 s,
 #: sigma 0.49, the 2nd percentile 0.52 s as the floor
