@@ -197,17 +197,17 @@ def _hw_collide(states, dt):
     return vs
 
 
-def test_collision_parity_on_random_boxes():
-    """The separating-axis test and the impacts agree with highway-env on random close boxes."""
-    rng = np.random.default_rng(0)
-    n, dt = 400, 0.1
-    x = rng.uniform(0, 9, size=(n, 3))
-    y = rng.uniform(0, 4, size=(n, 3))
-    h = rng.normal(0, 0.4, size=(n, 3))
-    v = rng.uniform(0, 40, size=(n, 3))
-    crashed = np.zeros((n, 3), dtype=bool)
-    impact = np.zeros((n, 3, 2))
-    has_impact = np.zeros((n, 3), dtype=bool)
+def _check_collisions_on_random_boxes(seed: int, n: int, size: int, x_span: float) -> None:
+    """`n` random close boxes of `size` vehicles: crashes and impacts as highway-env's."""
+    rng = np.random.default_rng(seed)
+    dt = 0.1
+    x = rng.uniform(0, x_span, size=(n, size))
+    y = rng.uniform(0, 4, size=(n, size))
+    h = rng.normal(0, 0.4, size=(n, size))
+    v = rng.uniform(0, 40, size=(n, size))
+    crashed = np.zeros((n, size), dtype=bool)
+    impact = np.zeros((n, size, 2))
+    has_impact = np.zeros((n, size), dtype=bool)
     handle_collisions(x, y, np.cos(h), np.sin(h), v, crashed, impact, has_impact, dt)
     kinds = set()
     for r in range(n):
@@ -219,6 +219,11 @@ def test_collision_parity_on_random_boxes():
                 np.testing.assert_allclose(impact[r, k], veh.impact, rtol=0, atol=1e-12)
             kinds.add((veh.crashed, veh.impact is not None))
     assert kinds == {(False, False), (True, True), (False, True)}
+
+
+def test_collision_parity_on_random_boxes():
+    """The separating-axis test and the impacts agree with highway-env on random close boxes."""
+    _check_collisions_on_random_boxes(seed=0, n=400, size=3, x_span=9.0)
 
 
 def test_separating_axis_is_highway_envs_polygon_test():
@@ -301,23 +306,6 @@ def test_step_parity_stream_of_assertive_passers():
 def test_collision_parity_on_random_boxes_of_a_stream():
     """Five vehicles (a stream of three TVs): all ten pairs in highway-env's road order, a later
     pair's impact overwriting an earlier one's."""
-    rng = np.random.default_rng(1)
-    n, size, dt = 200, 5, 0.1
-    x = rng.uniform(0, 12, size=(n, size))
-    y = rng.uniform(0, 4, size=(n, size))
-    h = rng.normal(0, 0.4, size=(n, size))
-    v = rng.uniform(0, 40, size=(n, size))
-    crashed = np.zeros((n, size), dtype=bool)
-    impact = np.zeros((n, size, 2))
-    has_impact = np.zeros((n, size), dtype=bool)
-    handle_collisions(x, y, np.cos(h), np.sin(h), v, crashed, impact, has_impact, dt)
-    kinds = set()
-    for r in range(n):
-        vs = _hw_collide(list(zip(x[r], y[r], h[r], v[r], strict=True)), dt)
-        for k, veh in enumerate(vs):
-            assert crashed[r, k] == veh.crashed
-            assert has_impact[r, k] == (veh.impact is not None)
-            if veh.impact is not None:
-                np.testing.assert_allclose(impact[r, k], veh.impact, rtol=0, atol=1e-12)
-            kinds.add((veh.crashed, veh.impact is not None))
-    assert kinds == {(False, False), (True, True), (False, True)}
+    _check_collisions_on_random_boxes(seed=1, n=200, size=5, x_span=12.0)
+
+
