@@ -11,6 +11,9 @@ also follows the cut-in AV only `tv_reaction_time` late (`tv_passer_delayed_lead
 
 from __future__ import annotations
 
+import numpy as np
+import pytest
+
 from socialdrive.intervals import wilson
 from socialdrive.sim.batch.episodes import run_batch_episodes
 
@@ -49,3 +52,38 @@ def test_passers_reacting_late_collide_more():
     assert lo_late > hi_bounded, (rate, hi_bounded)
     for a, b in zip(bounded["yielding"], late["yielding"], strict=True):
         assert (a.crashed, a.success, a.episode_return) == (b.crashed, b.success, b.episode_return)
+
+
+def test_tv_max_decel_bounds_every_tvs_braking_on_both_backends():
+    """`tv_max_decel` = 2: no TV, yielder or passer, brakes harder than 2 m/s^2 on either
+    backend (its car following behind the cut-in AV included), where without it they brake up
+    to IDM's 6; the bound binds (some frame at -2)."""
+    import gymnasium as gym
+
+    from socialdrive.sim.batch.episodes import run_batch_episodes
+    from socialdrive.sim.constants import ENV_ID, TV
+    from socialdrive.sim.episodes import run_episode
+    from socialdrive.sim.highway.policies import make_policy
+
+    def highway_min_acc(config):
+        env = gym.make(ENV_ID, config=config)
+        lows = []
+        for seed in range(8):  # a crashed vehicle brakes at -speed (highway-env): not counted
+            if not run_episode(env, make_policy("merge"), seed=seed).crashed:
+                lows += [row["tv_acc"] for row in env.unwrapped.frame_log()]
+        assert len(lows) > 400
+        return min(lows)
+
+    assert highway_min_acc({}) < -4.0
+    assert highway_min_acc({"tv_max_decel": 2.0}) == pytest.approx(-2.0, abs=1e-9)
+    from socialdrive.sim.batch.policies import make_batch_policy
+
+    merge, lows = make_batch_policy("merge"), []
+
+    def recording_merge(venv):
+        s = venv.sim.state
+        lows.append(np.where(s.crashed[:, TV:], 0.0, s.acc[:, TV:]).min())
+        return merge(venv.sim)
+
+    run_batch_episodes(recording_merge, 200, config={"tv_max_decel": 2.0, "tv_count": 2}, seed=0)
+    assert min(lows) == pytest.approx(-2.0, abs=1e-9)

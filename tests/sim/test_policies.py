@@ -238,6 +238,9 @@ def test_the_passer_model_comes_from_the_config_on_both_backends():
               "tv_passer_delayed_leader": True}
     assert passer_model(config) == PasserModel(2.5, LANE_CROSSING_TIME + 1.5)
     assert passer_model({**config, "tv_reaction_time": 0.7}).delay == LANE_CROSSING_TIME + 0.7
+    assert passer_model({**config, "tv_max_decel": 2.0}).decel == 2.0  # the smaller bound
+    assert passer_model({**config, "tv_max_decel": 3.25}).decel == 2.5
+    assert passer_model({"tv_max_decel": 3.25, "tv_reaction_time": 0.5}).decel == 3.25
     env = make_env(**config)
     env.reset(seed=0)
     assert policy_state(env).passer == PasserModel(2.5, 2.0)

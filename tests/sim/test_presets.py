@@ -40,7 +40,7 @@ def test_the_new_presets_hold_their_documented_values():
         {k: v for k, v in make_config().items() if k != "preset"}
     inter = make_config({"preset": "interactive"})
     assert (inter["tv_count"], inter["tv_passer_max_decel"], inter["tv_passer_delayed_leader"],
-            inter["tv_reaction_time"], inter["tv_max_yield_decel"]) == (1, 2.5, True, [0.5, 1.5], 3.25)
+            inter["tv_reaction_time"], inter["tv_max_decel"]) == (1, 2.5, True, [0.5, 1.5], 3.25)
     dense = make_config({"preset": "dense"})
     assert (dense["tv_count"], dense["tv_headway_median"], dense["tv_headway_sigma"],
             dense["tv_headway_min"], dense["av_x"]) == (4, 1.45, 0.49, 0.52, 600.0)

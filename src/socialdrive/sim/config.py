@@ -67,6 +67,7 @@ DEFAULTS: dict[str, Any] = {
     "tv_signal_lateral_speed": 0.25,  # m/s, lateral speed toward the TV's lane that reads as a signal
     "tv_passer_max_decel": None,  # m/s^2, a passing TV's braking bound; None: IDM's (up to 6)
     "tv_passer_delayed_leader": False,  # True: a passing TV follows the cut-in AV reaction_time late
+    "tv_max_decel": None,  # m/s^2, every TV's braking bound (its car following too); None: IDM's (6)
     # what the AV's sensors get wrong (socialdrive.sim.noise): std of the observed other vehicles'
     "obs_noise_position": 0.0,  # m, x and y
     "obs_noise_speed": 0.0,  # m/s, vx and vy
@@ -103,9 +104,9 @@ ASSERTIVE_PASSERS: dict[str, Any] = {
     "tv_passer_max_decel": 2.5,
     "tv_passer_delayed_leader": True,
     "tv_reaction_time": [0.5, 1.5],
-    # and the yielders brake no harder than NGSIM's strongest tenth of followers (p10 -3.25);
-    # the default 6 m/s^2 is beyond every one of the 37 measured
-    "tv_max_yield_decel": 3.25,
+    # and no TV brakes harder than NGSIM's strongest tenth of new followers (p10 -3.25), its
+    # car following included; IDM's authority, 6 m/s^2, is beyond every one of the 37 measured
+    "tv_max_decel": 3.25,
 }
 #: NGSIM US-101 time headways (results/calibration/headways.md): lognormal median 1.45 s,
 #: sigma 0.49, the 2nd percentile 0.52 s as the floor
@@ -181,6 +182,7 @@ _BOUNDS: dict[str, Bound] = {
     "tv_signal_offset": number(0, 4),
     "tv_signal_lateral_speed": number(0, 10),
     "tv_passer_max_decel": number(0, 10, lo_incl=False),
+    "tv_max_decel": number(0, 10, lo_incl=False),
     "tv_headway_median": number(0, 10, lo_incl=False),
     "tv_headway_sigma": number(0, 3),
     "tv_headway_min": number(0, 10),
@@ -190,7 +192,7 @@ _BOUNDS: dict[str, Bound] = {
 }
 
 #: None: tv_svo_deg sampled from the class-conditional distribution; tv_passer_max_decel unbounded
-_NULLABLE = {"tv_svo_deg", "tv_passer_max_decel"}
+_NULLABLE = {"tv_svo_deg", "tv_passer_max_decel", "tv_max_decel"}
 
 _OBS_KEYS = {
     "type",

@@ -56,14 +56,15 @@ class PasserModel:
 
 
 def passer_model(config: Mapping[str, Any]) -> PasserModel:
-    """The configured passers' worst case: braking bound `tv_passer_max_decel` (None: IDM's
-    ACC_MAX); delay LANE_CROSSING_TIME, plus the longest `tv_reaction_time` when
+    """The configured passers' worst case: braking bound the smaller of `tv_passer_max_decel` and
+    `tv_max_decel` (both None: IDM's ACC_MAX); delay LANE_CROSSING_TIME, plus the longest `tv_reaction_time` when
     `tv_passer_delayed_leader` (the passer follows the cut-in AV that late)."""
-    decel = config.get("tv_passer_max_decel")
+    bounds = [float(b) for b in (config.get("tv_passer_max_decel"), config.get("tv_max_decel"))
+              if b is not None]
     reaction = config.get("tv_reaction_time", 0.0)
     longest = float(max(reaction)) if isinstance(reaction, list | tuple) else float(reaction)
     delay = LANE_CROSSING_TIME + (longest if config.get("tv_passer_delayed_leader") else 0.0)
-    return PasserModel(float(decel) if decel is not None else ACC_MAX, delay)
+    return PasserModel(min(bounds, default=ACC_MAX), delay)
 
 
 @dataclass(frozen=True)

@@ -63,6 +63,7 @@ class TVParams:
     signal_lateral_speed: Scalar
     passer_max_decel: float | None = None  # m/s^2; None: a passing TV brakes as IDM asks
     passer_delayed_leader: bool = False  # True: a passing TV follows the AV only reaction_time late
+    max_decel: float | None = None  # m/s^2, every TV's braking bound; None: as its model asks
 
     @classmethod
     def from_config(cls, config: Mapping[str, Any], intention: Any, svo_deg: Scalar,
@@ -162,7 +163,8 @@ def tv_acceleration(
     need = np.where(engaged, np.asarray(need, dtype=float), 0.0)
     a_other = need * np.minimum(a_gap, a_idm) + (1.0 - need) * a_idm
     a = svo_acceleration(p.svo_deg, a_idm, a_other, other_weight=p.other_weight)
-    return passer_braking_bound(a, p.intention, p.passer_max_decel)
+    a = passer_braking_bound(a, p.intention, p.passer_max_decel)
+    return a if p.max_decel is None else np.maximum(a, -float(p.max_decel))
 
 
 def passer_braking_bound(
