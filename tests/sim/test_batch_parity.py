@@ -15,6 +15,7 @@ from highway_env.road.road import Road, RoadNetwork
 from highway_env.vehicle.kinematics import Vehicle
 
 import socialdrive  # noqa: F401
+from socialdrive.features.residual import lane_leader
 from socialdrive.sim.batch.collisions import (
     clearly_separated,
     corners,
@@ -51,7 +52,7 @@ def _run_lockstep(policy: str, episodes: int, config=None, seed0: int = 0):
         np.testing.assert_array_equal(obs_b[i], e.observation_type.observe())
     live = np.ones(episodes, dtype=bool)
     stats = {"collisions": 0, "lane_changes": 0, "fv_lane_changes": 0, "truncated": 0, "reached": 0,
-             "frames": 0, "tv_min_acc": 0.0, "followers": set()}
+             "frames": 0, "tv_min_acc": 0.0, "followers": set(), "leaders": set()}
     merged: dict[int, int | None] = {}
     while live.any():
         actions = np.array([hw_policies[i](e) if live[i] else 1 for i, e in enumerate(envs)])
@@ -115,6 +116,7 @@ def _run_lockstep(policy: str, episodes: int, config=None, seed0: int = 0):
                     want = [row[f"{role}_{field}"] for role in roles[2:]]  # TV j in column j
                     got = np.atleast_1d(state[f"tv_{key}"][i])
                     np.testing.assert_allclose(got, want, rtol=0, atol=TOL, err_msg=key)
+                _check_res_inputs(state, i, e.frame_log(), roles, stats)
             else:
                 live[i] = False
                 stats["followers"].add(info_h["follower_intention"])
@@ -128,9 +130,34 @@ def _run_lockstep(policy: str, episodes: int, config=None, seed0: int = 0):
     return stats
 
 
+def _check_res_inputs(state, i, log, roles, stats):
+    """RES's online inputs of env i (batch `interaction_state()`) against the highway frame log:
+    each TV's leader by `features.residual.lane_leader` over every other vehicle of the last
+    frame, its first-frame speed from frame 0."""
+    last = log[-1]
+    for j, role in enumerate(roles[2:]):
+        col = (i,) if len(roles) == 3 else (i, j)
+        has, gap, lead_v = lane_leader(
+            np.array([last[f"{role}_x"]]), np.array([last[f"{role}_lane"]]),
+            np.array([[last[f"{r}_x"] for r in roles]]),
+            np.array([[last[f"{r}_speed"] for r in roles]]),
+            np.array([[last[f"{r}_lane"] for r in roles]]))
+        assert state["tv_has_leader"][col] == float(has[0]), (i, role)
+        np.testing.assert_allclose(state["tv_leader_gap"][col], gap[0], rtol=0, atol=TOL)
+        np.testing.assert_allclose(state["tv_leader_v"][col], lead_v[0], rtol=0, atol=TOL)
+        assert state["tv_v0"][col] == pytest.approx(log[0][f"{role}_speed"], abs=TOL)
+        if has[0]:  # which vehicle leads (for the tests' coverage)
+            stats["leaders"].add(next(r for r in roles if r != role
+                                      and last[f"{r}_lane"] == last[f"{role}_lane"]
+                                      and abs(last[f"{r}_x"] - last[f"{role}_x"] - gap[0]) < TOL))
+        else:
+            stats["leaders"].add(None)
+
+
 def test_step_parity_merge():
     stats = _run_lockstep("merge", EPISODES)
     assert stats["lane_changes"] > EPISODES // 2
+    assert {None, "av"} <= stats["leaders"]  # RES's inputs seen with and without a leader
 
 
 def test_step_parity_cautious():
@@ -281,6 +308,7 @@ def test_step_parity_stream(policy, tv_count):
     episodes = 3 if policy == "keep" else 4
     stats = _run_lockstep(policy, episodes, config={"tv_count": tv_count, **STREAM},
                           seed0={"random": 804, "oracle": 830}.get(policy, 800))
+    assert stats["leaders"] & {"tv", "tv1", "tv2"}  # RES's leader: a TV ahead in the stream
     if policy == "keep":
         assert stats["lane_changes"] == 0 and stats["followers"] == {"none"}
     else:

@@ -7,7 +7,7 @@ import pytest
 from gymnasium.vector import AutoresetMode, VectorEnv
 
 import socialdrive
-from socialdrive.sim.constants import INTERACTION_KEYS
+from socialdrive.sim.constants import INTERACTION_STATE_KEYS
 
 N = 4
 
@@ -68,7 +68,7 @@ def test_interaction_state_and_autoreset(envs, backend):
     env = envs[backend]
     env.reset(seed=1)
     state = env.interaction_state()
-    assert tuple(state) == INTERACTION_KEYS
+    assert tuple(state) == INTERACTION_STATE_KEYS  # the paper's inputs, then RES's
     for value in state.values():
         assert value.dtype == np.float64 and value.shape == (N,)
     np.testing.assert_array_equal(state["av_x_prev"], state["av_x"])

@@ -2,7 +2,8 @@
 
 A method is an algorithm (`dqn` or `a2c`), its flags, and the observation it sees
 (`observation`: "kinematics" for the baselines, "intention" for DQN-YI: the same kinematics plus
-P(yield); the ablations add "history" and "oracle").
+P(yield); the ablations add "history" and "oracle"; "intention-ngsim" and "intention-res" are
+"intention" with another model: the NGSIM one, a paper+res one with RES online).
 """
 
 from __future__ import annotations
@@ -43,7 +44,14 @@ ABLATIONS: tuple[Method, ...] = (
     Method("DQN-oracle", "dqn", observation="oracle"),
     Method("DQN-YI-ngsim", "dqn", observation="intention-ngsim"),
 )
-METHODS: dict[str, Method] = {m.name: m for m in PAPER_METHODS + ABLATIONS}
+#: issue 12's protocol arms beyond the paper and the ablations: DQN-YI whose network also has
+#: the RES node (`paper+res`; the model fitted on the preset's recordings, by default the
+#: packaged `interactive_res`), RES computed online (docs/DESIGN.md "Issue 12: DQN-YI with RES
+#: online")
+EXTENSIONS: tuple[Method, ...] = (
+    Method("DQN-YI+RES", "dqn", observation="intention-res"),
+)
+METHODS: dict[str, Method] = {m.name: m for m in PAPER_METHODS + ABLATIONS + EXTENSIONS}
 
 
 def get_method(name: str) -> Method:

@@ -5,6 +5,7 @@
   computed online at every step, for every environment of the batch in one call, from the AV's
   and TV's last two simulation frames (`info["interaction"]`) with the feature function and the
   numpy posterior of `socialdrive.intent` (the very functions the NGSIM evaluation uses).
+  A model of feature set paper+res also gets RES online (`online_residual`; DQN-YI+RES).
 * `OracleObservation` (ablation, the upper bound): plus the TV's true intention (1 = yielding;
   a stream: each TV's, k numbers).
 * `HistoryObservation` (ablation): the last `k` Kinematics observations, newest first, zeros
@@ -28,9 +29,10 @@ from gymnasium.vector import AutoresetMode, VectorEnv, VectorWrapper
 
 from socialdrive.bounds import POSITIVE_INTEGER, check_bounds
 from socialdrive.features.interaction import step_features
+from socialdrive.features.residual import RES, residual_acceleration
 from socialdrive.intent.model import IntentModel
 from socialdrive.intent.posterior import posterior_yield
-from socialdrive.sim.constants import INTERACTION_KEYS
+from socialdrive.sim.constants import INTERACTION_KEYS, RES_STATE_KEYS
 
 
 def _require_same_step(env: VectorEnv) -> None:
@@ -39,16 +41,24 @@ def _require_same_step(env: VectorEnv) -> None:
         raise ValueError(f"observation wrappers need autoreset mode SAME_STEP, the env has {mode!r}")
 
 
+def state_keys(model: IntentModel) -> tuple[str, ...]:
+    """The interaction-state keys `model`'s evidence needs: `INTERACTION_KEYS` (the paper's
+    four features), and `RES_STATE_KEYS` too when the model has the RES node."""
+    return (*INTERACTION_KEYS, *RES_STATE_KEYS) if RES in model.features else INTERACTION_KEYS
+
+
 def interaction_arrays(inter: Mapping[str, Any], n: int, tv_count: int = 1,
-                       where: str = "interaction") -> dict[str, np.ndarray]:
-    """The `INTERACTION_KEYS` of an interaction state as float64 arrays: av_* (n,), tv_* (n,)
-    for one TV and (n, tv_count) for a stream (TV j in column j).  ValueError naming the key
-    when one is missing or of another size."""
-    missing = [k for k in INTERACTION_KEYS if k not in inter]
+                       where: str = "interaction",
+                       keys: tuple[str, ...] = INTERACTION_KEYS) -> dict[str, np.ndarray]:
+    """The `keys` (by default `INTERACTION_KEYS`; `state_keys(model)` for a model's) of an
+    interaction state as float64 arrays: av_* (n,), tv_* (n,) for one TV and (n, tv_count)
+    for a stream (TV j in column j).  ValueError naming the key when one is missing or of
+    another size."""
+    missing = [k for k in keys if k not in inter]
     if missing:
         raise ValueError(f"{where}: info['interaction'] lacks {missing}")
     out = {}
-    for key in INTERACTION_KEYS:
+    for key in keys:
         shape = (n, tv_count) if tv_count > 1 and key.startswith("tv_") else (n,)
         arr = np.asarray(inter[key], dtype=np.float64)
         if arr.size != int(np.prod(shape)):
@@ -58,18 +68,33 @@ def interaction_arrays(inter: Mapping[str, Any], n: int, tv_count: int = 1,
     return out
 
 
-def _interaction(info: dict[str, Any], n: int, where: str, tv_count: int = 1
-                 ) -> dict[str, np.ndarray]:
+def _interaction(info: dict[str, Any], n: int, where: str, tv_count: int = 1,
+                 keys: tuple[str, ...] = INTERACTION_KEYS) -> dict[str, np.ndarray]:
     inter = info.get("interaction")
     if not isinstance(inter, dict):
         raise ValueError(f"{where}: the env's info has no 'interaction' entry")
-    return interaction_arrays(inter, n, tv_count, where)
+    return interaction_arrays(inter, n, tv_count, where, keys)
+
+
+def online_residual(state: Mapping[str, Any]) -> np.ndarray:
+    """RES (`features.residual.residual_acceleration`) of each TV from an interaction state's
+    tv_v, tv_a and `RES_STATE_KEYS`: the TV's current speed and acceleration against the IDM
+    toward its current lane leader, its speed at the episode's first frame standing for the
+    desired speed.  Shape of the tv_* entries; ValueError naming a missing key."""
+    missing = [k for k in ("tv_v", "tv_a", *RES_STATE_KEYS) if k not in state]
+    if missing:
+        raise ValueError(f"interaction state lacks {missing} (needed for {RES})")
+    tv = {k: np.asarray(state[k], dtype=np.float64) for k in ("tv_v", "tv_a", *RES_STATE_KEYS)}
+    return residual_acceleration(tv["tv_v"], tv["tv_a"], tv["tv_v0"], tv["tv_has_leader"] > 0.5,
+                                 tv["tv_leader_gap"], tv["tv_leader_v"])
 
 
 def yield_probability(model: IntentModel, state: Mapping[str, np.ndarray]) -> np.ndarray:
-    """P(yield) of the TV for a batch of interaction states (keys `INTERACTION_KEYS`): (N,)
+    """P(yield) of the TV for a batch of interaction states (keys `state_keys(model)`): (N,)
     for one TV; for a stream (tv_* entries (N, k), av_* (N,)) pair by pair, (N, k): column j is
-    the network applied to the AV and TV j (`step_features` on av_* and tv_*[:, j])."""
+    the network applied to the AV and TV j (`step_features` on av_* and tv_*[:, j]).  A model
+    with the RES node (feature set paper+res) also gets `online_residual(state)` as evidence;
+    the paper's model, the four features only."""
     tv = {k: np.asarray(state[k], dtype=np.float64) for k in INTERACTION_KEYS if k[:3] == "tv_"}
     av = {k: np.asarray(state[k], dtype=np.float64) for k in INTERACTION_KEYS if k[:3] == "av_"}
     ndim = max(v.ndim for v in tv.values())
@@ -77,6 +102,8 @@ def yield_probability(model: IntentModel, state: Mapping[str, np.ndarray]) -> np
         av = {k: v.reshape(v.shape + (1,) * (ndim - v.ndim)) for k, v in av.items()}
     both = {**av, **tv}
     ev = step_features(*(both[k] for k in INTERACTION_KEYS))
+    if RES in model.features:
+        ev[RES] = online_residual(state)
     return posterior_yield(model, ev)
 
 
@@ -175,7 +202,8 @@ class IntentionObservation(_ExtendedObservation):
 
     def _p(self, info: dict[str, Any], where: str) -> np.ndarray:
         """(num_envs, tv_count)"""
-        p = yield_probability(self.model, _interaction(info, self.num_envs, where, self.tv_count))
+        p = yield_probability(self.model, _interaction(info, self.num_envs, where, self.tv_count,
+                                                       state_keys(self.model)))
         return p.reshape(self.num_envs, self.tv_count)
 
     def _current(self, obs, infos):

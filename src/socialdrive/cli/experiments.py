@@ -16,11 +16,13 @@ from socialdrive.cli.options import env_config_overrides
 
 MethodOpt = Annotated[str, typer.Option("--method", help="A2C, DQN, Double DQN, Dueling DQN, D3QN, "
                                                         "DQN-YI (ablations: DQN-history, "
-                                                        "DQN-oracle, DQN-YI-ngsim)")]
+                                                        "DQN-oracle, DQN-YI-ngsim; issue 12: "
+                                                        "DQN-YI+RES)")]
 BackendOpt = Annotated[str, typer.Option("--backend", help="simulator backend: batch (numpy, "
                                                          "fast) or highway (highway-env)")]
 ModelOpt = Annotated[Path | None, typer.Option("--model", help="intention model JSON for "
-                                                               "DQN-YI (default: packaged)")]
+                                                               "DQN-YI (default: packaged; "
+                                                               "DQN-YI+RES needs a paper+res one)")]
 HpOpt = Annotated[str | None, typer.Option("--hp", help="JSON object of hyperparameter "
                                                         "overrides (Table I is the default)")]
 

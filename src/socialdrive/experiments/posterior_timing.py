@@ -15,8 +15,14 @@ from socialdrive.features.interaction import FEATURES, step_features
 from socialdrive.intent.model import IntentModel, fit_model
 from socialdrive.intent.posterior import posterior_yield
 from socialdrive.sim.batch.policies import make_batch_policy
+from socialdrive.sim.constants import INTERACTION_KEYS
 from socialdrive.sim.highway.policies import make_policy
 from socialdrive.sim.vector import make_vec
+
+
+def _paper_inputs(state):
+    """The step_features inputs of an interaction state (its RES inputs left out)."""
+    return (state[k] for k in INTERACTION_KEYS)
 
 
 def fit_timing_model(episodes: int = 200, seed: int = 0) -> IntentModel:
@@ -28,7 +34,7 @@ def fit_timing_model(episodes: int = 200, seed: int = 0) -> IntentModel:
     labels = []
     for _ in range(20):
         env.step(act(env.sim))
-        f = step_features(**env.interaction_state())
+        f = step_features(*_paper_inputs(env.interaction_state()))
         for k in FEATURES:
             feats[k].append(f[k])
         labels.append(env.sim.intention == "yielding")
@@ -54,7 +60,7 @@ def time_episodes(backend: str, policy: str, episodes: int, num_envs: int, model
     start = time.perf_counter()
     while done < episodes:
         _, _, term, trunc, _ = env.step(act())
-        p = posterior_yield(model, step_features(**env.interaction_state()))
+        p = posterior_yield(model, step_features(*_paper_inputs(env.interaction_state())))
         assert p.shape == (num_envs,)
         done += int(np.count_nonzero(term | trunc))
         steps += num_envs

@@ -15,7 +15,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from socialdrive.agents.methods import ABLATIONS, PAPER_METHODS
+from socialdrive.agents.methods import ABLATIONS, EXTENSIONS, PAPER_METHODS
 from socialdrive.atomic import atomic_write_text
 from socialdrive.experiments.comparisons import render_by_intention, render_differences
 from socialdrive.experiments.evaluate import METRICS, pool_seeds
@@ -167,7 +167,7 @@ def runs_on_disk(runs_dir: Path) -> dict[str, list[int]]:
         if not isinstance(method, str) or method_slug(method) != manifest.parent.parent.name:
             raise ValueError(f"{manifest}: method {method!r} does not name its folder")
         found.setdefault(method, []).append(seed)
-    order = [m.name for m in PAPER_METHODS] + [m.name for m in ABLATIONS] + [SB3_METHOD]
+    order = [m.name for m in PAPER_METHODS + ABLATIONS + EXTENSIONS] + [SB3_METHOD]
     unknown = sorted(set(found) - set(order))
     if unknown:
         raise ValueError(f"{runs_dir}: runs of unknown methods {unknown}")
@@ -295,7 +295,7 @@ def write_run_tables(results_dir: str | Path, out: str | Path, backend: str = "b
     if not runs_dir.is_dir():
         raise ValueError(f"{runs_dir}: no such folder (--runs is a results folder holding runs/)")
     runs = runs_on_disk(runs_dir)
-    ablations = [m.name for m in ABLATIONS if m.name in runs]
+    ablations = [m.name for m in ABLATIONS + EXTENSIONS if m.name in runs]
     wall = training_wall_s(runs_dir, {m: k for m, k in runs.items() if m != SB3_METHOD})
     header = (f"command: `{command_line()}`  \nrevision: `{git_revision()}`  \n"
               f"from the run folders in {runs_dir} (no training, no evaluation); training wall "

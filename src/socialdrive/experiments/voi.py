@@ -46,10 +46,11 @@ def estimate_actions(model: IntentModel, threshold: float, state, interaction: M
     """The `estimate` policy on N envs: trusting toward a TV whose P(yield) >= threshold, wary
     toward the others (the oracle's rule with the estimated intention); with a stream of k TVs,
     TV by TV (P(yield) of each AV-TV j pair, trust (N, k))."""
-    from socialdrive.agents.observations import interaction_arrays, yield_probability
+    from socialdrive.agents.observations import interaction_arrays, state_keys, yield_probability
 
     k = state.x.shape[1] - TV  # the TVs of the state arrays: AV, FV, TV 0 .. TV k-1
-    p = yield_probability(model, interaction_arrays(interaction, state.n, k, "estimate"))
+    p = yield_probability(model, interaction_arrays(interaction, state.n, k, "estimate",
+                                                    state_keys(model)))
     return gap_rule_actions(state, (p >= threshold).reshape(state.n, k), wary=True)
 
 

@@ -3,6 +3,8 @@
 * ``"sim"``: fit on labelled simulator interactions (`socialdrive intent record`, merge
   policy); the default model of the DQN-YI agent.
 * ``"ngsim"``: fit on the cases of the NGSIM US-101 sample.
+* ``"interactive_res"``: feature set ``paper+res``, fit on `intent record --preset interactive`
+  (batch backend, 1500 episodes, merge policy); the default model of DQN-YI+RES.
 
 How to regenerate them: ``src/socialdrive/data/README.md`` (and docs/DESIGN.md, section 3).
 The files are found with :mod:`importlib.resources`, so an editable install and a normal
@@ -19,11 +21,13 @@ if TYPE_CHECKING:
     from socialdrive.intent.model import IntentModel
 
 #: name -> JSON file name in ``socialdrive/data/`` (the .bifxml has the same stem)
-DEFAULT_MODELS: dict[str, str] = {"sim": "intent_sim.json", "ngsim": "intent_ngsim.json"}
+DEFAULT_MODELS: dict[str, str] = {"sim": "intent_sim.json", "ngsim": "intent_ngsim.json",
+                                   "interactive_res": "intent_interactive_res.json"}
 
 
 def default_model_path(name: str = "sim") -> Path:
-    """Path of the packaged model JSON ``name`` ("sim" or "ngsim"); the .bifxml is beside it.
+    """Path of the packaged model JSON ``name`` (a key of :data:`DEFAULT_MODELS`); the .bifxml
+    is beside it.
 
     Raises:
         ValueError: an unknown name (listing the known ones), or the file is missing from
@@ -39,7 +43,7 @@ def default_model_path(name: str = "sim") -> Path:
 
 
 def load_default_model(name: str = "sim") -> IntentModel:
-    """The packaged model ``name`` ("sim" or "ngsim"), loaded and validated.
+    """The packaged model ``name`` (a key of :data:`DEFAULT_MODELS`), loaded and validated.
 
     Raises:
         ValueError: an unknown name, a missing or invalid file (naming file and key).

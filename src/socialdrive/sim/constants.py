@@ -21,3 +21,12 @@ PERCEPTION_DISTANCE = 5.0 * MAX_SPEED  # m, highway_env AbstractEnv.PERCEPTION_D
 
 #: the per-env arrays of `interaction_state()` (both backends), in this order
 INTERACTION_KEYS = ("av_x_prev", "av_x", "tv_x_prev", "tv_x", "av_v", "tv_v", "av_a", "tv_a")
+#: the online inputs of RES (`socialdrive.features.residual`), per TV like the tv_* keys above
+#: (float64; (num_envs,), a stream's (num_envs, tv_count)): 1.0 where the TV has a lane leader
+#: (the nearest vehicle strictly ahead of it in its lane among the AV, the FV and the other TVs,
+#: `features.residual.lane_leader`'s rule), else 0.0; the gap (leader x - TV x, m) and the
+#: leader's speed (m/s), NaN without a leader; the TV's speed at the episode's first frame (m/s,
+#: RES's desired-speed stand-in; docs/DESIGN.md "Issue 12: DQN-YI with RES online")
+RES_STATE_KEYS = ("tv_has_leader", "tv_leader_gap", "tv_leader_v", "tv_v0")
+#: every key of `interaction_state()` (both backends), in this order
+INTERACTION_STATE_KEYS = (*INTERACTION_KEYS, *RES_STATE_KEYS)

@@ -9,7 +9,9 @@ reset on both; `info["interaction"]` holds `interaction_state()` of the step, an
 last step under `final_info`), and offer `interaction_state()`: float64 arrays (num_envs,) named av_x_prev, av_x,
 tv_x_prev, tv_x, av_v, tv_v, av_a, tv_a (the x of the last two simulation frames, 0.1 s apart,
 and the current speed and acceleration, as `LaneChangeEnv.frame_log()` records them); with a
-stream (`tv_count` k > 1) the tv_* ones are (num_envs, k), TV j in column j. Both offer `tv_count`.
+stream (`tv_count` k > 1) the tv_* ones are (num_envs, k), TV j in column j; then RES's online
+inputs tv_has_leader, tv_leader_gap, tv_leader_v, tv_v0 (`constants.RES_STATE_KEYS`), shaped like
+the other tv_* ones. Both offer `tv_count`.
 """
 
 from __future__ import annotations

@@ -107,6 +107,7 @@ class BatchSimulator:
         s.sin_h[rows] = np.sin(0.0)
         s.v[rows] = np.concatenate([sc["av_speed"][:, None], sc["fv_speed"][:, None], sc["tv_speed"]],
                                    axis=1)
+        s.v_start[rows] = s.v[rows]
         lanes = closest_lane(xs, np.broadcast_to(ys, xs.shape), 0.0, self.lanes)
         s.lane[rows] = lanes
         s.target_lane[rows] = lanes

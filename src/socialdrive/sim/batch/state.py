@@ -38,6 +38,7 @@ class BatchState:
     timer: np.ndarray  # MOBIL timer (FV, TVs)
     delta: np.ndarray  # IDM exponent (FV, TVs)
     x_prev: np.ndarray  # x at the previous simulation frame
+    v_start: np.ndarray  # speed at the episode's first frame (RES's desired-speed stand-in)
     cos_h: np.ndarray  # cos and sin of the heading (the vehicles' direction), kept with h
     sin_h: np.ndarray
     # the AV
@@ -65,7 +66,7 @@ class BatchState:
         return cls(
             x=f(), y=f(), h=f(), v=f(), lane=i(), target_lane=i(), target_speed=f(), steer=f(),
             acc=f(), crashed=b(), impact=np.zeros((n, size, 2)), has_impact=b(), timer=f(),
-            delta=f(), x_prev=f(), cos_h=f(), sin_h=f(), speed_index=np.zeros(n, dtype=np.int64),
+            delta=f(), x_prev=f(), v_start=f(), cos_h=f(), sin_h=f(), speed_index=np.zeros(n, dtype=np.int64),
             delay_frames=np.zeros((n, k), dtype=np.int64), percepts=np.zeros((n, buffer, k, 4)),
             percept_count=np.zeros((n, k), dtype=np.int64), need=np.zeros((n, k)),
             steps=np.zeros(n, dtype=np.int64),

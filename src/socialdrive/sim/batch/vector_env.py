@@ -16,6 +16,7 @@ from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from socialdrive.features.residual import lane_leader
 from socialdrive.sim.batch.scenario import EnvStreams, scenarios_from_uniforms, uniform_columns
 from socialdrive.sim.batch.simulator import BatchSimulator
 from socialdrive.sim.constants import AV, TV
@@ -131,15 +132,28 @@ class BatchVectorEnv(VectorEnv):
         return info
 
     def interaction_state(self) -> dict[str, np.ndarray]:
-        """The AV's and TV's x at the last two frames, speed and acceleration, (num_envs,) each.
+        """The AV's and TV's x at the last two frames, speed and acceleration, (num_envs,) each,
+        and RES's inputs (`RES_STATE_KEYS`: the TV's lane leader, gap, leader speed, first-frame
+        speed).
 
         With a stream (`tv_count` k > 1) the tv_* entries are (num_envs, k): TV j in column j,
         in the stream order of the state arrays; the av_* entries stay (num_envs,)."""
         s = self.sim.state
-        tv = TV if self.tv_count == 1 else slice(TV, TV + self.tv_count)
+        k = self.tv_count
+        tv = TV if k == 1 else slice(TV, TV + k)
+        # each TV's leader among all V vehicles (itself excluded: lane_leader takes d > 0 only),
+        # one row per (env, TV); ties go to the first in the state order (AV, FV, TV 0, ...)
+        n = self.num_envs
+        has, gap, lead_v = lane_leader(s.x[:, TV:].reshape(-1), s.lane[:, TV:].reshape(-1),
+                                       np.repeat(s.x, k, axis=0), np.repeat(s.v, k, axis=0),
+                                       np.repeat(s.lane, k, axis=0))
+        shape = (n,) if k == 1 else (n, k)
         return {
             "av_x_prev": s.x_prev[:, AV].copy(), "av_x": s.x[:, AV].copy(),
             "tv_x_prev": s.x_prev[:, tv].copy(), "tv_x": s.x[:, tv].copy(),
             "av_v": s.v[:, AV].copy(), "tv_v": s.v[:, tv].copy(),
             "av_a": s.acc[:, AV].copy(), "tv_a": s.acc[:, tv].copy(),
+            "tv_has_leader": has.astype(np.float64).reshape(shape),
+            "tv_leader_gap": gap.reshape(shape), "tv_leader_v": lead_v.reshape(shape),
+            "tv_v0": s.v_start[:, tv].copy(),
         }

@@ -20,7 +20,7 @@ from highway_env.road.road import Road, RoadNetwork
 
 from socialdrive.sim import config as cfg
 from socialdrive.sim.actions import check_action
-from socialdrive.sim.constants import INTERACTION_KEYS
+from socialdrive.sim.constants import INTERACTION_STATE_KEYS
 from socialdrive.sim.highway.observation import FastKinematicObservation
 from socialdrive.sim.highway.vehicles import ForwardVehicle, TargetVehicle
 from socialdrive.sim.reward import reward_terms, total_reward
@@ -237,7 +237,9 @@ class LaneChangeEnv(AbstractEnv):
 
     def interaction_state(self) -> dict[str, float]:
         """The AV's and TV's longitudinal position at the last two simulation frames, and their
-        current speed and acceleration: the inputs of `socialdrive.features.interaction.step_features`.
+        current speed and acceleration: the inputs of `socialdrive.features.interaction.step_features`;
+        then RES's inputs (`RES_STATE_KEYS`): the TV's lane leader in the last frame (1.0 / 0.0),
+        the gap and the leader's speed (NaN without one), the TV's speed at the first frame.
 
         Right after a reset there is one frame only, and prev = current.  With a stream
         (`tv_count` k > 1) the tv_* entries are float64 arrays (k,), TV j at index j (the stream
@@ -248,17 +250,45 @@ class LaneChangeEnv(AbstractEnv):
         i = _TRACE_INDEX
         state = {"av_x_prev": prev[i["av_x"]], "av_x": last[i["av_x"]],
                  "av_v": last[i["av_speed"]], "av_a": last[i["av_acc"]]}
-        if len(self.tvs) == 1:
-            state.update({"tv_x_prev": prev[i["tv_x"]], "tv_x": last[i["tv_x"]],
-                          "tv_v": last[i["tv_speed"]], "tv_a": last[i["tv_acc"]]})
-            return {k: float(state[k]) for k in INTERACTION_KEYS}
         cols = {f: [i[f"tv_{f}"]] + [_stream_index(j, f) for j in range(1, len(self.tvs))]
-                for f in ("x", "speed", "acc")}
+                for f in ("x", "speed", "acc", "lane")}
         tv = {"tv_x_prev": [prev[c] for c in cols["x"]], "tv_x": [last[c] for c in cols["x"]],
-              "tv_v": [last[c] for c in cols["speed"]], "tv_a": [last[c] for c in cols["acc"]]}
+              "tv_v": [last[c] for c in cols["speed"]], "tv_a": [last[c] for c in cols["acc"]],
+              **self._res_inputs(last, cols),
+              "tv_v0": [self.trace[0][c] for c in cols["speed"]]}
+        if len(self.tvs) == 1:
+            out = {**state, **{k: v[0] for k, v in tv.items()}}
+            return {k: float(out[k]) for k in INTERACTION_STATE_KEYS}
         out = {k: float(v) for k, v in state.items()}
         out.update({k: np.array(v, dtype=np.float64) for k, v in tv.items()})
-        return {k: out[k] for k in INTERACTION_KEYS}
+        return {k: out[k] for k in INTERACTION_STATE_KEYS}
+
+    @staticmethod
+    def _res_inputs(row: tuple, cols: dict[str, list[int]]) -> dict[str, list[float]]:
+        """Each TV's lane leader in a trace row: the nearest vehicle strictly ahead of it in its
+        lane among the AV, the FV and the other TVs (the first in that order on a tie), as
+        `features.residual.lane_leader` (the batch backend calls it; this loop is the second,
+        independent implementation the parity tests compare it with)."""
+        i = _TRACE_INDEX
+        xs = [row[i["av_x"]], row[i["fv_x"]], *(row[c] for c in cols["x"])]
+        vs = [row[i["av_speed"]], row[i["fv_speed"]], *(row[c] for c in cols["speed"])]
+        lanes = [row[i["av_lane"]], row[i["fv_lane"]], *(row[c] for c in cols["lane"])]
+        out: dict[str, list[float]] = {"tv_has_leader": [], "tv_leader_gap": [],
+                                       "tv_leader_v": []}
+        for j in range(len(cols["x"])):
+            me = 2 + j
+            ahead = [(xs[m] - xs[me], m) for m in range(len(xs))
+                     if lanes[m] == lanes[me] and xs[m] - xs[me] > 0]
+            if ahead:
+                gap, m = min(ahead, key=lambda a: a[0])
+                out["tv_has_leader"].append(1.0)
+                out["tv_leader_gap"].append(gap)
+                out["tv_leader_v"].append(vs[m])
+            else:
+                out["tv_has_leader"].append(0.0)
+                out["tv_leader_gap"].append(float("nan"))
+                out["tv_leader_v"].append(float("nan"))
+        return out
 
     def frame_log(self) -> list[dict[str, float]]:
         """Every simulation frame of the episode so far: t, `<role>_<field>` and tv_need; a

@@ -12,7 +12,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
 from socialdrive.sim.actions import check_actions
-from socialdrive.sim.constants import INTERACTION_KEYS
+from socialdrive.sim.constants import INTERACTION_STATE_KEYS
 
 
 class HighwayVectorEnv(SyncVectorEnv):
@@ -42,4 +42,4 @@ class HighwayVectorEnv(SyncVectorEnv):
         """Each env's `LaneChangeEnv.interaction_state()` (its last two trace rows), stacked:
         (num_envs,) arrays, and for a stream (`tv_count` k > 1) the tv_* ones (num_envs, k)."""
         states = [env.unwrapped.interaction_state() for env in self.envs]  # stream: tv_* (k,)
-        return {k: np.array([st[k] for st in states], dtype=np.float64) for k in INTERACTION_KEYS}
+        return {k: np.array([st[k] for st in states], dtype=np.float64) for k in INTERACTION_STATE_KEYS}
