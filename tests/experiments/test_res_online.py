@@ -30,6 +30,7 @@ from socialdrive.sim.batch.vector_env import BatchVectorEnv
 from socialdrive.sim.constants import AV, ENV_ID, FV, INTERACTION_KEYS, TV
 from socialdrive.sim.highway.policies import make_policy
 from socialdrive.sim.interactions import as_case_log, residual_from_log
+from tests.cli_refusal import refused
 
 
 @pytest.fixture(scope="module")
@@ -177,3 +178,10 @@ def test_method_needs_a_res_model(tmp_path):
     with pytest.raises(ValueError, match=r"DQN-YI sees the paper's features.*DQN-YI\+RES"):
         resolve_model(get_method("DQN-YI"), default_model_path("interactive_res"))
     assert resolve_model(get_method("DQN-YI"), None).features == FEATURES
+
+
+def test_train_cli_refuses_a_model_without_res(tmp_path):
+    out = refused(["train", "--method", "DQN-YI+RES", "--model", str(default_model_path("sim")),
+                   "--episodes", "2", "--out", str(tmp_path / "runs")],
+                  "DQN-YI+RES needs", "paper+res", absent="wrote")
+    assert "Traceback" not in out

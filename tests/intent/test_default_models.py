@@ -17,11 +17,14 @@ def test_packaged_model_loads_and_is_valid(name: str) -> None:
     path = default_model_path(name)
     assert path.name == DEFAULT_MODELS[name] and path.is_file()
     model = load_default_model(name)  # validates every key
-    assert model.k == 10 and set(model.variables) == {"SVO", "RA", "RV", "RD"}
+    assert model.k == 10 and set(model.variables) == set(model.features)
+    assert model.features == (("SVO", "RA", "RV", "RD", "RES") if name == "interactive_res"
+                              else ("SVO", "RA", "RV", "RD"))
     assert model_to_dict(model_from_dict(json.loads(path.read_text()))) == model_to_dict(model)
     bn = gum.loadBN(str(path.with_suffix(".bifxml")))
     assert bn.variable("I").labels() == ("passing", "yielding")
-    p = posterior_yield(model, {"SVO": [45.0], "RA": [0.0], "RV": [0.0], "RD": [0.0]})
+    p = posterior_yield(model, {"SVO": [45.0], "RA": [0.0], "RV": [0.0], "RD": [0.0],
+                                "RES": [0.0]})
     assert 0.0 < float(p[0]) < 1.0
 
 
@@ -41,7 +44,7 @@ def test_sim_model_separates_its_classes() -> None:
 
 @pytest.mark.parametrize("bad", ["", "SIM", "highway", "intent_sim.json"])
 def test_unknown_name(bad: str) -> None:
-    with pytest.raises(ValueError, match="unknown default model .*known: \\['ngsim', 'sim'\\]"):
+    with pytest.raises(ValueError, match="unknown default model .*known: \\['interactive_res', 'ngsim', 'sim'\\]"):
         default_model_path(bad)
     with pytest.raises(ValueError, match="unknown default model"):
         load_default_model(bad)
