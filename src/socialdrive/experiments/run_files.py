@@ -177,6 +177,8 @@ class ResultsFiles:
         self.table2_md = self.dir / "table2.md"
         self.ablations_csv = self.dir / "ablations.csv"
         self.ablations_md = self.dir / "ablations.md"
+        self.hypotheses_csv = self.dir / "hypotheses.csv"  # H1-H3 (experiments/hypotheses.py)
+        self.hypotheses_md = self.dir / "hypotheses.md"
         self.protocol = self.dir / "protocol.json"
         self.reward_curves = self.dir / "reward_curves.png"
 

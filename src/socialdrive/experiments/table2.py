@@ -3,7 +3,9 @@
 `write_tables` writes `table2.csv`, `table2.md` (with the comparisons and the by-intention
 sections) and, when ablation runs are given, `ablations.csv`/`.md`, reading only the run
 folders (their evaluations, run.json and before-retrain records): no training, no evaluation.
-`socialdrive reproduce` and `socialdrive table` both write their tables through it.
+`socialdrive reproduce` and `socialdrive table` both write their tables through it, and with
+them `hypotheses.md`/`.csv` (H1-H3, `hypotheses.py`) when DQN, DQN-YI and DQN-oracle have two
+seeds or more.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from socialdrive.agents.methods import ABLATIONS, PAPER_METHODS
 from socialdrive.atomic import atomic_write_text
 from socialdrive.experiments.comparisons import render_by_intention, render_differences
 from socialdrive.experiments.evaluate import METRICS, pool_seeds
+from socialdrive.experiments.hypotheses import write_hypotheses
 from socialdrive.experiments.run_files import (
     ResultsFiles,
     RunFiles,
@@ -242,6 +245,7 @@ def write_tables(results_dir: str | Path, runs: Mapping[str, Sequence[int]],
         rows, f"# {title}\n\n{header}", notes, sections=[
         render_differences({m: per_run[m] for m in table_methods}),
         render_by_intention({m: per_intent[m] for m in table_methods if m in per_intent})]))
+    write_hypotheses(out.hypotheses_md, out.hypotheses_csv, per_run, header)
     return highway_notes
 
 
@@ -287,6 +291,24 @@ def retrain_summary(checks: list[dict[str, Any]], backend: str = "batch") -> str
             f"`{record}`. Collision % before -> after: " + "; ".join(parts) + ".")
 
 
+def _table_order(results_dir: str | Path, runs: dict[str, list[int]]
+                 ) -> tuple[dict[str, list[int]], list[str]]:
+    """The runs in the order `reproduce` wrote them and the methods kept out of Table II: those
+    the results folder's `protocol.json` does not list among its table's methods (`--protocol`
+    puts DQN-oracle and DQN-history in the table); without one, the ablations."""
+    path = ResultsFiles(results_dir).protocol
+    try:
+        listed = json.loads(path.read_text())["settings"]["methods"] if path.is_file() else None
+    except (ValueError, KeyError, TypeError):
+        listed = None
+    if not isinstance(listed, list):
+        return runs, [m.name for m in ABLATIONS if m.name in runs]
+    first = [m for m in listed if m in runs]
+    order = first + [m for m in runs if m not in first and m != SB3_METHOD] + [
+        m for m in (SB3_METHOD,) if m in runs]
+    return {m: runs[m] for m in order}, [m for m in order if m not in first and m != SB3_METHOD]
+
+
 def write_run_tables(results_dir: str | Path, out: str | Path, backend: str = "batch"
                      ) -> list[str]:
     """`socialdrive table`: the tables of every run folder under `results_dir/runs` into `out`
@@ -294,8 +316,7 @@ def write_run_tables(results_dir: str | Path, out: str | Path, backend: str = "b
     runs_dir = ResultsFiles(results_dir).runs
     if not runs_dir.is_dir():
         raise ValueError(f"{runs_dir}: no such folder (--runs is a results folder holding runs/)")
-    runs = runs_on_disk(runs_dir)
-    ablations = [m.name for m in ABLATIONS if m.name in runs]
+    runs, ablations = _table_order(results_dir, runs_on_disk(runs_dir))
     wall = training_wall_s(runs_dir, {m: k for m, k in runs.items() if m != SB3_METHOD})
     header = (f"command: `{command_line()}`  \nrevision: `{git_revision()}`  \n"
               f"from the run folders in {runs_dir} (no training, no evaluation); training wall "
