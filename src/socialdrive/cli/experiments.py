@@ -160,7 +160,8 @@ def evaluate_cmd(
 @app.command("reproduce")
 @exits_2_on_bad_input
 def reproduce_cmd(
-    quick: Annotated[bool, typer.Option("--quick", help="small budgets: minutes, not hours")] = False,
+    quick: Annotated[bool, typer.Option("--quick", help="small budgets: minutes, not hours "
+                                                        "(and 1 seed, unless --protocol)")] = False,
     seeds: Annotated[int | None, typer.Option(help="training seeds per method")] = None,
     jobs: Annotated[int, typer.Option(help="runs in parallel processes")] = 2,
     out: Annotated[Path, typer.Option(help="results folder")] = Path("results"),
@@ -172,12 +173,27 @@ def reproduce_cmd(
     model: ModelOpt = None,
     ablations: Annotated[bool, typer.Option("--ablations", help="also DQN-history, DQN-oracle, "
                                                               "DQN-YI-ngsim")] = False,
-    sb3: Annotated[bool, typer.Option("--sb3/--no-sb3", help="the SB3 DQN check row")] = True,
+    sb3: Annotated[bool | None, typer.Option("--sb3/--no-sb3", help="the SB3 DQN check row "
+                                                                  "(default: on)")] = None,
     highway_check: Annotated[bool, typer.Option(
         "--highway-check/--no-highway-check",
         help="re-evaluate each method's best and worst seed on highway-env")] = True,
+    preset: Annotated[str | None, typer.Option(
+        help="scenario preset of every training and evaluation env (paper, interactive, dense, "
+             "...); --config is laid over it")] = None,
     config: Annotated[str | None, typer.Option(
         help="JSON object of env config overrides, for training and evaluation")] = None,
+    protocol: Annotated[str | None, typer.Option(
+        "--protocol", help="issue 12's protocol (interactive, dense): sets the preset, the "
+                           "methods and each method's seeds")] = None,
+    seeds_for: Annotated[list[str] | None, typer.Option(
+        "--seeds-for", help="METHOD=N: N seeds for METHOD (repeatable; 'SB3 DQN=N' for the "
+                            "SB3 check)")] = None,
+    only_seeds: Annotated[str | None, typer.Option(
+        "--only-seeds", help="A-B: run only seeds A to B of every method (a piece)")] = None,
+    max_runs: Annotated[int | None, typer.Option(
+        "--max-runs", help="run at most N runs not finished before, then stop (resumable)")
+                        ] = None,
     executor: Annotated[str, typer.Option(
         "--executor", help="process (processes on this machine, --jobs at a time) or ray (Ray "
                            "tasks: a local Ray of --jobs CPUs, or the cluster at --address)")
@@ -186,26 +202,57 @@ def reproduce_cmd(
         "--address", help="with --executor ray: the Ray cluster's address (host:port, auto); "
                           "its nodes must mount the results folder at the same path")] = None,
 ) -> None:
-    """Train and evaluate every method over seeds; write Table II, reward curves, case studies."""
+    """Train and evaluate every method over seeds; write Table II, H1-H3, reward curves, case
+    studies. Resumable: the same command continues (finished runs are reused)."""
     from socialdrive.experiments.executors import check_executor
-    from socialdrive.experiments.reproduce import QUICK, ReproduceSettings, reproduce
+    from socialdrive.experiments.protocols import parse_seed_range, parse_seeds_for
+    from socialdrive.experiments.reproduce import (
+        QUICK,
+        ReproduceSettings,
+        protocol_settings,
+        reproduce,
+    )
 
     check_executor(executor, address)
-
+    per_method = parse_seeds_for(seeds_for or [])
+    piece = parse_seed_range(only_seeds) if only_seeds is not None else None
     kw = dict(QUICK) if quick else {}
     for name, v in (("seeds", seeds), ("train_episodes", train_episodes),
                     ("eval_episodes", eval_episodes)):
         if v is not None:
             kw[name] = v
-    if methods:
-        kw["methods"] = tuple(m.strip() for m in methods.split(",") if m.strip())
-    settings = ReproduceSettings(out=out, jobs=jobs, backend=backend, num_envs=num_envs,
-                                 model=str(model) if model else None, ablations=ablations,
-                                 sb3=sb3, highway_check=highway_check,
-                                 env_config=env_config_overrides(None, config), **kw)
+    common = dict(out=out, jobs=jobs, backend=backend, num_envs=num_envs,
+                  model=str(model) if model else None, highway_check=highway_check)
+    if protocol is not None:
+        from socialdrive.experiments.protocols import get_protocol
+
+        p = get_protocol(protocol)
+        given = [opt for opt, v in (("--seeds", seeds), ("--methods", methods),
+                                    ("--preset", preset), ("--sb3/--no-sb3", sb3)) if v is not None]
+        if ablations:
+            given.append("--ablations")
+        if given:
+            raise ValueError(f"--protocol {protocol} sets the preset, the methods and the seeds: "
+                             f"drop {', '.join(given)} (--seeds-for METHOD=N changes one "
+                             f"method's seeds)")
+        kw.pop("seeds", None)  # --quick's one seed: the protocol's counts stand
+        user = env_config_overrides(None, config)
+        if user.get("preset", p.preset) != p.preset:
+            raise ValueError(f"--protocol {protocol} is on preset {p.preset}, not "
+                             f"{user['preset']!r} (--config)")
+        settings = protocol_settings(protocol, per_method,
+                                     env_config=env_config_overrides(p.preset, config),
+                                     **common, **kw)
+    else:
+        if methods:
+            kw["methods"] = tuple(m.strip() for m in methods.split(",") if m.strip())
+        settings = ReproduceSettings(ablations=ablations, sb3=True if sb3 is None else sb3,
+                                     env_config=env_config_overrides(preset, config),
+                                     seeds_for=per_method, **common, **kw)
     with _exits_130_on_ctrl_c("rerun the same command to continue (finished runs and "
                               "evaluations are reused, the others resume from their checkpoint)"):
-        reproduce(settings, log=typer.echo, executor=executor, address=address)
+        reproduce(settings, log=typer.echo, executor=executor, address=address,
+                  only_seeds=piece, max_runs=max_runs)
 
 
 @app.command("table")

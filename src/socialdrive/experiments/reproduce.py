@@ -1,9 +1,15 @@
 """`socialdrive reproduce`: train and evaluate every method over seeds; write Table II, the
 reward curves and the case studies. Resumable: finished runs and evaluations are reused.
 
-Outputs in `out/`: `table2.csv`, `table2.md`, `reward_curves.png`, `case1.png`, `case2.png`,
-`case1.gif`, `case2.gif`, `protocol.json` (settings, revision, wall times), and `runs/` with one
-folder per (method, seed) (episode logs, evaluations, policies, checkpoints).
+Outputs in `out/`: `table2.csv`, `table2.md`, `hypotheses.md`/`.csv` (H1-H3, when DQN, DQN-YI
+and DQN-oracle are in), `reward_curves.png`, `case1.png`, `case2.png`, `case1.gif`,
+`case2.gif`, `protocol.json` (settings, preset, revision, progress, wall times), and `runs/`
+with one folder per (method, seed) (episode logs, evaluations, policies, checkpoints).
+
+Each method has its own seed count (`seeds`, or `seeds_for[method]`; `--protocol` sets them from
+`protocols.PROTOCOLS`). The runs are ordered seed first (`protocols.seed_major`), and a piece of
+the protocol can be run (`only_seeds`, `max_runs`): the tables are then written over the runs
+finished so far, and the highway-env check and the case studies wait until every run is.
 """
 
 from __future__ import annotations
@@ -25,8 +31,9 @@ from socialdrive.bounds import POSITIVE_INTEGER, check_bounds
 from socialdrive.experiments.case_studies import write_cases
 from socialdrive.experiments.curves import plot_reward_curves
 from socialdrive.experiments.executors import check_executor, run_jobs
+from socialdrive.experiments.protocols import get_protocol, seed_major
 from socialdrive.experiments.run_files import ResultsFiles, RunFiles
-from socialdrive.experiments.runs import EvalSettings, evaluate_run, run_job
+from socialdrive.experiments.runs import EvalSettings, cached_evaluation, evaluate_run, run_job
 from socialdrive.experiments.sb3_check import METHOD as SB3_METHOD
 from socialdrive.experiments.sb3_check import sb3_job
 from socialdrive.experiments.table2 import (
@@ -36,7 +43,7 @@ from socialdrive.experiments.table2 import (
     training_wall_s,
     write_tables,
 )
-from socialdrive.experiments.train import TrainSettings
+from socialdrive.experiments.train import TrainSettings, settings_differ
 from socialdrive.provenance import command_line, git_revision
 
 
@@ -58,7 +65,9 @@ class ReproduceSettings:
     ablations: bool = False  # DQN-history, DQN-oracle, DQN-YI-ngsim -> ablations.md
     hp: Hyperparams = TABLE_I
     model: str | None = None
-    env_config: dict[str, Any] = field(default_factory=dict)
+    env_config: dict[str, Any] = field(default_factory=dict)  # `--preset` is its "preset" key
+    seeds_for: dict[str, int] = field(default_factory=dict)  # per-method seed counts
+    protocol: str | None = None  # the name of the `protocols.PROTOCOLS` entry it came from
 
     def __post_init__(self) -> None:
         for name in self.methods:
@@ -67,11 +76,55 @@ class ReproduceSettings:
             "seeds", "train_episodes", "eval_episodes", "num_envs", "eval_num_envs", "jobs",
             "checkpoint_every")})
         self.out = Path(self.out)
+        self.seeds_for = dict(self.seeds_for)
+        runs = self.all_methods() + ((SB3_METHOD,) if self.sb3 else ())
+        for name, n in self.seeds_for.items():
+            if name not in runs:
+                raise ValueError(f"--seeds-for {name!r}: not a method of this run; its "
+                                 f"methods: {', '.join(runs)}")
+            if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+                raise ValueError(f"--seeds-for {name!r}: {n!r} seeds; want a whole number >= 1")
+
+    def all_methods(self) -> tuple[str, ...]:
+        """`methods`, then (with `ablations`) the ablations not among them."""
+        return self.methods + (tuple(m.name for m in ABLATIONS if m.name not in self.methods)
+                               if self.ablations else ())
+
+    def seed_counts(self) -> dict[str, int]:
+        """Each run method's seed count, in order (SB3's check last, when in)."""
+        names = self.all_methods() + ((SB3_METHOD,) if self.sb3 else ())
+        return {m: self.seeds_for.get(m, self.seeds) for m in names}
 
     def to_dict(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)
         d["out"], d["hp"], d["methods"] = str(self.out), self.hp.to_dict(), list(self.methods)
+        d["seeds_per_method"] = self.seed_counts()
         return d
+
+
+def protocol_settings(name: str, seeds_for: dict[str, int] | None = None,
+                      **kw: Any) -> ReproduceSettings:
+    """The settings of `protocols.PROTOCOLS[name]`: its preset (laid under `kw["env_config"]`,
+    as `--preset` under `--config`), methods and seed counts (`seeds_for` overrides one method's);
+    `kw` the other settings (budgets, jobs, out, ...)."""
+    p = get_protocol(name)
+    for key in ("methods", "seeds", "sb3", "ablations", "protocol"):
+        if key in kw:
+            raise ValueError(f"--protocol {name} sets the {key}; give --seeds-for METHOD=N to "
+                             f"change a method's seed count")
+    counts = dict(p.seeds)
+    for method, n in (seeds_for or {}).items():
+        if method not in counts:
+            raise ValueError(f"--seeds-for {method!r}: not a method of protocol {name}; its "
+                             f"methods: {', '.join(counts)}")
+        counts[method] = n
+    env_config = dict(kw.pop("env_config", None) or {})
+    if env_config.get("preset", p.preset) != p.preset:
+        raise ValueError(f"--protocol {name} is on preset {p.preset}, not "
+                         f"{env_config['preset']!r} (--preset/--config)")
+    env_config["preset"] = p.preset
+    return ReproduceSettings(methods=p.methods, seeds_for=counts, sb3=p.sb3_seeds > 0,
+                             protocol=name, env_config=env_config, **kw)
 
 
 HIGHWAY_CHECK_ENVS = 16  # highway-env steps its envs one by one: more envs buy nothing
@@ -81,33 +134,42 @@ QUICK = {"seeds": 1, "train_episodes": 150, "eval_episodes": 100, "checkpoint_ev
 
 
 def reproduce(settings: ReproduceSettings, log=print, executor: str = "process",
-              address: str | None = None) -> dict[str, Any]:
+              address: str | None = None, only_seeds: tuple[int, int] | None = None,
+              max_runs: int | None = None) -> dict[str, Any]:
     """The protocol. `executor`, `address`: how its jobs run (`executors.run_jobs`: processes
     on this machine, or Ray tasks on the Ray at `address`, a local one when None); not a
-    setting of the results, which are the same either way."""
+    setting of the results, which are the same either way.
+
+    A piece of it: `only_seeds` (lo, hi) runs only the seeds lo..hi (inclusive) of every
+    method; `max_runs` at most that many runs not finished before (the first in seed-major
+    order), then stops. Finished runs are never run again. The tables cover the runs finished
+    so far; the highway-env check, the reward curves' and the case studies wait for all."""
     check_executor(executor, address)
+    if max_runs is not None and (isinstance(max_runs, bool) or not isinstance(max_runs, int)
+                                 or max_runs < 0):
+        raise ValueError(f"--max-runs {max_runs!r}: want a whole number >= 0")
     t0 = time.perf_counter()
     results = ResultsFiles(settings.out)
     # a Ray worker's working directory need not be this one (on a cluster: another machine)
     runs_dir = results.runs.resolve() if executor == "ray" else results.runs
     run = partial(run_jobs, executor=executor, address=address)
-    jobs: list = []
-    methods = settings.methods + (
-        tuple(m.name for m in ABLATIONS if m.name not in settings.methods)
-        if settings.ablations else ())
-    for name in methods:
-        for seed in range(settings.seeds):
-            jobs.append(partial(run_job, _train_settings(settings, name, seed), str(runs_dir),
-                                _eval_settings(settings),
-                                settings.jobs == 1 and executor == "process"))
-    if settings.sb3:
-        for seed in range(settings.seeds):
-            jobs.append(partial(sb3_job, str(runs_dir), seed, settings.train_episodes,
-                                _eval_settings(settings), settings.hp,
-                                dict(settings.env_config), settings.num_envs))
-    log(f"{len(jobs)} runs ({len(methods) + settings.sb3} methods x {settings.seeds} seeds), "
-        f"{settings.jobs} at a time; {settings.train_episodes} training and "
+    counts = settings.seed_counts()
+    methods = settings.all_methods()
+    every = seed_major(counts)
+    finished = {job for job in every if run_finished(settings, runs_dir, *job)}
+    todo = [job for job in every if job not in finished
+            and (only_seeds is None or only_seeds[0] <= job[1] <= only_seeds[1])]
+    left_out = len(todo) - max_runs if max_runs is not None and len(todo) > max_runs else 0
+    todo = todo[:len(todo) - left_out]
+    jobs = [_job(settings, runs_dir, executor, m, k) for m, k in todo]
+    log(f"{len(every)} runs ({', '.join(f'{m} x {n}' for m, n in counts.items())}); "
+        f"{len(finished)} finished before, {len(jobs)} to run now"
+        + (f" (seeds {only_seeds[0]}-{only_seeds[1]})" if only_seeds is not None else "")
+        + (f", {left_out} left for later (--max-runs {max_runs})" if left_out else "")
+        + f"; {settings.jobs} at a time; {settings.train_episodes} training and "
         f"{settings.eval_episodes} evaluation episodes each, backend {settings.backend}"
+        + (f", preset {settings.env_config['preset']}"
+           if settings.env_config.get("preset") else "")
         + (f"; as Ray tasks ({address or f'a local Ray of {settings.jobs} CPUs'})"
            if executor == "ray" else ""))
 
@@ -116,36 +178,86 @@ def reproduce(settings: ReproduceSettings, log=print, executor: str = "process",
         log(f"  {r['method']} seed {r['seed']}: collision {e['collision_rate']:.1%}, success "
             f"{e['success_rate']:.1%}, avg reward {e['avg_reward']:.2f}")
 
-    run(jobs, settings.jobs, on_done=done)
+    if jobs:
+        run(jobs, settings.jobs, on_done=done)
     t_runs = time.perf_counter() - t0
-    runs = {m: list(range(settings.seeds))
-            for m in methods + ((SB3_METHOD,) if settings.sb3 else ())}
-    if settings.highway_check and settings.backend != HIGHWAY:
+    finished = {job for job in every if run_finished(settings, runs_dir, *job)}  # from disk
+    complete = len(finished) == len(every)
+    runs = {m: [k for k in range(n) if (m, k) in finished] for m, n in counts.items()}
+    runs = {m: seeds for m, seeds in runs.items() if seeds}
+    progress = {"finished": len(finished), "runs": len(every), "complete": complete,
+                "finished_per_method": {m: len(runs.get(m, [])) for m in counts}}
+    protocol = {"settings": settings.to_dict(), "protocol": settings.protocol,
+                "preset": settings.env_config.get("preset"), "revision": git_revision(),
+                "command": command_line(), "progress": progress,
+                "piece": {"only_seeds": list(only_seeds) if only_seeds else None,
+                          "max_runs": max_runs}}
+    if not complete:
+        log(f"{len(finished)} of {len(every)} runs finished; rerun the same command to continue "
+            f"(the highway-env check, the reward curves and the case studies wait for all)")
+    if complete and settings.highway_check and settings.backend != HIGHWAY:
         _highway_check(settings, runs_dir, log, run)
-    train_sum = training_wall_s(runs_dir, {m: runs[m] for m in methods})
+    ours = {m: seeds for m, seeds in runs.items() if m != SB3_METHOD}
+    train_sum = training_wall_s(runs_dir, ours)
     header = (f"command: `{command_line()}`  \nrevision: "
               f"`{git_revision()}`  \nwall time of this command: "
               f"{time.perf_counter() - t0:.0f} s (finished runs and evaluations are reused); "
               f"training wall time summed over the runs (all sessions): {train_sum / 60:.0f} min "
-              f"({settings.jobs} at a time)")
+              f"({settings.jobs} at a time)"
+              + ("" if complete else f"  \n**partial: {len(finished)} of {len(every)} runs "
+                 f"of the protocol finished**"))
     ablations = [m for m in methods if m not in settings.methods]
-    for note in write_tables(settings.out, runs, ablations, "Table II, reproduced", header,
-                             settings.backend, settings.highway_check):
-        log("  " + note)
-    curves = {m: [_returns(RunFiles(runs_dir, m, seed)) for seed in range(settings.seeds)]
-              for m in settings.methods}
-    plot_reward_curves(curves, results.reward_curves,
-                       window=max(1, min(100, settings.train_episodes // 10)))
-    cases = (_cases(settings, runs_dir, log)
-             if settings.cases and "DQN-YI" in settings.methods else {})
-    protocol = {"settings": settings.to_dict(), "revision": git_revision(),
-                "command": command_line(),
-                "wall_s_runs": round(t_runs, 1),
-                "wall_s_training_all_runs": round(train_sum, 1),
-                "wall_s_total": round(time.perf_counter() - t0, 1), "cases": cases}
+    if runs:
+        for note in write_tables(settings.out, runs, ablations, "Table II, reproduced", header,
+                                 settings.backend, settings.highway_check and complete):
+            log("  " + note)
+    cases: dict[str, Any] = {}
+    if complete:
+        curves = {m: [_returns(RunFiles(runs_dir, m, seed)) for seed in range(counts[m])]
+                  for m in settings.methods}
+        plot_reward_curves(curves, results.reward_curves,
+                           window=max(1, min(100, settings.train_episodes // 10)))
+        if settings.cases and "DQN-YI" in settings.methods:
+            preset = settings.env_config.get("preset")
+            if preset in (None, "paper"):
+                cases = _cases(settings, runs_dir, log)
+            else:
+                cases = {"skipped": f"preset {preset}: the case studies are the paper's two "
+                                    f"scenes (paper-case-1, paper-case-2) on its world"}
+                log(f"case studies skipped: {cases['skipped']}")
+    protocol.update({"wall_s_runs": round(t_runs, 1),
+                     "wall_s_training_all_runs": round(train_sum, 1),
+                     "wall_s_total": round(time.perf_counter() - t0, 1), "cases": cases})
     atomic_write_text(results.protocol, json.dumps(protocol, indent=2) + "\n")
-    log(f"wrote {results.table2_csv}, {results.table2_md}, {results.reward_curves}")
+    if runs:
+        log(f"wrote {results.table2_csv}, {results.table2_md}"
+            + (f", {results.reward_curves}" if complete else ""))
     return protocol
+
+
+def run_finished(settings: ReproduceSettings, runs_dir: Path, method: str, seed: int) -> bool:
+    """Whether the run is trained to `settings.train_episodes` and evaluated under these
+    settings (its evaluation is that of the policy file on disk): its job would only read."""
+    files = RunFiles(runs_dir, method, seed)
+    ev = _eval_settings(settings)
+    if method == SB3_METHOD:
+        return cached_evaluation(files, ev, None, files.sb3_model) is not None
+    if not files.manifest.is_file():
+        return False
+    m = files.read_manifest()
+    now = _train_settings(settings, method, seed).to_dict()
+    return (m.get("status") == "done" and int(m.get("episodes", 0)) >= settings.train_episodes
+            and not settings_differ(m.get("settings", {}), now)
+            and cached_evaluation(files, ev, settings.model) is not None)
+
+
+def _job(settings: ReproduceSettings, runs_dir: Path, executor: str, method: str, seed: int):
+    if method == SB3_METHOD:
+        return partial(sb3_job, str(runs_dir), seed, settings.train_episodes,
+                       _eval_settings(settings), settings.hp, dict(settings.env_config),
+                       settings.num_envs)
+    return partial(run_job, _train_settings(settings, method, seed), str(runs_dir),
+                   _eval_settings(settings), settings.jobs == 1 and executor == "process")
 
 
 def _train_settings(settings: ReproduceSettings, method: str, seed: int) -> TrainSettings:
@@ -171,8 +283,9 @@ def _highway_check(settings: ReproduceSettings, runs_dir: Path, log, run=run_job
     evaluation is cached beside its run); `table2.write_tables` notes them."""
     ev = EvalSettings(settings.eval_episodes, HIGHWAY_CHECK_ENVS, HIGHWAY,
                       env_config=dict(settings.env_config))
+    counts = settings.seed_counts()
     per_run = {m: {k: run_evaluation(runs_dir, m, k, settings.backend)["summary"]
-                   for k in range(settings.seeds)} for m in settings.methods}
+                   for k in range(counts[m])} for m in settings.methods}
     picks = highway_picks(per_run)
     log(f"highway-env check: {len(picks)} evaluations of {settings.eval_episodes} episodes")
     run([partial(_evaluate_job, str(runs_dir), method, seed, ev, settings.model)

@@ -313,10 +313,16 @@ _TIMING_KEYS = ("wall_s", "env_s", "agent_s", "transitions", "updates")
 _RESUMABLE_CHANGES = {"episodes", "checkpoint_every", "tensorboard"}
 
 
+def settings_differ(before: dict[str, Any], now: dict[str, Any]) -> list[str]:
+    """The settings (`TrainSettings.to_dict()` keys) in which the run on disk (`before`) is
+    another experiment than `now`: those a resumed run may not change."""
+    return sorted(k for k in set(before) | set(now)
+                  if k not in _RESUMABLE_CHANGES and before.get(k) != now.get(k))
+
+
 def _check_same_run(before: dict[str, Any], now: dict[str, Any], files: RunFiles) -> None:
     """A resumed run must be the same experiment: say which settings contradict the one on disk."""
-    differ = sorted(k for k in set(before) | set(now)
-                    if k not in _RESUMABLE_CHANGES and before.get(k) != now.get(k))
+    differ = settings_differ(before, now)
     if differ:
         detail = ", ".join(f"{k}: {before.get(k)!r} on disk, {now.get(k)!r} now" for k in differ)
         raise ValueError(f"{files.manifest}: cannot resume with different settings ({detail}); "
