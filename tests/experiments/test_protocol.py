@@ -15,8 +15,8 @@ from socialdrive.experiments.reproduce import protocol_settings
 runner = CliRunner()
 
 #: the issue's protocols, written out again here (the reference the code is checked against)
-INTERACTIVE = {"DQN": 20, "DQN-YI": 20, "DQN-oracle": 20, "DQN-history": 10, "Double DQN": 5,
-               "Dueling DQN": 5, "D3QN": 5, "A2C": 5, "SB3 DQN": 3}
+INTERACTIVE = {"DQN": 20, "DQN-YI": 20, "DQN-oracle": 20, "DQN-history": 10, "DQN-YI+RES": 10,
+               "Double DQN": 5, "Dueling DQN": 5, "D3QN": 5, "A2C": 5, "SB3 DQN": 3}
 DENSE = {"DQN": 10, "DQN-YI": 10, "DQN-oracle": 10}
 
 
@@ -61,17 +61,18 @@ def test_seeds_for_only_seeds_and_max_runs_pick_the_pieces(tmp_path, submitted):
     out = ["--out", str(tmp_path)]
     r = runner.invoke(app, ["reproduce", "--protocol", "interactive", "--max-runs", "12"] + out)
     assert r.exit_code == 0, r.output
-    assert submitted == [(m, 0) for m in INTERACTIVE] + [("DQN", 1), ("DQN-YI", 1),
-                                                         ("DQN-oracle", 1)]
-    assert "81 left for later" in r.output
+    assert submitted == [(m, 0) for m in INTERACTIVE] + [("DQN", 1), ("DQN-YI", 1)]
+    assert "91 left for later" in r.output
     submitted.clear()
     r = runner.invoke(app, ["reproduce", "--protocol", "interactive", "--only-seeds", "5-9",
                             "--seeds-for", "DQN-YI=7", "--seeds-for", "SB3 DQN=6"] + out)
     assert r.exit_code == 0, r.output
     # DQN-YI has seeds 0-6 now, SB3's check 0-5; the 5 seeds of the others are outside 5-9
-    want = ([(m, 5) for m in ("DQN", "DQN-YI", "DQN-oracle", "DQN-history", "SB3 DQN")]
-            + [(m, 6) for m in ("DQN", "DQN-YI", "DQN-oracle", "DQN-history")]
-            + [(m, k) for k in range(7, 10) for m in ("DQN", "DQN-oracle", "DQN-history")])
+    want = ([(m, 5) for m in ("DQN", "DQN-YI", "DQN-oracle", "DQN-history", "DQN-YI+RES",
+                              "SB3 DQN")]
+            + [(m, 6) for m in ("DQN", "DQN-YI", "DQN-oracle", "DQN-history", "DQN-YI+RES")]
+            + [(m, k) for k in range(7, 10)
+               for m in ("DQN", "DQN-oracle", "DQN-history", "DQN-YI+RES")])
     assert submitted == want
     assert protocol_settings("dense", {"DQN": 2}).seed_counts() == {**DENSE, "DQN": 2}
     assert seed_major({"a": 1, "b": 3, "c": 2}) == [("a", 0), ("b", 0), ("c", 0), ("b", 1),

@@ -5,8 +5,9 @@
 `--seeds-for METHOD=N` overrides one method's count. SB3's DQN check is a method of its own
 (`sb3_check.METHOD`), counted here like the others.
 
-DQN-YI with the residual feature (the pre-registration's "DQN-YI with RES") is not here:
-`agents/methods.py` has no such method, and building it is not this command's job.
+DQN-YI with the residual feature (the pre-registration's "DQN-YI with RES") is the method
+`DQN-YI+RES` (`agents/methods.py` EXTENSIONS; its packaged paper+res model is fitted on the
+`interactive` preset's recordings).
 """
 
 from __future__ import annotations
@@ -43,7 +44,7 @@ class Protocol:
 
 PROTOCOLS: Mapping[str, Protocol] = MappingProxyType({p.name: p for p in (
     Protocol("interactive", "interactive", MappingProxyType({
-        "DQN": 20, "DQN-YI": 20, "DQN-oracle": 20, "DQN-history": 10,
+        "DQN": 20, "DQN-YI": 20, "DQN-oracle": 20, "DQN-history": 10, "DQN-YI+RES": 10,
         "Double DQN": 5, "Dueling DQN": 5, "D3QN": 5, "A2C": 5, SB3_METHOD: 3})),
     Protocol("dense", "dense", MappingProxyType({"DQN": 10, "DQN-YI": 10, "DQN-oracle": 10})),
 )})
