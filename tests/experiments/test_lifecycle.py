@@ -91,15 +91,20 @@ def test_ctrl_c_twice_stops_reproduce_within_seconds_and_a_rerun_continues(tmp_p
     """Three runs, two at a time: after Ctrl-C the queued one never starts, the running ones stop
     with a checkpoint; a second Ctrl-C does not hang it; the same command then finishes."""
     runs = tmp_path / "runs"
-    cmd = CLI + ["reproduce", "--quick", "--train-episodes", "150", "--eval-episodes", "10",
-                 "--methods", "DQN,Double DQN,Dueling DQN", "--no-sb3", "--no-highway-check",
+    # a first checkpoint at 40 episodes (after the first updates: learning starts at 200
+    # transitions, about episode 32); 120 leave the Ctrl-C 80 episodes to land before a run ends
+    # (80 failed once in five runs on a loaded machine, cause not caught); 150
+    # with checkpoints every 50 cost 70 episodes more, in the rerun
+    cmd = CLI + ["reproduce", "--quick", "--train-episodes", "120", "--checkpoint-every", "40",
+                 "--eval-episodes", "10", "--methods", "DQN,Double DQN,Dueling DQN", "--no-sb3",
+                 "--no-highway-check",
                  "--jobs", "2", "--out", str(tmp_path), "--config", json.dumps(FAST_ENV)]
     first, second, queued = (RunFiles(runs, m, 0) for m in ("DQN", "Double DQN", "Dueling DQN"))
     proc = _start(cmd)
     try:
         _wait_for(lambda: _status(first) == "running" and _status(second) == "running",
                   "two runs training")
-        # an episode log to keep: a first checkpoint (every 50 episodes with --quick) of one run
+        # an episode log to keep: a first checkpoint (every 40 episodes) of one run
         # (on a loaded machine no episode may have finished half a second after the start)
         _wait_for(lambda: first.checkpoint.exists() or second.checkpoint.exists(),
                   "a first checkpoint")
@@ -116,6 +121,7 @@ def test_ctrl_c_twice_stops_reproduce_within_seconds_and_a_rerun_continues(tmp_p
     assert "interrupted: " in err and "rerun the same command" in err, err
     assert "Traceback" not in err, err
     assert _status(first) == "stopped" and _status(second) == "stopped"
+    assert first.read_manifest()["settings"]["checkpoint_every"] == 40  # --checkpoint-every
     assert not queued.manifest.exists()  # the queued run was not started
     kept = {}
     for files in (first, second):
@@ -130,7 +136,7 @@ def test_ctrl_c_twice_stops_reproduce_within_seconds_and_a_rerun_continues(tmp_p
     for files in (first, second, queued):
         assert files.read_manifest()["status"] == "done"
         rows = files.read_episodes()
-        assert len(rows) == 150 and rows[: len(kept.get(files.dir, []))] == kept.get(files.dir,
+        assert len(rows) == 120 and rows[: len(kept.get(files.dir, []))] == kept.get(files.dir,
                                                                                      [])
     assert (tmp_path / "table2.csv").is_file()
 

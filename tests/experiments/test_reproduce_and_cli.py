@@ -1,4 +1,5 @@
 import csv
+import dataclasses
 import json
 
 import pytest
@@ -31,7 +32,8 @@ def test_reproduce_writes_every_output_and_resumes(tmp_path, intent_model_path):
     assert "| SB3 DQN | " in md.split("By the TV's hidden intention")[0]
     assert "highway-env check, SB3 DQN" not in md  # the check covers the table's methods
     before = (tmp_path / "runs" / "dqn" / "seed0" / "eval_highway.json").read_text()
-    reproduce(s, log=lambda *_: None)  # everything is reused
+    # everything is reused (the case studies, drawn again on every call, are not redrawn: 4 s)
+    reproduce(dataclasses.replace(s, cases=False), log=lambda *_: None)
     assert (tmp_path / "runs" / "dqn" / "seed0" / "eval_highway.json").read_text() == before
     # `socialdrive table` writes the same tables from the run folders alone
     r = runner.invoke(app, ["table", "--runs", str(tmp_path), "--out", str(tmp_path / "t")])
@@ -49,6 +51,7 @@ def test_reproduce_writes_every_output_and_resumes(tmp_path, intent_model_path):
     (["train", "--method", "DQN", "--config", '{"preset": "nope"}'], "preset"),
     (["evaluate", "--policy", "missing.pt", "--method", "DQN"], "missing.pt"),
     (["reproduce", "--methods", "DQN,Nope", "--quick"], "Nope"),
+    (["reproduce", "--quick", "--checkpoint-every", "0"], "checkpoint_every"),
 ])
 def test_bad_input_exits_2_with_a_clear_message(tmp_path, args, needle):
     result = runner.invoke(app, args + (["--out", str(tmp_path / "o")]

@@ -57,9 +57,10 @@ def test_bad_settings_are_refused(tmp_path, bad):
 def test_sigkill_loses_at_most_one_checkpoint_interval(tmp_path, monkeypatch):
     """Kill a training process with SIGKILL after a checkpoint; --resume finishes the run."""
     out = tmp_path / "runs"
-    # long enough that the kill (soon after episode 8) always lands before the end, even on an
-    # idle machine
-    n = 400
+    # long enough that the kill always lands before the end, even on an idle machine: the first
+    # checkpoint with updates (learning starts after 200 transitions) is at about episode 36 of
+    # FAST_ENV, and the kill follows within a poll (0.05 s, a few episodes); 400 cost 12 s more
+    n = 100
     cmd = [sys.executable, "-m", "socialdrive.cli", "train", "--method", "DQN", "--episodes",
            str(n), "--checkpoint-every", "4", "--out", str(out), "--config", json.dumps(FAST_ENV)]
     files = RunFiles(out, "DQN", 0)

@@ -13,6 +13,9 @@ from socialdrive.sim.highway.policies import make_policy
 from tests.sim.helpers import make_env
 
 EPISODES = 60
+# the three tests of `merge_outcomes` (120 highway-env episodes, ~10 s) in one pytest-xdist
+# worker (`make test`'s `--dist loadgroup`): spread over two, each computed the fixture
+pytestmark = pytest.mark.xdist_group("target_vehicle_outcomes")
 
 
 @pytest.fixture(scope="module")

@@ -167,6 +167,9 @@ def reproduce_cmd(
     methods: Annotated[str | None, typer.Option(help="comma-separated subset of methods")] = None,
     train_episodes: Annotated[int | None, typer.Option("--train-episodes")] = None,
     eval_episodes: Annotated[int | None, typer.Option("--eval-episodes")] = None,
+    checkpoint_every: Annotated[int | None, typer.Option(
+        "--checkpoint-every", help="episodes between a run's checkpoints (default 250, 50 with "
+                                   "--quick)")] = None,
     backend: BackendOpt = "batch",
     num_envs: Annotated[int, typer.Option("--num-envs", help="training envs in lockstep")] = 8,
     model: ModelOpt = None,
@@ -194,7 +197,7 @@ def reproduce_cmd(
 
     kw = dict(QUICK) if quick else {}
     for name, v in (("seeds", seeds), ("train_episodes", train_episodes),
-                    ("eval_episodes", eval_episodes)):
+                    ("eval_episodes", eval_episodes), ("checkpoint_every", checkpoint_every)):
         if v is not None:
             kw[name] = v
     if methods:
@@ -243,3 +246,4 @@ def bench_train_cmd(
     for line in bench_train(method, transitions, num_envs, backend,
                             str(model) if model else None):
         typer.echo(line)
+

@@ -25,12 +25,20 @@ COMPARED = ("collision", "success", "tv_yielded")
 
 
 def compare_backends(policy: str, episodes: int, config: Mapping[str, Any] | None = None,
-                     seed: int = 0, progress: bool = False) -> dict[str, Any]:
-    """The overall rates of both backends under `policy` and whether each pair agrees."""
+                     seed: int = 0, progress: bool = False,
+                     batch_episodes: int | None = None) -> dict[str, Any]:
+    """The overall rates of both backends under `policy` and whether each pair agrees:
+    `episodes` on highway-env and `batch_episodes` (default: as many) on the batch backend.
+
+    The batch backend's episodes cost a few hundredths of highway-env's: more of them narrow its
+    interval, and the two intervals then overlap only when the rates differ by less than
+    z (se_highway + se_batch), smaller than with equal counts of fewer highway-env episodes
+    (docs/DESIGN.md, "Issue 12: the cost")."""
     make_policy(policy)  # validates the name
+    batch_episodes = episodes if batch_episodes is None else batch_episodes
     highway = summarise(run_many(lambda s: make_policy(policy, seed=np.random.SeedSequence([s, 1])),
                                  range(seed, seed + episodes), config=config, progress=progress))[0]
-    batch = summarise(run_batch_episodes(policy, episodes, config=config, seed=seed))[0]
+    batch = summarise(run_batch_episodes(policy, batch_episodes, config=config, seed=seed))[0]
     rows = []
     for rate in COMPARED:
         lo_h, hi_h = highway[f"{rate}_lo"], highway[f"{rate}_hi"]
@@ -38,7 +46,7 @@ def compare_backends(policy: str, episodes: int, config: Mapping[str, Any] | Non
         rows.append({"rate": rate, "highway": highway[rate], "highway_lo": lo_h, "highway_hi": hi_h,
                      "batch": batch[rate], "batch_lo": lo_b, "batch_hi": hi_b,
                      "overlap": bool(lo_h <= hi_b and lo_b <= hi_h)})
-    return {"policy": policy, "episodes": episodes, "rows": rows,
+    return {"policy": policy, "episodes": episodes, "batch_episodes": batch_episodes, "rows": rows,
             "agree": all(r["overlap"] for r in rows)}
 
 
