@@ -89,12 +89,16 @@ class DQNAgent(Agent):
                 q_next = q_next_target.max(dim=1).values
             return rewards + self.hp.gamma * (1.0 - terminated) * q_next
 
-    def update(self) -> float:
-        obs, actions, rewards, next_obs, terminated = self.buffer.sample(self.hp.batch_size,
-                                                                         self.rng)
+    def td_loss(self, obs: torch.Tensor, actions: torch.Tensor, rewards: torch.Tensor,
+                next_obs: torch.Tensor, terminated: torch.Tensor) -> torch.Tensor:
+        """The TD loss of a batch (eq. 18 with `loss="mse"`): what `update` differentiates."""
         y = self.td_target(rewards, next_obs, terminated)
         q = self.q(obs).gather(1, actions.unsqueeze(1)).squeeze(1)
-        loss = F.mse_loss(q, y) if self.hp.loss == "mse" else F.smooth_l1_loss(q, y)
+        return F.mse_loss(q, y) if self.hp.loss == "mse" else F.smooth_l1_loss(q, y)
+
+    def update(self) -> float:
+        batch = self.buffer.sample(self.hp.batch_size, self.rng)
+        loss = self.td_loss(*batch)
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         torch.nn.utils.clip_grad_norm_(self.q.parameters(), self.hp.max_grad_norm)

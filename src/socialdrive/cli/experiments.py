@@ -247,3 +247,54 @@ def bench_train_cmd(
                             str(model) if model else None):
         typer.echo(line)
 
+
+@bench_app.command("update")
+@exits_2_on_bad_input
+def bench_update_cmd(
+    updates: Annotated[int, typer.Option(help="timed updates per variant")] = 2000,
+    warmup: Annotated[int, typer.Option(help="untimed updates first (the compile)")] = 20,
+    threads: Annotated[int, typer.Option(help="torch threads")] = 1,
+    variants: Annotated[str, typer.Option(
+        help="comma-separated: eager, compile-loss, compile-loss+adam, compile-net")
+                        ] = "eager,compile-loss,compile-loss+adam,compile-net",
+    seed: Annotated[int, typer.Option(help="the agents' seed (weights, memory, batches)")] = 0,
+    rounds: Annotated[int, typer.Option(help="interleaved timed blocks per variant")] = 10,
+) -> None:
+    """The DQN update with and without torch.compile, in one run: updates/s, ratios, warm-up,
+    and the parameters' largest difference from the eager update after the same batches."""
+    from socialdrive.experiments.bench_update import bench_update, format_lines
+
+    names = tuple(v.strip() for v in variants.split(",") if v.strip())
+    for line in format_lines(bench_update(names, updates, warmup, threads, seed,
+                                          rounds=rounds)):
+        typer.echo(line)
+
+
+@bench_app.command("protocol")
+@exits_2_on_bad_input
+def bench_protocol_cmd(
+    runs: Annotated[Path, typer.Option(
+        "--runs", help="committed 5000-episode run folders (<method>/seed<k>/run.json)")
+                    ] = Path("results/runs"),
+    short_episodes: Annotated[int, typer.Option(
+        "--short-episodes", help="episodes of the short training runs per preset")] = 300,
+    eval_episodes: Annotated[int, typer.Option(
+        "--eval-episodes", help="episodes of the short batch evaluations")] = 500,
+    highway_episodes: Annotated[int, typer.Option(
+        "--highway-episodes", help="episodes of the short highway-env evaluations")] = 32,
+    machines: Annotated[str, typer.Option(help="comma-separated machine counts")] = "1,4,16",
+) -> None:
+    """Issue 12's protocol: its runs (counted by reproduce's own job list), the time of a run
+    (committed logs, scaled by short runs measured here), CPU-hours and the wall clock on N
+    machines of 2 cores."""
+    from socialdrive.experiments.protocol_cost import format_lines, protocol_cost
+
+    try:
+        ns = tuple(int(n) for n in machines.split(","))
+    except ValueError:
+        raise ValueError(f"--machines {machines!r}: comma-separated integers, e.g. 1,4,16"
+                         ) from None
+    for line in format_lines(protocol_cost(runs, short_episodes=short_episodes,
+                                           eval_episodes=eval_episodes,
+                                           highway_episodes=highway_episodes, machines=ns)):
+        typer.echo(line)

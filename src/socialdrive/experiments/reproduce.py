@@ -95,16 +95,15 @@ def reproduce(settings: ReproduceSettings, log=print, executor: str = "process",
     methods = settings.methods + (
         tuple(m.name for m in ABLATIONS if m.name not in settings.methods)
         if settings.ablations else ())
-    for name in methods:
-        for seed in range(settings.seeds):
-            jobs.append(partial(run_job, _train_settings(settings, name, seed), str(runs_dir),
-                                _eval_settings(settings),
-                                settings.jobs == 1 and executor == "process"))
-    if settings.sb3:
-        for seed in range(settings.seeds):
+    for name, seed in run_list(methods, settings.seeds, settings.sb3):
+        if name == SB3_METHOD:
             jobs.append(partial(sb3_job, str(runs_dir), seed, settings.train_episodes,
                                 _eval_settings(settings), settings.hp,
                                 dict(settings.env_config), settings.num_envs))
+        else:
+            jobs.append(partial(run_job, _train_settings(settings, name, seed), str(runs_dir),
+                                _eval_settings(settings),
+                                settings.jobs == 1 and executor == "process"))
     log(f"{len(jobs)} runs ({len(methods) + settings.sb3} methods x {settings.seeds} seeds), "
         f"{settings.jobs} at a time; {settings.train_episodes} training and "
         f"{settings.eval_episodes} evaluation episodes each, backend {settings.backend}"
@@ -146,6 +145,14 @@ def reproduce(settings: ReproduceSettings, log=print, executor: str = "process",
     atomic_write_text(results.protocol, json.dumps(protocol, indent=2) + "\n")
     log(f"wrote {results.table2_csv}, {results.table2_md}, {results.reward_curves}")
     return protocol
+
+
+def run_list(methods: tuple[str, ...], seeds: int, sb3: bool) -> list[tuple[str, int]]:
+    """The (method, seed) of a protocol's training runs, in job order: each method's seeds
+    0..seeds-1, then the SB3 check's (`sb3_check.METHOD`) if `sb3`. `reproduce` makes its jobs
+    from it, `protocol_cost` counts them."""
+    return ([(m, k) for m in methods for k in range(seeds)]
+            + ([(SB3_METHOD, k) for k in range(seeds)] if sb3 else []))
 
 
 def _train_settings(settings: ReproduceSettings, method: str, seed: int) -> TrainSettings:

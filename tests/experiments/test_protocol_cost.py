@@ -1,0 +1,137 @@
+"""`bench protocol` and `bench update` (issue 12 item 4): the protocol's runs counted by
+`reproduce`'s own job list, the cost model worked by hand, the update benchmark's bookkeeping
+(eager only: a compile costs seconds to minutes, docs/DESIGN.md "Issue 12: the cost")."""
+
+import json
+
+import pytest
+import torch
+from typer.testing import CliRunner
+
+from socialdrive.cli import app
+from socialdrive.experiments import reproduce as reproduce_module
+from socialdrive.experiments.bench_update import apply_variant, bench_update, run_variants
+from socialdrive.experiments.protocol_cost import (
+    ISSUE12_PROTOCOL,
+    ProtocolGroup,
+    committed_training,
+    highway_checks,
+    protocol_cost,
+    protocol_runs,
+    schedule,
+    training_estimate,
+)
+from socialdrive.experiments.reproduce import ReproduceSettings, run_list
+from socialdrive.experiments.sb3_check import METHOD as SB3_METHOD
+
+runner = CliRunner()
+
+
+def test_issue12_protocol_has_the_issues_runs():
+    runs = protocol_runs(ISSUE12_PROTOCOL)
+    # by hand: interactive 3 x 20 + 10 + 10 + 4 x 5 + 3 = 103; dense 3 x 10 = 30
+    assert len(runs) == 133
+    assert sum(r.preset == "interactive" for r in runs) == 103
+    assert sum(r.preset == "dense" for r in runs) == 30
+    count = {}
+    for r in runs:
+        count[(r.preset, r.label)] = count.get((r.preset, r.label), 0) + 1
+    assert count[("interactive", "DQN-oracle")] == 20
+    assert count[("interactive", "DQN-YI+RES")] == 10 and count[("interactive", "DQN-YI")] == 20
+    assert count[("interactive", SB3_METHOD)] == 3 and count[("interactive", "A2C")] == 5
+    # the highway-env check: best and worst seed of each method of each group (3 + 1 + 1 + 4
+    # methods on interactive, SB3's row not checked, 3 on dense)
+    assert len(highway_checks(ISSUE12_PROTOCOL)) == 2 * 12
+
+
+def test_reproduce_makes_its_jobs_from_run_list(tmp_path, monkeypatch):
+    seen = []
+
+    class Stop(Exception):
+        pass
+
+    def capture(jobs, *args, **kwargs):
+        for job in jobs:
+            s = next((a for a in job.args if hasattr(a, "method")), None)
+            seen.append((s.method, s.seed) if s is not None else (SB3_METHOD, job.args[1]))
+        raise Stop
+
+    monkeypatch.setattr(reproduce_module, "run_jobs", capture)
+    s = ReproduceSettings(out=tmp_path, methods=("DQN", "A2C"), seeds=2, sb3=True)
+    with pytest.raises(Stop):
+        reproduce_module.reproduce(s, log=lambda *_: None)
+    assert seen == run_list(("DQN", "A2C"), 2, True) == [
+        ("DQN", 0), ("DQN", 1), ("A2C", 0), ("A2C", 1), (SB3_METHOD, 0), (SB3_METHOD, 1)]
+
+
+def test_schedule_is_longest_first_on_the_first_free_slot():
+    # by hand, 2 slots: 5 | 4, 4+3=7, 5+3=8, 7+2=9, 8+1=9
+    assert schedule([1, 3, 5, 2, 4, 3], 2) == 9
+    assert schedule([1, 3, 5, 2, 4, 3], 1) == 18
+    assert schedule([1, 3, 5, 2, 4, 3], 10) == 5
+
+
+def test_training_estimate_by_hand():
+    committed = {"wall_s": 200.0, "agent_s": 150.0, "env_s": 30.0}
+    short = {"train_episodes": 100, "transitions": 1200, "env_s": 6.0}
+    paper = {"train_episodes": 100, "transitions": 1000, "env_s": 4.0}
+    # 1.2 x the transitions, 1.25 x the env time per transition, the other 20 s as they are
+    t, scale = training_estimate(committed, short, paper)
+    assert t == pytest.approx(150 * 1.2 + 30 * 1.2 * 1.25 + 20)
+    assert scale == pytest.approx(245 / 200)
+    assert training_estimate({"wall_s": 200.0}, short, paper) == (pytest.approx(240), 1.2)
+
+
+def _write_run(runs, method, seed, **fields):
+    d = runs / method.lower().replace(" ", "-") / f"seed{seed}"
+    d.mkdir(parents=True)
+    (d / "run.json").write_text(json.dumps({"method": method, "episodes": 5000,
+                                            "status": "done", **fields}))
+
+
+def test_protocol_cost_with_measured_numbers_given(tmp_path):
+    runs = tmp_path / "runs"
+    for k in (0, 1, 2):
+        _write_run(runs, "DQN", k, wall_s=200.0 + k, agent_s=150.0, env_s=30.0,
+                   updates=90000, transitions=90200)
+    _write_run(runs, "DQN", 3, wall_s=9999.0, status="stopped")  # not a finished run
+    _write_run(runs, "DQN", 4, wall_s=9999.0, episodes=150)  # not 5000 episodes
+
+    def measure(method, preset, episodes, eval_episodes, highway_episodes):
+        return {"train_s": 1.0, "train_episodes": 100, "transitions": 1000, "env_s": 4.0,
+                "updates": 800, "eval_s_per_episode": 0.01, "highway_s_per_episode": 0.1}
+
+    r = protocol_cost(runs, (ProtocolGroup("paper", ("DQN",), 2),), machines=(1, 4),
+                      measure=measure)
+    # 2 runs of 201 s (the median) + 50 s of evaluation; 2 highway-env checks of 500 s
+    assert [p["train_s"] for p in r["runs"]] == [pytest.approx(201)] * 2
+    assert r["cpu_s_train"] == pytest.approx(402) and r["cpu_s_eval"] == pytest.approx(100)
+    assert r["cpu_s_checks"] == pytest.approx(1000)
+    assert r["wall_s"] == {1: pytest.approx(251 + 500), 4: pytest.approx(251 + 500)}
+    assert r["committed"]["DQN"]["runs"] == 3
+
+
+def test_committed_training_needs_finished_runs(tmp_path):
+    with pytest.raises(ValueError, match="no finished 5000-episode run logs"):
+        committed_training(tmp_path)
+    r = runner.invoke(app, ["bench", "protocol", "--runs", str(tmp_path)])
+    assert r.exit_code == 2 and "no finished" in r.output
+    r = runner.invoke(app, ["bench", "protocol", "--machines", "1,x"])
+    assert r.exit_code == 2 and "--machines" in r.output
+
+
+def test_bench_update_bookkeeping_eager():
+    torch.set_num_threads(1)
+    a, b = run_variants(("eager", "eager"), 4, 2, updates=5, warmup=1, rounds=2)
+    assert a["updates"] == b["updates"] == 6  # every call an update (past learning_starts)
+    # same seed: same weights, memory and batches -> the same parameters, bit for bit
+    assert all(torch.equal(a["params"][k], b["params"][k]) for k in a["params"])
+    r = bench_update(("eager",), updates=3, warmup=1, obs_dim=4, n_actions=2, rounds=3)
+    (row,) = r["rows"]
+    assert row["ratio"] == 1.0 and row["max_abs_diff"] == 0.0
+    with pytest.raises(ValueError, match="updates"):
+        bench_update(("eager",), updates=0, obs_dim=4, n_actions=2)
+    with pytest.raises(ValueError, match="unknown variant"):
+        bench_update(("jit",), obs_dim=4, n_actions=2)
+    with pytest.raises(ValueError, match="unknown variant"):
+        apply_variant(None, "jit")
