@@ -73,13 +73,10 @@ def test_schedule_is_longest_first_on_the_first_free_slot():
 
 def test_training_estimate_by_hand():
     committed = {"wall_s": 200.0, "agent_s": 150.0, "env_s": 30.0}
-    short = {"train_episodes": 100, "transitions": 1200, "env_s": 6.0}
-    paper = {"train_episodes": 100, "transitions": 1000, "env_s": 4.0}
-    # 1.2 x the transitions, 1.25 x the env time per transition, the other 20 s as they are
-    t, scale = training_estimate(committed, short, paper)
-    assert t == pytest.approx(150 * 1.2 + 30 * 1.2 * 1.25 + 20)
-    assert scale == pytest.approx(245 / 200)
-    assert training_estimate({"wall_s": 200.0}, short, paper) == (pytest.approx(240), 1.2)
+    short = {"train_episodes": 100, "transitions": 1200, "env_s": 6.0, "train_s": 12.0}
+    paper = {"train_episodes": 100, "transitions": 1000, "env_s": 4.0, "train_s": 10.0}
+    # the same short run costs 1.2 x the CPU time on the preset: so does the long one
+    assert training_estimate(committed, short, paper) == (pytest.approx(240), pytest.approx(1.2))
 
 
 def _write_run(runs, method, seed, **fields):
@@ -128,7 +125,7 @@ def test_bench_update_bookkeeping_eager():
     assert all(torch.equal(a["params"][k], b["params"][k]) for k in a["params"])
     r = bench_update(("eager",), updates=3, warmup=1, obs_dim=4, n_actions=2, rounds=3)
     (row,) = r["rows"]
-    assert row["ratio"] == 1.0 and row["max_abs_diff"] == 0.0
+    assert row["ratio"] == 1.0 and row["max_abs_diff"] == row["max_abs_diff_after_warmup"] == 0.0
     with pytest.raises(ValueError, match="updates"):
         bench_update(("eager",), updates=0, obs_dim=4, n_actions=2)
     with pytest.raises(ValueError, match="unknown variant"):

@@ -73,7 +73,7 @@ def run_variants(variants: tuple[str, ...], obs_dim: int, n_actions: int, update
     """Each variant's agent from the same start: `warmup` updates (the compile happens in the
     first), then `updates` timed ones in `rounds` interleaved blocks (variant after variant,
     so that a load that comes and goes on a shared machine weighs on all alike)."""
-    agents = []
+    agents, after_warmup = [], []
     for v in variants:
         agent = filled_agent(obs_dim, n_actions, hp, seed)
         apply_variant(agent, v)
@@ -81,6 +81,7 @@ def run_variants(variants: tuple[str, ...], obs_dim: int, n_actions: int, update
         for _ in range(warmup):
             agent.update()
         agents.append((agent, clock() - t0))
+        after_warmup.append(_params(agent))
     timed = [0.0] * len(variants)
     cpu = [0.0] * len(variants)
     blocks = [updates // rounds + (1 if r < updates % rounds else 0) for r in range(rounds)]
@@ -94,8 +95,9 @@ def run_variants(variants: tuple[str, ...], obs_dim: int, n_actions: int, update
     return [{"variant": v, "warmup_s": w, "timed_s": t, "cpu_s": c,
              "updates_per_s": updates / t if t > 0 else float("inf"),
              "updates_per_cpu_s": updates / c if c > 0 else float("inf"),
-             "params": _params(a), "updates": a.updates}
-            for v, (a, w), t, c in zip(variants, agents, timed, cpu, strict=True)]
+             "params": _params(a), "params_after_warmup": p0, "updates": a.updates}
+            for v, (a, w), t, c, p0 in zip(variants, agents, timed, cpu, after_warmup,
+                                           strict=True)]
 
 
 def max_abs_diff(a: dict[str, torch.Tensor], b: dict[str, torch.Tensor]) -> float:
@@ -128,6 +130,8 @@ def bench_update(variants: tuple[str, ...] = VARIANTS, updates: int = 2000, warm
         r["ratio"] = r["updates_per_s"] / base["updates_per_s"]
         r["cpu_ratio"] = r["updates_per_cpu_s"] / base["updates_per_cpu_s"]
         r["max_abs_diff"] = max_abs_diff(r["params"], base["params"])
+        r["max_abs_diff_after_warmup"] = max_abs_diff(r["params_after_warmup"],
+                                                      base["params_after_warmup"])
         r["max_abs_param"] = max(float(p.abs().max()) for p in base["params"].values())
     return {"obs_dim": obs_dim, "n_actions": n_actions, "updates": updates, "warmup": warmup,
             "threads": threads, "torch": torch.__version__, "hidden": list(TABLE_I.hidden),
@@ -154,6 +158,7 @@ def format_lines(r: dict[str, Any]) -> list[str]:
         lines.append(f"{row['variant']}: updates_per_s={row['updates_per_s']:.0f} "
                      f"ratio={row['ratio']:.3f} updates_per_cpu_s={row['updates_per_cpu_s']:.0f} "
                      f"cpu_ratio={row['cpu_ratio']:.3f} warmup_s={row['warmup_s']:.1f} "
+                     f"max_abs_param_diff_after_warmup={row['max_abs_diff_after_warmup']:.3g} "
                      f"max_abs_param_diff={row['max_abs_diff']:.3g} "
                      f"(largest |param| {row['max_abs_param']:.3g})")
     return lines

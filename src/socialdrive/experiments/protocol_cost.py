@@ -6,10 +6,9 @@ The runs are counted by the code that makes `reproduce`'s jobs (`reproduce.run_l
 `table2.highway_picks`. The time of a run comes from measurements:
 
 * training, 5000 episodes: the committed run logs (`results/runs/*/seed*/run.json`, the paper
-  preset, 5000 episodes, 8 envs; the median over a method's seeds: agent time, env time, the
-  rest), scaled to a preset by short training runs measured here on that preset and on `paper`
-  (same method class, same settings): transitions per episode and env time per transition
-  (`training_estimate`);
+  preset, 5000 episodes, 8 envs; the median over a method's seeds), scaled to a preset by the
+  CPU time of short training runs measured here on that preset and on `paper` (same method
+  class, same settings; `training_estimate`);
 * evaluation, 5000 episodes on the batch backend (100 envs) and the highway-env check (5000
   episodes on 16 envs): a short evaluation measured here per preset, scaled up linearly.
 
@@ -163,20 +162,12 @@ def measure_short(method: str, preset: str, episodes: int, eval_episodes: int,
 def training_estimate(committed: dict[str, Any], short: dict[str, float],
                       short_paper: dict[str, float]) -> tuple[float, float]:
     """A 5000-episode run's training time on the short run's preset, and its ratio to the
-    committed (paper-preset) one. Updates follow transitions (one per transition past
-    `learning_starts`), so the committed run's agent time scales with the preset's transitions
-    per episode; its env time also with the preset's env time per transition (more TVs, and
-    P(yield) per TV); the rest (logging, checkpoints) stays. Without the committed split (SB3):
-    the whole time scales with the transitions."""
-    per_episode = short["transitions"] / short["train_episodes"]
-    steps = per_episode / (short_paper["transitions"] / short_paper["train_episodes"])
-    env_cost = ((short["env_s"] / short["transitions"])
-                / (short_paper["env_s"] / short_paper["transitions"]))
-    if "agent_s" not in committed:
-        return committed["wall_s"] * steps, steps
-    rest = committed["wall_s"] - committed["agent_s"] - committed["env_s"]
-    t = committed["agent_s"] * steps + committed["env_s"] * steps * env_cost + max(rest, 0.0)
-    return t, t / committed["wall_s"]
+    committed (paper-preset) one: the committed time scaled by the CPU time of the same short
+    run (same method class, episodes, envs) on the preset over that on `paper`. Past its first
+    200 transitions a short run does an update per transition, as the long one does, so the
+    ratio carries both the preset's transitions per episode and its env cost per transition."""
+    scale = short["train_s"] / short_paper["train_s"]
+    return committed["wall_s"] * scale, scale
 
 
 def schedule(durations: list[float], slots: int) -> float:
