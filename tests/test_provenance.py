@@ -17,3 +17,17 @@ from socialdrive.provenance import command_line
 def test_the_program_name_is_the_one_a_user_types(monkeypatch, argv0, shown):
     monkeypatch.setattr(sys, "argv", [argv0, "voi", "--config", '{"tv_count": 2}'])
     assert command_line() == shown + " voi --config '{\"tv_count\": 2}'"
+
+
+def test_the_revision_is_read_once_per_process(monkeypatch):
+    """A command that outlives a commit names the revision it started at."""
+    import subprocess
+
+    from socialdrive import provenance
+
+    provenance.git_revision.cache_clear()
+    first = provenance.git_revision()
+    calls = []
+    monkeypatch.setattr(subprocess, "run", lambda *a, **k: calls.append(a) or None)
+    assert provenance.git_revision() == first and calls == []
+    provenance.git_revision.cache_clear()

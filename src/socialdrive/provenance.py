@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import platform
 import shlex
 import subprocess
@@ -9,9 +10,12 @@ import sys
 from pathlib import Path
 
 
+@functools.cache
 def git_revision() -> str:
     """Short revision of the checkout holding this package, '+dirty' if it has changes outside
-    `results/` (a protocol rewrites its own results files while it runs)."""
+    `results/` (a protocol rewrites its own results files while it runs). Read once per
+    process (the CLI reads it at start): a long command that ends after a commit still names
+    the revision it ran."""
     root = Path(__file__).resolve().parents[2]
     try:
         rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, text=True,

@@ -12,6 +12,9 @@ from socialdrive.cli.apps import app
 
 
 def main() -> None:
+    from socialdrive.provenance import git_revision
+
+    git_revision()  # read once, now: a result names the revision that ran, not the one at its end
     app()
 
 
