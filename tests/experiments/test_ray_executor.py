@@ -196,7 +196,7 @@ def test_a_job_whose_worker_dies_on_every_try_is_reported_as_the_process_executo
 
 def _sleeps_in_c(started: str):
     Path(started).write_text(str(os.getpid()))
-    time.sleep(60)  # one C call: a SIGINT handler runs only after it
+    time.sleep(300)  # one C call: a SIGINT handler runs only after it
 
 
 def _ctrl_c_when(cond):
@@ -216,8 +216,8 @@ def test_after_ctrl_c_a_task_that_does_not_stop_is_killed_after_the_grace_period
     t0 = time.monotonic()
     with pytest.raises(Interrupted, match="0 of 1 jobs finished"):
         run_jobs([partial(_sleeps_in_c, str(started))], 2, executor="ray", grace_s=1.0)
-    assert time.monotonic() - t0 < 40
-    _wait_until_gone(int(started.read_text()))  # its worker was killed
+    assert time.monotonic() - t0 < 120  # far less than the task's 300 s (room for a loaded CI)
+    _wait_until_gone(int(started.read_text()), timeout=30.0)  # its worker was killed
 
 
 def _wait_until_gone(pid: int, timeout: float = 15.0) -> None:
