@@ -27,7 +27,7 @@ def _start(cmd):
                             env=ENV, start_new_session=True)
 
 
-def _wait_for(cond, what, timeout=90.0):
+def _wait_for(cond, what, timeout=240.0):  # generous: a loaded 2-core machine starts slowly
     deadline = time.time() + timeout
     while time.time() < deadline:
         if cond():

@@ -164,7 +164,7 @@ def _raises(counter: str):
     raise ValueError("bad input in a Ray task")
 
 
-def _busy(seconds: float = 120.0):
+def _busy(seconds: float = 600.0):
     """Python code (a SIGINT handler runs between its steps), as a training loop."""
     t0 = time.monotonic()
     while time.monotonic() - t0 < seconds:
@@ -182,7 +182,9 @@ def test_a_job_that_raises_is_reported_not_retried_and_stops_the_others(tmp_path
     with pytest.raises(ValueError, match="bad input in a Ray task"):
         run_jobs([_busy, partial(_raises, str(counter)), _busy], 2, executor="ray")
     assert counter.read_text() == "x"  # one try
-    assert time.monotonic() - t0 < 60  # the busy job was stopped, the queued one not started
+    # the busy job (600 s) was stopped, the queued one not started (room for a loaded machine:
+    # 149 s were seen at a load of 6 on 2 cores)
+    assert time.monotonic() - t0 < 240
 
 
 def test_a_job_whose_worker_dies_on_every_try_is_reported_as_the_process_executor_does(
@@ -234,7 +236,7 @@ def _wait_until_gone(pid: int, timeout: float = 15.0) -> None:
 def test_ctrl_c_stops_the_running_tasks_with_a_checkpoint_and_the_queued_never_start(
         tmp_path, local_ray):
     def settings(method):
-        return TrainSettings(method, episodes=400, num_envs=2, checkpoint_every=4,
+        return TrainSettings(method, episodes=3000, num_envs=2, checkpoint_every=4,
                              env_config=FAST_ENV, tensorboard=False)
 
     methods = ("DQN", "Double DQN", "Dueling DQN")  # 2 CPUs: the third is queued
@@ -245,12 +247,12 @@ def test_ctrl_c_stops_the_running_tasks_with_a_checkpoint_and_the_queued_never_s
     t0 = time.monotonic()
     with pytest.raises(Interrupted, match="0 of 3 jobs finished"):
         run_jobs(jobs, 2, executor="ray")
-    assert time.monotonic() - t0 < 90
+    assert time.monotonic() - t0 < 240  # far less than 3000 episodes (111 s seen under load)
     for files in (first, second):  # stopped cleanly: a checkpoint of every logged episode
         m = files.read_manifest()
         assert m["status"] == "stopped" and m["stopped_by"] == "SIGINT"
         k = int(load_payload(files.checkpoint)["extra"]["episodes"])
-        assert 4 <= k == len(files.read_episodes()) == m["episodes"] < 400
+        assert 4 <= k == len(files.read_episodes()) == m["episodes"] < 3000
     assert not queued.manifest.exists()
 
 
