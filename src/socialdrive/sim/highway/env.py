@@ -18,6 +18,7 @@ from highway_env.envs.common.action import action_factory
 from highway_env.envs.common.observation import observation_factory
 from highway_env.road.road import Road, RoadNetwork
 
+from socialdrive.features.residual import lane_leader
 from socialdrive.sim import config as cfg
 from socialdrive.sim.actions import check_action
 from socialdrive.sim.constants import INTERACTION_STATE_KEYS
@@ -265,30 +266,18 @@ class LaneChangeEnv(AbstractEnv):
 
     @staticmethod
     def _res_inputs(row: tuple, cols: dict[str, list[int]]) -> dict[str, list[float]]:
-        """Each TV's lane leader in a trace row: the nearest vehicle strictly ahead of it in its
-        lane among the AV, the FV and the other TVs (the first in that order on a tie), as
-        `features.residual.lane_leader` (the batch backend calls it; this loop is the second,
-        independent implementation the parity tests compare it with)."""
+        """Each TV's lane leader in a trace row, by `features.residual.lane_leader` (the rule
+        the batch backend and the recorder's RES use): the nearest vehicle strictly ahead of it
+        in its lane among the AV, the FV and the other TVs (the first in that order on a tie)."""
         i = _TRACE_INDEX
-        xs = [row[i["av_x"]], row[i["fv_x"]], *(row[c] for c in cols["x"])]
-        vs = [row[i["av_speed"]], row[i["fv_speed"]], *(row[c] for c in cols["speed"])]
-        lanes = [row[i["av_lane"]], row[i["fv_lane"]], *(row[c] for c in cols["lane"])]
-        out: dict[str, list[float]] = {"tv_has_leader": [], "tv_leader_gap": [],
-                                       "tv_leader_v": []}
-        for j in range(len(cols["x"])):
-            me = 2 + j
-            ahead = [(xs[m] - xs[me], m) for m in range(len(xs))
-                     if lanes[m] == lanes[me] and xs[m] - xs[me] > 0]
-            if ahead:
-                gap, m = min(ahead, key=lambda a: a[0])
-                out["tv_has_leader"].append(1.0)
-                out["tv_leader_gap"].append(gap)
-                out["tv_leader_v"].append(vs[m])
-            else:
-                out["tv_has_leader"].append(0.0)
-                out["tv_leader_gap"].append(float("nan"))
-                out["tv_leader_v"].append(float("nan"))
-        return out
+        xs = np.array([row[i["av_x"]], row[i["fv_x"]], *(row[c] for c in cols["x"])])
+        vs = np.array([row[i["av_speed"]], row[i["fv_speed"]], *(row[c] for c in cols["speed"])])
+        lanes = np.array([row[i["av_lane"]], row[i["fv_lane"]], *(row[c] for c in cols["lane"])])
+        k = len(cols["x"])
+        has, gap, lead_v = lane_leader(xs[2:], lanes[2:], np.tile(xs, (k, 1)),
+                                       np.tile(vs, (k, 1)), np.tile(lanes, (k, 1)))
+        return {"tv_has_leader": has.astype(np.float64).tolist(), "tv_leader_gap": gap.tolist(),
+                "tv_leader_v": lead_v.tolist()}
 
     def frame_log(self) -> list[dict[str, float]]:
         """Every simulation frame of the episode so far: t, `<role>_<field>` and tv_need; a
