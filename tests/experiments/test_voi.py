@@ -152,3 +152,29 @@ def test_cli_prints_the_table_and_the_lines():
 ])
 def test_bad_options_exit_2(args, needle):
     refused(["voi", *args], needle, absent="voi_success=")
+
+
+def test_cli_csv_holds_the_printed_numbers(tmp_path):
+    import pandas as pd
+
+    out = tmp_path / "voi.csv"
+    res = CliRunner().invoke(app, ["voi", "--episodes", "30", "--config", '{"duration": 4}',
+                                   "--csv", str(out)])
+    assert res.exit_code == 0, res.output
+    row = pd.read_csv(out).iloc[0]
+    assert row["preset"] == "paper" and row["episodes"] == 30 and row["revision"]
+    for name in VOI_POLICIES:  # the printed table: collision %, success %, neither %
+        printed = re.search(rf"^{name} +([\d.]+) \[.*?\] +([\d.]+) \[.*?\] +([\d.]+) \[", res.output,
+                            re.M)
+        got = [row[f"{name}_{k}"] for k in ("collision", "success", "neither")]
+        assert got == pytest.approx([float(x) for x in printed.groups()], abs=0.006)
+        assert sum(got) == pytest.approx(100.0)
+    blind = max(row[f"{k}_success"] for k in ("cautious", "trusting", "wary"))
+    assert row["voi_success"] == pytest.approx(row["oracle_success"] - blind, abs=1e-3)
+    m = re.search(r"voi_success=([+-][\d.]+)", res.output)
+    assert row["voi_success"] == pytest.approx(float(m.group(1)), abs=0.006)
+
+
+def test_cli_csv_must_be_a_csv_name(tmp_path):
+    refused(["voi", "--episodes", "5", "--csv", str(tmp_path / "voi.txt")], ".csv file name",
+            absent="voi_success=")

@@ -9,7 +9,7 @@ from typer.testing import CliRunner
 
 from socialdrive.cli import app
 from socialdrive.experiments import voi_map as vm
-from socialdrive.experiments.voi import VoiSettings
+from socialdrive.experiments.voi import OUTCOMES, VoiSettings
 from socialdrive.sim.batch.episodes import run_batch_episodes
 from tests.cli_refusal import refused
 
@@ -59,7 +59,7 @@ def test_each_row_is_its_cell(small_map):
         assert row["trusting_success"] == pytest.approx(100 * np.mean([o.outcome == "success"
                                                                         for o in got]), abs=1e-3)
         same = "trusting" if row["tv_intention"] == "yielding" else "cautious"
-        for k in vm.OUTCOMES:
+        for k in OUTCOMES:
             assert row[f"oracle_{k}"] == row[f"{same}_{k}"]
         assert row["voi_lo"] <= row["voi_success"] <= row["voi_hi"]
     assert pd.read_csv(out)["cell"].tolist() == table["cell"].tolist()

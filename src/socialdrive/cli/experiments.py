@@ -280,6 +280,54 @@ def table_cmd(
                   if files.ablations_csv.is_file() else ""))
 
 
+def _named_paths(option: str, items: list[str]) -> dict[str, Path]:
+    out: dict[str, Path] = {}
+    for item in items:
+        name, sep, path = item.partition("=")
+        if not sep or not name.strip() or not path.strip():
+            raise ValueError(f"{option} {item!r}: want NAME=PATH")
+        if name.strip() in out:
+            raise ValueError(f"{option}: {name.strip()!r} given twice")
+        out[name.strip()] = Path(path.strip())
+    return out
+
+
+@app.command("compare")
+@exits_2_on_bad_input
+def compare_cmd(
+    results: Annotated[list[str], typer.Option(
+        "--results", help="NAME=FOLDER: a preset's results folder (`reproduce --out`); "
+                          "repeat, in the order of the columns")],
+    out: Annotated[Path, typer.Option(help="folder for README.md, seed_spread.png, "
+                                           "reward_curves.png")],
+    voi: Annotated[list[str] | None, typer.Option(
+        "--voi", help="NAME=CSV: the preset's `socialdrive voi --csv` file")] = None,
+) -> None:
+    """The presets' Table II side by side with the paper's, their value of information, H1-H3,
+    the per-seed spread and the reward curves (from the folders on disk; nothing is trained)."""
+    from socialdrive.experiments.preset_compare import FILES, read_preset, write_compare
+    from socialdrive.outputs import check_outputs
+    from socialdrive.provenance import command_line, git_revision
+
+    folders = _named_paths("--results", results)
+    vois = _named_paths("--voi", voi or [])
+    unknown = sorted(set(vois) - set(folders))
+    if unknown:
+        raise ValueError(f"--voi {unknown}: no --results of that name")
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out} is a file; give a folder")
+    for name, folder in folders.items():
+        if out.resolve() == folder.resolve():
+            raise ValueError(f"--out {out} is the results folder of {name}: an output never "
+                             f"overwrites an input (its README.md)")
+    check_outputs({f"--out ({f})": out / f for f in FILES},
+                  {f"--voi {k}": v for k, v in vois.items()})
+    header = f"command: `{command_line()}`  \nrevision: `{git_revision()}`"
+    presets = [read_preset(n, f, vois.get(n)) for n, f in folders.items()]
+    for path in write_compare(presets, out, header):
+        typer.echo(f"wrote {path}")
+
+
 @bench_app.command("train")
 @exits_2_on_bad_input
 def bench_train_cmd(

@@ -24,12 +24,20 @@ def voi_cmd(
     threshold: Annotated[float, typer.Option(help="estimate: trust the TV when P(yield) >= this")] = 0.5,
     model: Annotated[Path | None, typer.Option(help="intention model JSON for estimate "
                                                     "(default: the packaged sim model)")] = None,
+    csv: Annotated[Path | None, typer.Option(
+        "--csv", help="also write the numbers as a one-row CSV (the VOI map's columns, plus "
+                      "preset, command and revision)")] = None,
 ) -> None:
     """Collision, success and neither rates of cautious, trusting, wary, oracle and estimate on
     the same episodes, then voi_success (oracle - best blind) and recovered (estimate's share)."""
-    from socialdrive.experiments.voi import VoiSettings, format_voi, run_voi
-    from socialdrive.provenance import provenance_header
+    from socialdrive.experiments.voi import VoiSettings, format_voi, run_voi, write_voi_csv
+    from socialdrive.outputs import check_outputs
+    from socialdrive.provenance import command_line, git_revision, provenance_header
 
+    if csv is not None:
+        if csv.suffix.lower() != ".csv":
+            raise ValueError(f"--csv {csv}: give a .csv file name")
+        check_outputs({"--csv": csv}, {"--model": model} if model is not None else {})
     loaded = None
     if model is not None:
         from socialdrive.intent.model_io import load_model
@@ -41,6 +49,9 @@ def voi_cmd(
     header = provenance_header()  # the revision that runs, not the one there when it ends
     results = run_voi(settings)
     typer.echo(header + format_voi(settings, results))
+    if csv is not None:
+        write_voi_csv(csv, settings, results, command=command_line(), revision=git_revision())
+        typer.echo(f"wrote {csv}")
 
 
 @app.command("voi-map")

@@ -18,15 +18,10 @@ def smooth(x: np.ndarray, window: int) -> np.ndarray:
     return (c[idx] - c[lo]) / (idx - lo)
 
 
-def plot_reward_curves(returns: Mapping[str, Sequence[np.ndarray]], path: str | Path,
-                       window: int = 100) -> Path:
-    """`returns[method]` = one array of episode returns per seed (truncated to the shortest)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(8, 4.5))
+def draw_reward_curves(ax, returns: Mapping[str, Sequence[np.ndarray]], window: int = 100) -> None:
+    """Fig. 12 on a matplotlib axis: `returns[method]` = one array of episode returns per seed
+    (truncated to the shortest); the trailing mean over `window` episodes, mean over seeds, band
+    min..max over seeds."""
     for method, runs in returns.items():
         runs = [np.asarray(r, float) for r in runs if len(r)]
         if not runs:
@@ -42,9 +37,21 @@ def plot_reward_curves(returns: Mapping[str, Sequence[np.ndarray]], path: str | 
                             alpha=0.15, lw=0)
     ax.set_xlabel("training episode")
     ax.set_ylabel(f"episode return (trailing mean of {window})")
-    ax.set_title("Reward curves: mean over seeds, band = min..max over seeds")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="lower right")
+
+
+def plot_reward_curves(returns: Mapping[str, Sequence[np.ndarray]], path: str | Path,
+                       window: int = 100) -> Path:
+    """`returns[method]` = one array of episode returns per seed (truncated to the shortest)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    draw_reward_curves(ax, returns, window)
+    ax.set_title("Reward curves: mean over seeds, band = min..max over seeds")
     fig.tight_layout()
 
     def write(tmp: Path) -> None:
@@ -54,3 +61,8 @@ def plot_reward_curves(returns: Mapping[str, Sequence[np.ndarray]], path: str | 
         return atomic_write(path, write)
     finally:
         plt.close(fig)
+
+
+def episode_returns(files) -> np.ndarray:
+    """The training return of each episode of a run (`run_files.RunFiles`), in order."""
+    return np.array([float(r["return"]) for r in files.read_episodes()])

@@ -22,14 +22,12 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from socialdrive.agents.hyperparams import TABLE_I, Hyperparams
 from socialdrive.agents.methods import ABLATIONS, PAPER_METHODS, get_method, load_agent
 from socialdrive.atomic import atomic_write_text
 from socialdrive.bounds import POSITIVE_INTEGER, check_bounds
 from socialdrive.experiments.case_studies import write_cases
-from socialdrive.experiments.curves import plot_reward_curves
+from socialdrive.experiments.curves import episode_returns, plot_reward_curves
 from socialdrive.experiments.executors import check_executor, run_jobs
 from socialdrive.experiments.protocols import get_protocol, seed_major
 from socialdrive.experiments.run_files import ResultsFiles, RunFiles
@@ -213,7 +211,7 @@ def reproduce(settings: ReproduceSettings, log=print, executor: str = "process",
             log("  " + note)
     cases: dict[str, Any] = {}
     if complete:
-        curves = {m: [_returns(RunFiles(runs_dir, m, seed)) for seed in range(counts[m])]
+        curves = {m: [episode_returns(RunFiles(runs_dir, m, seed)) for seed in range(counts[m])]
                   for m in settings.methods}
         plot_reward_curves(curves, results.reward_curves,
                            window=max(1, min(100, settings.train_episodes // 10)))
@@ -271,10 +269,6 @@ def _train_settings(settings: ReproduceSettings, method: str, seed: int) -> Trai
 def _eval_settings(settings: ReproduceSettings) -> EvalSettings:
     return EvalSettings(settings.eval_episodes, settings.eval_num_envs, settings.backend,
                         env_config=dict(settings.env_config))
-
-
-def _returns(files: RunFiles) -> np.ndarray:
-    return np.array([float(r["return"]) for r in files.read_episodes()])
 
 
 def _highway_check(settings: ReproduceSettings, runs_dir: Path, log, run=run_jobs) -> None:

@@ -157,6 +157,12 @@ def training_wall_s(runs_dir: Path, runs: Mapping[str, Sequence[int]]) -> float:
                for m, seeds in runs.items() for k in seeds)
 
 
+def method_order() -> list[str]:
+    """Every method a results folder can hold, in the tables' order: the paper's methods, the
+    ablations, the extensions, SB3's DQN."""
+    return [m.name for m in PAPER_METHODS + ABLATIONS + EXTENSIONS] + [SB3_METHOD]
+
+
 def runs_on_disk(runs_dir: Path) -> dict[str, list[int]]:
     """The (method, seeds) of the run folders under `runs_dir`, in the protocol's order: the
     paper's methods, the ablations, SB3's DQN (each method by its run.json)."""
@@ -170,7 +176,7 @@ def runs_on_disk(runs_dir: Path) -> dict[str, list[int]]:
         if not isinstance(method, str) or method_slug(method) != manifest.parent.parent.name:
             raise ValueError(f"{manifest}: method {method!r} does not name its folder")
         found.setdefault(method, []).append(seed)
-    order = [m.name for m in PAPER_METHODS + ABLATIONS + EXTENSIONS] + [SB3_METHOD]
+    order = method_order()
     unknown = sorted(set(found) - set(order))
     if unknown:
         raise ValueError(f"{runs_dir}: runs of unknown methods {unknown}")

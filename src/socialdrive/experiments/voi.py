@@ -192,6 +192,42 @@ def paired_voi(results: Mapping[str, list[EpisodeOutcome]], n_boot: int = N_BOOT
                (float(ratio), float(r_lo), float(r_hi)), int(ok.size))
 
 
+OUTCOMES = ("collision", "success", "neither")
+
+
+def voi_row(s: VoiSettings, results: Mapping[str, list[EpisodeOutcome]]) -> dict[str, Any]:
+    """The numbers of one `run_voi` as a flat row (the VOI map's CSV row without its knobs):
+    each policy's outcome rates in % with Wilson 95 %, best_blind, voi_success and recovered
+    with their paired bootstrap intervals, the episodes."""
+    freq = float(make_config(dict(s.config))["policy_frequency"])
+    row: dict[str, Any] = {}
+    for name in VOI_POLICIES:
+        p = summarise_policy(list(results[name]), freq)
+        for k in OUTCOMES:
+            rate, lo, hi = p.rates[k]
+            row[f"{name}_{k}"], row[f"{name}_{k}_lo"], row[f"{name}_{k}_hi"] = (
+                round(100 * rate, 3), round(100 * lo, 3), round(100 * hi, 3))
+    v = paired_voi(results, seed=s.seed)
+    row["best_blind"] = v.best_blind
+    row["voi_success"], row["voi_lo"], row["voi_hi"] = (round(x, 3) for x in v.voi_success)
+    row["recovered"], row["recovered_lo"], row["recovered_hi"] = (
+        round(x, 4) if math.isfinite(x) else math.nan for x in v.recovered)
+    row["episodes"] = s.episodes
+    return row
+
+
+def write_voi_csv(path, s: VoiSettings, results: Mapping[str, list[EpisodeOutcome]],
+                  command: str, revision: str):
+    """`voi_row` as a one-row CSV (atomically), with the preset, the command and the revision."""
+    import pandas as pd
+
+    from socialdrive.atomic import atomic_write
+
+    row = {"preset": s.config.get("preset") or "paper", **voi_row(s, results),
+           "command": command, "revision": revision}
+    return atomic_write(path, lambda tmp: pd.DataFrame([row]).to_csv(tmp, index=False))
+
+
 def format_voi(s: VoiSettings, results: Mapping[str, list[EpisodeOutcome]]) -> str:
     """The report `socialdrive voi` prints: a table per policy, then the voi and recovered lines."""
     freq = float(make_config(dict(s.config))["policy_frequency"])

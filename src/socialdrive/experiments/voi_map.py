@@ -29,18 +29,11 @@ from typing import Any
 import pandas as pd
 
 from socialdrive.atomic import atomic_write
-from socialdrive.experiments.voi import (
-    VOI_POLICIES,
-    VoiSettings,
-    paired_voi,
-    run_voi,
-    summarise_policy,
-)
+from socialdrive.experiments.voi import VOI_POLICIES, VoiSettings, run_voi, voi_row
 from socialdrive.sim.config import DEFAULTS, make_config
 
 GOAL = 10.0  # points of success: the issue's goal for voi_success's interval
 MAX_AXES = 3
-OUTCOMES = ("collision", "success", "neither")
 
 
 @dataclass(frozen=True)
@@ -149,23 +142,10 @@ def _model_digest(model) -> str:
 
 
 def cell_row(settings: MapSettings, cell: Mapping[str, Any]) -> dict[str, Any]:
-    """One cell run: its CSV row."""
+    """One cell run: its CSV row (the cell's knob labels, then `voi.voi_row`)."""
     s = replace(settings.base, config=dict(cell))
-    results = run_voi(s, progress=False)
-    freq = float(make_config(dict(cell))["policy_frequency"])
     row: dict[str, Any] = {a.key: a.label(cell[a.key]) for a in settings.axes}
-    for name in VOI_POLICIES:
-        p = summarise_policy(list(results[name]), freq)
-        for k in OUTCOMES:
-            rate, lo, hi = p.rates[k]
-            row[f"{name}_{k}"], row[f"{name}_{k}_lo"], row[f"{name}_{k}_hi"] = (
-                round(100 * rate, 3), round(100 * lo, 3), round(100 * hi, 3))
-    v = paired_voi(results, seed=s.seed)
-    row["best_blind"] = v.best_blind
-    row["voi_success"], row["voi_lo"], row["voi_hi"] = (round(x, 3) for x in v.voi_success)
-    row["recovered"], row["recovered_lo"], row["recovered_hi"] = (
-        round(x, 4) if math.isfinite(x) else math.nan for x in v.recovered)
-    row["episodes"] = s.episodes
+    row.update(voi_row(s, run_voi(s, progress=False)))
     row["cell"] = settings.cell_key(cell)
     return row
 

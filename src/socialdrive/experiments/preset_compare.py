@@ -1,0 +1,289 @@
+"""Issue 12 item 5: the presets' results side by side with the paper's Table II.
+
+`socialdrive compare` reads results folders already written (`reproduce --out`, one per preset:
+its table2.csv, ablations.csv when there is one, its run folders) and the `voi --csv` file of each
+preset, and writes into one folder:
+
+* `README.md`: success and collision rates per method and preset (the pooled rows of each
+  table2.csv: mean over training seeds with its Student-t 95 % interval, and the seed count)
+  beside the paper's printed Table II; each preset's value of information (the scripted
+  oracle against the best blind rule); H1-H3 per preset (`hypotheses.analyse` on the per-seed
+  rows; pre-registered where the folder holds hypotheses.csv, i.e. a `reproduce --protocol`
+  folder, exploratory otherwise);
+* `seed_spread.png`: every seed's success and collision rate per method and preset, with the
+  mean and its interval;
+* `reward_curves.png`: the training return of DQN, DQN-YI and DQN-oracle, one panel per preset.
+
+Nothing is trained or evaluated here; the numbers are those on disk.
+"""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from socialdrive.atomic import atomic_write, atomic_write_text
+from socialdrive.experiments.curves import draw_reward_curves, episode_returns
+from socialdrive.experiments.evaluate import METRICS
+from socialdrive.experiments.hypotheses import BASELINE, INFERRED, ORACLE, analyse
+from socialdrive.experiments.run_files import ResultsFiles, RunFiles
+from socialdrive.experiments.table2 import PAPER_TABLE_II, method_order
+
+#: the learners the reward-curve panels show (the hypotheses' three)
+CURVE_METHODS = (BASELINE, INFERRED, ORACLE)
+FILES = ("README.md", "seed_spread.png", "reward_curves.png")
+_VOI_NEEDS = ("preset", "oracle_success", "best_blind", "voi_success", "voi_lo", "voi_hi",
+              "episodes", "revision")
+
+
+@dataclass(frozen=True)
+class PresetResults:
+    """One preset's numbers as read from disk."""
+
+    name: str
+    folder: Path
+    pooled: dict[str, dict[str, float]]  # method -> the table's pooled row
+    per_seed: dict[str, dict[int, dict[str, float]]]  # method -> seed -> row
+    preregistered: bool  # the folder holds hypotheses.csv (a `reproduce --protocol` folder)
+    voi: dict[str, Any] | None  # the `voi --csv` row
+
+
+def _read_rows(path: Path) -> list[dict[str, str]]:
+    with path.open(newline="") as f:
+        reader = csv.DictReader(f)
+        missing = [c for c in ("method", "seed", *METRICS) if c not in (reader.fieldnames or [])]
+        if missing:
+            raise ValueError(f"{path}: not a Table II CSV (missing column(s) {missing})")
+        return list(reader)
+
+
+def _number(path: Path, line: int, key: str, text: str) -> float:
+    try:
+        return float(text)
+    except (TypeError, ValueError):
+        raise ValueError(f"{path}, line {line}: {key}={text!r} is not a number") from None
+
+
+def read_preset(name: str, folder: str | Path, voi_csv: str | Path | None = None
+                ) -> PresetResults:
+    """The pooled and per-seed rows of `folder`'s table2.csv (and ablations.csv, for the methods
+    table2 does not hold) and the row of `voi_csv`; ValueError naming the file on bad input."""
+    files = ResultsFiles(folder)
+    if not files.table2_csv.is_file():
+        raise ValueError(f"--results {name}={folder}: no {files.table2_csv} (run `socialdrive "
+                         f"reproduce --out {folder}` or `socialdrive table` first)")
+    pooled: dict[str, dict[str, float]] = {}
+    per_seed: dict[str, dict[int, dict[str, float]]] = {}
+    for path in (files.table2_csv, files.ablations_csv):
+        if not path.is_file():
+            continue
+        seen = set(pooled) | set(per_seed)
+        for line, row in enumerate(_read_rows(path), start=2):
+            method = row["method"]
+            if method in seen:  # ablations.csv repeats DQN and DQN-YI of table2.csv
+                continue
+            values = {k: _number(path, line, k, row[k]) for k in
+                      (*METRICS, *(f"{m}_{e}" for m in METRICS for e in ("lo", "hi")))}
+            if row["seed"] == "all":
+                pooled[method] = values
+            else:
+                try:
+                    seed = int(row["seed"])
+                except ValueError:
+                    raise ValueError(f"{path}, line {line}: seed={row['seed']!r} is neither a "
+                                     f"whole number nor 'all'") from None
+                per_seed.setdefault(method, {})[seed] = values
+    for method, seeds in per_seed.items():
+        if method not in pooled and len(seeds) == 1:  # one seed: its row is the pooled row
+            pooled[method] = next(iter(seeds.values()))
+    voi = read_voi(voi_csv) if voi_csv is not None else None
+    return PresetResults(name, Path(folder), pooled, per_seed, files.hypotheses_csv.is_file(),
+                         voi)
+
+
+def read_voi(path: str | Path) -> dict[str, Any]:
+    """The one row of a `socialdrive voi --csv` file."""
+    p = Path(path)
+    if not p.is_file():
+        raise ValueError(f"--voi: no file {p} (write it with `socialdrive voi --csv {p}`)")
+    with p.open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    if len(rows) != 1:
+        raise ValueError(f"{p}: want one row (a `socialdrive voi --csv` file), found {len(rows)}")
+    missing = [k for k in _VOI_NEEDS if k not in rows[0]]
+    if missing:
+        raise ValueError(f"{p}: not a `socialdrive voi --csv` file (missing {missing})")
+    row: dict[str, Any] = dict(rows[0])
+    for k in ("oracle_success", "voi_success", "voi_lo", "voi_hi", "episodes",
+              f"{row['best_blind']}_success"):
+        row[k] = _number(p, 2, k, row.get(k))
+    return row
+
+
+def _cell(pooled: Mapping[str, float] | None, n: int, metric: str) -> str:
+    if pooled is None:
+        return ""
+    v, lo, hi = (100 * pooled[f"{metric}{s}"] for s in ("", "_lo", "_hi"))
+    return f"{v:.1f} [{lo:.1f}, {hi:.1f}] ({n})"
+
+
+def _methods(presets: Sequence[PresetResults]) -> list[str]:
+    present = {m for p in presets for m in p.pooled}
+    return [m for m in method_order() if m in present]
+
+
+def render_markdown(presets: Sequence[PresetResults], header: str) -> str:
+    names = [p.name for p in presets]
+    lines = ["# The presets side by side with the paper's Table II", "", header, "",
+             "Each cell: mean over training seeds, Student-t 95 % interval across seeds, "
+             "(seeds); one seed: its Wilson interval over its episodes. Every run is evaluated "
+             "on the same 5000 episodes of its preset (batch backend). Paper: Table II as "
+             "printed (one run, no interval).", ""]
+    for metric, title in (("success_rate", "Success %"), ("collision_rate", "Collision %")):
+        lines += [f"## {title}", "", "| method | paper's Table II | " + " | ".join(names) + " |",
+                  "| --- | --- | " + " | ".join("---" for _ in names) + " |"]
+        col = 1 if metric == "success_rate" else 0
+        for m in _methods(presets):
+            paper = PAPER_TABLE_II.get(m)
+            cells = [_cell(p.pooled.get(m), len(p.per_seed.get(m, {})) or 1, metric)
+                     for p in presets]
+            lines.append(f"| {m} | {'' if paper is None else f'{paper[col]:.2f}'} | "
+                         + " | ".join(cells) + " |")
+        lines.append("")
+    lines += ["## The value of information (scripted drivers, `socialdrive voi`)", "",
+              "The oracle (told every TV's intention) against the best blind gap rule on the "
+              "same episodes: voi_success = success(oracle) - success(best blind), points, "
+              "paired bootstrap 95 % over episodes. The most a learner can gain from knowing "
+              "the intention, if it drives no better than these rules.", "",
+              "| preset | episodes | oracle success % | best blind | its success % | "
+              "voi_success | revision |", "| --- | --- | --- | --- | --- | --- | --- |"]
+    for p in presets:
+        v = p.voi
+        if v is None:
+            lines.append(f"| {p.name} | | | | | not given (--voi) | |")
+            continue
+        lines.append(f"| {p.name} | {v['episodes']:.0f} | {v['oracle_success']:.2f} | "
+                     f"{v['best_blind']} | {v[v['best_blind'] + '_success']:.2f} | "
+                     f"{v['voi_success']:+.2f} [{v['voi_lo']:+.2f}, {v['voi_hi']:+.2f}] | "
+                     f"`{v['revision']}` |")
+    lines += ["", "## H1-H3", "",
+              "H1: DQN-YI - DQN; H2: DQN-oracle - DQN (the value of information to a learner); "
+              "difference of the means over seeds in points, Welch 95 % interval, Holm's "
+              "adjustment over the four tests of the preset. H3: the share of H2's value DQN-YI "
+              "recovers, percentile bootstrap over seeds (docs/DESIGN.md, \"Issue 12: "
+              "pre-registration\"; experiments/hypotheses.py). *Pre-registered* on the presets "
+              "of the protocol; *exploratory* elsewhere (the paper preset's runs came before "
+              "the pre-registration).", "",
+              "| preset | status | test | seeds | success, points | Holm p | collision, points "
+              "| Holm p | verdict |", "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    shares = []
+    for p in presets:
+        status = "pre-registered" if p.preregistered else "exploratory"
+        result = analyse(p.per_seed)
+        if result is None:
+            lines.append(f"| {p.name} | {status} | | | DQN, DQN-YI and DQN-oracle need 2 seeds "
+                         f"or more each | | | | |")
+            continue
+        for hyp, method in (("H1", INFERRED), ("H2", ORACLE)):
+            t = {x["endpoint"]: x for x in result["tests"] if x["hypothesis"] == hyp}
+            s, c = t["success_rate"], t["collision_rate"]
+            lines.append(
+                f"| {p.name} | {status} | {hyp}: {method} - DQN | {s['n_seeds']} vs "
+                f"{s['n_seeds_dqn']} | {100 * s['difference']:+.2f} [{100 * s['lo']:+.2f}, "
+                f"{100 * s['hi']:+.2f}] | {s['p_holm']:.3f} | {100 * c['difference']:+.2f} "
+                f"[{100 * c['lo']:+.2f}, {100 * c['hi']:+.2f}] | {c['p_holm']:.3f} | "
+                f"{result['verdicts'][hyp]} |")
+        r = result["h3"]["success_rate"]
+        est = "undefined (DQN-oracle not above DQN)" if r["estimate"] is None else (
+            f"{r['estimate']:.2f}" + ("" if r["lo"] is None
+                                       else f" [{r['lo']:.2f}, {r['hi']:.2f}]"))
+        shares.append(f"- {p.name} ({status}): H3 on success = {est}; interpreted only where "
+                      f"H2 is supported (here: {result['verdicts']['H2']})")
+    lines += ["", *shares, "",
+              "![per-seed spread](seed_spread.png)", "", "![reward curves](reward_curves.png)",
+              ""]
+    return "\n".join(lines)
+
+
+def plot_seed_spread(presets: Sequence[PresetResults], path: str | Path) -> Path:
+    """One column per preset, rows success % and collision %: each seed a dot, the mean and its
+    95 % interval a bar."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, len(presets), figsize=(4.2 * len(presets) + 1, 7.5),
+                             sharey="row", squeeze=False)
+    rng = np.random.default_rng(0)  # jitter only
+    for j, p in enumerate(presets):
+        methods = _methods([p])
+        for i, metric in enumerate(("success_rate", "collision_rate")):
+            ax = axes[i][j]
+            for x, m in enumerate(methods):
+                seeds = p.per_seed.get(m, {})
+                if not seeds:
+                    continue
+                y = 100 * np.array([seeds[k][metric] for k in sorted(seeds)])
+                ax.plot(x + rng.uniform(-0.18, 0.18, y.size), y, "o", ms=3.5, alpha=0.6,
+                        color="tab:blue" if m in CURVE_METHODS else "tab:gray")
+                q = p.pooled[m]
+                ax.errorbar([x + 0.3], [100 * q[metric]],
+                            yerr=[[100 * (q[metric] - q[f"{metric}_lo"])],
+                                  [100 * (q[f"{metric}_hi"] - q[metric])]],
+                            fmt="_", ms=12, color="k", capsize=3, lw=1.2)
+            ax.set_xticks(range(len(methods)))
+            ax.set_xticklabels(methods, rotation=60, ha="right", fontsize=8)
+            ax.grid(alpha=0.3, axis="y")
+            if i == 0:
+                ax.set_title(p.name)
+            if j == 0:
+                ax.set_ylabel({"success_rate": "success %", "collision_rate": "collision %"}[
+                    metric] + " per training seed")
+    fig.suptitle("Per-seed spread: a dot = one training seed (its evaluation episodes; blue: "
+                 "DQN, DQN-YI, DQN-oracle); black = mean over seeds, Student-t 95 %", fontsize=10)
+    fig.tight_layout()
+    try:
+        return atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
+    finally:
+        plt.close(fig)
+
+
+def curve_returns(p: PresetResults) -> dict[str, list[np.ndarray]]:
+    """The training returns of DQN, DQN-YI and DQN-oracle of the preset, per seed."""
+    runs = ResultsFiles(p.folder).runs
+    return {m: [episode_returns(RunFiles(runs, m, k)) for k in sorted(p.per_seed[m])]
+            for m in CURVE_METHODS if p.per_seed.get(m)}
+
+
+def plot_curves(presets: Sequence[PresetResults], path: str | Path, window: int = 100) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(presets), figsize=(5.5 * len(presets), 4.2), sharey=True,
+                             squeeze=False)
+    for ax, p in zip(axes[0], presets, strict=True):
+        draw_reward_curves(ax, curve_returns(p), window)
+        ax.set_title(p.name)
+    fig.suptitle("Training return: mean over seeds, band = min..max over seeds", fontsize=10)
+    fig.tight_layout()
+    try:
+        return atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
+    finally:
+        plt.close(fig)
+
+
+def write_compare(presets: Sequence[PresetResults], out: str | Path, header: str
+                  ) -> list[Path]:
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    return [atomic_write_text(out / "README.md", render_markdown(presets, header)),
+            plot_seed_spread(presets, out / "seed_spread.png"),
+            plot_curves(presets, out / "reward_curves.png")]

@@ -1,0 +1,140 @@
+"""`socialdrive compare`: the presets' tables side by side (experiments/preset_compare.py)."""
+
+from __future__ import annotations
+
+import csv
+
+import numpy as np
+import pytest
+from PIL import Image
+from scipy.stats import ttest_ind
+from typer.testing import CliRunner
+
+from socialdrive.cli import app
+from socialdrive.experiments.evaluate import METRICS
+from socialdrive.experiments.run_files import EPISODE_FIELDS, method_slug
+from tests.cli_refusal import refused
+
+# per seed success rates (collision = 1 - success); worked by hand below
+SUCCESS = {"DQN": [0.90, 0.92, 0.94], "DQN-YI": [0.95, 0.96, 0.97],
+           "DQN-oracle": [0.97, 0.98, 0.99]}
+
+
+def _row(method, seed, success, lo=None, hi=None):
+    r = {"method": method, "seed": seed, "episodes": 100}
+    for m in METRICS:
+        v = {"success_rate": success, "collision_rate": 1 - success}.get(m, 0.0)
+        r[m], r[f"{m}_lo"], r[f"{m}_hi"] = v, v if lo is None else lo, v if hi is None else hi
+    if lo is not None:  # the pooled collision interval mirrors the success one
+        r["collision_rate_lo"], r["collision_rate_hi"] = 1 - hi, 1 - lo
+    return r
+
+
+def _write_folder(folder, success=SUCCESS, ablation=None, runs=True):
+    folder.mkdir(parents=True)
+    rows = []
+    for m, values in success.items():
+        rows += [_row(m, k, v) for k, v in enumerate(values)]
+        rows.append(_row(m, "all", float(np.mean(values)), 0.11, 0.99))  # pooled (as written)
+    with (folder / "table2.csv").open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    if ablation:
+        with (folder / "ablations.csv").open("w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=list(rows[0]))
+            w.writeheader()
+            w.writerows([_row("DQN", 0, 0.5), _row("DQN", "all", 0.5, 0.4, 0.6),
+                         _row(ablation, 0, 0.25)])
+    if runs:
+        for m, values in success.items():
+            for k in range(len(values)):
+                d = folder / "runs" / method_slug(m) / f"seed{k}"
+                d.mkdir(parents=True)
+                with (d / "episodes.csv").open("w", newline="") as f:
+                    w = csv.writer(f)
+                    w.writerow(EPISODE_FIELDS)
+                    for e in range(50):
+                        w.writerow([e, 10 * e, e / 10 + k, 10, 0, 1, 30.0, "yield", 0.1])
+    return folder
+
+
+def _voi_csv(path, preset="interactive"):
+    path.write_text("preset,oracle_success,best_blind,wary_success,voi_success,voi_lo,voi_hi,"
+                    "episodes,revision\n"
+                    f"{preset},97.86,wary,97.83,0.03,-0.12,0.18,10000,abc1234\n")
+    return path
+
+
+def test_tables_put_the_folders_numbers_beside_the_papers(tmp_path):
+    a = _write_folder(tmp_path / "a", ablation="DQN-history")
+    b = _write_folder(tmp_path / "b")
+    (b / "hypotheses.csv").write_text("x\n")  # a protocol folder: pre-registered
+    out = tmp_path / "cmp"
+    res = CliRunner().invoke(app, ["compare", "--results", f"paper={a}", "--results",
+                                   f"interactive={b}", "--voi",
+                                   f"interactive={_voi_csv(tmp_path / 'voi.csv')}",
+                                   "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    md = (out / "README.md").read_text()
+    # DQN's pooled row as written (mean 0.92, interval 0.11..0.99), 3 seeds; the paper's 83.10
+    assert "| DQN | 83.10 | 92.0 [11.0, 99.0] (3) | 92.0 [11.0, 99.0] (3) |" in md
+    # collision: 1 - success; paper's DQN-YI collision 7.52
+    assert "| DQN-YI | 7.52 | 4.0 [1.0, 89.0] (3) |" in md
+    # the ablation only in ablations.csv: one seed, its own row; DQN not taken twice
+    assert "| DQN-history |  | 25.0 [25.0, 25.0] (1) |  |" in md
+    assert md.count("| DQN | 83.10") == 1
+    assert "| interactive | 10000 | 97.86 | wary | 97.83 | +0.03 [-0.12, +0.18] | `abc1234` |" in md
+    assert "| paper | | | | | not given (--voi) | |" in md
+    # H1 on success: mean(YI) - mean(DQN) = 0.96 - 0.92 = +4.00 points, Welch 95 % by scipy
+    ci = ttest_ind(SUCCESS["DQN-YI"], SUCCESS["DQN"], equal_var=False).confidence_interval()
+    assert (f"| paper | exploratory | H1: DQN-YI - DQN | 3 vs 3 | +4.00 [{100 * ci.low:+.2f}, "
+            f"{100 * ci.high:+.2f}] |") in md
+    assert "| interactive | pre-registered | H2: DQN-oracle - DQN | 3 vs 3 | +6.00 [" in md
+    # H3 on success: (0.96 - 0.92) / (0.98 - 0.92) = 0.667
+    assert "interactive (pre-registered): H3 on success = 0.67 [" in md
+    for name in ("seed_spread.png", "reward_curves.png"):
+        with Image.open(out / name) as im:
+            assert im.size[0] > 600 and im.getextrema() != ((255, 255),) * len(im.getbands())
+
+
+def test_reward_curve_returns_are_the_episode_logs(tmp_path):
+    from socialdrive.experiments.preset_compare import curve_returns, read_preset
+
+    p = read_preset("x", _write_folder(tmp_path / "x"))
+    r = curve_returns(p)
+    assert list(r) == ["DQN", "DQN-YI", "DQN-oracle"] and len(r["DQN"]) == 3
+    np.testing.assert_allclose(r["DQN"][2], np.arange(50) / 10 + 2)  # seed 2's returns
+
+
+@pytest.mark.parametrize(("make", "args", "needle"), [
+    (lambda t: None, ["--results", "paper={t}/nowhere"], "table2.csv"),
+    (lambda t: _write_folder(t / "a"), ["--results", "paper"], "want NAME=PATH"),
+    (lambda t: _write_folder(t / "a"), ["--results", "p={t}/a", "--results", "p={t}/a"],
+     "given twice"),
+    (lambda t: _write_folder(t / "a"), ["--results", "p={t}/a", "--voi", "q={t}/v.csv"],
+     "no --results of that name"),
+    (lambda t: _write_folder(t / "a"), ["--results", "p={t}/a", "--voi", "p={t}/v.csv"],
+     "v.csv"),
+])
+def test_bad_input_is_refused(tmp_path, make, args, needle):
+    make(tmp_path)
+    args = [a.format(t=tmp_path) for a in args]
+    refused(["compare", *args, "--out", str(tmp_path / "cmp")], needle, absent="wrote")
+
+
+def test_out_may_not_be_an_input_folder(tmp_path):
+    a = _write_folder(tmp_path / "a")
+    refused(["compare", "--results", f"p={a}", "--out", str(a)], "never overwrites an input",
+            absent="wrote")
+
+
+def test_a_bad_number_names_file_and_line(tmp_path):
+    a = _write_folder(tmp_path / "a", runs=False)
+    text = (a / "table2.csv").read_text().splitlines()
+    cells = text[2].split(",")
+    cells[3] = "lots"
+    text[2] = ",".join(cells)
+    (a / "table2.csv").write_text("\n".join(text) + "\n")
+    refused(["compare", "--results", f"p={a}", "--out", str(tmp_path / "c")],
+            "table2.csv, line 3", "'lots'", absent="wrote")
