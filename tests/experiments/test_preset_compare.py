@@ -70,6 +70,9 @@ def test_tables_put_the_folders_numbers_beside_the_papers(tmp_path):
     a = _write_folder(tmp_path / "a", ablation="DQN-history")
     b = _write_folder(tmp_path / "b")
     (b / "hypotheses.csv").write_text("x\n")  # a protocol folder: pre-registered
+    (b / "protocol.json").write_text('{"protocol": "interactive", "command": "socialdrive x", '
+                                     '"revision": "r1", "progress": {"finished": 16, '
+                                     '"runs": 103, "complete": false}}')
     out = tmp_path / "cmp"
     res = CliRunner().invoke(app, ["compare", "--results", f"paper={a}", "--results",
                                    f"interactive={b}", "--voi",
@@ -77,6 +80,8 @@ def test_tables_put_the_folders_numbers_beside_the_papers(tmp_path):
                                    "--out", str(out)])
     assert res.exit_code == 0, res.output
     md = (out / "README.md").read_text()
+    assert (f"- **interactive**: `{b.as_posix()}`, protocol `interactive`: 16 of 103 runs "
+            f"(**partial**); tables by `socialdrive x` at `r1`") in md
     # DQN's pooled row as written (mean 0.92, interval 0.11..0.99), 3 seeds; the paper's 83.10
     assert "| DQN | 83.10 | 92.0 [11.0, 99.0] (3) | 92.0 [11.0, 99.0] (3) |" in md
     # collision: 1 - success; paper's DQN-YI collision 7.52

@@ -20,6 +20,7 @@ Nothing is trained or evaluated here; the numbers are those on disk.
 from __future__ import annotations
 
 import csv
+import json
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -51,6 +52,7 @@ class PresetResults:
     per_seed: dict[str, dict[int, dict[str, float]]]  # method -> seed -> row
     preregistered: bool  # the folder holds hypotheses.csv (a `reproduce --protocol` folder)
     voi: dict[str, Any] | None  # the `voi --csv` row
+    protocol: dict[str, Any] | None = None  # the folder's protocol.json, when readable
 
 
 def _read_rows(path: Path) -> list[dict[str, str]]:
@@ -102,8 +104,27 @@ def read_preset(name: str, folder: str | Path, voi_csv: str | Path | None = None
         if method not in pooled and len(seeds) == 1:  # one seed: its row is the pooled row
             pooled[method] = next(iter(seeds.values()))
     voi = read_voi(voi_csv) if voi_csv is not None else None
+    protocol = None
+    if files.protocol.is_file():
+        try:
+            protocol = json.loads(files.protocol.read_text())
+        except ValueError as exc:
+            raise ValueError(f"{files.protocol}: not JSON ({exc})") from None
     return PresetResults(name, Path(folder), pooled, per_seed, files.hypotheses_csv.is_file(),
-                         voi)
+                         voi, protocol if isinstance(protocol, dict) else None)
+
+
+def _source(p: PresetResults) -> str:
+    d = p.protocol or {}
+    line = f"- **{p.name}**: `{p.folder.as_posix()}`"
+    progress = d.get("progress") or {}
+    if d.get("protocol") and progress:
+        state = "complete" if progress.get("complete") else "**partial**"
+        line += (f", protocol `{d['protocol']}`: {progress.get('finished')} of "
+                 f"{progress.get('runs')} runs ({state})")
+    if d.get("command"):
+        line += f"; tables by `{d['command']}` at `{d.get('revision', '?')}`"
+    return line
 
 
 def read_voi(path: str | Path) -> dict[str, Any]:
@@ -143,7 +164,8 @@ def render_markdown(presets: Sequence[PresetResults], header: str) -> str:
              "Each cell: mean over training seeds, Student-t 95 % interval across seeds, "
              "(seeds); one seed: its Wilson interval over its episodes. Every run is evaluated "
              "on the same 5000 episodes of its preset (batch backend). Paper: Table II as "
-             "printed (one run, no interval).", ""]
+             "printed (one run, no interval).", "", "Sources:", "",
+             *(_source(p) for p in presets), ""]
     for metric, title in (("success_rate", "Success %"), ("collision_rate", "Collision %")):
         lines += [f"## {title}", "", "| method | paper's Table II | " + " | ".join(names) + " |",
                   "| --- | --- | " + " | ".join("---" for _ in names) + " |"]
