@@ -143,3 +143,31 @@ def test_a_bad_number_names_file_and_line(tmp_path):
     (a / "table2.csv").write_text("\n".join(text) + "\n")
     refused(["compare", "--results", f"p={a}", "--out", str(tmp_path / "c")],
             "table2.csv, line 3", "'lots'", absent="wrote")
+
+
+def test_holm_over_every_preregistered_test(tmp_path):
+    from socialdrive.experiments.hypotheses import analyse, holm
+    from socialdrive.experiments.preset_compare import read_preset, render_markdown
+
+    a, b = _write_folder(tmp_path / "a", runs=False), _write_folder(
+        tmp_path / "b", {"DQN": [0.9, 0.8, 0.85], "DQN-YI": [0.8, 0.9, 0.7],
+                         "DQN-oracle": [0.95, 0.9, 0.99]}, runs=False)
+    for f in (a, b):
+        (f / "hypotheses.csv").write_text("x\n")
+    presets = [read_preset("a", a), read_preset("b", b)]
+    md = render_markdown(presets, "h")
+    p = [t["p"] for q in presets for t in analyse(q.per_seed)["tests"]]
+    assert len(p) == 8
+    # Holm by hand: sorted p times (8 - rank), running maximum, capped at 1
+    order = np.argsort(p)
+    by_hand = np.empty(8)
+    running = 0.0
+    for rank, i in enumerate(order):
+        running = max(running, min(1.0, (8 - rank) * p[i]))
+        by_hand[i] = running
+    np.testing.assert_allclose(holm(p), by_hand)
+    rows = [r for r in md.splitlines() if r.startswith("| a | H") or r.startswith("| b | H")]
+    rows = [r for r in rows if r.count("|") == 7]
+    assert [float(r.split("|")[-2]) for r in rows] == pytest.approx(by_hand, abs=6e-5)
+    one = render_markdown(presets[:1], "h")  # one preset: no table over all
+    assert "over all" not in one

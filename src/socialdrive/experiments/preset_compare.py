@@ -31,7 +31,7 @@ import numpy as np
 from socialdrive.atomic import atomic_write, atomic_write_text
 from socialdrive.experiments.curves import draw_reward_curves, episode_returns
 from socialdrive.experiments.evaluate import METRICS
-from socialdrive.experiments.hypotheses import BASELINE, INFERRED, ORACLE, analyse
+from socialdrive.experiments.hypotheses import BASELINE, INFERRED, ORACLE, analyse, holm
 from socialdrive.experiments.run_files import ResultsFiles, RunFiles
 from socialdrive.experiments.table2 import PAPER_TABLE_II, method_order
 
@@ -226,10 +226,32 @@ def render_markdown(presets: Sequence[PresetResults], header: str) -> str:
                                        else f" [{r['lo']:.2f}, {r['hi']:.2f}]"))
         shares.append(f"- {p.name} ({status}): H3 on success = {est}; interpreted only where "
                       f"H2 is supported (here: {result['verdicts']['H2']})")
-    lines += ["", *shares, "",
+    lines += ["", *shares, "", *_holm_all(presets), "",
               "![per-seed spread](seed_spread.png)", "", "![reward curves](reward_curves.png)",
               ""]
     return "\n".join(lines)
+
+
+def _holm_all(presets: Sequence[PresetResults]) -> list[str]:
+    """The pre-registration's table beside: Holm over every test of the pre-registered presets
+    (four per preset), next to each preset's own Holm over four."""
+    tests = []
+    for p in presets:
+        result = analyse(p.per_seed) if p.preregistered else None
+        if result is not None:
+            tests += [(p.name, t) for t in result["tests"]]
+    if len({name for name, _ in tests}) < 2:
+        return []
+    adjusted = holm([t["p"] for _, t in tests])
+    lines = [f"Holm's correction over all {len(tests)} tests of the pre-registered presets "
+             f"(reported beside the per-preset family, as pre-registered):", "",
+             "| preset | test | endpoint | Welch p | Holm p (preset's 4) | Holm p (all) |",
+             "| --- | --- | --- | --- | --- | --- |"]
+    for (name, t), p_all in zip(tests, adjusted, strict=True):
+        lines.append(f"| {name} | {t['hypothesis']}: {t['comparison']} | "
+                     f"{t['endpoint'].removesuffix('_rate')} | {t['p']:.4f} | "
+                     f"{t['p_holm']:.4f} | {p_all:.4f} |")
+    return lines
 
 
 def plot_seed_spread(presets: Sequence[PresetResults], path: str | Path) -> Path:
