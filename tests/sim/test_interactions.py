@@ -15,14 +15,18 @@ from socialdrive.features.frames import FRAME_COLUMNS_WITH_LC as FRAME_COLUMNS
 from socialdrive.intent.frames_table import lane_change_frames, read_frames
 from socialdrive.intent.model import fit_model
 from socialdrive.intent.model_io import model_to_dict
+from socialdrive.intent.plot_cases import SERIES_REQUIRED
 from socialdrive.sim.constants import ENV_ID
 from socialdrive.sim.highway.interactions import record_interactions
+from socialdrive.sim.highway.policies import make_policy
 from socialdrive.sim.interactions import (
     CASE_COLUMNS,
+    SERIES_COLUMNS,
     case_from_log,
     interaction_window,
     lane_change_frame,
 )
+from tests.sim.helpers import check_kinematics
 
 runner = CliRunner()
 N_EPISODES = 6
@@ -68,6 +72,43 @@ def test_window_is_the_lane_change_point_plus_minus_30_clipped(recorded) -> None
     # the reader finds the lane-change point of a clipped window from the lc_frame column
     lc = lane_change_frames(recorded.frames)
     assert lc.to_dict() == recorded.cases.set_index("case_id")["lc_frame"].astype(float).to_dict()
+
+
+def _replay_highway(seed: int) -> pd.DataFrame:
+    """The reference for the series: episode `seed` played again on highway-env (the merge
+    policy), the AV's and the TV's x and speed read off the live vehicles after each policy
+    step (frame = 5 k: 10 Hz simulation, 2 Hz policy), until the episode ends."""
+    env = gym.make(ENV_ID)
+    env.reset(seed=seed)
+    base, act = env.unwrapped, make_policy("merge", seed=seed)
+    per_step = base.config["simulation_frequency"] // base.config["policy_frequency"]
+    rows, done, k = [], False, 0
+    while not done:
+        av, tv = base.vehicle, base.tv
+        rows.append({"frame": k * per_step, "ego_x": av.position[0], "ego_v": av.speed,
+                     "tv_x": tv.position[0], "tv_v": tv.speed})
+        _, _, term, trunc, _ = env.step(act(base))
+        done, k = term or trunc, k + 1
+    env.close()
+    return pd.DataFrame(rows)
+
+
+def test_series_is_the_replayed_av_and_tv(recorded) -> None:
+    s, f = recorded.series, recorded.frames
+    assert list(s.columns) == list(SERIES_COLUMNS) and set(SERIES_REQUIRED) <= set(s.columns)
+    np.testing.assert_array_equal(s[["case_id", "frame"]].to_numpy(),
+                                  f[["case_id", "frame"]].to_numpy())
+    for case in recorded.cases.head(3).itertuples():
+        ref = _replay_highway(int(case.seed))
+        got = s[s["case_id"] == case.case_id].merge(ref, on="frame", suffixes=("", "_ref"))
+        assert len(got) >= 6
+        for col in ("ego_x", "ego_v", "tv_x", "tv_v"):
+            np.testing.assert_allclose(got[col], got[f"{col}_ref"], rtol=0, atol=1e-9,
+                                       err_msg=f"case {case.case_id} {col}")
+
+
+def test_series_is_kinematically_consistent(recorded) -> None:
+    check_kinematics(recorded.series, dt=0.1)
 
 
 def test_window_helpers() -> None:
@@ -130,9 +171,14 @@ def test_bad_episode_count(episodes: int) -> None:
 def test_cli_record_then_fit(tmp_path) -> None:
     frames, cases = tmp_path / "f.csv", tmp_path / "sub" / "c.csv"
     res = runner.invoke(app, ["intent", "record", "--episodes", "3", "--seed", "3",
-                              "--out", str(frames), "--cases", str(cases), "--no-progress"])
+                              "--out", str(frames), "--cases", str(cases), "--no-progress",
+                              "--series", str(tmp_path / "s.csv")])
     assert res.exit_code == 0, res.output
     assert "dropped (no lane change): 0" in res.output
+    series = pd.read_csv(tmp_path / "s.csv")
+    assert list(series.columns) == list(SERIES_COLUMNS)
+    np.testing.assert_array_equal(series[["case_id", "frame"]].to_numpy(),
+                                  pd.read_csv(frames)[["case_id", "frame"]].to_numpy())
     df = read_frames(frames)
     assert df["case_id"].nunique() == 3 and list(pd.read_csv(frames).columns) == list(FRAME_COLUMNS)
     assert pd.read_csv(cases)["seed"].tolist() == [3, 4, 5]
@@ -159,12 +205,12 @@ def test_cli_bad_input_exits_2(tmp_path, args, message) -> None:
 def test_cli_unwritable_output_exits_2_before_running(tmp_path) -> None:
     blocker = tmp_path / "a_file"
     blocker.write_text("x")
-    for flag in ("--out", "--cases"):
-        other = ["--out", str(tmp_path / "ok.csv")] if flag == "--cases" else []
+    for flag in ("--out", "--cases", "--series"):
+        other = ["--out", str(tmp_path / "ok.csv")] if flag != "--out" else []
         res = runner.invoke(app, ["intent", "record", "--episodes", "1", *other,
                                   flag, str(blocker / "x.csv")])
         assert res.exit_code == 2, res.output
-        assert "a_file is a file, not a folder" in res.output
+        assert "a_file is a file, not a folder" in res.output and f"{flag}: " in res.output
     res = runner.invoke(app, ["intent", "record", "--episodes", "1", "--out", str(tmp_path)])
     assert res.exit_code == 2 and "is a folder" in res.output
     assert not (tmp_path / "ok.csv").exists()

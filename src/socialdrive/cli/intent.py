@@ -61,6 +61,10 @@ def record_cmd(
     seed: Annotated[int, typer.Option("--seed", help="seed of the first episode")] = 0,
     cases: Annotated[Path | None, typer.Option(
         "--cases", help="cases CSV: one row per case with seed, window and outcome")] = None,
+    series: Annotated[Path | None, typer.Option(
+        "--series", help="per-vehicle series CSV for `intent plot --series`: per case and frame "
+                         "of --out, the AV (ego_*) and the case's TV (tv_*): x, v, a, y "
+                         "(m, m/s, m/s^2)")] = None,
     preset: Annotated[str | None, typer.Option(
         "--preset", help="scenario preset, applied as make_config({'preset': P, **config})")] = None,
     config: Annotated[str | None, typer.Option("--config", help="JSON object of config "
@@ -81,10 +85,13 @@ def record_cmd(
 
     overrides = env_config_overrides(preset, config)  # an unknown preset: exit 2 naming them
     feature_names(features)
-    for path in (out, cases):
+    for name, path in (("--out", out), ("--cases", cases), ("--series", series)):
         if path is not None:
-            check_writable(path)  # first: its "is a folder" / unwritable-folder messages
-    check_outputs({"--out": out, "--cases": cases})
+            try:
+                check_writable(path)  # first: its "is a folder" / unwritable-folder messages
+            except ValueError as exc:
+                raise ValueError(f"{name}: {exc}") from exc
+    check_outputs({"--out": out, "--cases": cases, "--series": series})
     if backend == "batch":
         from socialdrive.sim.batch.interactions import record_batch_interactions
 
@@ -101,6 +108,8 @@ def record_cmd(
     typer.echo(f"wrote {write_table(result.frames, out)} ({len(result.frames)} frames)")
     if cases is not None:
         typer.echo(f"wrote {write_table(result.cases, cases)} ({len(result.cases)} cases)")
+    if series is not None:
+        typer.echo(f"wrote {write_table(result.series, series)} ({len(result.series)} rows)")
 
 
 @intent_app.command("posterior")

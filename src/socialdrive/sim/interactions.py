@@ -60,6 +60,47 @@ CASE_COLUMNS: tuple[str, ...] = (
 #: is the AV's new follower (True) or, no TV being behind at the lane change, its new leader.
 STREAM_CASE_COLUMNS: tuple[str, ...] = (*CASE_COLUMNS, "case_tv", "case_tv_is_follower")
 
+#: Columns of the per-vehicle series table (`intent record --series`), the input of
+#: `intent plot --series`: per (case_id, frame) of the frames table, the AV (``ego_*``) and the
+#: case's TV (``tv_*``, the vehicle whose evidence the frames hold): longitudinal position ``x``
+#: (m, along the road), speed ``v`` (m/s), applied longitudinal acceleration ``a`` (m/s^2) and
+#: lateral position ``y`` (m, the simulator's: lane i's centre at 4 i).
+SERIES_COLUMNS: tuple[str, ...] = (
+    "case_id", "frame", "ego_x", "ego_v", "ego_a", "ego_y", "tv_x", "tv_v", "tv_a", "tv_y",
+)
+#: series column suffix -> frame-log field
+_SERIES_FIELDS = {"x": "x", "v": "speed", "a": "acc", "y": "y"}
+
+
+def series_from_log(log: pd.DataFrame, case_id: int, start: int, end: int) -> pd.DataFrame:
+    """The :data:`SERIES_COLUMNS` rows of one case: frames ``start .. end`` (inclusive, the
+    window of `case_from_log`) of a case's frame log (after `as_case_log`, so ``tv_*`` is the
+    case's TV), ``ego`` = the AV's ``av_*`` columns.
+
+    Raises:
+        ValueError: the log lacks a column (naming it) or the window is outside the log.
+    """
+    need = [f"{r}_{f}" for r in ("av", "tv") for f in _SERIES_FIELDS.values()]
+    missing = [c for c in need if c not in log.columns]
+    if missing:
+        raise ValueError(f"frame log lacks column(s) {missing} (needed for the series)")
+    if not 0 <= start <= end < len(log):
+        raise ValueError(f"window {start}..{end} outside the log's 0..{len(log) - 1}")
+    n = end - start + 1
+    out: dict[str, np.ndarray] = {"case_id": np.full(n, case_id, dtype=np.int64),
+                                  "frame": np.arange(start, end + 1, dtype=np.int64)}
+    for prefix, role in (("ego", "av"), ("tv", "tv")):
+        for key, fld in _SERIES_FIELDS.items():
+            out[f"{prefix}_{key}"] = log[f"{role}_{fld}"].to_numpy(dtype=np.float64)[start:end + 1]
+    return pd.DataFrame(out, columns=list(SERIES_COLUMNS))
+
+
+def empty_series() -> pd.DataFrame:
+    """A series table without rows (no case recorded)."""
+    return pd.DataFrame({c: pd.Series(dtype="int64" if c in ("case_id", "frame") else "float64")
+                         for c in SERIES_COLUMNS})
+
+
 def lane_change_frame(av_lane: np.ndarray) -> int | None:
     """Index of the first frame whose lane differs from frame 0's, or None if there is none."""
     lane = np.asarray(av_lane)
@@ -187,12 +228,15 @@ def case_from_log(log: pd.DataFrame, case_id: int, label: str,
 
 @dataclass
 class RecordResult:
-    """The frames table, the cases table and the seeds of the dropped episodes."""
+    """The frames table, the cases table, the seeds of the dropped episodes and the
+    per-vehicle series of the cases."""
 
     frames: pd.DataFrame
     cases: pd.DataFrame
     episodes: int
     dropped_seeds: list[int] = field(default_factory=list)
+    #: the per-vehicle series (:data:`SERIES_COLUMNS`), the same (case_id, frame) as `frames`
+    series: pd.DataFrame = field(default_factory=empty_series)
 
     def summary(self) -> str:
         c = self.cases

@@ -27,15 +27,18 @@ from socialdrive.sim.interactions import (
     STREAM_CASE_COLUMNS,
     RecordResult,
     case_from_log,
+    empty_series,
+    series_from_log,
     stream_case,
 )
 from socialdrive.sim.recorder import EpisodeOutcome, RecordEpisodes
 
-_LOG_FIELDS = ("x", "speed", "acc", "lane")
+_LOG_FIELDS = ("x", "y", "speed", "acc", "lane")
 
 
 def _frame(s) -> dict[str, np.ndarray]:
-    return {"x": s.x.copy(), "speed": s.v.copy(), "acc": s.acc.copy(), "lane": s.lane.copy()}
+    return {"x": s.x.copy(), "y": s.y.copy(), "speed": s.v.copy(), "acc": s.acc.copy(),
+            "lane": s.lane.copy()}
 
 
 def record_batch_interactions(episodes: int, policy: str = "merge", seed: int = 0,
@@ -68,7 +71,7 @@ def record_batch_interactions(episodes: int, policy: str = "merge", seed: int = 
                 outcomes[i], n_frames[i] = outcome, len(frames)
                 left -= 1
     stack = {f: np.stack([fr[f] for fr in frames]) for f in _LOG_FIELDS}  # (T, N, V)
-    out_frames, cases, dropped = [], [], []
+    out_frames, cases, dropped, series = [], [], [], []
     for i in range(episodes):
         t = slice(0, int(n_frames[i]))
         log = pd.DataFrame({f"{role}_{f}": stack[f][t, i, v] for role, v in roles
@@ -85,6 +88,7 @@ def record_batch_interactions(episodes: int, policy: str = "merge", seed: int = 
             continue
         rows_i, facts = got
         out_frames.append(rows_i)
+        series.append(series_from_log(log, i, facts["start_frame"], facts["end_frame"]))
         cases.append({"case_id": i, "seed": seed + i, "label": label, **facts,
                       "label_matches_outcome": label == facts["outcome_label"],
                       "tv_ahead_at_end": o.tv_ahead_at_end,
@@ -95,5 +99,6 @@ def record_batch_interactions(episodes: int, policy: str = "merge", seed: int = 
                 else pd.DataFrame({c: pd.Series(dtype="float64")
                                    for c in (*FRAME_COLUMNS, *extra)}))
     columns = STREAM_CASE_COLUMNS if k > 1 else CASE_COLUMNS
+    series_df = pd.concat(series, ignore_index=True) if series else empty_series()
     return RecordResult(frame_df[[*FRAME_COLUMNS, *extra]],
-                        pd.DataFrame(cases, columns=list(columns)), episodes, dropped)
+                        pd.DataFrame(cases, columns=list(columns)), episodes, dropped, series_df)

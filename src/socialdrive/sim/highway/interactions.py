@@ -26,6 +26,8 @@ from socialdrive.sim.interactions import (
     STREAM_CASE_COLUMNS,
     RecordResult,
     case_from_log,
+    empty_series,
+    series_from_log,
     stream_case,
 )
 from socialdrive.sim.recorder import EpisodeOutcome
@@ -70,7 +72,7 @@ def record_interactions(
     extra = feature_names(feature_set, "feature_set")[len(feature_names(DEFAULT_FEATURE_SET)):]
     env = env_factory(dict(config or {}))
     is_stream = make_config(dict(config or {}))["tv_count"] > 1
-    frames, cases, dropped = [], [], []
+    frames, cases, dropped, series = [], [], [], []
     seeds = range(seed, seed + episodes)
     disable = None if progress is None else not progress  # None: a bar only on a terminal
     for case_id, s in enumerate(tqdm(seeds, desc="episodes", unit="ep", disable=disable,
@@ -89,6 +91,7 @@ def record_interactions(
             continue
         rows, facts = got
         frames.append(rows)
+        series.append(series_from_log(log, case_id, facts["start_frame"], facts["end_frame"]))
         cases.append({"case_id": case_id, "seed": s, "label": label, **facts,
                       "label_matches_outcome": label == facts["outcome_label"],
                       **_outcome_facts(outcome, env.unwrapped.scenario, j), **stream})
@@ -97,4 +100,6 @@ def record_interactions(
                 else pd.DataFrame({c: pd.Series(dtype="float64")
                                    for c in (*FRAME_COLUMNS, *extra)}))
     case_df = pd.DataFrame(cases, columns=list(STREAM_CASE_COLUMNS if is_stream else CASE_COLUMNS))
-    return RecordResult(frame_df[[*FRAME_COLUMNS, *extra]], case_df, episodes, dropped)
+    series_df = pd.concat(series, ignore_index=True) if series else empty_series()
+    return RecordResult(frame_df[[*FRAME_COLUMNS, *extra]], case_df, episodes, dropped,
+                        series_df)
