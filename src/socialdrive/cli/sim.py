@@ -238,23 +238,80 @@ def bench_episodes(
 @app.command()
 @exits_2_on_bad_input
 def cases(
-    policy: Path = typer.Option(Path("results/runs/dqn-yi/seed0/policy.pt"),
-                                help="trained policy (policy.pt of a run)"),
-    out: Path = typer.Option(Path("results"), help="folder for case1/case2 .gif and .png"),
-    method: str = typer.Option("DQN-YI", help="the method the policy was trained with"),
-    label: str = typer.Option("DQN-YI (seed 0)", help="title of the plots"),
+    policy: list[Path] = typer.Option(
+        None, help="trained policy (policy.pt of a run); repeat for several (--preset P). "
+        "Default: results/runs/dqn-yi/seed0/policy.pt; with --preset P, the DQN-YI and DQN "
+        "seed 0 of results/P/runs"),
+    out: Path = typer.Option(Path("results"), help="folder for the .gif and .png files"),
+    method: list[str] = typer.Option(
+        None, help="the method each --policy was trained with, in order (default: the one "
+        "recorded in the policy file, else DQN-YI)"),
+    label: list[str] = typer.Option(
+        None, help="title of each --policy's plots, in order (default: 'METHOD (seed K)')"),
     model: Path = typer.Option(None, help="intention model JSON for DQN-YI (default: packaged)"),
+    preset: str = typer.Option(
+        None, help="absent or paper: Fig. 13 and 14 (paper-case-1/-2, case1/case2 files); "
+        "another preset (interactive, dense): its yielding and passing scenes by the rule of "
+        "docs/DESIGN.md, <scene>_<method>.gif/.png and cases.json"),
 ) -> None:
-    """Fig. 13 and 14 again, as `reproduce` writes them: the policy on paper-case-1 and -2."""
-    from socialdrive.agents.methods import get_method, load_agent
-    from socialdrive.experiments.case_studies import CASE_PRESETS, write_cases
+    """Case studies from saved policies: Fig. 13 and 14 again (as `reproduce` writes them), or
+    the two scenes of a preset played by each policy."""
+    from socialdrive.agents.methods import check_policy_method, get_method, load_agent
+    from socialdrive.experiments.case_studies import (
+        CASE_PRESETS,
+        CasePolicy,
+        case_files,
+        check_case_preset,
+        write_cases,
+        write_preset_cases,
+    )
 
-    get_method(method)
-    names = [f"{n}.{ext}" for n in CASE_PRESETS for ext in ("gif", "png")]
+    paper = preset in (None, "paper")
+    if not paper:
+        check_case_preset(preset)
+    policies = list(policy or ([Path("results/runs/dqn-yi/seed0/policy.pt")] if paper else
+                               [Path(f"results/{preset}/runs/{m}/seed0/policy.pt")
+                                for m in ("dqn-yi", "dqn")]))
+    if paper and len(policies) > 1:
+        raise ValueError(f"--policy given {len(policies)} times: the paper's case studies "
+                         f"(no --preset, or --preset paper) draw one policy")
+    for option, values in (("--method", method), ("--label", label)):
+        if values and len(values) != len(policies):
+            raise ValueError(f"{option} given {len(values)} times for {len(policies)} --policy; "
+                             f"give one per --policy, in the same order")
+    for m in method or []:
+        get_method(m)
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {out} is a file; give a folder")
-    check_outputs({f"--out {out}/{n}": out / n for n in names},
-                  {"--policy": policy, **({"--model": model} if model else {})})
-    agent = load_agent(policy)
-    write_cases(agent, out, method=method, label=label, model=str(model) if model else None,
-                log=typer.echo)
+    inputs = {f"--policy {p}": p for p in policies} | ({"--model": model} if model else {})
+
+    def check_files(methods: list[str]) -> None:
+        names = ([out / f"{n}.{ext}" for n in CASE_PRESETS for ext in ("gif", "png")] if paper
+                 else case_files(out, methods))
+        check_outputs({f"--out {out}/{n.name}": n for n in names}, inputs)
+
+    if paper or method:
+        check_files(list(method or ["DQN-YI"]))  # before reading any policy
+    for p in policies:
+        if not p.is_file():
+            raise ValueError(f"--policy {p}: no such file")
+    agents = [load_agent(p) for p in policies]
+    methods = list(method or [a.method or "DQN-YI" for a in agents])
+    for agent, m, p in zip(agents, methods, policies, strict=True):
+        check_policy_method(agent, m, p)
+    if len(set(methods)) != len(methods):
+        raise ValueError(f"--policy: one policy per method (the files are named by the method), "
+                         f"got the methods {methods}")
+    check_files(methods)
+    labels = list(label or [f"{m} ({p.parent.name.replace('seed', 'seed ')})"
+                            if p.parent.name.startswith("seed") else m
+                            for m, p in zip(methods, policies, strict=True)])
+    model_arg = str(model) if model else None
+    if paper:
+        write_cases(agents[0], out, method=methods[0], label=labels[0], model=model_arg,
+                    log=typer.echo)
+        return
+    result = write_preset_cases([CasePolicy(a, m, lab) for a, m, lab in
+                                 zip(agents, methods, labels, strict=True)],
+                                preset, out, model=model_arg, log=typer.echo)
+    typer.echo(f"wrote {out / 'cases.json'} (scenes {result['seeds']})")

@@ -3,7 +3,9 @@ reward curves and the case studies. Resumable: finished runs and evaluations are
 
 Outputs in `out/`: `table2.csv`, `table2.md`, `hypotheses.md`/`.csv` (H1-H3, when DQN, DQN-YI
 and DQN-oracle are in), `reward_curves.png`, `case1.png`, `case2.png`, `case1.gif`,
-`case2.gif`, `protocol.json` (settings, preset, revision, progress, wall times), and `runs/`
+`case2.gif` (on the paper's world; on another preset `cases/` instead, the preset's two scenes
+drawn with DQN-YI and DQN seed 0: `case_studies.write_preset_cases`), `protocol.json` (settings,
+preset, revision, progress, wall times), and `runs/`
 with one folder per (method, seed) (episode logs, evaluations, policies, checkpoints).
 
 Each method has its own seed count (`seeds`, or `seeds_for[method]`; `--protocol` sets them from
@@ -28,7 +30,12 @@ from socialdrive.agents.hyperparams import TABLE_I, Hyperparams
 from socialdrive.agents.methods import ABLATIONS, PAPER_METHODS, get_method, load_agent
 from socialdrive.atomic import atomic_write_text
 from socialdrive.bounds import POSITIVE_INTEGER, check_bounds
-from socialdrive.experiments.case_studies import write_cases
+from socialdrive.experiments.case_studies import (
+    CasePolicy,
+    check_case_preset,
+    write_cases,
+    write_preset_cases,
+)
 from socialdrive.experiments.curves import plot_reward_curves
 from socialdrive.experiments.executors import check_executor, run_jobs
 from socialdrive.experiments.protocols import get_protocol, seed_major
@@ -222,9 +229,7 @@ def reproduce(settings: ReproduceSettings, log=print, executor: str = "process",
             if preset in (None, "paper"):
                 cases = _cases(settings, runs_dir, log)
             else:
-                cases = {"skipped": f"preset {preset}: the case studies are the paper's two "
-                                    f"scenes (paper-case-1, paper-case-2) on its world"}
-                log(f"case studies skipped: {cases['skipped']}")
+                cases = _preset_cases(settings, runs_dir, preset, log)
     protocol.update({"wall_s_runs": round(t_runs, 1),
                      "wall_s_training_all_runs": round(train_sum, 1),
                      "wall_s_total": round(time.perf_counter() - t0, 1), "cases": cases})
@@ -302,3 +307,22 @@ def _cases(settings: ReproduceSettings, runs_dir: Path, log) -> dict[str, Any]:
     agent = load_agent(RunFiles(runs_dir, "DQN-YI", 0).policy)
     return write_cases(agent, settings.out, "DQN-YI", "DQN-YI (seed 0)", model=settings.model,
                        seed=0, log=log)
+
+
+#: the policies of the case studies on a preset other than the paper's, when in the run
+PRESET_CASE_METHODS = ("DQN-YI", "DQN")
+
+
+def _preset_cases(settings: ReproduceSettings, runs_dir: Path, preset: str,
+                  log) -> dict[str, Any]:
+    """`case_studies.write_preset_cases` into `out/cases/`: seed 0 of DQN-YI and of DQN (when
+    in the run) on the preset's two scenes; what `cases.json` holds, or why it was skipped."""
+    try:
+        check_case_preset(preset, settings.env_config)
+    except ValueError as exc:
+        log(f"case studies skipped: {exc}")
+        return {"skipped": str(exc)}
+    policies = [CasePolicy(load_agent(RunFiles(runs_dir, m, 0).policy), m, f"{m} (seed 0)")
+                for m in PRESET_CASE_METHODS if m in settings.methods]
+    return write_preset_cases(policies, preset, settings.out / "cases", model=settings.model,
+                              log=log, config=dict(settings.env_config))

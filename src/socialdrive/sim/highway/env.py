@@ -171,6 +171,7 @@ class LaneChangeEnv(AbstractEnv):
         self.fv, self.tvs, self.tv = fv, tvs, tvs[0]
         self.tv_intentions = tuple(intentions)
         self.follower_intention = NO_FOLLOWER
+        self.follower: int | None = None  # index of that TV in `tvs` (None: none yet)
         self.x_start = x0
         self.lane_change_completed = False
         self.scenario = {
@@ -221,6 +222,7 @@ class LaneChangeEnv(AbstractEnv):
                           if tv.position[0] < av.position[0]]
                 if behind:
                     nearest = max(behind, key=lambda b: b[0])[1]  # the first in road order on ties
+                    self.follower = nearest
                     self.follower_intention = self.tv_intentions[nearest]
 
     def _record_frame(self) -> None:
@@ -279,12 +281,16 @@ class LaneChangeEnv(AbstractEnv):
         return {"tv_has_leader": has.astype(np.float64).tolist(), "tv_leader_gap": gap.tolist(),
                 "tv_leader_v": lead_v.tolist()}
 
-    def frame_log(self) -> list[dict[str, float]]:
-        """Every simulation frame of the episode so far: t, `<role>_<field>` and tv_need; a
-        stream's TV j >= 1 as `tv<j>_<field>` and `tv<j>_need`."""
+    def trace_names(self) -> list[str]:
+        """The names of a trace tuple's columns: t, `<role>_<field>` and tv_need; a stream's TV
+        j >= 1 as `tv<j>_<field>` and `tv<j>_need`."""
         extra = [f"tv{j}" for j in range(1, len(self.tvs))]
-        names = (["t"] + [f"{r}_{f}" for r in ROLES for f in TRACE_FIELDS] + ["tv_need"]
-                 + [f"{r}_{f}" for r in extra for f in TRACE_FIELDS] + [f"{r}_need" for r in extra])
+        return (["t"] + [f"{r}_{f}" for r in ROLES for f in TRACE_FIELDS] + ["tv_need"]
+                + [f"{r}_{f}" for r in extra for f in TRACE_FIELDS] + [f"{r}_need" for r in extra])
+
+    def frame_log(self) -> list[dict[str, float]]:
+        """Every simulation frame of the episode so far, by `trace_names`."""
+        names = self.trace_names()
         return [dict(zip(names, row, strict=True)) for row in self.trace]
 
     # ------------------------------------------------------------------ MDP
