@@ -129,3 +129,68 @@ def test_a_preset_that_fixes_the_intention_is_refused_by_name():
     with pytest.raises(ValueError, match="nope"):
         cs.check_case_preset("nope")
     cs.check_case_preset("dense")
+
+
+def test_reproduce_on_a_preset_draws_its_cases_with_dqn_yi_and_dqn(tmp_path, intent_model_path,
+                                                                  monkeypatch):
+    """`reproduce` on `interactive` (one TV: the case TV is TV 0 whatever the policy does)
+    writes the two scenes of both seed-0 policies into `cases/`, instead of skipping. (The
+    figure is tested above; here a stand-in writes it, 1 s per figure saved.)"""
+    import json
+
+    from socialdrive.experiments.reproduce import ReproduceSettings, reproduce
+
+    drawn = []
+    monkeypatch.setattr(cs, "plot_case", lambda case, path, title: (
+        drawn.append((case["method"], case["seed"])), path.write_bytes(b"png"))[1])
+
+    config = {"preset": "interactive", **SHORT}
+    s = ReproduceSettings(out=tmp_path, methods=("DQN", "DQN-YI"), seeds=1, train_episodes=1,
+                          num_envs=1, eval_episodes=1, eval_num_envs=1, jobs=1,
+                          checkpoint_every=1,
+                          sb3=False, highway_check=False, model=str(intent_model_path),
+                          env_config=config)
+    cases = reproduce(s, log=lambda *_: None)["cases"]
+    assert cases["preset"] == "interactive" and cases["env_config"] == config
+    assert sorted(p.name for p in (tmp_path / "cases").iterdir()) == sorted(
+        [f"{scene}_{m}.{ext}" for scene in ("yielding", "passing") for m in ("dqn-yi", "dqn")
+         for ext in ("gif", "png")] + ["cases.json"])
+    assert json.loads((tmp_path / "cases" / "cases.json").read_text())["seeds"] == cases["seeds"]
+    # the rule on one TV: the first seeds from the base whose TV 0 yields / passes, by reset alone
+    env = gym.make(ENV_ID, config=config)
+    try:
+        first: dict[str, int] = {}
+        for seed in range(cs.SCENE_SEED_BASE, cs.SCENE_SEED_BASE + 50):
+            env.reset(seed=seed)
+            first.setdefault(env.unwrapped.tvs[0].params.intention, seed)
+    finally:
+        env.close()
+    assert cases["seeds"] == {scene: first[scene] for scene in ("yielding", "passing")}
+    by = {(e["scene"], e["method"]): e for e in cases["episodes"]}
+    assert set(by) == {(sc, m) for sc in ("yielding", "passing") for m in ("DQN-YI", "DQN")}
+    for scene in ("yielding", "passing"):  # the same scene for both: the same hidden intention
+        assert by[(scene, "DQN-YI")]["tv_intentions"] == by[(scene, "DQN")]["tv_intentions"] == [scene]
+        assert by[(scene, "DQN-YI")]["seed"] == by[(scene, "DQN")]["seed"]
+    assert sorted(drawn) == sorted((m, cases["seeds"][sc]) for sc in cases["seeds"]
+                                   for m in ("DQN-YI", "DQN"))
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["--preset", "nope"], "unknown preset 'nope'"),
+    (["--preset", "paper-case-1"], "fixes every TV's intention"),
+    (["--preset", "dense", "--policy", "a.pt", "--method", "DQN", "--method", "DQN-YI"],
+     "--method given 2 times for 1 --policy"),
+    (["--preset", "dense", "--method", "DQN-XL", "--policy", "a.pt"], "DQN-XL"),
+    (["--preset", "dense"], "results/dense/runs/dqn-yi/seed0/policy.pt: no such file"),
+    (["--policy", "a.pt", "--policy", "b.pt"], "the paper's case studies"),
+])
+def test_cases_cli_bad_input_exits_2_naming_it(tmp_path, monkeypatch, args, needle):
+    from typer.testing import CliRunner
+
+    from socialdrive.cli import app
+
+    monkeypatch.chdir(tmp_path)  # the default policies are relative to the working folder
+    r = CliRunner().invoke(app, ["cases", *args, "--out", str(tmp_path / "o")])
+    assert r.exit_code == 2, r.output
+    assert needle in r.output and "Traceback" not in r.output
+    assert not (tmp_path / "o").exists()
