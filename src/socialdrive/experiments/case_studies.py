@@ -53,8 +53,11 @@ MAX_SCENE_SEEDS = 200
 #: the GIF's colour of a TV by its hidden intention (the AV is highway-env's green, the FV its
 #: light blue; a crashed vehicle is drawn red)
 TV_COLORS_RGB = {YIELDING: (255, 150, 40), PASSING: (160, 90, 220)}
-_LINE_COLORS = ["tab:purple", "tab:orange", "tab:red", "tab:brown", "tab:pink", "tab:olive",
-                "tab:cyan", "tab:green"]
+#: the plot's colours, the GIF's: the AV green, the FV light blue, each TV by its intention,
+#: several TVs of one intention in shades of it (the first TV of that intention the GIF's)
+_AV_FV_LINES = {"av": "#2ca02c", "fv": "#4aa8e0"}
+_TV_SHADES = {YIELDING: ["#ff961e", "#b35900", "#ffc27a", "#7a3d00"],
+              PASSING: ["#a05adc", "#5e2a8c", "#cfa8f0", "#3d1a5c"]}
 
 
 def tv_roles(tv_count: int) -> list[str]:
@@ -206,8 +209,11 @@ def case_figure(case: dict[str, Any], title: str):
     t_lc = float(t[lc[0]]) if len(lc) else None
     t_done = None if case["done_frame"] is None else float(t[case["done_frame"]])
     focus = case_tv(case)
-    colors = {"av": "tab:blue", "fv": "tab:gray",
-              **{r: _LINE_COLORS[j % len(_LINE_COLORS)] for j, r in enumerate(roles)}}
+    colors = dict(_AV_FV_LINES)
+    for j, role in enumerate(roles):
+        intention = case["tv_intentions"][j]
+        nth = case["tv_intentions"][:j].count(intention)
+        colors[role] = _TV_SHADES[intention][nth % len(_TV_SHADES[intention])]
     labels = {"av": "AV", "fv": "FV", **{r: _tv_label(case, j) for j, r in enumerate(roles)}}
     widths = {r: (2.2 if j == focus else 1.2) for j, r in enumerate(roles)}
     panels = [("speed (m/s)", "speed"), ("acceleration (m/s²)", "acc"),
