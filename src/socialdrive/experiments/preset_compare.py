@@ -290,7 +290,7 @@ def plot_seed_spread(presets: Sequence[PresetResults], path: str | Path) -> Path
                 ax.set_ylabel({"success_rate": "success %", "collision_rate": "collision %"}[
                     metric] + " per training seed")
     fig.suptitle("Per-seed spread: a dot = one training seed (its evaluation episodes; blue: "
-                 "DQN, DQN-YI, DQN-oracle); black = mean over seeds, Student-t 95 %", fontsize=10)
+                 "DQN, DQN-YI, DQN-oracle)\nblack = mean over seeds, Student-t 95 %", fontsize=10)
     fig.tight_layout()
     try:
         return atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
