@@ -37,6 +37,7 @@ from socialdrive.intent.posterior import posterior_yield
 from socialdrive.provenance import command_line, git_revision
 from socialdrive.sim.actions import LANE_LEFT, LANE_RIGHT
 from socialdrive.sim.config import INTENTIONS, PASSING, YIELDING, make_config
+from socialdrive.sim.constants import tv_roles
 from socialdrive.sim.recording import (
     capture_frame,
     check_video_path,
@@ -58,11 +59,6 @@ TV_COLORS_RGB = {YIELDING: (255, 150, 40), PASSING: (160, 90, 220)}
 _AV_FV_LINES = {"av": "#2ca02c", "fv": "#4aa8e0"}
 _TV_SHADES = {YIELDING: ["#ff961e", "#b35900", "#ffc27a", "#7a3d00"],
               PASSING: ["#a05adc", "#5e2a8c", "#cfa8f0", "#3d1a5c"]}
-
-
-def tv_roles(tv_count: int) -> list[str]:
-    """The trace's prefix of each TV: ``tv`` for TV 0, ``tv<j>`` for a stream's TV j >= 1."""
-    return ["tv"] + [f"tv{j}" for j in range(1, tv_count)]
 
 
 def run_case(agent: Agent, method: str, preset: str, seed: int = 0, model=None,

@@ -30,3 +30,9 @@ INTERACTION_KEYS = ("av_x_prev", "av_x", "tv_x_prev", "tv_x", "av_v", "tv_v", "a
 RES_STATE_KEYS = ("tv_has_leader", "tv_leader_gap", "tv_leader_v", "tv_v0")
 #: every key of `interaction_state()` (both backends), in this order
 INTERACTION_STATE_KEYS = (*INTERACTION_KEYS, *RES_STATE_KEYS)
+
+
+def tv_roles(tv_count: int) -> list[str]:
+    """The frame log's / trace's column prefix of each TV: ``tv`` for TV 0, ``tv<j>`` for a
+    stream's TV j >= 1 (both backends' recorders, highway-env's trace, the case studies)."""
+    return ["tv"] + [f"tv{j}" for j in range(1, tv_count)]

@@ -49,6 +49,7 @@ from socialdrive.features.feature_sets import DEFAULT_FEATURE_SET, feature_names
 from socialdrive.features.frames import CASE_HALF_WINDOW_FRAMES as HALF_WINDOW
 from socialdrive.features.interaction import FEATURES, interaction_features
 from socialdrive.features.residual import RES, lane_leader, residual_acceleration
+from socialdrive.sim.constants import tv_roles
 
 #: Columns of the cases table, one row per recorded case.
 CASE_COLUMNS: tuple[str, ...] = (
@@ -123,7 +124,7 @@ def residual_from_log(w: pd.DataFrame) -> np.ndarray:
     """RES (:mod:`socialdrive.features.residual`) over a window of the frame log: the TV's
     leader among :data:`LEADER_ROLES` (and, in a stream, the other TVs: the case TV's leader
     may be the TV ahead of it) by lane index, its desired speed the window's first speed."""
-    roles = (*LEADER_ROLES, *tv_roles(w)[1:])
+    roles = (*LEADER_ROLES, *log_tv_roles(w)[1:])
     missing = [f"{r}_{k}" for r in roles for k in ("x", "speed", "lane")
                if f"{r}_{k}" not in w.columns] + [c for c in ("tv_lane",) if c not in w.columns]
     if missing:
@@ -136,13 +137,13 @@ def residual_from_log(w: pd.DataFrame) -> np.ndarray:
     return residual_acceleration(tv_v, w["tv_acc"].to_numpy(), tv_v[0], has, gap, lead_v)
 
 
-def tv_roles(log: pd.DataFrame) -> list[str]:
-    """The TVs of a frame log in stream order: ``tv`` (TV 0), then ``tv1``, ``tv2``, ... while
-    their ``<role>_x`` columns are there."""
-    roles = ["tv"]
-    while f"tv{len(roles)}_x" in log.columns:
-        roles.append(f"tv{len(roles)}")
-    return roles
+def log_tv_roles(log: pd.DataFrame) -> list[str]:
+    """The TVs of a frame log in stream order (`constants.tv_roles`), as many as have their
+    ``<role>_x`` columns there."""
+    n = 1
+    while f"{tv_roles(n + 1)[n]}_x" in log.columns:
+        n += 1
+    return tv_roles(n)
 
 
 def case_tv(log: pd.DataFrame, lc: int) -> tuple[int, bool]:
@@ -153,7 +154,7 @@ def case_tv(log: pd.DataFrame, lc: int) -> tuple[int, bool]:
     behind them all), the nearest TV ahead, its new leader, which the AV let go by
     (``is_follower`` False).  With one TV this is always TV 0, as before streams."""
     av_x = float(log["av_x"].iloc[lc])
-    xs = np.array([float(log[f"{r}_x"].iloc[lc]) for r in tv_roles(log)])
+    xs = np.array([float(log[f"{r}_x"].iloc[lc]) for r in log_tv_roles(log)])
     behind = xs - av_x <= 0
     if behind.any():
         return int(np.argmax(np.where(behind, xs, -np.inf))), True
@@ -165,7 +166,7 @@ def as_case_log(log: pd.DataFrame, j: int) -> pd.DataFrame:
     role (``tv<j>_*``): every other TV stays a possible leader for RES.  ``j = 0``: `log`."""
     if j == 0:
         return log
-    role = f"tv{j}"
+    role = tv_roles(j + 1)[j]
     swap = {}
     for col in log.columns:
         if col.startswith("tv_"):

@@ -21,7 +21,7 @@ from socialdrive.features.feature_sets import DEFAULT_FEATURE_SET, feature_names
 from socialdrive.features.frames import FRAME_COLUMNS_WITH_LC as FRAME_COLUMNS
 from socialdrive.sim.batch.policies import make_batch_policy
 from socialdrive.sim.batch.vector_env import BatchVectorEnv
-from socialdrive.sim.constants import AV, FV, TV
+from socialdrive.sim.constants import AV, FV, TV, tv_roles
 from socialdrive.sim.interactions import (
     CASE_COLUMNS,
     STREAM_CASE_COLUMNS,
@@ -56,7 +56,7 @@ def record_batch_interactions(episodes: int, policy: str = "merge", seed: int = 
     svos = sim.svos.copy()  # the first episodes' (an autoreset draws the next ones)
     intentions = sim.intentions.copy()
     k = sim.tv_count
-    roles = (("av", AV), ("fv", FV), ("tv", TV), *((f"tv{j}", TV + j) for j in range(1, k)))
+    roles = (("av", AV), ("fv", FV), *((r, TV + j) for j, r in enumerate(tv_roles(k))))
     sim.record = True
     frames = [_frame(sim.state)]
     n_frames = np.zeros(episodes, dtype=np.int64)

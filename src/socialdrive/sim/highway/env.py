@@ -21,7 +21,7 @@ from highway_env.road.road import Road, RoadNetwork
 from socialdrive.features.residual import lane_leader
 from socialdrive.sim import config as cfg
 from socialdrive.sim.actions import check_action
-from socialdrive.sim.constants import INTERACTION_STATE_KEYS
+from socialdrive.sim.constants import INTERACTION_STATE_KEYS, tv_roles
 from socialdrive.sim.highway.observation import FastKinematicObservation
 from socialdrive.sim.highway.vehicles import ForwardVehicle, TargetVehicle
 from socialdrive.sim.reward import reward_terms, total_reward
@@ -284,7 +284,7 @@ class LaneChangeEnv(AbstractEnv):
     def trace_names(self) -> list[str]:
         """The names of a trace tuple's columns: t, `<role>_<field>` and tv_need; a stream's TV
         j >= 1 as `tv<j>_<field>` and `tv<j>_need`."""
-        extra = [f"tv{j}" for j in range(1, len(self.tvs))]
+        extra = tv_roles(len(self.tvs))[1:]
         return (["t"] + [f"{r}_{f}" for r in ROLES for f in TRACE_FIELDS] + ["tv_need"]
                 + [f"{r}_{f}" for r in extra for f in TRACE_FIELDS] + [f"{r}_need" for r in extra])
 
