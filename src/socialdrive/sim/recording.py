@@ -13,10 +13,18 @@ import numpy as np
 import pandas as pd
 
 from socialdrive.atomic import atomic_write
+from socialdrive.sim.config import DEFAULTS
+from socialdrive.sim.constants import LANE_WIDTH
 from socialdrive.sim.episodes import run_episode
 from socialdrive.sim.recorder import EpisodeOutcome
 
 VIDEO_SUFFIXES = (".gif", ".mp4")
+#: the rendering keys of the view; `fit_view` leaves a view alone once a user set any of them
+VIEW_KEYS = ("screen_width", "screen_height", "scaling", "centering_position")
+#: a stream of TVs is drawn this wide (pixels), the whole starting scene in it (`fit_view`)
+STREAM_SCREEN_WIDTH = 1600
+#: road (m) kept in view beyond the rearmost and the foremost vehicle
+VIEW_MARGIN = 10.0
 
 
 def prepare_rendering(render_mode: str | None = "rgb_array") -> None:
@@ -100,9 +108,38 @@ def write_video(frames: list[np.ndarray], path: str | Path, fps: float) -> Path:
     return atomic_write(path, write)
 
 
+def fit_view(base) -> None:
+    """Before the first render of the (unwrapped) env `base`: with more than one TV and the
+    default view, widen the window to `STREAM_SCREEN_WIDTH` pixels and set its scale (never
+    above the default's) and its centre so that every vehicle of the scene as it is now lies in
+    it (the stream of the `dense` preset starts up to 550 m behind the AV, past the default
+    view's 64 m), and its height to the road and `VIEW_MARGIN` either side of it. The window
+    follows the AV, so the stream stays in view while it keeps its place relative to the AV.
+    A view a user set (any of `VIEW_KEYS`) is kept as it is."""
+    if len(base.tvs) <= 1 or getattr(base, "viewer", None) is not None:
+        return
+    if any(base.config[key] != DEFAULTS[key] for key in VIEW_KEYS):
+        return
+    xs = [float(v.position[0]) for v in base.road.vehicles]
+    lo, hi = min(xs) - VIEW_MARGIN, max(xs) + VIEW_MARGIN
+    scaling = min(float(DEFAULTS["scaling"]), STREAM_SCREEN_WIDTH / (hi - lo))
+    across = base.config["lanes_count"] * LANE_WIDTH  # the road's width, m
+    height = across + 2 * VIEW_MARGIN
+    road_centre = (across - LANE_WIDTH) / 2  # lane 0's centre at y = 0
+    x, y = (float(c) for c in base.vehicle.position)
+    base.config.update({
+        "screen_width": STREAM_SCREEN_WIDTH, "screen_height": int(np.ceil(height * scaling)),
+        "scaling": scaling,
+        "centering_position": [0.5 + (x - (lo + hi) / 2) * scaling / STREAM_SCREEN_WIDTH,
+                               0.5 + (y - road_centre) / height]})
+
+
 def capture_frame(base, frames: list[np.ndarray]) -> None:
-    """Append the rendered image of the (unwrapped) env `base`; refuse a viewer that draws
-    nothing (highway-env's under SDL's dummy driver): every frame would be black."""
+    """Append the rendered image of the (unwrapped) env `base` (the first time, `fit_view`);
+    refuse a viewer that draws nothing (highway-env's under SDL's dummy driver): every frame
+    would be black."""
+    if not frames:
+        fit_view(base)
     frames.append(base.render())
     viewer = getattr(base, "viewer", None)
     if len(frames) == 1 and viewer is not None and not getattr(viewer, "enabled", True):
