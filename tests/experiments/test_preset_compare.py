@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -171,3 +172,17 @@ def test_holm_over_every_preregistered_test(tmp_path):
     assert [float(r.split("|")[-2]) for r in rows] == pytest.approx(by_hand, abs=6e-5)
     one = render_markdown(presets[:1], "h")  # one preset: no table over all
     assert "over all" not in one
+
+
+def test_source_line_says_the_highway_env_checks_progress():
+    from types import SimpleNamespace
+
+    from socialdrive.experiments.preset_compare import _source
+    progress = {"finished": 103, "runs": 103, "complete": False,
+                "highway_check": {"evaluations": 20, "finished": 7}}
+    p = SimpleNamespace(name="interactive", folder=Path("results/interactive"),
+                        protocol={"protocol": "interactive", "progress": progress})
+    assert _source(p) == ("- **interactive**: `results/interactive`, protocol `interactive`: "
+                          "103 of 103 runs (highway-env check 7 of 20 evaluations, **partial**)")
+    progress.update(complete=True, highway_check={"evaluations": 20, "finished": 20})
+    assert _source(p).endswith("103 of 103 runs (complete)")

@@ -142,3 +142,37 @@ def test_max_runs_stops_and_a_rerun_continues(tmp_path):
     r = runner.invoke(app, ["table", "--runs", str(out), "--out", str(tmp_path / "t")])
     assert r.exit_code == 0, r.output
     assert (tmp_path / "t" / "table2.csv").read_bytes() == (out / "table2.csv").read_bytes()
+
+
+def test_max_runs_also_splits_the_highway_env_check(tmp_path):
+    """--max-runs counts the check's evaluations after the runs: 3 = both runs and one of the
+    two evaluations; the rerun does the other and only then the curves are drawn."""
+    out = tmp_path / "r"
+    args = ["reproduce", "--preset", "interactive", "--config", '{"duration": 4}',
+            "--methods", "DQN,DQN-oracle", "--seeds", "1", "--no-sb3", "--train-episodes", "3",
+            "--eval-episodes", "4", "--jobs", "1", "--max-runs", "3", "--out", str(out)]
+    r = runner.invoke(app, args)
+    assert r.exit_code == 0, r.output
+    runs = out / "runs"
+    checked = sorted(p.parent.parent.name for p in runs.glob("*/seed0/eval_highway.json"))
+    assert len(checked) == 1, checked  # one of the two picks (seed 0 of each method)
+    protocol = json.loads((out / "protocol.json").read_text())
+    assert protocol["progress"]["finished"] == 2 and protocol["progress"]["complete"] is False
+    assert protocol["progress"]["highway_check"] == {"evaluations": 2, "finished": 1}
+    table = (out / "table2.md").read_text()
+    assert "partial: highway-env check 1 of 2 evaluations" in table
+    assert table.count("highway-env check, ") == 1  # the note of the evaluation on disk
+    assert not (out / "reward_curves.png").exists()
+    first = runs / checked[0] / "seed0" / "eval_highway.json"
+    before = first.stat().st_mtime_ns
+    r = runner.invoke(app, args)
+    assert r.exit_code == 0, r.output
+    assert "1 on disk before, 1 to run now" in r.output
+    assert first.stat().st_mtime_ns == before  # not evaluated again
+    assert len(list(runs.glob("*/seed0/eval_highway.json"))) == 2
+    protocol = json.loads((out / "protocol.json").read_text())
+    assert protocol["progress"]["complete"] is True
+    assert protocol["progress"]["highway_check"] == {"evaluations": 2, "finished": 2}
+    table = (out / "table2.md").read_text()
+    assert "partial" not in table and table.count("highway-env check, ") == 2
+    assert (out / "reward_curves.png").is_file()

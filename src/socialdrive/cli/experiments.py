@@ -197,7 +197,8 @@ def reproduce_cmd(
     only_seeds: Annotated[str | None, typer.Option(
         "--only-seeds", help="A-B: run only seeds A to B of every method (a piece)")] = None,
     max_runs: Annotated[int | None, typer.Option(
-        "--max-runs", help="run at most N runs not finished before, then stop (resumable)")
+        "--max-runs", help="run at most N jobs not finished before, then stop (resumable): runs "
+                     "first, then the highway-env check's evaluations")
                         ] = None,
     executor: Annotated[str, typer.Option(
         "--executor", help="process (processes on this machine, --jobs at a time) or ray (Ray "

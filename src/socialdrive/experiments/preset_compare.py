@@ -120,6 +120,10 @@ def _source(p: PresetResults) -> str:
     progress = d.get("progress") or {}
     if d.get("protocol") and progress:
         state = "complete" if progress.get("complete") else "**partial**"
+        check = progress.get("highway_check")
+        if isinstance(check, dict) and not progress.get("complete"):
+            state = (f"highway-env check {check.get('finished')} of "
+                     f"{check.get('evaluations')} evaluations, **partial**")
         line += (f", protocol `{d['protocol']}`: {progress.get('finished')} of "
                  f"{progress.get('runs')} runs ({state})")
     if d.get("command"):

@@ -146,9 +146,11 @@ def reproduce(settings: ReproduceSettings, log=print, executor: str = "process",
     setting of the results, which are the same either way.
 
     A piece of it: `only_seeds` (lo, hi) runs only the seeds lo..hi (inclusive) of every
-    method; `max_runs` at most that many runs not finished before (the first in seed-major
-    order), then stops. Finished runs are never run again. The tables cover the runs finished
-    so far; the highway-env check, the reward curves' and the case studies wait for all."""
+    method; `max_runs` at most that many jobs not finished before, then stops: first the runs
+    (the first in seed-major order), then, once every run is finished, with what is left of
+    the budget, the highway-env check's evaluations not on disk yet. Finished runs and
+    evaluations are never run again. The tables cover the runs finished so far (and the check's
+    evaluations on disk); the reward curves and the case studies wait for all."""
     check_executor(executor, address)
     if max_runs is not None and (isinstance(max_runs, bool) or not isinstance(max_runs, int)
                                  or max_runs < 0):
@@ -197,11 +199,16 @@ def reproduce(settings: ReproduceSettings, log=print, executor: str = "process",
                 "command": command_line(), "progress": progress,
                 "piece": {"only_seeds": list(only_seeds) if only_seeds else None,
                           "max_runs": max_runs}}
-    if not complete:
+    if len(finished) < len(every):
         log(f"{len(finished)} of {len(every)} runs finished; rerun the same command to continue "
             f"(the highway-env check, the reward curves and the case studies wait for all)")
+    check = None  # the highway-env check's progress, once every run is finished
     if complete and settings.highway_check and settings.backend != HIGHWAY:
-        _highway_check(settings, runs_dir, log, run)
+        budget = None if max_runs is None else max_runs - len(jobs)
+        check = _highway_check(settings, runs_dir, log, run, budget)
+        progress["highway_check"] = check
+        complete = check["finished"] == check["evaluations"]
+        progress["complete"] = complete
     ours = {m: seeds for m, seeds in runs.items() if m != SB3_METHOD}
     train_sum = training_wall_s(runs_dir, ours)
     header = (f"command: `{command_line()}`  \nrevision: "
@@ -209,12 +216,14 @@ def reproduce(settings: ReproduceSettings, log=print, executor: str = "process",
               f"{time.perf_counter() - t0:.0f} s (finished runs and evaluations are reused); "
               f"training wall time summed over the runs (all sessions): {train_sum / 60:.0f} min "
               f"({settings.jobs} at a time)"
-              + ("" if complete else f"  \n**partial: {len(finished)} of {len(every)} runs "
-                 f"of the protocol finished**"))
+              + ("" if len(finished) == len(every) else f"  \n**partial: {len(finished)} of "
+                 f"{len(every)} runs of the protocol finished**")
+              + ("" if check is None or complete else f"  \n**partial: highway-env check "
+                 f"{check['finished']} of {check['evaluations']} evaluations**"))
     ablations = [m for m in methods if m not in settings.methods]
     if runs:
         for note in write_tables(settings.out, runs, ablations, "Table II, reproduced", header,
-                                 settings.backend, settings.highway_check and complete):
+                                 settings.backend, check is not None):
             log("  " + note)
     cases: dict[str, Any] = {}
     if complete:
@@ -276,19 +285,34 @@ def _eval_settings(settings: ReproduceSettings) -> EvalSettings:
                         env_config=dict(settings.env_config))
 
 
-def _highway_check(settings: ReproduceSettings, runs_dir: Path, log, run=run_jobs) -> None:
+def _highway_check(settings: ReproduceSettings, runs_dir: Path, log, run=run_jobs,
+                   budget: int | None = None) -> dict[str, int]:
     """Best and worst seed (by success rate) of each method, evaluated again on highway-env
     (jobs of `run`, `executors.run_jobs` by default: `settings.jobs` processes at a time; each
-    evaluation is cached beside its run); `table2.write_tables` notes them."""
+    evaluation is cached beside its run); `table2.write_tables` notes them. At most `budget`
+    evaluations not on disk yet run (None: all). Returns how many there are and how many are
+    on disk now: {"evaluations": n, "finished": k}."""
     ev = EvalSettings(settings.eval_episodes, HIGHWAY_CHECK_ENVS, HIGHWAY,
                       env_config=dict(settings.env_config))
     counts = settings.seed_counts()
     per_run = {m: {k: run_evaluation(runs_dir, m, k, settings.backend)["summary"]
                    for k in range(counts[m])} for m in settings.methods}
     picks = highway_picks(per_run)
-    log(f"highway-env check: {len(picks)} evaluations of {settings.eval_episodes} episodes")
-    run([partial(_evaluate_job, str(runs_dir), method, seed, ev, settings.model)
-         for method, seed in picks], settings.jobs)
+
+    def on_disk(method: str, seed: int) -> bool:
+        return cached_evaluation(RunFiles(runs_dir, method, seed), ev, settings.model) is not None
+
+    todo = [pick for pick in picks if not on_disk(*pick)]
+    later = max(0, len(todo) - budget) if budget is not None else 0
+    todo = todo[:len(todo) - later]
+    log(f"highway-env check: {len(picks)} evaluations of {settings.eval_episodes} episodes; "
+        f"{len(picks) - len(todo) - later} on disk before, {len(todo)} to run now"
+        + (f", {later} left for later (--max-runs); rerun the same command to continue"
+           if later else ""))
+    if todo:
+        run([partial(_evaluate_job, str(runs_dir), method, seed, ev, settings.model)
+             for method, seed in todo], settings.jobs)
+    return {"evaluations": len(picks), "finished": sum(on_disk(*pick) for pick in picks)}
 
 
 def _evaluate_job(runs_dir: str, method: str, seed: int, ev: EvalSettings,
