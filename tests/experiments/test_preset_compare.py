@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import csv
+import json
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -57,6 +59,19 @@ def _write_folder(folder, success=SUCCESS, ablation=None, runs=True):
                     w.writerow(EPISODE_FIELDS)
                     for e in range(50):
                         w.writerow([e, 10 * e, e / 10 + k, 10, 0, 1, 30.0, "yield", 0.1])
+    return folder
+
+
+def _protocol_json(folder, protocol=None, preset=None):
+    """A protocol.json as `reproduce` writes it (the keys `compare` reads)."""
+    env = {} if preset is None else {"preset": preset}
+    d = {"protocol": protocol, "preset": preset, "settings": {"env_config": env},
+         "progress": {"finished": 3, "runs": 3, "complete": True}}
+    if protocol is not None and preset is None:
+        from socialdrive.experiments.protocols import PROTOCOLS
+
+        d["preset"] = d["settings"]["env_config"]["preset"] = PROTOCOLS[protocol].preset
+    (folder / "protocol.json").write_text(json.dumps(d))
     return folder
 
 
@@ -153,8 +168,8 @@ def test_holm_over_every_preregistered_test(tmp_path):
     a, b = _write_folder(tmp_path / "a", runs=False), _write_folder(
         tmp_path / "b", {"DQN": [0.9, 0.8, 0.85], "DQN-YI": [0.8, 0.9, 0.7],
                          "DQN-oracle": [0.95, 0.9, 0.99]}, runs=False)
-    for f in (a, b):
-        (f / "hypotheses.csv").write_text("x\n")
+    for f, name in ((a, "interactive"), (b, "dense")):
+        _protocol_json(f, name)
     presets = [read_preset("a", a), read_preset("b", b)]
     md = render_markdown(presets, "h")
     p = [t["p"] for q in presets for t in analyse(q.per_seed)["tests"]]
@@ -186,3 +201,75 @@ def test_source_line_says_the_highway_env_checks_progress():
                           "103 of 103 runs (highway-env check 7 of 20 evaluations, **partial**)")
     progress.update(complete=True, highway_check={"evaluations": 20, "finished": 20})
     assert _source(p).endswith("103 of 103 runs (complete)")
+
+
+def test_preregistered_is_the_protocols_fact_not_the_folders_files(tmp_path):
+    """A folder is pre-registered when its protocol.json names a protocol recorded so in
+    `protocols.PROTOCOLS`; hypotheses.csv in the folder (which `table` writes into any results
+    folder with DQN, DQN-YI and DQN-oracle) changes nothing."""
+    from socialdrive.experiments.preset_compare import read_preset
+
+    plain = _write_folder(tmp_path / "plain", runs=False)
+    (plain / "hypotheses.csv").write_text("x\n")
+    assert not read_preset("p", plain).preregistered
+    proto = _protocol_json(_write_folder(tmp_path / "proto", runs=False), "dense")
+    assert read_preset("d", proto).preregistered
+    # `reproduce` without --protocol writes protocol.json with protocol null: exploratory
+    assert not read_preset("q", _protocol_json(_write_folder(tmp_path / "q", runs=False),
+                                              None, "dense")).preregistered
+    mine = _protocol_json(_write_folder(tmp_path / "mine", runs=False), "nowhere", "dense")
+    with pytest.raises(ValueError, match="protocol 'nowhere' is not a known protocol"):
+        read_preset("m", mine)
+
+
+def test_compare_is_the_same_before_and_after_table_writes_into_a_results_folder(tmp_path):
+    """The committed paper folder (runs before the pre-registration) beside the two protocol
+    folders: `socialdrive table --runs P --out P` writes hypotheses.md/.csv into P; compare's
+    tables (the pre-registered labels, Holm over 8 tests) are the same before and after."""
+    from socialdrive.experiments.preset_compare import read_preset, render_markdown
+    from socialdrive.experiments.table2 import write_run_tables
+
+    root = Path(__file__).resolve().parents[2] / "results"
+    paper = tmp_path / "paper"
+    shutil.copytree(root, paper, ignore=lambda d, names: [
+        n for n in names if n in ("tb", "checkpoint.pt") or (
+            Path(d) == root and n not in ("runs", "table2.csv", "ablations.csv",
+                                          "protocol.json"))])
+    assert not (paper / "hypotheses.csv").exists()
+
+    def tables():
+        presets = [read_preset("paper", paper), read_preset("interactive", root / "interactive"),
+                   read_preset("dense", root / "dense")]
+        return render_markdown(presets, "header")
+
+    before = tables()
+    write_run_tables(paper, paper)
+    assert (paper / "hypotheses.csv").is_file()  # what `table` leaves there
+    after = tables()
+    assert after == before
+    assert "over all 8 tests of the pre-registered presets" in after
+    assert "| paper | exploratory | H1" in after and "| dense | pre-registered | H2" in after
+
+
+def test_a_voi_of_another_preset_is_refused(tmp_path):
+    dense = _protocol_json(_write_folder(tmp_path / "d", runs=False), "dense")
+    refused(["compare", "--results", f"dense={dense}", "--voi",
+             f"dense={_voi_csv(tmp_path / 'v.csv', 'interactive')}", "--out",
+             str(tmp_path / "cmp")], "a VOI of preset 'interactive'", "'dense'", absent="wrote")
+    # no protocol.json: the preset of the run manifests (none set: the paper world)
+    paper = _write_folder(tmp_path / "p")
+    run = paper / "runs" / "dqn" / "seed0" / "run.json"
+    run.write_text(json.dumps({"settings": {"env_config": {}}, "status": "done"}))
+    refused(["compare", "--results", f"paper={paper}", "--voi",
+             f"paper={_voi_csv(tmp_path / 'w.csv', 'dense')}", "--out", str(tmp_path / "c2")],
+            "a VOI of preset 'dense'", "'paper'", absent="wrote")
+    res = CliRunner().invoke(app, ["compare", "--results", f"paper={paper}", "--voi",
+                                   f"paper={_voi_csv(tmp_path / 'x.csv', 'paper')}", "--out",
+                                   str(tmp_path / "c3")])
+    assert res.exit_code == 0, res.output
+
+
+def test_a_voi_beside_a_folder_of_unknown_preset_is_refused(tmp_path):
+    bare = _write_folder(tmp_path / "b", runs=False)
+    refused(["compare", "--results", f"b={bare}", "--voi", f"b={_voi_csv(tmp_path / 'v.csv')}",
+             "--out", str(tmp_path / "cmp")], "cannot tell the preset", absent="wrote")

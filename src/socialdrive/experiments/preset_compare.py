@@ -8,8 +8,9 @@ preset, and writes into one folder:
   table2.csv: mean over training seeds with its Student-t 95 % interval, and the seed count)
   beside the paper's printed Table II; each preset's value of information (the scripted
   oracle against the best blind rule); H1-H3 per preset (`hypotheses.analyse` on the per-seed
-  rows; pre-registered where the folder holds hypotheses.csv, i.e. a `reproduce --protocol`
-  folder, exploratory otherwise);
+  rows; pre-registered where the folder's protocol.json names a protocol that
+  `protocols.PROTOCOLS` records as pre-registered, exploratory otherwise: a fact of the
+  protocol, not of which files a folder holds);
 * `seed_spread.png`: every seed's success and collision rate per method and preset, with the
   mean and its interval;
 * `reward_curves.png`: the training return of DQN, DQN-YI and DQN-oracle, one panel per preset.
@@ -32,6 +33,7 @@ from socialdrive.atomic import atomic_write, atomic_write_text
 from socialdrive.experiments.curves import draw_reward_curves, episode_returns
 from socialdrive.experiments.evaluate import METRICS
 from socialdrive.experiments.hypotheses import BASELINE, INFERRED, ORACLE, analyse, holm
+from socialdrive.experiments.protocols import PROTOCOLS
 from socialdrive.experiments.run_files import ResultsFiles, RunFiles
 from socialdrive.experiments.table2 import PAPER_TABLE_II, method_order
 
@@ -50,7 +52,7 @@ class PresetResults:
     folder: Path
     pooled: dict[str, dict[str, float]]  # method -> the table's pooled row
     per_seed: dict[str, dict[int, dict[str, float]]]  # method -> seed -> row
-    preregistered: bool  # the folder holds hypotheses.csv (a `reproduce --protocol` folder)
+    preregistered: bool  # its protocol.json names a pre-registered protocol (protocols.py)
     voi: dict[str, Any] | None  # the `voi --csv` row
     protocol: dict[str, Any] | None = None  # the folder's protocol.json, when readable
 
@@ -103,15 +105,65 @@ def read_preset(name: str, folder: str | Path, voi_csv: str | Path | None = None
     for method, seeds in per_seed.items():
         if method not in pooled and len(seeds) == 1:  # one seed: its row is the pooled row
             pooled[method] = next(iter(seeds.values()))
-    voi = read_voi(voi_csv) if voi_csv is not None else None
     protocol = None
     if files.protocol.is_file():
         try:
             protocol = json.loads(files.protocol.read_text())
         except ValueError as exc:
             raise ValueError(f"{files.protocol}: not JSON ({exc})") from None
-    return PresetResults(name, Path(folder), pooled, per_seed, files.hypotheses_csv.is_file(),
-                         voi, protocol if isinstance(protocol, dict) else None)
+    protocol = protocol if isinstance(protocol, dict) else None
+    voi = read_voi(voi_csv) if voi_csv is not None else None
+    if voi is not None:
+        preset = folder_preset(files, protocol)
+        if preset is None:
+            raise ValueError(f"--voi {name}={voi_csv}: cannot tell the preset of {folder} (no "
+                             f"protocol.json, no run.json under runs/) to check it against the "
+                             f"file's preset {voi['preset']!r}")
+        if voi["preset"] != preset:
+            raise ValueError(f"--voi {name}={voi_csv}: a VOI of preset {voi['preset']!r}, but "
+                             f"{folder} holds runs of preset {preset!r}; give that preset's "
+                             f"`socialdrive voi --preset {preset} --csv` file")
+    return PresetResults(name, Path(folder), pooled, per_seed, preregistered(files, protocol),
+                         voi, protocol)
+
+
+def preregistered(files: ResultsFiles, protocol: Mapping[str, Any] | None) -> bool:
+    """Whether the folder's runs are those of a pre-registered protocol: its protocol.json
+    names a protocol of `protocols.PROTOCOLS` marked so, on that protocol's preset."""
+    name = (protocol or {}).get("protocol")
+    if name is None:
+        return False
+    known = PROTOCOLS.get(name)
+    if known is None:
+        raise ValueError(f"{files.protocol}: protocol {name!r} is not a known protocol "
+                         f"({', '.join(PROTOCOLS)}); cannot tell whether it was pre-registered")
+    preset = (protocol or {}).get("preset", known.preset)
+    if preset != known.preset:
+        raise ValueError(f"{files.protocol}: protocol {name!r} on preset {preset!r}, but that "
+                         f"protocol is on {known.preset!r}")
+    return known.preregistered
+
+
+def folder_preset(files: ResultsFiles, protocol: Mapping[str, Any] | None) -> str | None:
+    """The preset the folder's runs were trained on: protocol.json's, else the run manifests'
+    (their env_config; "paper" when none is set); None when neither is there. ValueError when
+    the run manifests disagree."""
+    if protocol is not None:
+        if protocol.get("preset"):
+            return str(protocol["preset"])
+        if protocol.get("protocol") in PROTOCOLS:
+            return PROTOCOLS[protocol["protocol"]].preset
+        env = (protocol.get("settings") or {}).get("env_config") or {}
+        return str(env.get("preset") or "paper")
+    seen: dict[str, Path] = {}
+    for manifest in sorted(files.runs.glob(f"*/seed*/{RunFiles.MANIFEST}")):
+        settings = RunFiles.at(manifest.parent).read_manifest().get("settings") or {}
+        seen.setdefault(str((settings.get("env_config") or {}).get("preset") or "paper"),
+                        manifest)
+    if len(seen) > 1:
+        raise ValueError(f"{files.runs}: runs of several presets ({', '.join(sorted(seen))}), "
+                         f"e.g. {', '.join(str(p) for p in seen.values())}")
+    return next(iter(seen), None)
 
 
 def _source(p: PresetResults) -> str:

@@ -26,6 +26,9 @@ class Protocol:
     preset: str
     #: method -> training seeds 0..n-1, in the table's order (SB3's check, when in, last)
     seeds: Mapping[str, int]
+    #: its hypotheses, endpoints, seeds and analysis were committed before any of its runs
+    #: (docs/DESIGN.md, "pre-registration"): `compare` labels its tests pre-registered
+    preregistered: bool = False
 
     def __post_init__(self) -> None:
         for method in self.seeds:
@@ -45,8 +48,9 @@ class Protocol:
 PROTOCOLS: Mapping[str, Protocol] = MappingProxyType({p.name: p for p in (
     Protocol("interactive", "interactive", MappingProxyType({
         "DQN": 20, "DQN-YI": 20, "DQN-oracle": 20, "DQN-history": 10, "DQN-YI+RES": 10,
-        "Double DQN": 5, "Dueling DQN": 5, "D3QN": 5, "A2C": 5, SB3_METHOD: 3})),
-    Protocol("dense", "dense", MappingProxyType({"DQN": 10, "DQN-YI": 10, "DQN-oracle": 10})),
+        "Double DQN": 5, "Dueling DQN": 5, "D3QN": 5, "A2C": 5, SB3_METHOD: 3}), preregistered=True),
+    Protocol("dense", "dense", MappingProxyType({"DQN": 10, "DQN-YI": 10, "DQN-oracle": 10}),
+             preregistered=True),
 )})
 
 
