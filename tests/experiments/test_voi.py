@@ -126,6 +126,33 @@ def test_paired_voi_pairs_the_episodes():
     assert v.recovered[1] < 0.5 < v.recovered[2]
 
 
+def test_paired_voi_takes_the_best_blind_policy_within_each_resample():
+    """Two blind rules of equal success on complementary episodes (trusting the first half,
+    wary the second; cautious none), the oracle every one: in a resample with F of its n
+    episodes from the first half the best blind rule succeeds max(F, n - F) / n, so the VOI is
+    min(F, n - F) / n with F ~ Binomial(n, 1/2): never above 50 points. Its 95 % interval is
+    worked from scipy's binomial distribution. Fixing the blind rule to the point estimate's
+    (trusting) would give (n - F) / n instead, whose upper end is near 55 points."""
+    from scipy.stats import binom
+
+    n = 400
+    first = np.arange(n) < n // 2
+    results = {"cautious": _outcomes(np.zeros(n)), "trusting": _outcomes(first),
+               "wary": _outcomes(~first), "oracle": _outcomes(np.ones(n)),
+               "estimate": _outcomes(np.ones(n))}
+    v = paired_voi(results)
+    assert v.voi_success[0] == pytest.approx(50.0)
+    m = np.arange(n // 2 + 1)  # min(F, n - F) = m: P(min <= m) = 2 P(F <= m), 1 at m = n/2
+    cdf = np.minimum(1.0, 2 * binom.cdf(m, n, 0.5))
+    cdf[-1] = 1.0
+    lo, hi = (100 * m[np.searchsorted(cdf, q)] / n for q in (0.025, 0.975))
+    assert hi == pytest.approx(50.0)
+    assert v.voi_success[2] == pytest.approx(hi, abs=0.5)
+    assert v.voi_success[1] == pytest.approx(lo, abs=1.0)
+    fixed_hi = 100 * binom.ppf(0.975, n, 0.5) / n  # the fixed rule's upper end: 54.9
+    assert v.voi_success[2] < fixed_hi - 3
+
+
 def test_paired_voi_refuses_unpaired_results():
     results = {k: _outcomes([1, 0]) for k in VOI_POLICIES}
     results["oracle"] = _outcomes([1])
