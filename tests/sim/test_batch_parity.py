@@ -50,6 +50,7 @@ def _run_lockstep(policy: str, episodes: int, config=None, seed0: int = 0):
         batch_policy = None if policy == "random" else make_batch_policy(policy)
     for i, e in enumerate(envs):
         np.testing.assert_array_equal(obs_b[i], e.observation_type.observe())
+    first = [e.frame_log()[0] for e in envs]  # each episode's frame 0
     live = np.ones(episodes, dtype=bool)
     stats = {"collisions": 0, "lane_changes": 0, "fv_lane_changes": 0, "truncated": 0, "reached": 0,
              "frames": 0, "tv_min_acc": 0.0, "followers": set(), "leaders": set()}
@@ -65,7 +66,7 @@ def _run_lockstep(policy: str, episodes: int, config=None, seed0: int = 0):
         final = info_b.get("_final_obs", np.zeros(episodes, dtype=bool))
         for i in np.flatnonzero(live):
             e = envs[i]
-            log = e.frame_log()[starts[i]:]
+            log = e.frame_log(starts[i])
             assert len(log) == len(frames)
             roles = (*ROLES, *(f"tv{j}" for j in range(1, len(e.tvs))))  # a stream's TVs 1..k-1
             assert frames[0]["x"].shape[1] == len(roles)
@@ -109,14 +110,14 @@ def _run_lockstep(policy: str, episodes: int, config=None, seed0: int = 0):
                 np.testing.assert_allclose(inf["interaction"][key][i], value, rtol=0, atol=TOL)
             if not ended:
                 state = vec.interaction_state()
-                last, prev = e.frame_log()[-1], e.frame_log()[-2]
+                prev, last = e.frame_log(-2)
                 for key, field, row in (("x", "x", last), ("x_prev", "x", prev),
                                         ("v", "speed", last), ("a", "acc", last)):
                     assert state[f"av_{key}"][i] == pytest.approx(row[f"av_{field}"], abs=TOL)
                     want = [row[f"{role}_{field}"] for role in roles[2:]]  # TV j in column j
                     got = np.atleast_1d(state[f"tv_{key}"][i])
                     np.testing.assert_allclose(got, want, rtol=0, atol=TOL, err_msg=key)
-                _check_res_inputs(state, i, e.frame_log(), roles, stats)
+                _check_res_inputs(state, i, first[i], last, roles, stats)
             else:
                 live[i] = False
                 stats["followers"].add(info_h["follower_intention"])
@@ -124,17 +125,16 @@ def _run_lockstep(policy: str, episodes: int, config=None, seed0: int = 0):
                 stats["lane_changes"] += info_h["lane_change_completed"]
                 stats["truncated"] += trunc_h
                 stats["reached"] += info_h["reached_destination"]
-                stats["fv_lane_changes"] += any(r["fv_lane"] != e.frame_log()[0]["fv_lane"]
+                stats["fv_lane_changes"] += any(r["fv_lane"] != first[i]["fv_lane"]
                                                 for r in e.frame_log())
     stats["merged_in_front_of"] = set(merged.values())  # TV indices (None: no TV behind)
     return stats
 
 
-def _check_res_inputs(state, i, log, roles, stats):
+def _check_res_inputs(state, i, first, last, roles, stats):
     """RES's online inputs of env i (batch `interaction_state()`) against the highway frame log:
     each TV's leader by `features.residual.lane_leader` over every other vehicle of the last
-    frame, its first-frame speed from frame 0."""
-    last = log[-1]
+    frame (`last`), its first-frame speed from frame 0 (`first`)."""
     for j, role in enumerate(roles[2:]):
         col = (i,) if len(roles) == 3 else (i, j)
         has, gap, lead_v = lane_leader(
@@ -145,7 +145,7 @@ def _check_res_inputs(state, i, log, roles, stats):
         assert state["tv_has_leader"][col] == float(has[0]), (i, role)
         np.testing.assert_allclose(state["tv_leader_gap"][col], gap[0], rtol=0, atol=TOL)
         np.testing.assert_allclose(state["tv_leader_v"][col], lead_v[0], rtol=0, atol=TOL)
-        assert state["tv_v0"][col] == pytest.approx(log[0][f"{role}_speed"], abs=TOL)
+        assert state["tv_v0"][col] == pytest.approx(first[f"{role}_speed"], abs=TOL)
         if has[0]:  # which vehicle leads (for the tests' coverage)
             stats["leaders"].add(next(r for r in roles if r != role
                                       and last[f"{r}_lane"] == last[f"{role}_lane"]

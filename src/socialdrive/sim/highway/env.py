@@ -288,10 +288,12 @@ class LaneChangeEnv(AbstractEnv):
         return (["t"] + [f"{r}_{f}" for r in ROLES for f in TRACE_FIELDS] + ["tv_need"]
                 + [f"{r}_{f}" for r in extra for f in TRACE_FIELDS] + [f"{r}_need" for r in extra])
 
-    def frame_log(self) -> list[dict[str, float]]:
-        """Every simulation frame of the episode so far, by `trace_names`."""
+    def frame_log(self, start: int = 0) -> list[dict[str, float]]:
+        """Every simulation frame of the episode so far, by `trace_names`; from frame `start`
+        on (a negative `start` counts from the end, as in slicing), so that a caller stepping
+        through an episode reads only its new frames."""
         names = self.trace_names()
-        return [dict(zip(names, row, strict=True)) for row in self.trace]
+        return [dict(zip(names, row, strict=True)) for row in self.trace[start:]]
 
     # ------------------------------------------------------------------ MDP
     def _reward_terms(self) -> dict[str, float]:
