@@ -54,3 +54,30 @@ def test_a_failed_write_keeps_the_old_file_and_names_the_path(tmp_path):
         atomic_write(target, write)
     assert target.read_text() == "old"
     assert [p.name for p in tmp_path.iterdir()] == ["r.txt"]  # no temporary file left
+
+
+def test_a_set_of_files_is_written_whole_or_not_at_all(tmp_path, monkeypatch):
+    from socialdrive.atomic import atomic_write_files
+
+    a, b, stale = tmp_path / "a.md", tmp_path / "b.png", tmp_path / "c.csv"
+    for p in (a, b, stale):
+        p.write_text("old")
+    real = os.fdopen
+    calls = []
+
+    def full_disk_on_the_second(fd, mode):
+        calls.append(fd)
+        if len(calls) == 2:
+            os.close(fd)
+            raise OSError(28, "No space left on device")
+        return real(fd, mode)
+
+    monkeypatch.setattr(os, "fdopen", full_disk_on_the_second)
+    with pytest.raises(ValueError, match=r"cannot write .*b\.png: No space left on device; "
+                                         r"nothing was written"):
+        atomic_write_files({a: "new", b: b"new"}, remove=[stale])
+    assert [p.read_text() for p in (a, b, stale)] == ["old"] * 3  # a not moved in before b
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.md", "b.png", "c.csv"]
+    monkeypatch.setattr(os, "fdopen", real)
+    assert atomic_write_files({a: "new", b: b"new"}, remove=[stale]) == [a, b]
+    assert (a.read_text(), b.read_bytes(), stale.exists()) == ("new", b"new", False)
