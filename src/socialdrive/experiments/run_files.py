@@ -14,6 +14,11 @@ The lock is an OS lock (`fcntl.flock`, exclusive, non-blocking) on `<run dir>/.l
 writer gets a ValueError naming the folder instead of mixing its files with the first's. The OS
 releases the lock when its process ends, however it ends (a SIGKILLed run can be resumed at
 once); a clean release also removes the file.
+
+A results folder (`ResultsFiles`: the tables, hypotheses, reward curves and protocol.json above
+`runs/`) has one writer too, by the same lock (`folder_lock`) on `<results>/.lock`: `reproduce`,
+`table` (its --out) and `compare` (its --out) hold it for their whole life, so a second
+command on the folder is refused at once, naming the folder and the first one's pid.
 """
 
 from __future__ import annotations
@@ -26,7 +31,7 @@ import json
 import os
 import re
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import AbstractContextManager, contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -125,32 +130,12 @@ class RunFiles:
                                  f"want a JSON {_json_kind(want())}")
         return data
 
-    @contextmanager
-    def lock(self) -> Iterator[None]:
+    def lock(self) -> AbstractContextManager[None]:
         """Hold the run folder's lock; ValueError naming the folder when another process holds it.
 
         Re-entrant within a process (a job holds it around training and evaluation, and each
         holds it too)."""
-        key = str(self.lock_file.resolve())
-        held = _HELD.get(key)
-        if held is not None:
-            held[1] += 1
-            try:
-                yield
-            finally:
-                held[1] -= 1
-            return
-        fd = _acquire(self.lock_file, self.dir)
-        _HELD[key] = [fd, 1]
-        try:
-            yield
-        finally:
-            del _HELD[key]
-            try:  # unlink while still holding the lock: a waiter re-checks the inode (_acquire)
-                self.lock_file.unlink(missing_ok=True)
-            except OSError:
-                pass
-            os.close(fd)
+        return folder_lock(self.lock_file, self.dir, "this run")
 
 
 def run_manifests(out: str | Path, seed: int | None = None) -> list[Path]:
@@ -181,6 +166,19 @@ class ResultsFiles:
         self.hypotheses_md = self.dir / "hypotheses.md"
         self.protocol = self.dir / "protocol.json"
         self.reward_curves = self.dir / "reward_curves.png"
+        self.lock_file = self.dir / ".lock"
+
+    def tables(self) -> tuple[Path, ...]:
+        """The files the tables of the folder are (`table2.render_tables`): one set, written from
+        one read of the runs; a file of the set that a new table does not produce is removed."""
+        return (self.table2_csv, self.table2_md, self.ablations_csv, self.ablations_md,
+                self.hypotheses_csv, self.hypotheses_md)
+
+    def lock(self) -> AbstractContextManager[None]:
+        """Hold the results folder's lock (`reproduce`, `table --out` and `compare --out` hold it
+        for their whole life); ValueError naming the folder and the holder's pid when another
+        process holds it. Re-entrant within a process."""
+        return folder_lock(self.lock_file, self.dir, "this results folder")
 
 
 def _json_kind(v: Any) -> str:
@@ -195,30 +193,61 @@ def _json_kind(v: Any) -> str:
 _HELD: dict[str, list[int]] = {}
 
 
-def _acquire(path: Path, run_dir: Path) -> int:
+@contextmanager
+def folder_lock(lock_file: Path, folder: Path, what: str) -> Iterator[None]:
+    """Hold the OS lock on `lock_file` (the one writer of `folder`, the folder or file it
+    guards; `what` says what the holder writes: "this run", "this results folder", ...) for the
+    block; ValueError naming `folder` and the holder's pid when another process holds it.
+    Re-entrant within a process. A clean release removes the file (and its folder, when the lock
+    made it and nothing was written into it); the OS releases the lock when the process ends,
+    however it ends."""
+    key = str(lock_file.resolve())
+    held = _HELD.get(key)
+    if held is not None:
+        held[1] += 1
+        try:
+            yield
+        finally:
+            held[1] -= 1
+        return
+    created = not lock_file.parent.exists()
+    fd = _acquire(lock_file, folder, what)
+    _HELD[key] = [fd, 1]
     try:
-        run_dir.mkdir(parents=True, exist_ok=True)
+        yield
+    finally:
+        del _HELD[key]
+        try:  # unlink while still holding the lock: a waiter re-checks the inode (_acquire)
+            lock_file.unlink(missing_ok=True)
+            if created:  # a folder made for the lock that nothing was written into: not left
+                lock_file.parent.rmdir()
+        except OSError:
+            pass
+        os.close(fd)
+
+
+def _acquire(path: Path, folder: Path, what: str) -> int:
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise ValueError(f"cannot write to {run_dir}: {exc.strerror or exc}") from exc
+        raise ValueError(f"cannot write to {path.parent}: {exc.strerror or exc}") from exc
     for _ in range(10):
         try:
             fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
         except OSError as exc:
-            raise ValueError(f"cannot lock the run folder {run_dir}: {path}: "
-                             f"{exc.strerror or exc}") from exc
+            raise ValueError(f"cannot lock {folder}: {path}: {exc.strerror or exc}") from exc
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             holder = _read_pid(fd)
             os.close(fd)
             raise ValueError(
-                f"{run_dir} is in use: another process{f' (pid {holder})' if holder else ''} "
-                f"is writing this run (it holds {path.name}); wait for it to end or stop it, "
+                f"{folder} is in use: another process{f' (pid {holder})' if holder else ''} "
+                f"is writing {what} (it holds {path.name}); wait for it to end or stop it, "
                 f"or use another --out") from None
         except OSError as exc:
             os.close(fd)
-            raise ValueError(f"cannot lock the run folder {run_dir}: {exc.strerror or exc}"
-                             ) from exc
+            raise ValueError(f"cannot lock {folder}: {exc.strerror or exc}") from exc
         try:  # the file we locked may have been unlinked by its last holder: lock the new one
             same = os.fstat(fd).st_ino == os.stat(path).st_ino
         except FileNotFoundError:
@@ -228,7 +257,7 @@ def _acquire(path: Path, run_dir: Path) -> int:
             os.write(fd, f"{os.getpid()}\n".encode())
             return fd
         os.close(fd)
-    raise ValueError(f"cannot lock the run folder {run_dir}: {path} keeps changing")
+    raise ValueError(f"cannot lock {folder}: {path} keeps changing")
 
 
 def _read_pid(fd: int) -> int | None:
