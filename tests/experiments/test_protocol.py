@@ -64,9 +64,12 @@ def test_seeds_for_only_seeds_and_max_runs_pick_the_pieces(tmp_path, submitted):
     assert submitted == [(m, 0) for m in INTERACTIVE] + [("DQN", 1), ("DQN-YI", 1)]
     assert "91 left for later" in r.output
     submitted.clear()
+    # fewer DQN-YI runs than the protocol.json just written declares: --force to drop them
     r = runner.invoke(app, ["reproduce", "--protocol", "interactive", "--only-seeds", "5-9",
-                            "--seeds-for", "DQN-YI=7", "--seeds-for", "SB3 DQN=6"] + out)
+                            "--seeds-for", "DQN-YI=7", "--seeds-for", "SB3 DQN=6",
+                            "--force"] + out)
     assert r.exit_code == 0, r.output
+    assert "--force: dropping protocol.json runs DQN-YI seeds 7-19" in r.output
     # DQN-YI has seeds 0-6 now, SB3's check 0-5; the 5 seeds of the others are outside 5-9
     want = ([(m, 5) for m in ("DQN", "DQN-YI", "DQN-oracle", "DQN-history", "DQN-YI+RES",
                               "SB3 DQN")]

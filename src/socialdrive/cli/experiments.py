@@ -25,6 +25,9 @@ ModelOpt = Annotated[Path | None, typer.Option("--model", help="intention model 
                                                                "DQN-YI+RES needs a paper+res one)")]
 HpOpt = Annotated[str | None, typer.Option("--hp", help="JSON object of hyperparameter "
                                                         "overrides (Table I is the default)")]
+ForceOpt = Annotated[bool, typer.Option(
+    "--force", help="write the new outputs even when they drop rows, runs or files the "
+                    "folder's earlier outputs hold (the message says which)")]
 
 
 @contextmanager
@@ -207,9 +210,12 @@ def reproduce_cmd(
     address: Annotated[str | None, typer.Option(
         "--address", help="with --executor ray: the Ray cluster's address (host:port, auto); "
                           "its nodes must mount the results folder at the same path")] = None,
+    force: ForceOpt = False,
 ) -> None:
     """Train and evaluate every method over seeds; write Table II, H1-H3, reward curves, case
-    studies. Resumable: the same command continues (finished runs are reused)."""
+    studies. Resumable: the same command continues (finished runs are reused). One command at
+    a time per --out; a rerun that would drop rows or runs the folder's outputs hold (fewer
+    seeds or methods) is refused unless --force."""
     from socialdrive.experiments.executors import check_executor
     from socialdrive.experiments.protocols import parse_seed_range, parse_seeds_for
     from socialdrive.experiments.reproduce import (
@@ -258,7 +264,7 @@ def reproduce_cmd(
     with _exits_130_on_ctrl_c("rerun the same command to continue (finished runs and "
                               "evaluations are reused, the others resume from their checkpoint)"):
         reproduce(settings, log=typer.echo, executor=executor, address=address,
-                  only_seeds=piece, max_runs=max_runs)
+                  only_seeds=piece, max_runs=max_runs, force=force)
 
 
 @app.command("table")
@@ -268,12 +274,15 @@ def table_cmd(
                                                      "`reproduce --out`)")],
     out: Annotated[Path, typer.Option(help="folder for table2.csv/.md (and ablations.*)")],
     backend: BackendOpt = "batch",
+    force: ForceOpt = False,
 ) -> None:
-    """Table II (and the ablations) from the run folders on disk: no training, no evaluation."""
+    """Table II (and the ablations) from the run folders on disk: no training, no evaluation.
+    Holds --out's lock (one writer per results folder); refuses, unless --force, tables that
+    would drop rows or hypotheses --out holds."""
     from socialdrive.experiments.run_files import ResultsFiles
     from socialdrive.experiments.table2 import write_run_tables
 
-    for note in write_run_tables(runs, out, backend):
+    for note in write_run_tables(runs, out, backend, force=force, log=typer.echo):
         typer.echo(note)
     files = ResultsFiles(out)
     typer.echo(f"wrote {files.table2_csv}, {files.table2_md}"

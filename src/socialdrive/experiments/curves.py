@@ -2,12 +2,10 @@
 
 from __future__ import annotations
 
+import io
 from collections.abc import Mapping, Sequence
-from pathlib import Path
 
 import numpy as np
-
-from socialdrive.atomic import atomic_write
 
 
 def smooth(x: np.ndarray, window: int) -> np.ndarray:
@@ -41,26 +39,29 @@ def draw_reward_curves(ax, returns: Mapping[str, Sequence[np.ndarray]], window: 
     ax.legend(fontsize=8, loc="lower right")
 
 
-def plot_reward_curves(returns: Mapping[str, Sequence[np.ndarray]], path: str | Path,
-                       window: int = 100) -> Path:
-    """`returns[method]` = one array of episode returns per seed (truncated to the shortest)."""
+def reward_curves_png(returns: Mapping[str, Sequence[np.ndarray]], window: int = 100) -> bytes:
+    """Fig. 12 as PNG bytes: `returns[method]` = one array of episode returns per seed
+    (truncated to the shortest)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(8, 4.5))
-    draw_reward_curves(ax, returns, window)
-    ax.set_title("Reward curves: mean over seeds, band = min..max over seeds")
-    fig.tight_layout()
-
-    def write(tmp: Path) -> None:
-        fig.savefig(tmp, dpi=120, format="png")
-
     try:
-        return atomic_write(path, write)
+        draw_reward_curves(ax, returns, window)
+        ax.set_title("Reward curves: mean over seeds, band = min..max over seeds")
+        fig.tight_layout()
+        return figure_png(fig, dpi=120)
     finally:
         plt.close(fig)
+
+
+def figure_png(fig, dpi: int) -> bytes:
+    """A matplotlib figure as PNG bytes (written with the other files of its set)."""
+    buf = io.BytesIO()
+    fig.savefig(buf, dpi=dpi, format="png")
+    return buf.getvalue()
 
 
 def episode_returns(files) -> np.ndarray:

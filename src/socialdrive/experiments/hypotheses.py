@@ -13,7 +13,8 @@ per-seed evaluations of DQN, DQN-YI and DQN-oracle.
   replacement, independently; `H3_RESAMPLES` resamples, seed `H3_SEED`), over the resamples
   whose denominator is > 0, and the fraction of such resamples.
 
-`write_hypotheses` writes `hypotheses.md` and `hypotheses.csv` (`run_files.ResultsFiles`).
+`hypotheses_texts` renders `hypotheses.md` and `hypotheses.csv` (`run_files.ResultsFiles`), which
+`table2.render_tables` puts with the tables they come from (one set of files, written together).
 """
 
 from __future__ import annotations
@@ -21,13 +22,11 @@ from __future__ import annotations
 import csv
 import io
 import math
-from collections.abc import Mapping, Sequence
-from pathlib import Path
+from collections.abc import Collection, Mapping, Sequence
 from typing import Any
 
 import numpy as np
 
-from socialdrive.atomic import atomic_write_text
 from socialdrive.experiments.comparisons import welch_difference
 
 BASELINE, INFERRED, ORACLE = "DQN", "DQN-YI", "DQN-oracle"
@@ -91,10 +90,19 @@ def recovered_share(dqn: Sequence[float], inferred: Sequence[float], oracle: Seq
     return {"estimate": est, "lo": lo, "hi": hi, "kept": float(keep.mean())}
 
 
+MIN_SEEDS = 2  # per method of the three, for a Welch test
+
+
+def analysable(seeds: Mapping[str, Collection[Any]]) -> bool:
+    """Whether `analyse` has what it needs: DQN, DQN-YI and DQN-oracle with `MIN_SEEDS` seeds
+    or more each (`seeds[method]`: its seeds, or its per-seed summaries)."""
+    return all(len(seeds.get(m, ())) >= MIN_SEEDS for m in (BASELINE, INFERRED, ORACLE))
+
+
 def analyse(per_run: Mapping[str, Mapping[int, Mapping[str, float]]]) -> dict[str, Any] | None:
     """H1-H3 from the per-seed summaries (`per_run[method][seed]`), or None unless DQN, DQN-YI
     and DQN-oracle each have two seeds or more."""
-    if any(len(per_run.get(m, {})) < 2 for m in (BASELINE, INFERRED, ORACLE)):
+    if not analysable(per_run):
         return None
 
     def values(method: str, endpoint: str) -> list[float]:
@@ -172,20 +180,17 @@ def csv_rows(result: Mapping[str, Any]) -> list[dict[str, Any]]:
     return rows
 
 
-def write_hypotheses(md_path: str | Path, csv_path: str | Path,
-                     per_run: Mapping[str, Mapping[int, Mapping[str, float]]],
-                     header: str = "") -> bool:
-    """Write hypotheses.md/.csv when `analyse` can; returns whether it wrote them."""
+def hypotheses_texts(per_run: Mapping[str, Mapping[int, Mapping[str, float]]],
+                     header: str = "") -> tuple[str, str] | None:
+    """hypotheses.csv's and hypotheses.md's texts when `analyse` can; None otherwise."""
     result = analyse(per_run)
     if result is None:
-        return False
+        return None
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=CSV_FIELDS, lineterminator="\n")
     w.writeheader()
     w.writerows(csv_rows(result))
-    atomic_write_text(csv_path, buf.getvalue())
-    atomic_write_text(md_path, render_markdown(result, header))
-    return True
+    return buf.getvalue(), render_markdown(result, header)
 
 
 def _endpoint(name: str) -> str:

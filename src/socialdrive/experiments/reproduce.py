@@ -26,7 +26,7 @@ from typing import Any
 
 from socialdrive.agents.hyperparams import TABLE_I, Hyperparams
 from socialdrive.agents.methods import ABLATIONS, PAPER_METHODS, get_method, load_agent
-from socialdrive.atomic import atomic_write_text
+from socialdrive.atomic import atomic_write_files
 from socialdrive.bounds import POSITIVE_INTEGER, check_bounds
 from socialdrive.experiments.case_studies import (
     CasePolicy,
@@ -34,7 +34,7 @@ from socialdrive.experiments.case_studies import (
     write_cases,
     write_preset_cases,
 )
-from socialdrive.experiments.curves import episode_returns, plot_reward_curves
+from socialdrive.experiments.curves import episode_returns, reward_curves_png
 from socialdrive.experiments.executors import check_executor, run_jobs
 from socialdrive.experiments.protocols import get_protocol, seed_major
 from socialdrive.experiments.run_files import ResultsFiles, RunFiles
@@ -43,10 +43,11 @@ from socialdrive.experiments.sb3_check import METHOD as SB3_METHOD
 from socialdrive.experiments.sb3_check import sb3_job
 from socialdrive.experiments.table2 import (
     HIGHWAY,
+    check_rerun,
     highway_picks,
+    render_tables,
     run_evaluation,
     training_wall_s,
-    write_tables,
 )
 from socialdrive.experiments.train import TrainSettings, settings_differ
 from socialdrive.provenance import command_line, git_revision
@@ -140,7 +141,7 @@ QUICK = {"seeds": 1, "train_episodes": 150, "eval_episodes": 100, "checkpoint_ev
 
 def reproduce(settings: ReproduceSettings, log=print, executor: str = "process",
               address: str | None = None, only_seeds: tuple[int, int] | None = None,
-              max_runs: int | None = None) -> dict[str, Any]:
+              max_runs: int | None = None, force: bool = False) -> dict[str, Any]:
     """The protocol. `executor`, `address`: how its jobs run (`executors.run_jobs`: processes
     on this machine, or Ray tasks on the Ray at `address`, a local one when None); not a
     setting of the results, which are the same either way.
@@ -150,11 +151,26 @@ def reproduce(settings: ReproduceSettings, log=print, executor: str = "process",
     (the first in seed-major order), then, once every run is finished, with what is left of
     the budget, the highway-env check's evaluations not on disk yet. Finished runs and
     evaluations are never run again. The tables cover the runs finished so far (and the check's
-    evaluations on disk); the reward curves and the case studies wait for all."""
+    evaluations on disk); the reward curves and the case studies wait for all.
+
+    One writer: the results folder's lock (`ResultsFiles.lock`) is held for the whole call, so
+    a second `reproduce` (or `table`) on `settings.out` is refused at once. The tables,
+    hypotheses, reward curves and protocol.json are written together from one read of the runs
+    at the end (`atomic.atomic_write_files`), and the outputs of an earlier state this one does
+    not produce are removed. A run whose seed counts (or methods) would drop rows or runs the
+    folder's earlier outputs hold is refused before any job, saying what it would drop
+    (`table2.check_rerun`), unless `force`."""
     check_executor(executor, address)
     if max_runs is not None and (isinstance(max_runs, bool) or not isinstance(max_runs, int)
                                  or max_runs < 0):
         raise ValueError(f"--max-runs {max_runs!r}: want a whole number >= 0")
+    with ResultsFiles(settings.out).lock():
+        return _reproduce(settings, log, executor, address, only_seeds, max_runs, force)
+
+
+def _reproduce(settings: ReproduceSettings, log, executor: str, address: str | None,
+               only_seeds: tuple[int, int] | None, max_runs: int | None,
+               force: bool) -> dict[str, Any]:
     t0 = time.perf_counter()
     results = ResultsFiles(settings.out)
     # a Ray worker's working directory need not be this one (on a cluster: another machine)
@@ -168,6 +184,9 @@ def reproduce(settings: ReproduceSettings, log=print, executor: str = "process",
             and (only_seeds is None or only_seeds[0] <= job[1] <= only_seeds[1])]
     left_out = len(todo) - max_runs if max_runs is not None and len(todo) > max_runs else 0
     todo = todo[:len(todo) - left_out]
+    # before any job: the tables will hold the runs finished before and those run now
+    for dropped in check_rerun(results.dir, _by_method(finished | set(todo)), force, counts):
+        log(f"--force: dropping {dropped}")
     jobs = [_job(settings, runs_dir, executor, m, k) for m, k in todo]
     log(f"{len(every)} runs ({', '.join(f'{m} x {n}' for m, n in counts.items())}); "
         f"{len(finished)} finished before, {len(jobs)} to run now"
@@ -190,8 +209,8 @@ def reproduce(settings: ReproduceSettings, log=print, executor: str = "process",
     t_runs = time.perf_counter() - t0
     finished = {job for job in every if run_finished(settings, runs_dir, *job)}  # from disk
     complete = len(finished) == len(every)
-    runs = {m: [k for k in range(n) if (m, k) in finished] for m, n in counts.items()}
-    runs = {m: seeds for m, seeds in runs.items() if seeds}
+    runs = _by_method(finished, counts)
+    check_rerun(results.dir, runs, force, counts)  # the runs on disk now: still nothing dropped
     progress = {"finished": len(finished), "runs": len(every), "complete": complete,
                 "finished_per_method": {m: len(runs.get(m, [])) for m in counts}}
     protocol = {"settings": settings.to_dict(), "protocol": settings.protocol,
@@ -221,30 +240,51 @@ def reproduce(settings: ReproduceSettings, log=print, executor: str = "process",
               + ("" if check is None or complete else f"  \n**partial: highway-env check "
                  f"{check['finished']} of {check['evaluations']} evaluations**"))
     ablations = [m for m in methods if m not in settings.methods]
+    # every output below comes from this one read of the runs (`runs`, the tables' evaluations)
+    files: dict[Path, str | bytes] = {}
+    remove = list(results.tables())  # no finished run: no tables (check_rerun let it drop them)
     if runs:
-        for note in write_tables(settings.out, runs, ablations, "Table II, reproduced", header,
-                                 settings.backend, check is not None):
+        tables = render_tables(settings.out, runs, ablations, "Table II, reproduced", header,
+                               settings.backend, check is not None, runs_dir=runs_dir)
+        for note in tables.notes:
             log("  " + note)
+        files.update(tables.files)
+        remove = tables.remove
     cases: dict[str, Any] = {}
     if complete:
         curves = {m: [episode_returns(RunFiles(runs_dir, m, seed)) for seed in range(counts[m])]
                   for m in settings.methods}
-        plot_reward_curves(curves, results.reward_curves,
-                           window=max(1, min(100, settings.train_episodes // 10)))
+        files[results.reward_curves] = reward_curves_png(
+            curves, window=max(1, min(100, settings.train_episodes // 10)))
         if settings.cases and "DQN-YI" in settings.methods:
             preset = settings.env_config.get("preset")
             if preset in (None, "paper"):
                 cases = _cases(settings, runs_dir, log)
             else:
                 cases = _preset_cases(settings, runs_dir, preset, log)
+    else:  # the curves wait for every run: an earlier state's would not be of these runs
+        remove.append(results.reward_curves)
     protocol.update({"wall_s_runs": round(t_runs, 1),
                      "wall_s_training_all_runs": round(train_sum, 1),
                      "wall_s_total": round(time.perf_counter() - t0, 1), "cases": cases})
-    atomic_write_text(results.protocol, json.dumps(protocol, indent=2) + "\n")
+    files[results.protocol] = json.dumps(protocol, indent=2) + "\n"
+    stale = [p for p in remove if p.exists()]
+    atomic_write_files(files, stale)
+    for path in stale:
+        log(f"removed {path} (of an earlier state of the folder; this one does not produce it)")
     if runs:
         log(f"wrote {results.table2_csv}, {results.table2_md}"
             + (f", {results.reward_curves}" if complete else ""))
     return protocol
+
+
+def _by_method(jobs: set[tuple[str, int]], counts: dict[str, int] | None = None
+               ) -> dict[str, list[int]]:
+    """(method, seed) pairs -> method -> its seeds, sorted, in `counts`' order (methods with
+    none left out)."""
+    order = list(counts) if counts is not None else sorted({m for m, _ in jobs})
+    by = {m: sorted(k for mm, k in jobs if mm == m) for m in order}
+    return {m: seeds for m, seeds in by.items() if seeds}
 
 
 def run_finished(settings: ReproduceSettings, runs_dir: Path, method: str, seed: int) -> bool:
@@ -289,7 +329,7 @@ def _highway_check(settings: ReproduceSettings, runs_dir: Path, log, run=run_job
                    budget: int | None = None) -> dict[str, int]:
     """Best and worst seed (by success rate) of each method, evaluated again on highway-env
     (jobs of `run`, `executors.run_jobs` by default: `settings.jobs` processes at a time; each
-    evaluation is cached beside its run); `table2.write_tables` notes them. At most `budget`
+    evaluation is cached beside its run); `table2.render_tables` notes them. At most `budget`
     evaluations not on disk yet run (None: all). Returns how many there are and how many are
     on disk now: {"evaluations": n, "finished": k}."""
     ev = EvalSettings(settings.eval_episodes, HIGHWAY_CHECK_ENVS, HIGHWAY,

@@ -1,11 +1,17 @@
 """Table II: our numbers per (method, seed) and pooled over seeds, beside the paper's.
 
-`write_tables` writes `table2.csv`, `table2.md` (with the comparisons and the by-intention
+`render_tables` renders `table2.csv`, `table2.md` (with the comparisons and the by-intention
 sections) and, when ablation runs are given, `ablations.csv`/`.md`, reading only the run
 folders (their evaluations, run.json and before-retrain records): no training, no evaluation.
 `socialdrive reproduce` and `socialdrive table` both write their tables through it, and with
 them `hypotheses.md`/`.csv` (H1-H3, `hypotheses.py`) when DQN, DQN-YI and DQN-oracle have two
 seeds or more.
+
+The tables are one set (`ResultsFiles.tables`), rendered from one read of the runs
+and written together or not at all (`Tables.write`, `atomic.atomic_write_files`); a file of the set the new state does not
+produce is removed. Before writing, `check_rerun` compares the new rows with those the folder's
+earlier outputs hold: a rerun that would drop rows (fewer seeds, fewer methods), the hypotheses
+or runs protocol.json declares is refused, saying what it would drop, unless `--force`.
 """
 
 from __future__ import annotations
@@ -13,15 +19,23 @@ from __future__ import annotations
 import csv
 import io
 import json
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from socialdrive.agents.methods import ABLATIONS, EXTENSIONS, PAPER_METHODS
-from socialdrive.atomic import atomic_write_text
+from socialdrive.atomic import atomic_write_files, atomic_write_text
 from socialdrive.experiments.comparisons import render_by_intention, render_differences
 from socialdrive.experiments.evaluate import METRICS, pool_seeds
-from socialdrive.experiments.hypotheses import write_hypotheses
+from socialdrive.experiments.hypotheses import (
+    BASELINE,
+    INFERRED,
+    MIN_SEEDS,
+    ORACLE,
+    analysable,
+    hypotheses_texts,
+)
 from socialdrive.experiments.run_files import (
     ResultsFiles,
     RunFiles,
@@ -32,6 +46,8 @@ from socialdrive.experiments.run_files import (
 from socialdrive.experiments.runs import read_evaluation, retrain_comparison
 from socialdrive.experiments.sb3_check import METHOD as SB3_METHOD
 from socialdrive.provenance import command_line, git_revision
+
+H_METHODS = (BASELINE, INFERRED, ORACLE)  # the methods H1-H3 compare
 
 #: the paper's Table II (5000 test episodes, one run, no intervals): collision %, success %,
 #: average reward, average speed (m/s)
@@ -63,13 +79,17 @@ def _pick(summary: Mapping[str, float]) -> dict[str, Any]:
     return {c: summary[c] for c in COLUMNS[2:]}
 
 
-def write_csv(path: str | Path, rows: Sequence[dict[str, Any]]) -> Path:
+def csv_text(rows: Sequence[dict[str, Any]]) -> str:
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=COLUMNS, lineterminator="\n", extrasaction="ignore")
     w.writeheader()
     for r in rows:
         w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
-    return atomic_write_text(path, buf.getvalue())
+    return buf.getvalue()
+
+
+def write_csv(path: str | Path, rows: Sequence[dict[str, Any]]) -> Path:
+    return atomic_write_text(path, csv_text(rows))
 
 
 def _pct(r: Mapping[str, Any], m: str) -> str:
@@ -185,14 +205,27 @@ def runs_on_disk(runs_dir: Path) -> dict[str, list[int]]:
     return {m: sorted(found[m]) for m in order if m in found}
 
 
-def write_tables(results_dir: str | Path, runs: Mapping[str, Sequence[int]],
-                 ablations: Sequence[str], title: str, header: str, backend: str = "batch",
-                 highway_check: bool = True, runs_dir: str | Path | None = None) -> list[str]:
-    """Write Table II (and the ablations when `ablations` names runs) from the run folders:
-    `runs` maps each method to its seeds (SB3's DQN included), `ablations` the methods kept out
-    of Table II for ablations.*. `header` (markdown lines below the title) says how the tables
-    were made. Every run needs its evaluation on `backend` (ValueError naming the run).
-    Returns the highway-env check notes (each method's best and worst seed, when their
+@dataclass
+class Tables:
+    """A results folder's tables, rendered from one read of its runs, not written yet."""
+
+    files: dict[Path, str]  # the files of the set this state produces, and their texts
+    remove: list[Path]  # the files of the set it does not produce (an earlier state's)
+    notes: list[str]  # the highway-env check notes
+
+    def write(self) -> list[Path]:
+        """Write the set or none of it; remove the files of the set it does not hold."""
+        return atomic_write_files(self.files, [p for p in self.remove if p.exists()])
+
+
+def render_tables(results_dir: str | Path, runs: Mapping[str, Sequence[int]],
+                  ablations: Sequence[str], title: str, header: str, backend: str = "batch",
+                  highway_check: bool = True, runs_dir: str | Path | None = None) -> Tables:
+    """Table II (and the ablations when `ablations` names runs) and H1-H3 from the run folders,
+    each read once: `runs` maps each method to its seeds (SB3's DQN included), `ablations` the
+    methods kept out of Table II for ablations.*. `header` (markdown lines below the title) says
+    how the tables were made. Every run needs its evaluation on `backend` (ValueError naming
+    the run). The notes: the highway-env check's (each method's best and worst seed, when their
     highway-env evaluations are on disk). The runs are read from `runs_dir` (default:
     `results_dir/runs`)."""
     out = ResultsFiles(results_dir)
@@ -232,27 +265,116 @@ def write_tables(results_dir: str | Path, runs: Mapping[str, Sequence[int]],
                                                   if m != SB3_METHOD}, backend)
     notes += highway_notes
     rows = table_rows({m: per_run[m] for m in table_methods})
-    write_csv(out.table2_csv, rows)
+    files: dict[Path, str] = {out.table2_csv: csv_text(rows)}
     if ablations:
         keep = [m for m in ("DQN", "DQN-YI") if m in per_run] + sorted(ablations)
         ab_rows = table_rows({m: per_run[m] for m in keep})
-        write_csv(out.ablations_csv, ab_rows)
-        atomic_write_text(out.ablations_md, render_markdown(
+        files[out.ablations_csv] = csv_text(ab_rows)
+        files[out.ablations_md] = render_markdown(
             ab_rows, f"# Ablations\n\n{header}", sections=[
                 render_differences({m: per_run[m] for m in keep}),
                 render_by_intention({m: per_intent[m] for m in keep if m in per_intent})],
-            notes=notes + [ABLATION_NOTE]))
+            notes=notes + [ABLATION_NOTE])
     retrains = sorted((c for m, k in ours
                        if (c := retrain_comparison(RunFiles(out.runs, m, k), m, k, backend))),
                       key=lambda c: (c["method"], c["seed"]))
     if retrains:
         notes.append(retrain_summary(retrains, backend))
-    atomic_write_text(out.table2_md, render_markdown(
+    files[out.table2_md] = render_markdown(
         rows, f"# {title}\n\n{header}", notes, sections=[
         render_differences({m: per_run[m] for m in table_methods}),
-        render_by_intention({m: per_intent[m] for m in table_methods if m in per_intent})]))
-    write_hypotheses(out.hypotheses_md, out.hypotheses_csv, per_run, header)
-    return highway_notes
+        render_by_intention({m: per_intent[m] for m in table_methods if m in per_intent})])
+    hypotheses = hypotheses_texts(per_run, header)
+    if hypotheses is not None:
+        files[out.hypotheses_csv], files[out.hypotheses_md] = hypotheses
+    return Tables(files, [p for p in out.tables() if p not in files], highway_notes)
+
+
+def held_rows(results_dir: str | Path) -> dict[Path, list[tuple[str, int]]]:
+    """The (method, seed) rows (not the pooled ones) of the folder's table2.csv and
+    ablations.csv, by file; ValueError naming a file that is not a Table II CSV."""
+    out = ResultsFiles(results_dir)
+    held: dict[Path, list[tuple[str, int]]] = {}
+    for path in (out.table2_csv, out.ablations_csv):
+        if not path.is_file():
+            continue
+        try:
+            with path.open(newline="") as f:
+                rows = list(csv.DictReader(f))
+            held[path] = [(r["method"], int(r["seed"])) for r in rows if r["seed"] != "all"]
+        except (KeyError, TypeError, ValueError, UnicodeDecodeError) as exc:
+            raise ValueError(f"{path}: not a Table II CSV ({exc}); give --force to replace it, "
+                             f"or another --out") from None
+    return held
+
+
+def check_rerun(results_dir: str | Path, rows: Mapping[str, Iterable[int]], force: bool = False,
+                declared: Mapping[str, int] | None = None) -> list[str]:
+    """What the folder's earlier outputs hold that new outputs of `rows` (method -> the seeds
+    its tables would hold) would drop: rows of table2.csv/ablations.csv, hypotheses.md/.csv, and
+    (with `declared`, the new protocol's seed count per method) the runs protocol.json declares.
+    ValueError saying so unless `force`; returns the list (empty: nothing is dropped)."""
+    out = ResultsFiles(results_dir)
+    keep = {(m, k) for m, seeds in rows.items() for k in seeds}
+    dropped: list[str] = []
+    try:
+        held = held_rows(out.dir)
+    except ValueError:
+        if not force:
+            raise
+        held = {}
+    listed: set[tuple[str, int]] = set()
+    for path, pairs in held.items():
+        gone = [pair for pair in pairs if pair not in keep and pair not in listed]
+        listed.update(gone)
+        if gone:
+            dropped.append(f"{path.name} rows {_seed_list(gone)}")
+    if (out.hypotheses_csv.is_file() or out.hypotheses_md.is_file()) and not analysable(
+            {m: list(seeds) for m, seeds in rows.items()}):
+        dropped.append(f"{out.hypotheses_md.name}/.csv (H1-H3 need {', '.join(H_METHODS)} with "
+                       f"{MIN_SEEDS} seeds or more each)")
+    before = _declared(out) if declared is not None else None
+    if before is not None and declared is not None:
+        gone = [(m, k) for m, n in before.items() for k in range(n) if k >= declared.get(m, 0)]
+        if gone:
+            counts = ", ".join(f"{m} x {n} there, " + (f"x {declared[m]}" if m in declared
+                                                       else "none") + " here"
+                               for m, n in before.items() if declared.get(m, 0) < n)
+            dropped.append(f"{out.protocol.name} runs {_seed_list(gone)} ({counts})")
+    if dropped and not force:
+        raise ValueError(f"--out {out.dir} holds results this rerun would drop: "
+                         f"{'; '.join(dropped)}; give --force to write the new outputs without "
+                         f"them (the run folders stay on disk), or another --out")
+    return dropped
+
+
+def _declared(out: ResultsFiles) -> dict[str, int] | None:
+    """The runs protocol.json declares (method -> seed count), when it says (`reproduce`)."""
+    try:
+        counts = json.loads(out.protocol.read_text())["settings"]["seeds_per_method"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    if not isinstance(counts, dict) or not all(
+            isinstance(n, int) and not isinstance(n, bool) for n in counts.values()):
+        return None
+    return counts
+
+
+def _seed_list(pairs: Iterable[tuple[str, int]]) -> str:
+    """[("DQN", 1), ("DQN", 2), ("DQN", 3), ("A2C", 0)] -> "DQN seeds 1-3, A2C seed 0"."""
+    by: dict[str, list[int]] = {}
+    for m, k in pairs:
+        by.setdefault(m, []).append(k)
+    parts = []
+    for m, seeds in by.items():
+        seeds = sorted(set(seeds))
+        spans, lo = [], seeds[0]
+        for a, b in zip(seeds, seeds[1:] + [None], strict=True):
+            if b != a + 1:
+                spans.append(f"{lo}" if lo == a else f"{lo}-{a}")
+                lo = b
+        parts.append(f"{m} seed{'s' * (len(seeds) > 1)} {', '.join(spans)}")
+    return ", ".join(parts)
 
 
 def highway_picks(per_run: Mapping[str, Mapping[int, Mapping[str, float]]]
@@ -315,21 +437,30 @@ def _table_order(results_dir: str | Path, runs: dict[str, list[int]]
     return {m: runs[m] for m in order}, [m for m in order if m not in first and m != SB3_METHOD]
 
 
-def write_run_tables(results_dir: str | Path, out: str | Path, backend: str = "batch"
-                     ) -> list[str]:
+def write_run_tables(results_dir: str | Path, out: str | Path, backend: str = "batch",
+                     force: bool = False, log=lambda _: None) -> list[str]:
     """`socialdrive table`: the tables of every run folder under `results_dir/runs` into `out`
-    (the ablations when ablation runs are there); returns the highway-env check notes."""
+    (the ablations when ablation runs are there); returns the highway-env check notes. Holds
+    `out`'s results-folder lock; refuses (unless `force`) when the new tables would drop rows
+    or hypotheses `out` holds (`check_rerun`)."""
     runs_dir = ResultsFiles(results_dir).runs
     if not runs_dir.is_dir():
         raise ValueError(f"{runs_dir}: no such folder (--runs is a results folder holding runs/)")
-    runs, ablations = _table_order(results_dir, runs_on_disk(runs_dir))
-    wall = training_wall_s(runs_dir, {m: k for m, k in runs.items() if m != SB3_METHOD})
-    header = (f"command: `{command_line()}`  \nrevision: `{git_revision()}`  \n"
-              f"from the run folders in {runs_dir} (no training, no evaluation); training wall "
-              f"time summed over the runs (all sessions, from their run.json): "
-              f"{wall / 60:.0f} min")
     if Path(out).exists() and not Path(out).is_dir():
         raise ValueError(f"--out {out} is a file; want a folder for the tables")
-    Path(out).mkdir(parents=True, exist_ok=True)
-    return write_tables(out, runs, ablations, "Table II, from the run folders", header, backend,
-                        runs_dir=runs_dir)
+    with ResultsFiles(out).lock():
+        runs, ablations = _table_order(results_dir, runs_on_disk(runs_dir))
+        for dropped in check_rerun(out, runs, force):
+            log(f"--force: dropping {dropped}")
+        wall = training_wall_s(runs_dir, {m: k for m, k in runs.items() if m != SB3_METHOD})
+        header = (f"command: `{command_line()}`  \nrevision: `{git_revision()}`  \n"
+                  f"from the run folders in {runs_dir} (no training, no evaluation); training "
+                  f"wall time summed over the runs (all sessions, from their run.json): "
+                  f"{wall / 60:.0f} min")
+        tables = render_tables(out, runs, ablations, "Table II, from the run folders", header,
+                               backend, runs_dir=runs_dir)
+        for path in tables.remove:
+            if path.exists():
+                log(f"removed {path} (of earlier tables; these do not produce it)")
+        tables.write()
+        return tables.notes
