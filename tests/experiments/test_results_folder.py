@@ -134,7 +134,7 @@ def test_reproduce_holds_the_folder_for_its_whole_life(tmp_path, fake_jobs, monk
     assert len(fake_jobs) == 6  # no job of the second
 
 
-@pytest.mark.parametrize("command", ["table"])
+@pytest.mark.parametrize("command", ["table", "compare"])
 def test_every_writer_of_a_results_folder_or_map_refuses_a_held_one(tmp_path, command):
     src = _write_folder(tmp_path / "src")
     for method in SUCCESS:
@@ -221,3 +221,62 @@ def test_table_refuses_to_drop_rows_its_out_holds_and_removes_stale_hypotheses(t
     assert r.exit_code == 0, r.output
     assert ("DQN-oracle", "1") not in _rows(res / "ablations.csv")  # an ablation here
     assert not (res / "hypotheses.md").exists() and not (res / "hypotheses.csv").exists()
+
+
+def _compare(out, *folders, extra=()):
+    return runner.invoke(app, ["compare", *(a for i, f in enumerate(folders)
+                                            for a in ("--results", f"p{i}={f}")),
+                               "--out", str(out), *extra])
+
+
+def test_compare_reads_every_input_before_it_writes_anything(tmp_path):
+    good = _write_folder(tmp_path / "good")
+    bare = _write_folder(tmp_path / "bare", runs=False)  # table2.csv, no runs/
+    out = tmp_path / "cmp"
+    refused(["compare", "--results", f"p0={good}", "--results", f"p1={bare}", "--out", str(out)],
+            f"--results p1={bare}", "episodes.csv", "runs/", absent="wrote")
+    assert not out.exists()  # nothing written, not even the folder
+    r = _compare(out, good)
+    assert r.exit_code == 0, r.output
+    before = _snapshot(out)
+    assert sorted(before) == ["README.md", "reward_curves.png", "seed_spread.png"]
+    refused(["compare", "--results", f"p0={good}", "--results", f"p1={bare}", "--out", str(out)],
+            "runs/", absent="wrote")
+    assert _snapshot(out) == before  # the earlier comparison whole: no new README beside it
+
+
+def test_compare_removes_the_files_of_its_set_the_new_comparison_does_not_draw(tmp_path):
+    out = tmp_path / "cmp"
+    r = _compare(out, _write_folder(tmp_path / "a"))
+    assert r.exit_code == 0, r.output
+    assert (out / "reward_curves.png").is_file()
+    # no DQN, DQN-YI or DQN-oracle: no reward curves (and no runs/ needed for them)
+    blind = _write_folder(tmp_path / "b", {"A2C": [0.5, 0.6], "D3QN": [0.7, 0.8]}, runs=False)
+    r = _compare(out, blind)
+    assert r.exit_code == 0, r.output
+    assert not (out / "reward_curves.png").exists()
+    assert "reward_curves.png" not in (out / "README.md").read_text()
+    assert f"removed {out / 'reward_curves.png'}" in r.output
+
+
+def test_compare_refuses_to_drop_a_preset_or_a_readme_not_its_own(tmp_path):
+    a, b = (_write_folder(tmp_path / name, {"A2C": [0.5, 0.6]}, runs=False) for name in "ab")
+    out = tmp_path / "cmp"
+    r = _compare(out, a, b)
+    assert r.exit_code == 0, r.output
+    before = _snapshot(out)
+    refused(["compare", "--results", f"p0={a}", "--out", str(out)],
+            f"--out {out} holds a comparison of p0, p1; this one would drop p1", "--force",
+            absent="wrote")
+    assert _snapshot(out) == before
+    r = _compare(out, a, b)  # the same presets again: no --force needed
+    assert r.exit_code == 0, r.output
+    r = _compare(out, a, extra=["--force"])
+    assert r.exit_code == 0, r.output
+    assert "**p1**" not in (out / "README.md").read_text()
+    notes = tmp_path / "notes"
+    notes.mkdir()
+    (notes / "README.md").write_text("# What the case studies show\n")
+    refused(["compare", "--results", f"p0={a}", "--out", str(notes)],
+            "its README.md is not a comparison's", absent="wrote")
+    assert (notes / "README.md").read_text() == "# What the case studies show\n"

@@ -312,10 +312,13 @@ def compare_cmd(
                                            "reward_curves.png")],
     voi: Annotated[list[str] | None, typer.Option(
         "--voi", help="NAME=CSV: the preset's `socialdrive voi --csv` file")] = None,
+    force: ForceOpt = False,
 ) -> None:
     """The presets' Table II side by side with the paper's, their value of information, H1-H3,
-    the per-seed spread and the reward curves (from the folders on disk; nothing is trained)."""
+    the per-seed spread and the reward curves (from the folders on disk; nothing is trained).
+    Every input is read before anything is written; all the files are written or none."""
     from socialdrive.experiments.preset_compare import FILES, read_preset, write_compare
+    from socialdrive.experiments.run_files import ResultsFiles
     from socialdrive.outputs import check_outputs
     from socialdrive.provenance import command_line, git_revision
 
@@ -333,9 +336,14 @@ def compare_cmd(
     check_outputs({f"--out ({f})": out / f for f in FILES},
                   {f"--voi {k}": v for k, v in vois.items()})
     header = f"command: `{command_line()}`  \nrevision: `{git_revision()}`"
-    presets = [read_preset(n, f, vois.get(n)) for n, f in folders.items()]
-    for path in write_compare(presets, out, header):
+    with ResultsFiles(out).lock():  # one writer of --out, from the first read to the last write
+        presets = [read_preset(n, f, vois.get(n)) for n, f in folders.items()]
+        written, removed = write_compare(presets, out, header, force=force)
+    for path in written:
         typer.echo(f"wrote {path}")
+    for path in removed:
+        typer.echo(f"removed {path} (of an earlier comparison; this one does not draw it: no "
+                   f"preset has runs of DQN, DQN-YI or DQN-oracle)")
 
 
 @bench_app.command("train")

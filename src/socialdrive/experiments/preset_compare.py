@@ -28,8 +28,8 @@ from typing import Any
 
 import numpy as np
 
-from socialdrive.atomic import atomic_write, atomic_write_text
-from socialdrive.experiments.curves import draw_reward_curves, episode_returns
+from socialdrive.atomic import atomic_write_files
+from socialdrive.experiments.curves import draw_reward_curves, episode_returns, figure_png
 from socialdrive.experiments.evaluate import METRICS
 from socialdrive.experiments.hypotheses import BASELINE, INFERRED, ORACLE, analyse, holm
 from socialdrive.experiments.run_files import ResultsFiles, RunFiles
@@ -258,9 +258,9 @@ def _holm_all(presets: Sequence[PresetResults]) -> list[str]:
     return lines
 
 
-def plot_seed_spread(presets: Sequence[PresetResults], path: str | Path) -> Path:
+def seed_spread_png(presets: Sequence[PresetResults]) -> bytes:
     """One column per preset, rows success % and collision %: each seed a dot, the mean and its
-    95 % interval a bar."""
+    95 % interval a bar (PNG bytes)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -295,9 +295,9 @@ def plot_seed_spread(presets: Sequence[PresetResults], path: str | Path) -> Path
                     metric] + " per training seed")
     fig.suptitle("Per-seed spread: a dot = one training seed (its evaluation episodes; blue: "
                  "DQN, DQN-YI, DQN-oracle)\nblack = mean over seeds, Student-t 95 %", fontsize=10)
-    fig.tight_layout()
     try:
-        return atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
+        fig.tight_layout()
+        return figure_png(fig, dpi=110)
     finally:
         plt.close(fig)
 
@@ -309,7 +309,11 @@ def curve_returns(p: PresetResults) -> dict[str, list[np.ndarray]]:
             for m in CURVE_METHODS if p.per_seed.get(m)}
 
 
-def plot_curves(presets: Sequence[PresetResults], path: str | Path, window: int = 100) -> Path:
+def curves_png(presets: Sequence[PresetResults],
+               returns: Mapping[str, Mapping[str, Sequence[np.ndarray]]],
+               window: int = 100) -> bytes:
+    """The reward curves, one panel per preset (`returns[preset name]`: `curve_returns`), as
+    PNG bytes."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -317,21 +321,75 @@ def plot_curves(presets: Sequence[PresetResults], path: str | Path, window: int 
 
     fig, axes = plt.subplots(1, len(presets), figsize=(5.5 * len(presets), 4.2), sharey=True,
                              squeeze=False)
-    for ax, p in zip(axes[0], presets, strict=True):
-        draw_reward_curves(ax, curve_returns(p), window)
-        ax.set_title(p.name)
-    fig.suptitle("Training return: mean over seeds, band = min..max over seeds", fontsize=10)
-    fig.tight_layout()
     try:
-        return atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
+        for ax, p in zip(axes[0], presets, strict=True):
+            draw_reward_curves(ax, returns[p.name], window)
+            ax.set_title(p.name)
+        fig.suptitle("Training return: mean over seeds, band = min..max over seeds",
+                     fontsize=10)
+        fig.tight_layout()
+        return figure_png(fig, dpi=110)
     finally:
         plt.close(fig)
 
 
-def write_compare(presets: Sequence[PresetResults], out: str | Path, header: str
-                  ) -> list[Path]:
+CURVES_LINK = "![reward curves](reward_curves.png)"
+
+
+def write_compare(presets: Sequence[PresetResults], out: str | Path, header: str,
+                  force: bool = False) -> tuple[list[Path], list[Path]]:
+    """Write the comparison into `out` (README.md, seed_spread.png and, when a preset has runs
+    of DQN, DQN-YI or DQN-oracle, reward_curves.png): every input read and every file drawn
+    first, then all written together or none (`atomic.atomic_write_files`), holding `out`'s
+    results-folder lock; a file of the set this comparison does not produce is removed.
+    ValueError (nothing written) when a preset lacks the episode logs its reward curves need,
+    or, unless `force`, when `out` holds a README.md that is not a comparison's or a comparison
+    of presets this one drops. Returns (the files written, the files removed)."""
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    return [atomic_write_text(out / "README.md", render_markdown(presets, header)),
-            plot_seed_spread(presets, out / "seed_spread.png"),
-            plot_curves(presets, out / "reward_curves.png")]
+    readme, spread, curves = (out / name for name in FILES)
+    with ResultsFiles(out).lock():
+        returns = {}
+        for p in presets:
+            try:
+                returns[p.name] = curve_returns(p)
+            except FileNotFoundError as exc:
+                raise ValueError(
+                    f"--results {p.name}={p.folder}: {exc}: the reward curves need the run "
+                    f"folders (runs/) of the DQN, DQN-YI and DQN-oracle seeds its tables hold; "
+                    f"give the results folder with its runs/") from None
+        drawn = any(returns.values())
+        md = render_markdown(presets, header)
+        if not drawn:  # no curves to draw: no figure, and the README links none
+            md = md.replace(f"{CURVES_LINK}\n", "")
+        _check_earlier(readme, md, [p.name for p in presets], force)
+        files: dict[Path, str | bytes] = {readme: md, spread: seed_spread_png(presets)}
+        if drawn:
+            files[curves] = curves_png(presets, returns)
+        stale = [path for path in (readme, spread, curves) if path not in files
+                 and path.exists()]
+        return atomic_write_files(files, stale), stale
+
+
+def _check_earlier(readme: Path, md: str, names: Sequence[str], force: bool) -> None:
+    """Unless `force`: ValueError when `readme` (on disk) is not a comparison's README, or is
+    that of a comparison of presets `names` drops (its "Sources:" list)."""
+    if force or not readme.is_file():
+        return
+    old = readme.read_text(errors="replace").splitlines()
+    if old[:1] != md.splitlines()[:1]:
+        raise ValueError(f"--out {readme.parent}: its {readme.name} is not a comparison's "
+                         f"(`socialdrive compare` writes its own {readme.name} there); give "
+                         f"another --out, or --force to replace it")
+    earlier, listing = [], False
+    for line in old:
+        if line == "Sources:":
+            listing = True
+        elif listing and line.startswith("- **") and "**:" in line:
+            earlier.append(line[4:line.index("**:")])
+        elif listing and earlier and not line.strip():
+            break
+    dropped = [name for name in earlier if name not in names]
+    if dropped:
+        raise ValueError(f"--out {readme.parent} holds a comparison of {', '.join(earlier)}; "
+                         f"this one would drop {', '.join(dropped)}; give --force to replace "
+                         f"it, or another --out")
