@@ -134,7 +134,7 @@ def test_reproduce_holds_the_folder_for_its_whole_life(tmp_path, fake_jobs, monk
     assert len(fake_jobs) == 6  # no job of the second
 
 
-@pytest.mark.parametrize("command", ["table", "compare"])
+@pytest.mark.parametrize("command", ["table", "compare", "voi-map"])
 def test_every_writer_of_a_results_folder_or_map_refuses_a_held_one(tmp_path, command):
     src = _write_folder(tmp_path / "src")
     for method in SUCCESS:

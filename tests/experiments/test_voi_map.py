@@ -76,7 +76,12 @@ def test_a_rerun_reuses_the_rows_and_new_settings_recompute(small_map, tmp_path,
     assert calls == []
     pd.testing.assert_frame_equal(again.reset_index(drop=True), pd.read_csv(out), check_dtype=False)
     other = vm.MapSettings(VoiSettings(episodes=20, seed=2, config={"duration": 8}), settings.axes)
-    vm.run_map(other, copy)
+    with pytest.raises(ValueError, match="holds 4 rows of an earlier map that this one would "
+                                         "drop: tv_intention=yielding tv_passer_max_decel=none "
+                                         "\\(with other episodes\\);.*--force"):
+        vm.run_map(other, copy)  # other settings replace every row: only with force
+    assert calls == []
+    vm.run_map(other, copy, force=True)
     assert len(calls) == 4
 
 
@@ -136,3 +141,25 @@ def test_cli_bad_input_exit_2(tmp_path, args, needle):
 def test_cli_out_must_be_csv(tmp_path):
     refused(["voi-map", "--axis", "tv_anticipation=0", "--out", str(tmp_path / "m.txt")],
             ".csv", absent="voi_success=")
+
+
+def test_a_rerun_that_would_drop_rows_of_the_map_is_refused_without_force(tmp_path):
+    """tv_count=1,2 then 2,3 would lose the row of 1; another axis every row: both refused
+    before any cell runs, naming the rows; --force replaces them (reusing the row of 2)."""
+    out = tmp_path / "m.csv"
+    base = ["voi-map", "--episodes", "4", "--config", '{"duration": 5}', "--out", str(out)]
+    res = CliRunner().invoke(app, [*base, "--axis", "tv_count=1,2"])
+    assert res.exit_code == 0, res.output
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    refused([*base, "--axis", "tv_count=2,3"],
+            f"--out {out} holds 1 row of an earlier map that this one would drop: tv_count=1;",
+            "--force", absent="voi_success=")
+    refused([*base, "--axis", "tv_anticipation=0,1"],
+            "holds 2 rows of an earlier map that this one would drop (its axes: tv_count; this "
+            "map's: tv_anticipation): tv_count=1; tv_count=2;", absent="voi_success=")
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
+    res = CliRunner().invoke(app, [*base, "--axis", "tv_count=2,3", "--force"])
+    assert res.exit_code == 0, res.output
+    assert "tv_count=2: voi_success=" in res.output and res.output.count("(reused)") == 1
+    assert pd.read_csv(out)["tv_count"].tolist() == [2, 3]
+    assert (tmp_path / "m.md").read_text().count("\n| ") == 3  # header + the 2 cells

@@ -70,11 +70,16 @@ def voi_map_cmd(
     threshold: Annotated[float, typer.Option(help="estimate: trust a TV when P(yield) >= this")] = 0.5,
     model: Annotated[Path | None, typer.Option(help="intention model JSON for estimate "
                                                     "(default: the packaged sim model)")] = None,
+    force: Annotated[bool, typer.Option(
+        "--force", help="replace the rows of the map at --out that this map would drop (other "
+                        "axes or values, other settings)")] = False,
 ) -> None:
     """`socialdrive voi` on every cell of a grid of config knobs: a CSV, a heat map and a table.
 
-    Cells are written as they finish; a rerun with the same settings and --out reuses them."""
-    from socialdrive.atomic import atomic_write_text
+    Cells are written as they finish; a rerun with the same settings and --out reuses them. A
+    rerun that would drop rows of the map at --out is refused unless --force; one process at a
+    time writes a map."""
+    from socialdrive.atomic import atomic_write_files
     from socialdrive.experiments import voi_map as vm
     from socialdrive.experiments.voi import VoiSettings
     from socialdrive.outputs import check_outputs
@@ -96,17 +101,19 @@ def voi_map_cmd(
                        threshold=threshold, model=loaded)
     settings = vm.MapSettings(base, tuple(vm.parse_axis(a) for a in axis))
     header = provenance_header()  # the revision that runs, not the one there when it ends
-    bar = Progress(len(settings.cells()), "voi map", unit="cell")
 
     def on_cell(description: str, row: dict, reused: bool) -> None:
         bar.update(1, cell=description)
         typer.echo(f"{description}: voi_success={row['voi_success']:+.2f} "
                    f"[{row['voi_lo']:+.2f}, {row['voi_hi']:+.2f}]{' (reused)' if reused else ''}")
 
-    try:
-        table = vm.run_map(settings, out, on_cell)
-    finally:
-        bar.close()
-    typer.echo(f"wrote {out}")
-    typer.echo(f"wrote {vm.plot_map(table, settings.axes, png)}")
-    typer.echo(f"wrote {atomic_write_text(md, vm.map_markdown(table, settings, header))}")
+    with vm.map_lock(out):  # one writer of the map, from its first read to its last write
+        bar = Progress(len(settings.cells()), "voi map", unit="cell")
+        try:
+            table = vm.run_map(settings, out, on_cell, force=force)
+        finally:
+            bar.close()
+        atomic_write_files({png: vm.map_png(table, settings.axes),
+                            md: vm.map_markdown(table, settings, header)})
+    for path in (out, png, md):
+        typer.echo(f"wrote {path}")

@@ -6,7 +6,9 @@ the CSV holds the cell's knob values, each policy's collision / success / neithe
 their Wilson 95 % intervals, and voi_success and recovered with their paired bootstrap
 intervals.  Cells are written as they finish (atomically), so an interrupted map resumes: a
 rerun with the same settings and output reuses the rows whose settings match (the `cell` column,
-the JSON of the cell's config, episodes, seed, threshold and model), and runs the others.
+the JSON of the cell's config, episodes, seed, threshold and model), and runs the others. A
+rerun that would drop rows of the earlier map (a value or an axis gone, other settings) is
+refused, naming them, unless `force`; one process at a time writes a map (`map_lock`).
 
 The heat map: the first axis down, the second across (one panel per value of the third axis);
 each cell coloured by voi_success and labelled with it and its interval; a cell whose interval
@@ -16,12 +18,14 @@ lies at or above `GOAL` points is framed.
 from __future__ import annotations
 
 import hashlib
+import io
 import itertools
 import json
 import math
 import os
 import re
 from collections.abc import Callable, Mapping, Sequence
+from contextlib import AbstractContextManager
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -29,6 +33,7 @@ from typing import Any
 import pandas as pd
 
 from socialdrive.atomic import atomic_write
+from socialdrive.experiments.run_files import folder_lock
 from socialdrive.experiments.voi import VOI_POLICIES, VoiSettings, run_voi, voi_row
 from socialdrive.sim.config import DEFAULTS, make_config
 
@@ -151,13 +156,19 @@ def cell_row(settings: MapSettings, cell: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def run_map(settings: MapSettings, out: str | os.PathLike[str],
-            on_cell: Callable[[str, dict[str, Any], bool], None] | None = None) -> pd.DataFrame:
+            on_cell: Callable[[str, dict[str, Any], bool], None] | None = None,
+            force: bool = False) -> pd.DataFrame:
     """Every cell, reusing the rows of `out` whose `cell` matches; `out` rewritten after each cell.
 
+    A row of `out` that this map would not keep (a value or an axis no longer in the map, or
+    other settings: episodes, seed, threshold, backend, model, base config) is dropped only with
+    `force`; without, ValueError naming the rows, before any cell runs.
     `on_cell(description, row, reused)` is called after each cell (progress).
     """
     done: dict[str, dict[str, Any]] = {}
     path = Path(out)
+    cells = settings.cells()
+    keys = [settings.cell_key(c) for c in cells]
     if path.exists():
         try:
             old = pd.read_csv(path, keep_default_na=False, na_values=[""],
@@ -167,8 +178,9 @@ def run_map(settings: MapSettings, out: str | os.PathLike[str],
         if "cell" not in old.columns:
             raise ValueError(f"{path}: not a VOI map CSV (no 'cell' column); give another --out")
         done = {r["cell"]: r for r in old.to_dict("records")}
-    cells = settings.cells()
-    keys = [settings.cell_key(c) for c in cells]
+        dropped = [r for k, r in done.items() if k not in set(keys)]
+        if dropped and not force:
+            raise ValueError(_dropped_message(path, settings, list(old.columns), dropped, keys))
     rows: dict[str, dict[str, Any]] = {}
     for cell, key in zip(cells, keys, strict=True):
         reused = key in done
@@ -183,13 +195,53 @@ def run_map(settings: MapSettings, out: str | os.PathLike[str],
     return table
 
 
+def _dropped_message(path: Path, settings: MapSettings, columns: list[str],
+                     dropped: list[dict[str, Any]], keys: list[str]) -> str:
+    """What `run_map` would drop of the map at `path`: each row by its knob values, and why."""
+    first = f"{VOI_POLICIES[0]}_collision"  # the first column of `voi.voi_row`
+    knobs = columns[:columns.index(first)] if first in columns else [
+        c for c in columns if c in DEFAULTS]
+    new = {}
+    for k in keys:
+        key = json.loads(k)
+        new[json.dumps(key["config"], sort_keys=True)] = key
+    parts = []
+    for r in dropped:
+        what = " ".join(f"{c}={r[c]}" for c in knobs) or "a row"
+        try:
+            key = json.loads(r["cell"])
+        except (TypeError, ValueError):
+            key = None
+        same = (new.get(json.dumps(key.get("config"), sort_keys=True))
+                if isinstance(key, dict) else None)
+        if same is not None:
+            differ = [f for f in sorted(same) if f != "config" and same[f] != key.get(f)]
+            what += f" (with other {', '.join(differ)})"
+        parts.append(what)
+    shown = "; ".join(parts[:6]) + (f"; and {len(parts) - 6} more" if len(parts) > 6 else "")
+    axes = [a.key for a in settings.axes]
+    other = ("" if sorted(knobs) == sorted(axes) else
+             f" (its axes: {', '.join(knobs) or 'none'}; this map's: {', '.join(axes)})")
+    return (f"--out {path} holds {len(dropped)} row{'s' * (len(dropped) > 1)} of an earlier map "
+            f"that this one would drop{other}: {shown}; give --force to replace "
+            f"{'them' if len(dropped) > 1 else 'it'}, or another --out")
+
+
+def map_lock(out: str | os.PathLike[str]) -> AbstractContextManager[None]:
+    """The one writer of the map `out` (its CSV, .png and .md): the OS lock of
+    `run_files.folder_lock` on `.<name>.lock` beside it, held by `socialdrive voi-map` for its
+    whole life; ValueError naming the map and the holder's pid when another process holds it."""
+    path = Path(out)
+    return folder_lock(path.parent / f".{path.name}.lock", path, "this map")
+
+
 def write_map_csv(table: pd.DataFrame, path: str | os.PathLike[str]) -> Path:
     return atomic_write(path, lambda tmp: table.to_csv(tmp, index=False))
 
 
-def plot_map(table: pd.DataFrame, axes: Sequence[Axis], out: str | os.PathLike[str],
-             title: str = "") -> Path:
-    """The heat map of voi_success (points): axis 1 down, axis 2 across, a panel per axis-3 value."""
+def map_png(table: pd.DataFrame, axes: Sequence[Axis], title: str = "") -> bytes:
+    """The heat map of voi_success (points): axis 1 down, axis 2 across, a panel per axis-3 value
+    (PNG bytes)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -246,7 +298,9 @@ def plot_map(table: pd.DataFrame, axes: Sequence[Axis], out: str | os.PathLike[s
     fig.suptitle(title or f"value of information; framed: 95 % interval >= {GOAL:g} points",
                  fontsize=10)
     try:
-        return atomic_write(out, lambda tmp: fig.savefig(tmp, dpi=120, format="png"))
+        buf = io.BytesIO()
+        fig.savefig(buf, dpi=120, format="png")
+        return buf.getvalue()
     finally:
         plt.close(fig)
 
