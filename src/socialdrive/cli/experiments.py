@@ -25,6 +25,9 @@ ModelOpt = Annotated[Path | None, typer.Option("--model", help="intention model 
                                                                "DQN-YI+RES needs a paper+res one)")]
 HpOpt = Annotated[str | None, typer.Option("--hp", help="JSON object of hyperparameter "
                                                         "overrides (Table I is the default)")]
+ForceOpt = Annotated[bool, typer.Option(
+    "--force", help="write the new outputs even when they drop rows, runs or files the "
+                    "folder's earlier outputs hold (the message says which)")]
 
 
 @contextmanager
@@ -207,9 +210,12 @@ def reproduce_cmd(
     address: Annotated[str | None, typer.Option(
         "--address", help="with --executor ray: the Ray cluster's address (host:port, auto); "
                           "its nodes must mount the results folder at the same path")] = None,
+    force: ForceOpt = False,
 ) -> None:
     """Train and evaluate every method over seeds; write Table II, H1-H3, reward curves, case
-    studies. Resumable: the same command continues (finished runs are reused)."""
+    studies. Resumable: the same command continues (finished runs are reused). One command at
+    a time per --out; a rerun that would drop rows or runs the folder's outputs hold (fewer
+    seeds or methods) is refused unless --force."""
     from socialdrive.experiments.executors import check_executor
     from socialdrive.experiments.protocols import parse_seed_range, parse_seeds_for
     from socialdrive.experiments.reproduce import (
@@ -258,7 +264,7 @@ def reproduce_cmd(
     with _exits_130_on_ctrl_c("rerun the same command to continue (finished runs and "
                               "evaluations are reused, the others resume from their checkpoint)"):
         reproduce(settings, log=typer.echo, executor=executor, address=address,
-                  only_seeds=piece, max_runs=max_runs)
+                  only_seeds=piece, max_runs=max_runs, force=force)
 
 
 @app.command("table")
@@ -268,12 +274,15 @@ def table_cmd(
                                                      "`reproduce --out`)")],
     out: Annotated[Path, typer.Option(help="folder for table2.csv/.md (and ablations.*)")],
     backend: BackendOpt = "batch",
+    force: ForceOpt = False,
 ) -> None:
-    """Table II (and the ablations) from the run folders on disk: no training, no evaluation."""
+    """Table II (and the ablations) from the run folders on disk: no training, no evaluation.
+    Holds --out's lock (one writer per results folder); refuses, unless --force, tables that
+    would drop rows or hypotheses --out holds."""
     from socialdrive.experiments.run_files import ResultsFiles
     from socialdrive.experiments.table2 import write_run_tables
 
-    for note in write_run_tables(runs, out, backend):
+    for note in write_run_tables(runs, out, backend, force=force, log=typer.echo):
         typer.echo(note)
     files = ResultsFiles(out)
     typer.echo(f"wrote {files.table2_csv}, {files.table2_md}"
@@ -303,10 +312,13 @@ def compare_cmd(
                                            "reward_curves.png")],
     voi: Annotated[list[str] | None, typer.Option(
         "--voi", help="NAME=CSV: the preset's `socialdrive voi --csv` file")] = None,
+    force: ForceOpt = False,
 ) -> None:
     """The presets' Table II side by side with the paper's, their value of information, H1-H3,
-    the per-seed spread and the reward curves (from the folders on disk; nothing is trained)."""
+    the per-seed spread and the reward curves (from the folders on disk; nothing is trained).
+    Every input is read before anything is written; all the files are written or none."""
     from socialdrive.experiments.preset_compare import FILES, read_preset, write_compare
+    from socialdrive.experiments.run_files import ResultsFiles
     from socialdrive.outputs import check_outputs
     from socialdrive.provenance import command_line, git_revision
 
@@ -324,9 +336,14 @@ def compare_cmd(
     check_outputs({f"--out ({f})": out / f for f in FILES},
                   {f"--voi {k}": v for k, v in vois.items()})
     header = f"command: `{command_line()}`  \nrevision: `{git_revision()}`"
-    presets = [read_preset(n, f, vois.get(n)) for n, f in folders.items()]
-    for path in write_compare(presets, out, header):
+    with ResultsFiles(out).lock():  # one writer of --out, from the first read to the last write
+        presets = [read_preset(n, f, vois.get(n)) for n, f in folders.items()]
+        written, removed = write_compare(presets, out, header, force=force)
+    for path in written:
         typer.echo(f"wrote {path}")
+    for path in removed:
+        typer.echo(f"removed {path} (of an earlier comparison; this one does not draw it: no "
+                   f"preset has runs of DQN, DQN-YI or DQN-oracle)")
 
 
 @bench_app.command("train")
