@@ -1,4 +1,5 @@
 # The two commands of the README: `make demo` and `make test`.  Each creates .venv when missing.
+# `make docs` builds the documentation site strictly (a warning fails it) into site/.
 # (`--dist loadgroup`: the tests of one `xdist_group`, e.g. the Ray executor's, which share one
 # local Ray, run in one pytest worker; every other test is spread as with the default.)
 PY ?= python3.11
@@ -6,7 +7,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint install clean
+.PHONY: demo test lint docs install clean
 
 # (an older .venv may hold pygame over pygame-ce in one `pygame/` folder: pygame-ce only is kept)
 $(STAMP): pyproject.toml
@@ -30,5 +31,8 @@ test: $(STAMP)
 lint: $(STAMP)
 	$(BIN)/ruff check .
 
+docs: $(STAMP)
+	$(BIN)/mkdocs build --strict --site-dir site
+
 clean:
-	rm -rf $(VENV) build *.egg-info src/*.egg-info
+	rm -rf $(VENV) build site *.egg-info src/*.egg-info
