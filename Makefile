@@ -1,5 +1,6 @@
 # The two commands of the README: `make demo` and `make test`.  Each creates .venv when missing.
-# `make docs` builds the documentation site strictly (a warning fails it) into site/.
+# `make docs` builds the documentation site strictly (a warning fails it) into site/; `make
+# test` builds it too, so that CI checks the docs.
 # (`--dist loadgroup`: the tests of one `xdist_group`, e.g. the Ray executor's, which share one
 # local Ray, run in one pytest worker; every other test is spread as with the default.)
 PY ?= python3.11
@@ -26,6 +27,7 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/lint-imports
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --quiet --site-dir site
 	$(BIN)/python -m pytest -q -n 2 --dist loadgroup
 
 lint: $(STAMP)
