@@ -43,7 +43,7 @@ def provenance_header() -> str:
 
 def machine() -> dict[str, str]:
     """What a floating-point result depends on beyond the code: training on another CPU (other
-    SIMD kernels) is not bit-identical (docs/DESIGN.md, 'Seeds, resumption')."""
+    SIMD kernels) is not bit-identical (docs/runs.md, 'Seeds and resumption')."""
     import torch
 
     return {"machine": platform.machine(), "cpu": _cpu_model(),

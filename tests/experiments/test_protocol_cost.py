@@ -1,6 +1,6 @@
 """`bench protocol` and `bench update` (issue 12 item 4): the protocol's runs counted by
 `reproduce`'s own job list, the cost model worked by hand, the update benchmark's bookkeeping
-(eager only: a compile costs seconds to minutes, docs/DESIGN.md "Issue 12: the cost")."""
+(eager only: a compile costs seconds to minutes, docs/runs.md "What a protocol costs")."""
 
 import json
 

@@ -3,7 +3,7 @@
 The single envs (`socialdrive/LaneChange-v0`, raw and through `gym.make`, and the batch
 `BatchSingleEnv`) take an int in 0..4, a numpy integer scalar or a 0-d integer array; both vector
 backends take integer arrays of shape (num_envs,).  Bools and floats (even 1.0) are refused
-(docs/DESIGN.md, "Issue 9: actions").
+(docs/scenario.md, "Actions").
 """
 
 from __future__ import annotations

@@ -3,7 +3,7 @@
 Today every TV, yielding or passing, brakes with IDM's full authority once the AV is in its lane,
 so trusting any TV to brake is safe.  With passing TVs bounded at 2 m/s^2 the `merge` policy's
 collisions with passers rise clearly above the default's, while the yielders' episodes are the
-very same (docs/DESIGN.md, "Issue 11: assertive passers").  Measured at 2000 episodes (seed 0):
+very same (docs/tv-models.md, "Braking bounds and assertive passers").  Measured at 2000 episodes (seed 0):
 passers 0.0 % [0.0, 0.3] -> 6.7 % [5.4, 8.3]; yielders 1.0 % [0.5, 2.0] both.  A passer that
 also follows the cut-in AV only `tv_reaction_time` late (`tv_passer_delayed_leader`): 10.6 %
 [8.9, 12.5].

@@ -3,7 +3,7 @@
 The full-size run (2000 episodes per policy) is `socialdrive bench parity`, results/parity.md.
 Few highway-env episodes (the costly side) and many batch ones (a few hundredths of the cost
 each): the intervals then overlap only for a smaller difference than with 150 of each, at half the
-cost (docs/DESIGN.md, "Issue 12: the cost"; with the batch TVs' yield share cut to 0.6 of
+cost (docs/batch-backend.md, "Parity results"; with the batch TVs' yield share cut to 0.6 of
 p_yield, 75/3000 fails on `merge`, 150/150 did not).
 """
 

@@ -32,7 +32,7 @@ def test_speed_cap_allows_paper_speeds():
 
 
 def test_the_new_presets_hold_their_documented_values():
-    """Against the NGSIM numbers quoted in DESIGN ("Issue 11: the presets"), typed by hand."""
+    """Against the NGSIM numbers quoted in docs/scenario.md ("Presets"), typed by hand."""
     from socialdrive.sim.config import DEFAULTS, make_config
 
     paper = make_config({"preset": "paper"})

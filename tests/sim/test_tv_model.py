@@ -1,7 +1,7 @@
 """The TV model's pure functions against hand-worked values and kinematics.
 
 Both backends call these same functions, so step parity cannot see a bug in them: these tests
-carry the weight (docs/DESIGN.md, "Target vehicle").  The parameters differ from the defaults
+carry the weight (docs/tv-models.md).  The parameters differ from the defaults
 (e.g. anticipation 0.3, not 1) so that every term matters.
 """
 

@@ -1,8 +1,8 @@
 """Table I's hyperparameters, and every training choice the paper leaves open, in one place.
 
 All methods (DQN, Double DQN, Dueling DQN, D3QN, DQN-YI, A2C) read the same `Hyperparams`;
-the values the paper does not give are decided here once, for all alike (docs/DESIGN.md,
-section "Agents").
+the values the paper does not give are decided here once, for all alike (docs/agents.md,
+"Table I and what it leaves open").
 """
 
 from __future__ import annotations

@@ -46,7 +46,7 @@ ABLATIONS: tuple[Method, ...] = (
 )
 #: issue 12's protocol arms beyond the paper and the ablations: DQN-YI whose network also has
 #: the RES node (`paper+res`; the model fitted on the preset's recordings, by default the
-#: packaged `interactive_res`), RES computed online (docs/DESIGN.md "Issue 12: DQN-YI with RES
+#: packaged `interactive_res`), RES computed online (docs/agents.md "DQN-YI with RES
 #: online")
 EXTENSIONS: tuple[Method, ...] = (
     Method("DQN-YI+RES", "dqn", observation="intention-res"),

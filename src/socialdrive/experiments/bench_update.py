@@ -1,5 +1,5 @@
 """`socialdrive bench update`: the DQN gradient update with and without `torch.compile`, measured
-in one run, and whether the compiled update gives the same parameters (docs/DESIGN.md, "Issue
+in one run, and whether the compiled update gives the same parameters (docs/agents.md, "torch.compile of the DQN update
 12: the cost").
 
 Every variant starts from the same agent (same seed: same weights, same replay memory of

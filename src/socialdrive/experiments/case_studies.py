@@ -10,7 +10,7 @@ the target lane, and the lane change marked.
 * `write_cases`: the paper's scenes, presets `paper-case-1` (yielding TV) and `paper-case-2`
   (passing TV), `case1`/`case2` `.gif`/`.png` (what `reproduce` writes on the paper's world).
 * `write_preset_cases`: on any preset, the two scenes picked by a fixed rule (`select_scenes`;
-  docs/DESIGN.md, "Issue 12: case studies on the new presets"), each played by every policy
+  docs/case-studies.md, "A preset's scenes"), each played by every policy
   given, `<scene>_<method slug>.gif`/`.png` and `cases.json`.
 """
 
@@ -146,7 +146,7 @@ def run_case(agent: Agent, method: str, preset: str, seed: int = 0, model=None,
 def case_tv(case: dict[str, Any]) -> int:
     """The TV whose intention names the scene: the new follower (the TV the AV cut in front
     of), or TV 0 when there is none (no lane change completed, or the AV merged behind every
-    TV). docs/DESIGN.md, "Issue 12: case studies on the new presets"."""
+    TV). docs/case-studies.md, "A preset's scenes"."""
     return 0 if case["follower"] is None else int(case["follower"])
 
 
@@ -316,7 +316,7 @@ def check_case_preset(preset: str, config: dict[str, Any] | None = None) -> None
 def select_scenes(agent: Agent, method: str, preset: str, model=None,
                   seed_base: int = SCENE_SEED_BASE, max_seeds: int = MAX_SCENE_SEEDS,
                   config: dict[str, Any] | None = None) -> dict[str, int]:
-    """The rule of docs/DESIGN.md ("Issue 12: case studies on the new presets"): for each scene
+    """The rule of docs/case-studies.md ("A preset's scenes"): for each scene
     of `SCENES`, the first episode seed seed_base + i (i < max_seeds) whose case TV (`case_tv`,
     with this policy) has that hidden intention. ValueError naming the preset when a scene has
     no seed."""

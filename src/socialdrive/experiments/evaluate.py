@@ -6,7 +6,7 @@ each env then draws its episodes from its own stream, and env i contributes its 
 `quota_i` episodes (the quotas split `episodes` as evenly as possible). So every method is
 evaluated on the same initial conditions.
 
-Metrics, as the paper defines them (docs/DESIGN.md, "Evaluation"): collision rate, success
+Metrics, as the paper defines them (docs/runs.md, "Metrics and intervals"): collision rate, success
 rate (lane change completed, no collision), the third outcome *neither*, average episode
 reward (return), average speed (the AV's mean speed over an episode's steps, averaged over
 episodes).

@@ -1,4 +1,4 @@
-"""H1-H3 of issue 12's pre-registration (docs/DESIGN.md, "Issue 12: pre-registration"), from the
+"""H1-H3 of the pre-registration (docs/studies/preregistered.md), from the
 per-seed evaluations of DQN, DQN-YI and DQN-oracle.
 
 - H1 (DQN-YI - DQN) and H2 (DQN-oracle - DQN), each on the success rate (primary) and the
@@ -134,7 +134,7 @@ def analyse(per_run: Mapping[str, Mapping[int, Mapping[str, float]]]) -> dict[st
 
 
 def render_markdown(result: Mapping[str, Any], header: str = "") -> str:
-    lines = ["# H1-H3 (issue 12's pre-registration, docs/DESIGN.md)", ""]
+    lines = ["# H1-H3 (the pre-registration, docs/studies/preregistered.md)", ""]
     if header:
         lines += [header, ""]
     lines += ["Difference of the means over seeds (points), Welch 95 % interval, Welch's "

@@ -1,4 +1,4 @@
-"""`socialdrive bench protocol`: what issue 12's protocol costs (docs/DESIGN.md, "Issue 12: the
+"""`socialdrive bench protocol`: what the pre-registered protocol costs (docs/runs.md, "What a protocol costs
 cost").
 
 The runs are counted from the protocols `reproduce --protocol` runs
@@ -44,7 +44,7 @@ EVAL_NUM_ENVS = 100  # `reproduce`'s eval_num_envs
 TRAIN_NUM_ENVS = 8  # `reproduce`'s num_envs
 
 
-#: issue 12's protocols (docs/DESIGN.md, "Issue 12: pre-registration"), as `reproduce` runs them
+#: the pre-registered protocols (docs/studies/preregistered.md), as `reproduce` runs them
 ISSUE12_PROTOCOL: tuple[Protocol, ...] = tuple(PROTOCOLS.values())
 
 

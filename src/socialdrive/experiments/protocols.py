@@ -1,7 +1,7 @@
 """Issue 12's protocols, written once: the preset, the methods and each method's seed count.
 
 `socialdrive reproduce --protocol NAME` takes the preset, the methods and the seeds from here
-(docs/DESIGN.md, "Issue 12: pre-registration" and "Issue 12: the protocol command");
+(docs/studies/preregistered.md and docs/runs.md, "Protocols");
 `--seeds-for METHOD=N` overrides one method's count. SB3's DQN check is a method of its own
 (`sb3_check.METHOD`), counted here like the others.
 
@@ -27,7 +27,7 @@ class Protocol:
     #: method -> training seeds 0..n-1, in the table's order (SB3's check, when in, last)
     seeds: Mapping[str, int]
     #: its hypotheses, endpoints, seeds and analysis were committed before any of its runs
-    #: (docs/DESIGN.md, "pre-registration"): `compare` labels its tests pre-registered
+    #: (docs/studies/preregistered.md): `compare` labels its tests pre-registered
     preregistered: bool = False
 
     def __post_init__(self) -> None:

@@ -141,7 +141,7 @@ def render_markdown(rows: Sequence[dict[str, Any]], header: str, notes: Sequence
 
 HIGHWAY = "highway"
 REWARD_NOTE = ("Average reward is the episode return of eq. (20) unnormalised (up to 3 per policy "
-               "step, docs/DESIGN.md 'Reward'); the paper's 6.7-10.6 imply a scaling or episode "
+               "step, docs/scenario.md 'Reward'); the paper's 6.7-10.6 imply a scaling or episode "
                "length it does not state, so compare rewards within our columns only.")
 ABLATION_NOTE = ("DQN-history: the last 4 policy steps (2 s) of Kinematics observations; "
                  "DQN-oracle: the TV's true intention appended; DQN-YI-ngsim: P(yield) from "
@@ -252,7 +252,7 @@ def render_tables(results_dir: str | Path, runs: Mapping[str, Sequence[int]],
     notes = [f"{'/'.join(map(str, train_episodes))} training episodes per run, "
              f"{eval_settings.get('episodes')} greedy evaluation "
              f"episodes per run on the {backend} backend, evaluation seeds disjoint from "
-             f"training seeds (docs/DESIGN.md, 'Evaluation').", REWARD_NOTE]
+             f"training seeds (docs/runs.md, 'Metrics and intervals').", REWARD_NOTE]
     if SB3_METHOD in runs:
         sb3 = RunFiles(out.runs, SB3_METHOD, runs[SB3_METHOD][0]).read_manifest()
         notes.append(f"{SB3_METHOD}: Stable-Baselines3's DQN with Table I's hyperparameters on "

@@ -133,7 +133,7 @@ def _retrain_notice(files: RunFiles, problem: str) -> None:
     trained again from its seed. Its evaluations become stale by their key (the policy file's
     sha256); a copy of each is kept as the before-retrain record (`RunFiles.before_retrain_file`)
     for the comparison: on the same machine the retrain is identical, on another it need not be
-    (docs/DESIGN.md, 'Seeds, resumption'). An unreadable policy file is kept aside
+    (docs/runs.md, 'Seeds and resumption'). An unreadable policy file is kept aside
     (`RunFiles.unreadable_policy`)."""
     for ev in files.eval_files():
         atomic_write_text(files.before_retrain_file(ev.stem.removeprefix("eval_")),

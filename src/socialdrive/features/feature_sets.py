@@ -3,8 +3,8 @@
 * ``paper``: SVO, RA, RV, RD (paper Sec. IV-B), the model of DQN-YI and of every packaged
   model file (a model file without a ``features`` key reads as ``paper``);
 * ``paper+res``: the same plus :data:`~socialdrive.features.residual.RES`, the TV's
-  deceleration beyond its own car-following (a documented extension, docs/DESIGN.md
-  "Issue 11: the intention model where it is hard").
+  deceleration beyond its own car-following (a documented extension, docs/intention-model.md,
+  "The extra feature RES").
 """
 
 from __future__ import annotations

@@ -6,7 +6,7 @@
 * ``"interactive_res"``: feature set ``paper+res``, fit on `intent record --preset interactive`
   (batch backend, 1500 episodes, merge policy); the default model of DQN-YI+RES.
 
-How to regenerate them: ``src/socialdrive/data/README.md`` (and docs/DESIGN.md, section 3).
+How to regenerate them: ``src/socialdrive/data/README.md`` (and docs/intention-model.md, "Packaged default models").
 The files are found with :mod:`importlib.resources`, so an editable install and a normal
 ``pip install .`` (wheel) both work.
 """

@@ -4,7 +4,7 @@ The network (paper Fig. 5, eq. 4) is the naive-Bayes structure ``I -> SVO, RA, R
 the joint is ``P(I) * prod_Y P(Y | I)`` (eq. 11).  The paper's top layer (PA, PT: positions,
 speeds and accelerations of AV and TV) enters only through the deterministic functions of
 :mod:`socialdrive.features.interaction`, so it carries no probability table and is not a node
-here; see docs/DESIGN.md section 3.
+here; see docs/intention-model.md.
 
 :class:`IntentModel` is the in-memory form shared by the pyAgrum network
 (:mod:`socialdrive.intent.bayesnet`), the vectorised posterior

@@ -1,7 +1,7 @@
 """NGSIM US-101: read trajectory files (three layouts, SI units, streamed in chunks) and
 extract the lane-change conflict cases of the paper's Section V.
 
-Design notes: ``docs/DESIGN.md`` section 2.  Axes: ``y`` is longitudinal (NGSIM Local_Y),
+Design notes: ``docs/ngsim.md``.  Axes: ``y`` is longitudinal (NGSIM Local_Y),
 ``x`` lateral (Local_X); all SI.
 
 The names below are imported on first use (PEP 562), so that importing a light submodule

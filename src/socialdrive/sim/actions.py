@@ -23,7 +23,7 @@ def check_action(action: Any) -> int:
 
     Allowed: a Python int or a numpy integer scalar / 0-d integer array (what Gymnasium's
     `Discrete.contains` accepts), except bools.  Floats (even 1.0), None, strings and arrays of
-    other shapes are refused rather than truncated by `int()` (docs/DESIGN.md, "Issue 9: actions").
+    other shapes are refused rather than truncated by `int()` (docs/scenario.md, "Actions").
     """
     integral = (isinstance(action, int | np.integer) and not isinstance(action, bool)) or (
         isinstance(action, np.ndarray) and action.shape == ()

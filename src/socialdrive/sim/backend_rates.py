@@ -33,7 +33,7 @@ def compare_backends(policy: str, episodes: int, config: Mapping[str, Any] | Non
     The batch backend's episodes cost a few hundredths of highway-env's: more of them narrow its
     interval, and the two intervals then overlap only when the rates differ by less than
     z (se_highway + se_batch), smaller than with equal counts of fewer highway-env episodes
-    (docs/DESIGN.md, "Issue 12: the cost")."""
+    (docs/batch-backend.md, "Parity results")."""
     make_policy(policy)  # validates the name
     batch_episodes = episodes if batch_episodes is None else batch_episodes
     highway = summarise(run_many(lambda s: make_policy(policy, seed=np.random.SeedSequence([s, 1])),

@@ -55,7 +55,7 @@ DEFAULTS: dict[str, Any] = {
     "svo_passing_mean": 5.0,  # deg, individualistic
     "svo_passing_std": 5.0,
     "tv_reaction_time": [0.3, 0.8],  # s, perception delay of the TV
-    # the TV driver model (see docs/DESIGN.md, "Target vehicle")
+    # the TV driver model (see docs/tv-models.md)
     "tv_other_weight": 2.0,  # kappa: curvature of U_other relative to U_self
     "tv_engage_ahead": 15.0,  # m, the TV stops yielding once its centre is this far ahead of the AV
     "tv_max_yield_decel": 6.0,  # m/s^2
@@ -71,7 +71,7 @@ DEFAULTS: dict[str, Any] = {
     # what the AV's sensors get wrong (socialdrive.sim.noise): std of the observed other vehicles'
     "obs_noise_position": 0.0,  # m, x and y
     "obs_noise_speed": 0.0,  # m/s, vx and vy
-    # a stream of target-lane vehicles (docs/DESIGN.md, "Issue 11: the stream"): TV 0 as above,
+    # a stream of target-lane vehicles (docs/scenario.md, "A stream of TVs"): TV 0 as above,
     # TV j >= 1 behind TV j-1 at a lognormal time headway (bumper gap over its own speed)
     # h = max(tv_headway_min, tv_headway_median * exp(tv_headway_sigma * z)), z standard normal
     "tv_count": 1,
@@ -97,7 +97,7 @@ DEFAULTS: dict[str, Any] = {
     "preset": None,
 }
 
-#: the passers of the new presets (docs/DESIGN.md, "Issue 11: the presets"): NGSIM's new
+#: the passers of the new presets (docs/scenario.md, "Presets"): NGSIM's new
 #: followers brake at most 2.49 m/s^2 (median of 37; p10-p90 1.47-3.25) and start 1.1 s after
 #: the lane change (median; the sim's reaction range 0.5-1.5 s)
 ASSERTIVE_PASSERS: dict[str, Any] = {

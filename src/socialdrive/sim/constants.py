@@ -26,7 +26,7 @@ INTERACTION_KEYS = ("av_x_prev", "av_x", "tv_x_prev", "tv_x", "av_v", "tv_v", "a
 #: (the nearest vehicle strictly ahead of it in its lane among the AV, the FV and the other TVs,
 #: `features.residual.lane_leader`'s rule), else 0.0; the gap (leader x - TV x, m) and the
 #: leader's speed (m/s), NaN without a leader; the TV's speed at the episode's first frame (m/s,
-#: RES's desired-speed stand-in; docs/DESIGN.md "Issue 12: DQN-YI with RES online")
+#: RES's desired-speed stand-in; docs/agents.md, "DQN-YI with RES online")
 RES_STATE_KEYS = ("tv_has_leader", "tv_leader_gap", "tv_leader_v", "tv_v0")
 #: every key of `interaction_state()` (both backends), in this order
 INTERACTION_STATE_KEYS = (*INTERACTION_KEYS, *RES_STATE_KEYS)

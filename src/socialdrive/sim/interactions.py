@@ -3,7 +3,7 @@
 Each seeded episode of `socialdrive/LaneChange-v0` under a scripted policy becomes one case,
 written in the frames-table format of `socialdrive ngsim cases --frames`
 (:mod:`socialdrive.intent.frames_table`), so that `intent fit` and `intent evaluate` take it
-unchanged.  The choices, mirrored on the NGSIM pipeline (docs/DESIGN.md, section 3):
+unchanged.  The choices, mirrored on the NGSIM pipeline (docs/intention-model.md, "Simulator interactions"):
 
 * **Label** = the TV's hidden intention, the env's ground truth ``info["tv_intention"]``;
   not the outcome.  The outcome is recorded beside it in the cases table

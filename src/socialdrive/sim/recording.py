@@ -39,7 +39,7 @@ def prepare_rendering(render_mode: str | None = "rgb_array") -> None:
     (``render_mode="human"``) are left alone.  When ``XDG_RUNTIME_DIR`` is unset or not a
     private folder of this user, SDL's video and audio probes complain about it: it is then
     pointed at a private temporary folder.  Sound is never needed: ``SDL_AUDIODRIVER``
-    defaults to ``dummy``.  See docs/DESIGN.md, "Issue 9: recording".
+    defaults to ``dummy``.  See docs/scenario.md, "Rendering and recording".
     """
     os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
     if not _valid_runtime_dir(os.environ.get("XDG_RUNTIME_DIR")):

@@ -26,7 +26,7 @@ brakes at most at that deceleration, whatever its IDM asks for (`passer_braking_
 yielding TV keeps IDM's full authority.  None (the default): no bound beyond today's.  With
 ``tv_passer_delayed_leader`` a passing TV takes the AV in its lane as its IDM leader only once it
 perceived it there `reaction_time` ago (`passer_idm`); before, it drives on free-road IDM.
-See docs/DESIGN.md, "Target vehicle".
+See docs/tv-models.md.
 """
 
 from __future__ import annotations

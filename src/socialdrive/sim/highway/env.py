@@ -5,7 +5,7 @@ A straight road of `lanes_count` lanes of 4 m (lane 0 leftmost, centres at y = 4
 a target vehicle (TV) drives behind it in the adjacent lane and, depending on its hidden
 intention, yields or passes.  With ``tv_count`` k > 1 a stream of k TVs drives there, TV j
 behind TV j-1 at a lognormal time headway, each with its own hidden intention (`env.tvs`;
-`env.tv` is TV 0).  See docs/DESIGN.md for every choice the paper leaves open.
+`env.tv` is TV 0).  See docs/scenario.md for every choice the paper leaves open.
 """
 
 from __future__ import annotations
