@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from scipy.stats import binomtest, bootstrap, norm
 
+from socialdrive import intervals
 from socialdrive.intervals import Z95, bootstrap_mean, wilson
 
 KN = [(0, 1), (1, 1), (0, 10), (10, 10), (3, 10), (1, 2), (7, 13), (50, 100), (0, 5000),
@@ -69,3 +70,31 @@ def test_bootstrap_covers_the_true_mean_95_percent_of_the_time():
 
 def test_bootstrap_of_nothing_is_nan():
     assert all(np.isnan(bootstrap_mean([])))
+
+
+@pytest.mark.parametrize("n", [1, 7, 300])
+def test_bootstrap_drawn_a_block_at_a_time_is_the_one_draw(monkeypatch, n):
+    """The resamples drawn a few rows at a time (3 rows, or 1 row of n > BLOCK) give the
+    interval of the one (n_boot, n) draw, to the last bit."""
+    x = np.random.default_rng(n).gamma(2.0, 3.0, size=n)
+    rng = np.random.default_rng(5)
+    means = x[rng.integers(0, n, size=(2000, n))].mean(axis=1)
+    whole = tuple(float(q) for q in np.quantile(means, [(1 - 0.95) / 2, 1 - (1 - 0.95) / 2]))
+    for block in (3 * n, 2):
+        monkeypatch.setattr(intervals, "BLOCK", block, raising=False)
+        assert bootstrap_mean(x, seed=5) == whole
+
+
+def test_the_bootstraps_memory_does_not_grow_with_the_sample():
+    """100k values, 200 resamples: the (200, 100k) draw would hold 160 MB of indices and as
+    much of resampled values; a block at a time, a few BLOCKs of 8 bytes."""
+    import tracemalloc
+
+    x = np.random.default_rng(0).normal(size=100_000)
+    tracemalloc.start()
+    try:
+        bootstrap_mean(x, n_boot=200)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 3 * 8 * (1 << 22), peak

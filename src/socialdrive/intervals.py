@@ -3,10 +3,14 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 
 import numpy as np
 
 Z95 = 1.959963984540054
+#: bootstrap indices drawn at a time (whole rows of n, at least one): the bootstrap's memory is
+#: this many indices, whatever n
+BLOCK = 1 << 22
 
 
 def wilson(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
@@ -26,6 +30,15 @@ def bootstrap_mean(values, n_boot: int = 2000, seed: int = 0, level: float = 0.9
     if x.size == 0:
         return math.nan, math.nan
     rng = np.random.default_rng(seed)
-    means = x[rng.integers(0, x.size, size=(n_boot, x.size))].mean(axis=1)
+    means = np.concatenate([x[idx].mean(axis=1) for idx in resample_blocks(rng, x.size, n_boot)])
     lo, hi = np.quantile(means, [(1 - level) / 2, 1 - (1 - level) / 2])
     return float(lo), float(hi)
+
+
+def resample_blocks(rng: np.random.Generator, n: int, n_boot: int) -> Iterator[np.ndarray]:
+    """The indices of `n_boot` resamples of n, ``rng.integers(0, n, size=(n_boot, n))``, a block
+    of rows at a time (at most `BLOCK` indices, at least one row): the same indices as that one
+    draw (the generator draws them one after the other, however the draw is split)."""
+    rows = max(1, BLOCK // max(n, 1))
+    for start in range(0, n_boot, rows):
+        yield rng.integers(0, n, size=(min(rows, n_boot - start), n))
