@@ -55,14 +55,14 @@ def test_all_policies_see_the_same_scenarios(tiny):
     drawn = list(sample_scenarios(make_config({}), np.random.default_rng(s.seed), 60)["tv_intention"])
     assert len(set(drawn)) == 2
     for name in VOI_POLICIES:
-        assert [o.tv_intention for o in results[name]] == drawn, name
+        assert list(results[name].tv_yields) == [d == "yielding" for d in drawn], name
 
 
 def test_the_highway_backend_pairs_too():
     s = VoiSettings(episodes=3, backend="highway", config={"duration": 4}, seed=5)
     results = run_voi(s)
-    seqs = {name: [o.tv_intention for o in results[name]] for name in VOI_POLICIES}
-    assert len({tuple(v) for v in seqs.values()}) == 1
+    seqs = {name: tuple(results[name].tv_yields) for name in VOI_POLICIES}
+    assert len(set(seqs.values())) == 1 and len(seqs["oracle"]) == 3
     assert VOI_LINE.search(format_voi(s, results))
 
 
@@ -74,9 +74,8 @@ def test_oracle_is_the_blind_rule_that_is_right_by_construction(intention, same_
     results = run_voi(s)
     assert results["oracle"] == results[same_as]
     v = paired_voi(results)
-    best = max(np.mean([o.outcome == "success" for o in results[k]])
-               for k in ("cautious", "trusting", "wary"))
-    oracle = np.mean([o.outcome == "success" for o in results["oracle"]])
+    best = max(np.mean(results[k].success) for k in ("cautious", "trusting", "wary"))
+    oracle = np.mean(results["oracle"].success)
     assert v.voi_success[0] == pytest.approx(100 * (oracle - best))
 
 
@@ -142,7 +141,8 @@ def test_cli_prints_the_table_and_the_lines():
 
 
 @pytest.mark.parametrize(("args", "needle"), [
-    (["--episodes", "0"], "episodes=0"),
+    (["--episodes", "0"], "--episodes=0"),
+    (["--episodes", "10000001"], "--episodes=10000001: must be an integer in [1, 10000000]"),
     (["--backend", "gpu"], "backend 'gpu'"),
     (["--threshold", "1.5"], "threshold=1.5"),
     (["--seed", "-1"], "seed=-1"),
@@ -178,3 +178,122 @@ def test_cli_csv_holds_the_printed_numbers(tmp_path):
 def test_cli_csv_must_be_a_csv_name(tmp_path):
     refused(["voi", "--episodes", "5", "--csv", str(tmp_path / "voi.txt")], ".csv file name",
             absent="voi_success=")
+
+
+# -- many episodes: bounded, streamed, in compact arrays, with the numbers of one run ---------
+
+HUGE = ["1000000000000", "40000000", "12345678901234567890123"]
+
+
+@pytest.mark.parametrize("episodes", HUGE)
+def test_voi_refuses_episodes_beyond_the_bound_naming_the_option(episodes):
+    refused(["voi", "--episodes", episodes], f"voi --episodes={episodes}: must be an integer "
+            "in [1, 10000000]", absent="voi_success=")
+
+
+@pytest.mark.parametrize("episodes", HUGE)
+def test_voi_map_refuses_episodes_beyond_the_bound_naming_the_option(tmp_path, episodes):
+    out = tmp_path / "map.csv"
+    refused(["voi-map", "--axis", "tv_count=1,2", "--out", str(out), "--episodes", episodes],
+            f"voi-map --episodes={episodes}: must be an integer in [1, 10000000]",
+            absent="wrote")
+    assert not out.exists()
+
+
+def test_the_bound_is_the_one_the_help_shows():
+    from socialdrive.cli import voi as cli_voi
+    from socialdrive.experiments import voi
+
+    assert cli_voi.MAX_EPISODES == voi.MAX_EPISODES == voi.EPISODES.hi
+    with pytest.raises(ValueError, match="episodes=10000001"):
+        VoiSettings(episodes=voi.MAX_EPISODES + 1)
+
+
+def test_the_batch_episodes_run_a_chunk_at_a_time_with_the_numbers_of_one_lockstep(
+        monkeypatch):
+    """At most CHUNK envs in lockstep whatever the episodes (here 8: two chunks and four
+    episodes), and every number is that of the 20 in one lockstep."""
+    from socialdrive.sim.batch import episodes as batch_episodes
+
+    s = VoiSettings(episodes=20, seed=4, config={"duration": 3})
+    whole = run_voi(s, progress=False)  # one chunk
+    real, sizes = batch_episodes.BatchVectorEnv, []
+
+    def recording(num_envs, config=None):
+        sizes.append(num_envs)
+        return real(num_envs, config)
+
+    monkeypatch.setattr(batch_episodes, "BatchVectorEnv", recording)
+    monkeypatch.setattr(batch_episodes, "CHUNK", 8, raising=False)
+    chunked = run_voi(s, progress=False)
+    assert sizes == [8, 8, 4] * len(VOI_POLICIES)
+    assert chunked == whole
+    assert format_voi(s, chunked) == format_voi(s, whole)
+
+
+def test_each_policy_keeps_14_bytes_an_episode(tiny):
+    from socialdrive.experiments.voi import EpisodeArrays
+
+    _, results = tiny
+    for name in VOI_POLICIES:
+        a = results[name]
+        assert isinstance(a, EpisodeArrays) and len(a) == 60
+        assert sum(getattr(a, k).nbytes for k in EpisodeArrays.__slots__) == 14 * 60
+
+
+def _arrays(success):
+    from socialdrive.experiments.voi import EpisodeArrays
+
+    a = EpisodeArrays(len(success))
+    a.outcome[:] = np.where(success, 1, 2)  # success, or neither
+    return a
+
+
+def _random_results(n, seed=0):
+    rng = np.random.default_rng(seed)
+    return {k: _arrays(rng.random(n) < 0.5 + 0.05 * i) for i, k in enumerate(VOI_POLICIES)}
+
+
+def test_the_paired_bootstrap_is_the_one_draw_of_all_resamples_in_any_blocks(monkeypatch):
+    """voi_success's interval: the quantiles of oracle - best blind over the resamples of one
+    (2000, n) draw, whatever the blocks the draw is made in (the numbers of a run do not
+    depend on them)."""
+    from socialdrive import intervals
+
+    n = 300
+    results = _random_results(n)
+    idx = np.random.default_rng(0).integers(0, n, size=(2000, n))
+    means = {k: results[k].success.astype(float)[idx].mean(axis=1) for k in VOI_POLICIES}
+    gain = means["oracle"] - np.max([means[k] for k in ("cautious", "trusting", "wary")], axis=0)
+    lo, hi = np.quantile(gain, [0.025, 0.975])
+    for block in (1 << 22, 7 * n, 1):
+        monkeypatch.setattr(intervals, "BLOCK", block, raising=False)
+        v = paired_voi(results)
+        assert v.voi_success[1:] == (100 * float(lo), 100 * float(hi))
+
+
+def test_the_paired_bootstraps_memory_does_not_grow_with_the_episodes():
+    """60k episodes, 200 resamples: the (200, 60k) draw would hold 96 MB of indices and as
+    much of resampled successes per policy; a block at a time, a few BLOCKs of 8 bytes."""
+    import tracemalloc
+
+    results = _random_results(60_000)
+    tracemalloc.start()
+    try:
+        paired_voi(results, n_boot=200)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 3 * 8 * (1 << 22), peak
+
+
+def test_the_cli_computes_the_bootstraps_once_for_the_report_and_the_csv(tmp_path, monkeypatch):
+    from socialdrive.experiments import voi
+
+    calls = []
+    real = voi.paired_voi
+    monkeypatch.setattr(voi, "paired_voi", lambda *a, **k: calls.append(1) or real(*a, **k))
+    res = CliRunner().invoke(app, ["voi", "--episodes", "10", "--config", '{"duration": 4}',
+                                   "--csv", str(tmp_path / "v.csv")])
+    assert res.exit_code == 0, res.output
+    assert len(calls) == 1

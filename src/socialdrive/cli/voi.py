@@ -12,11 +12,25 @@ from socialdrive.cli.apps import app
 from socialdrive.cli.errors import exits_2_on_bad_input
 from socialdrive.cli.options import env_config_overrides
 
+#: `socialdrive.experiments.voi.MAX_EPISODES` (not imported here: the CLI imports the
+#: experiments when a command runs)
+MAX_EPISODES = 10_000_000
+EPISODES_HELP = f"(1 to {MAX_EPISODES:,}; batch: about 550 a second, 70 bytes each)"
+
+
+def _check_episodes(command: str, episodes: int) -> None:
+    """--episodes within `voi.EPISODES`, named as the option (before any work)."""
+    from socialdrive.bounds import check_bounds
+    from socialdrive.experiments.voi import EPISODES
+
+    check_bounds({"--episodes": episodes}, {"--episodes": EPISODES}, what=command)
+
 
 @app.command("voi")
 @exits_2_on_bad_input
 def voi_cmd(
-    episodes: Annotated[int, typer.Option(help="episodes, the same ones for every policy")] = 1000,
+    episodes: Annotated[int, typer.Option(help="episodes, the same ones for every policy "
+                                                + EPISODES_HELP)] = 1000,
     preset: Annotated[str | None, typer.Option(help="scenario preset (default: the paper world)")] = None,
     config: Annotated[str | None, typer.Option(help="JSON object of env config overrides")] = None,
     backend: Annotated[str, typer.Option(help="batch (numpy, fast) or highway (highway-env, slow)")] = "batch",
@@ -30,10 +44,17 @@ def voi_cmd(
 ) -> None:
     """Collision, success and neither rates of cautious, trusting, wary, oracle and estimate on
     the same episodes, then voi_success (oracle - best blind) and recovered (estimate's share)."""
-    from socialdrive.experiments.voi import VoiSettings, format_voi, run_voi, write_voi_csv
+    from socialdrive.experiments.voi import (
+        VoiSettings,
+        format_voi,
+        run_voi,
+        summarise_voi,
+        write_voi_csv,
+    )
     from socialdrive.outputs import check_outputs
     from socialdrive.provenance import command_line, git_revision, provenance_header
 
+    _check_episodes("voi", episodes)
     if csv is not None:
         if csv.suffix.lower() != ".csv":
             raise ValueError(f"--csv {csv}: give a .csv file name")
@@ -47,10 +68,10 @@ def voi_cmd(
                            config=env_config_overrides(preset, config), seed=seed,
                            threshold=threshold, model=loaded)
     header = provenance_header()  # the revision that runs, not the one there when it ends
-    results = run_voi(settings)
-    typer.echo(header + format_voi(settings, results))
+    summary = summarise_voi(settings, run_voi(settings))
+    typer.echo(header + format_voi(settings, summary))
     if csv is not None:
-        write_voi_csv(csv, settings, results, command=command_line(), revision=git_revision())
+        write_voi_csv(csv, settings, summary, command=command_line(), revision=git_revision())
         typer.echo(f"wrote {csv}")
 
 
@@ -62,7 +83,8 @@ def voi_map_cmd(
                        "1 to 3 of them: rows, columns, panels of the heat map")],
     out: Annotated[Path, typer.Option("--out", help="the map's CSV; beside it <stem>.png (heat "
                                                     "map) and <stem>.md (table, provenance)")],
-    episodes: Annotated[int, typer.Option(help="episodes per cell, the same for every policy")] = 4000,
+    episodes: Annotated[int, typer.Option(help="episodes per cell, the same for every policy "
+                                                + EPISODES_HELP)] = 4000,
     preset: Annotated[str | None, typer.Option(help="base scenario preset")] = None,
     config: Annotated[str | None, typer.Option(help="JSON object of base env config overrides")] = None,
     backend: Annotated[str, typer.Option(help="batch (numpy, fast) or highway (slow)")] = "batch",
@@ -81,6 +103,7 @@ def voi_map_cmd(
     from socialdrive.progress import Progress
     from socialdrive.provenance import provenance_header
 
+    _check_episodes("voi-map", episodes)
     if out.suffix.lower() != ".csv":
         raise ValueError(f"--out {out}: give a .csv file name")
     png, md = out.with_suffix(".png"), out.with_suffix(".md")

@@ -16,22 +16,28 @@ wary), in points; `recovered` = (success(estimate) - best blind) / (success(orac
 blind).  Both with a paired percentile bootstrap over episodes: each resample draws episodes
 (the same draw for every policy) and takes the best blind policy of that resample, so the
 choice of the better blind policy is inside the interval.
+
+Memory does not grow with the episodes beyond a few bytes each: each policy's episodes are kept
+as `EpisodeArrays` (the numbers the summaries read, 14 bytes an episode), the batch backend runs
+them in chunks (`iter_batch_episodes`) and the bootstraps draw their resamples a block at a time
+(`intervals.resample_blocks`); the numbers are those of one lockstep run and one draw.  Episodes
+are bounded by `MAX_EPISODES`.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from socialdrive.bounds import POSITIVE_INTEGER, check_bounds, integer, number
+from socialdrive.bounds import check_bounds, integer, number
 from socialdrive.intent.model import IntentModel
-from socialdrive.intervals import bootstrap_mean, wilson
+from socialdrive.intervals import bootstrap_mean, resample_blocks, wilson
 from socialdrive.progress import Progress
-from socialdrive.sim.config import make_config
+from socialdrive.sim.config import YIELDING, make_config
 from socialdrive.sim.constants import TV
 from socialdrive.sim.policies import gap_rule_actions
 from socialdrive.sim.recorder import EpisodeOutcome
@@ -39,7 +45,15 @@ from socialdrive.sim.recorder import EpisodeOutcome
 VOI_POLICIES = ("cautious", "trusting", "wary", "oracle", "estimate")
 BLIND = ("cautious", "trusting", "wary")
 BACKENDS = ("batch", "highway")
+OUTCOMES = ("collision", "success", "neither")
 N_BOOT = 2000
+#: most episodes of a VOI (`socialdrive voi`, and each cell of `voi-map`), which a 2-core
+#: machine runs: measured on one core (interactive preset, batch), about 550 episodes of the
+#: five policies a second (1e7: 5 h) and the summaries' bootstraps 35 min more at 1e7; memory
+#: about 0.5 GB plus 14 bytes an episode and policy (1e7: 0.7 GB; the bootstraps' peak at 1e7
+#: stays under 1 GB, within a 5 GB limit of address space)
+MAX_EPISODES = 10_000_000
+EPISODES = integer(1, MAX_EPISODES)
 
 
 def estimate_actions(model: IntentModel, threshold: float, state, interaction: Mapping) -> np.ndarray:
@@ -65,15 +79,75 @@ class VoiSettings:
 
     def __post_init__(self) -> None:
         check_bounds({"episodes": self.episodes, "seed": self.seed, "threshold": self.threshold},
-                     {"episodes": POSITIVE_INTEGER, "seed": integer(0), "threshold": number(0, 1)},
+                     {"episodes": EPISODES, "seed": integer(0), "threshold": number(0, 1)},
                      what="voi:")
         if self.backend not in BACKENDS:
             raise ValueError(f"backend {self.backend!r}; allowed: {', '.join(BACKENDS)}")
         make_config(dict(self.config))  # validate before any work
 
 
-def _batch_outcomes(name: str, s: VoiSettings, model: IntentModel) -> list[EpisodeOutcome]:
-    from socialdrive.sim.batch.episodes import run_batch_episodes
+_CODES = {k: i for i, k in enumerate(OUTCOMES)}
+
+
+class EpisodeArrays:
+    """One policy's episodes as the VOI's summaries read them, in episode order: compact arrays
+    of 14 bytes an episode (a list of `EpisodeOutcome` takes about a kilobyte an episode).
+
+    `outcome` (int8): the index in OUTCOMES of the episode's outcome; `lane_change_step`
+    (int32): `EpisodeOutcome.lane_change_step`, 0 without a lane change; `episode_return`
+    (float64); `tv_yields` (bool): `tv_intention` is yielding (the scenario's, the same for
+    every policy: the pairing)."""
+
+    __slots__ = ("outcome", "lane_change_step", "episode_return", "tv_yields")
+    __hash__ = None  # type: ignore[assignment]  (mutable arrays)
+
+    def __init__(self, n: int) -> None:
+        self.outcome = np.zeros(n, dtype=np.int8)
+        self.lane_change_step = np.zeros(n, dtype=np.int32)
+        self.episode_return = np.zeros(n, dtype=np.float64)
+        self.tv_yields = np.zeros(n, dtype=bool)
+
+    @classmethod
+    def of(cls, outcomes: Sequence[EpisodeOutcome]) -> EpisodeArrays:
+        arrays = cls(len(outcomes))
+        arrays.put(0, outcomes)
+        return arrays
+
+    def put(self, start: int, outcomes: Sequence[EpisodeOutcome]) -> int:
+        """Episodes start, start + 1, ...: these outcomes; the next episode's index."""
+        n = len(outcomes)
+        at = slice(start, start + n)
+        self.outcome[at] = np.fromiter((_CODES[o.outcome] for o in outcomes), np.int8, n)
+        self.lane_change_step[at] = np.fromiter((o.lane_change_step or 0 for o in outcomes),
+                                                np.int32, n)
+        self.episode_return[at] = np.fromiter((o.episode_return for o in outcomes), np.float64, n)
+        self.tv_yields[at] = np.fromiter((o.tv_intention == YIELDING for o in outcomes), bool, n)
+        return start + n
+
+    def __len__(self) -> int:
+        return len(self.outcome)
+
+    @property
+    def success(self) -> np.ndarray:
+        """(n,) bool: the episode succeeded (no collision)."""
+        return self.outcome == _CODES["success"]
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, EpisodeArrays):
+            return NotImplemented
+        return all(np.array_equal(getattr(self, k), getattr(other, k)) for k in self.__slots__)
+
+
+Outcomes = EpisodeArrays | Sequence[EpisodeOutcome]
+
+
+def as_arrays(outcomes: Outcomes) -> EpisodeArrays:
+    return outcomes if isinstance(outcomes, EpisodeArrays) else EpisodeArrays.of(list(outcomes))
+
+
+def _batch_outcomes(name: str, s: VoiSettings, model: IntentModel,
+                    progress: Progress) -> EpisodeArrays:
+    from socialdrive.sim.batch.episodes import iter_batch_episodes
     from socialdrive.sim.batch.policies import policy_state
 
     policy: Any = name
@@ -81,11 +155,15 @@ def _batch_outcomes(name: str, s: VoiSettings, model: IntentModel) -> list[Episo
         def policy(venv):
             return estimate_actions(model, s.threshold, policy_state(venv.sim),
                                     venv.interaction_state())
-    return run_batch_episodes(policy, s.episodes, config=s.config, seed=s.seed)
+    out, at = EpisodeArrays(s.episodes), 0
+    for part in iter_batch_episodes(policy, s.episodes, config=s.config, seed=s.seed):
+        at = out.put(at, part)
+        progress.update(len(part), policy=name)
+    return out
 
 
 def _highway_outcomes(name: str, s: VoiSettings, model: IntentModel,
-                      progress: Progress) -> list[EpisodeOutcome]:
+                      progress: Progress) -> EpisodeArrays:
     import gymnasium as gym
 
     import socialdrive  # noqa: F401  (registers the env)
@@ -101,15 +179,15 @@ def _highway_outcomes(name: str, s: VoiSettings, model: IntentModel,
     else:
         policy = make_policy(name)
     env = gym.make(ENV_ID, config=dict(s.config))
-    out = []
+    out = EpisodeArrays(s.episodes)
     for i in range(s.episodes):
-        out.append(run_episode(env, policy, seed=s.seed + i))
+        out.put(i, [run_episode(env, policy, seed=s.seed + i)])
         progress.update(1, policy=name)
     env.close()
     return out
 
 
-def run_voi(s: VoiSettings, progress: bool = True) -> dict[str, list[EpisodeOutcome]]:
+def run_voi(s: VoiSettings, progress: bool = True) -> dict[str, EpisodeArrays]:
     """Each policy's outcomes on the same `s.episodes` episodes, in episode order (`progress`
     False: no bar, as inside the VOI map's own)."""
     model = s.model
@@ -121,11 +199,8 @@ def run_voi(s: VoiSettings, progress: bool = True) -> dict[str, list[EpisodeOutc
     results = {}
     try:
         for name in VOI_POLICIES:
-            if s.backend == "batch":
-                results[name] = _batch_outcomes(name, s, model)
-                bar.update(s.episodes, policy=name)
-            else:
-                results[name] = _highway_outcomes(name, s, model, bar)
+            run = _batch_outcomes if s.backend == "batch" else _highway_outcomes
+            results[name] = run(name, s, model, bar)
     finally:
         bar.close()
     return results
@@ -141,12 +216,14 @@ class PolicySummary:
     episode_return: tuple[float, float, float]
 
 
-def summarise_policy(outcomes: list[EpisodeOutcome], policy_frequency: float) -> PolicySummary:
-    n = len(outcomes)
-    counts = {k: sum(o.outcome == k for o in outcomes) for k in ("collision", "success", "neither")}
+def summarise_policy(outcomes: Outcomes, policy_frequency: float) -> PolicySummary:
+    e = as_arrays(outcomes)
+    n = len(e)
+    counts = {k: int(np.count_nonzero(e.outcome == _CODES[k])) for k in OUTCOMES}
     rates = {k: (c / n, *wilson(c, n)) for k, c in counts.items()}
-    times = [o.lane_change_step / policy_frequency for o in outcomes if o.lane_change_step]
-    returns = [o.episode_return for o in outcomes]
+    steps = e.lane_change_step
+    times = steps[steps > 0] / policy_frequency
+    returns = e.episode_return
     mean = lambda x: float(np.mean(x)) if len(x) else math.nan  # noqa: E731
     return PolicySummary(n, counts, rates, (mean(times), *bootstrap_mean(times)), len(times),
                          (mean(returns), *bootstrap_mean(returns)))
@@ -160,15 +237,15 @@ class Voi:
     recovered_defined: int  # resamples whose denominator was > 0 (of N_BOOT)
 
 
-def paired_voi(results: Mapping[str, list[EpisodeOutcome]], n_boot: int = N_BOOT,
-               seed: int = 0) -> Voi:
+def paired_voi(results: Mapping[str, Outcomes], n_boot: int = N_BOOT, seed: int = 0) -> Voi:
     """voi_success and recovered with the paired bootstrap over episodes (module docstring)."""
-    success = {k: np.array([o.success and not o.crashed for o in v], dtype=float)
-               for k, v in results.items()}
+    success = {k: as_arrays(v).success.view(np.uint8) for k, v in results.items()}
     n = len(success["oracle"])
     if any(len(v) != n for v in success.values()):
         raise ValueError("paired_voi: the policies played different numbers of episodes")
-    best = max(BLIND, key=lambda k: (success[k].mean(), k == "trusting"))
+    # a success rate: successes / n (the mean of the 0/1 successes, exactly)
+    rate = {k: np.array(int(np.count_nonzero(v)) / n) for k, v in success.items()}
+    best = max(BLIND, key=lambda k: (rate[k], k == "trusting"))
 
     def stats(means: Mapping[str, np.ndarray]):
         blind = np.max([means[k] for k in BLIND], axis=0)
@@ -177,14 +254,13 @@ def paired_voi(results: Mapping[str, list[EpisodeOutcome]], n_boot: int = N_BOOT
             ratio = (means["estimate"] - blind) / gain
         return gain, np.where(gain > 0, ratio, np.nan)
 
-    gain, ratio = stats({k: np.array(v.mean()) for k, v in success.items()})
+    gain, ratio = stats(rate)
     rng = np.random.default_rng(seed)
-    boot_means: dict[str, list[np.ndarray]] = {k: [] for k in success}
-    for start in range(0, n_boot, 200):  # chunks: 200 x n indices at a time
-        idx = rng.integers(0, n, size=(min(200, n_boot - start), n))
+    boot_counts: dict[str, list[np.ndarray]] = {k: [] for k in success}
+    for idx in resample_blocks(rng, n, n_boot):  # the same draw for every policy: paired
         for k, v in success.items():
-            boot_means[k].append(v[idx].mean(axis=1))
-    b_gain, b_ratio = stats({k: np.concatenate(v) for k, v in boot_means.items()})
+            boot_counts[k].append(v[idx].sum(axis=1, dtype=np.int64))
+    b_gain, b_ratio = stats({k: np.concatenate(v) / n for k, v in boot_counts.items()})
     lo, hi = np.quantile(b_gain, [0.025, 0.975])
     ok = b_ratio[np.isfinite(b_ratio)]
     r_lo, r_hi = np.quantile(ok, [0.025, 0.975]) if ok.size else (math.nan, math.nan)
@@ -192,22 +268,37 @@ def paired_voi(results: Mapping[str, list[EpisodeOutcome]], n_boot: int = N_BOOT
                (float(ratio), float(r_lo), float(r_hi)), int(ok.size))
 
 
-OUTCOMES = ("collision", "success", "neither")
+@dataclass(frozen=True)
+class VoiSummary:
+    """What is reported of one `run_voi`: each policy's summary, and the VOI."""
+
+    policies: dict[str, PolicySummary]
+    voi: Voi
 
 
-def voi_row(s: VoiSettings, results: Mapping[str, list[EpisodeOutcome]]) -> dict[str, Any]:
+def summarise_voi(s: VoiSettings, results: Mapping[str, Outcomes] | VoiSummary) -> VoiSummary:
+    """The summaries of `run_voi`'s results (a `VoiSummary` is returned as it is: the report
+    and the CSV row of one run share its bootstraps)."""
+    if isinstance(results, VoiSummary):
+        return results
+    freq = float(make_config(dict(s.config))["policy_frequency"])
+    return VoiSummary({name: summarise_policy(results[name], freq) for name in VOI_POLICIES},
+                      paired_voi(results, seed=s.seed))
+
+
+def voi_row(s: VoiSettings, results: Mapping[str, Outcomes] | VoiSummary) -> dict[str, Any]:
     """The numbers of one `run_voi` as a flat row (the VOI map's CSV row without its knobs):
     each policy's outcome rates in % with Wilson 95 %, best_blind, voi_success and recovered
     with their paired bootstrap intervals, the episodes."""
-    freq = float(make_config(dict(s.config))["policy_frequency"])
+    summary = summarise_voi(s, results)
     row: dict[str, Any] = {}
     for name in VOI_POLICIES:
-        p = summarise_policy(list(results[name]), freq)
+        p = summary.policies[name]
         for k in OUTCOMES:
             rate, lo, hi = p.rates[k]
             row[f"{name}_{k}"], row[f"{name}_{k}_lo"], row[f"{name}_{k}_hi"] = (
                 round(100 * rate, 3), round(100 * lo, 3), round(100 * hi, 3))
-    v = paired_voi(results, seed=s.seed)
+    v = summary.voi
     row["best_blind"] = v.best_blind
     row["voi_success"], row["voi_lo"], row["voi_hi"] = (round(x, 3) for x in v.voi_success)
     row["recovered"], row["recovered_lo"], row["recovered_hi"] = (
@@ -216,7 +307,7 @@ def voi_row(s: VoiSettings, results: Mapping[str, list[EpisodeOutcome]]) -> dict
     return row
 
 
-def write_voi_csv(path, s: VoiSettings, results: Mapping[str, list[EpisodeOutcome]],
+def write_voi_csv(path, s: VoiSettings, results: Mapping[str, Outcomes] | VoiSummary,
                   command: str, revision: str):
     """`voi_row` as a one-row CSV (atomically), with the preset, the command and the revision."""
     import pandas as pd
@@ -228,9 +319,9 @@ def write_voi_csv(path, s: VoiSettings, results: Mapping[str, list[EpisodeOutcom
     return atomic_write(path, lambda tmp: pd.DataFrame([row]).to_csv(tmp, index=False))
 
 
-def format_voi(s: VoiSettings, results: Mapping[str, list[EpisodeOutcome]]) -> str:
+def format_voi(s: VoiSettings, results: Mapping[str, Outcomes] | VoiSummary) -> str:
     """The report `socialdrive voi` prints: a table per policy, then the voi and recovered lines."""
-    freq = float(make_config(dict(s.config))["policy_frequency"])
+    summary = summarise_voi(s, results)
     preset = s.config.get("preset") or "paper (default)"
     lines = [f"voi: preset={preset} backend={s.backend} episodes={s.episodes} seed={s.seed} "
              f"threshold={s.threshold} (rates %, Wilson 95 %; means, bootstrap 95 %)",
@@ -239,11 +330,11 @@ def format_voi(s: VoiSettings, results: Mapping[str, list[EpisodeOutcome]]) -> s
     pct = lambda r: f"{100 * r[0]:6.2f} [{100 * r[1]:5.2f}, {100 * r[2]:6.2f}]"  # noqa: E731
     num = lambda m: f"{m[0]:7.2f} [{m[1]:7.2f}, {m[2]:7.2f}]"  # noqa: E731
     for name in VOI_POLICIES:
-        p = summarise_policy(list(results[name]), freq)
+        p = summary.policies[name]
         lines.append(f"{name:<9} {pct(p.rates['collision']):>22} {pct(p.rates['success']):>22} "
                      f"{pct(p.rates['neither']):>22} {num(p.lane_change_time) + f' ({p.lane_changes})':>28} "
                      f"{num(p.episode_return):>26}")
-    v = paired_voi(results, seed=s.seed)
+    v = summary.voi
     g, r = v.voi_success, v.recovered
     lines.append(f"best_blind={v.best_blind} (voi_success: success(oracle) - best blind, points, "
                  f"paired bootstrap over episodes, {N_BOOT} resamples)")
