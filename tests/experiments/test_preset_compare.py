@@ -122,6 +122,9 @@ def test_reward_curve_returns_are_the_episode_logs(tmp_path):
      "no --results of that name"),
     (lambda t: _write_folder(t / "a"), ["--results", "p={t}/a", "--voi", "p={t}/v.csv"],
      "v.csv"),
+    (lambda t: (_write_folder(t / "a"), (t / "v.csv").write_bytes(b"\x89PNG\r\n\x1a\n\0\0")),
+     ["--results", "p={t}/a", "--voi", "p={t}/v.csv"],
+     "v.csv: not a `socialdrive voi --csv` file (not CSV text"),
 ])
 def test_bad_input_is_refused(tmp_path, make, args, needle):
     make(tmp_path)

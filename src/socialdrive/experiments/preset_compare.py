@@ -136,8 +136,12 @@ def read_voi(path: str | Path) -> dict[str, Any]:
     p = Path(path)
     if not p.is_file():
         raise ValueError(f"--voi: no file {p} (write it with `socialdrive voi --csv {p}`)")
-    with p.open(newline="") as f:
-        rows = list(csv.DictReader(f))
+    try:
+        with p.open(newline="", encoding="utf-8") as f:
+            rows = list(csv.DictReader(f))
+    except (UnicodeDecodeError, csv.Error) as exc:  # a binary file, say: name it, not the codec
+        raise ValueError(f"{p}: not a `socialdrive voi --csv` file (not CSV text: {exc})"
+                         ) from exc
     if len(rows) != 1:
         raise ValueError(f"{p}: want one row (a `socialdrive voi --csv` file), found {len(rows)}")
     missing = [k for k in _VOI_NEEDS if k not in rows[0]]
