@@ -70,3 +70,20 @@ def test_corrupt_policy_and_unwritable_results(tmp_path):
     r = runner.invoke(app, ["train", "--method", "DQN", "--episodes", "1", "--out",
                             str(blocker / "runs"), "--config", json.dumps(FAST_ENV)])
     assert r.exit_code == 2 and "cannot write" in r.output
+
+
+@pytest.mark.parametrize("executor", ["process", "ray"])
+@pytest.mark.parametrize("inside", [False, True])
+def test_reproduce_refuses_an_out_that_is_a_file_before_any_run_starts(tmp_path, executor,
+                                                                        inside):
+    """--out a file (or a folder under a file): refused before the runs are counted, so no job
+    process and no Ray is started."""
+    from tests.cli_refusal import refused
+
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    out = blocker / "results" if inside else blocker
+    refused(["reproduce", "--quick", "--methods", "DQN", "--no-sb3", "--no-highway-check",
+             "--executor", executor, "--out", str(out)], f"--out {out}", "is a file",
+            absent="to run now")
+    assert blocker.read_text() == "x"

@@ -39,6 +39,17 @@ def _exits_130_on_ctrl_c(how_to_continue: str) -> Iterator[None]:
         raise typer.Exit(code=130) from None
 
 
+def _check_folder(option: str, folder: Path) -> None:
+    """A ValueError when `folder`, or the nearest of its parents that exists, is not a folder
+    (a file): a folder of outputs that could not be made."""
+    p = folder
+    while not p.exists() and p.parent != p:
+        p = p.parent
+    if p.exists() and not p.is_dir():
+        raise ValueError(f"{option} {folder} is a file; give a folder" if p == folder else
+                         f"{option} {folder}: {p} is a file, not a folder")
+
+
 def _hp(hp_json: str | None):
     from socialdrive.agents.hyperparams import TABLE_I, hidden_tuple
 
@@ -219,6 +230,7 @@ def reproduce_cmd(
         reproduce,
     )
 
+    _check_folder("--out", out)  # before any job process or Ray starts
     check_executor(executor, address)
     per_method = parse_seeds_for(seeds_for or [])
     piece = parse_seed_range(only_seeds) if only_seeds is not None else None
