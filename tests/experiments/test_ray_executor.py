@@ -11,6 +11,7 @@ import signal
 import sys
 import threading
 import time
+from contextlib import contextmanager
 from functools import partial
 from pathlib import Path
 
@@ -201,24 +202,51 @@ def _sleeps_in_c(started: str):
     time.sleep(300)  # one C call: a SIGINT handler runs only after it
 
 
-def _ctrl_c_when(cond):
-    def wait_then_sigint():
-        deadline = time.time() + 90
-        while time.time() < deadline and not cond():
-            time.sleep(0.05)
-        os.kill(os.getpid(), signal.SIGINT)
+#: a guard only: the tests wait for an event (a file a job writes), however long a loaded
+#: machine takes to get there; past this they fail saying which event never came
+GUARD_S = 900.0
 
-    threading.Thread(target=wait_then_sigint, daemon=True).start()
+
+@contextmanager
+def _ctrl_c_when(cond, what: str, guard_s: float = GUARD_S):
+    """Ctrl-C (SIGINT to this process) as soon as `cond()` holds; `pressed["at"]` is when.
+    Only past `guard_s` is it pressed without `cond` (to end the run), and the test fails
+    naming `what` (the block's own exception, e.g. `pytest.raises`'s, goes inside it).
+    Nothing is pressed once the block is left."""
+    pressed: dict[str, float] = {}
+    left, lock = threading.Event(), threading.Lock()
+
+    def wait_then_sigint():
+        deadline = time.monotonic() + guard_s
+        while not left.wait(0.05):
+            reached = cond()
+            if reached or time.monotonic() > deadline:
+                with lock:
+                    if not left.is_set():
+                        pressed.update(at=time.monotonic(), reached=reached)
+                        os.kill(os.getpid(), signal.SIGINT)
+                return
+
+    thread = threading.Thread(target=wait_then_sigint, daemon=True)
+    thread.start()
+    try:
+        yield pressed
+    finally:
+        with lock:
+            left.set()
+        thread.join()
+    if not pressed.get("reached"):
+        pytest.fail(f"{what}: not within the {guard_s:g} s guard (Ctrl-C pressed without it)")
 
 
 def test_after_ctrl_c_a_task_that_does_not_stop_is_killed_after_the_grace_period(
         tmp_path, local_ray):
     started = tmp_path / "started"
-    _ctrl_c_when(started.exists)
-    t0 = time.monotonic()
-    with pytest.raises(Interrupted, match="0 of 1 jobs finished"):
+    with _ctrl_c_when(started.exists, "the task's start") as pressed, \
+            pytest.raises(Interrupted, match="0 of 1 jobs finished"):
         run_jobs([partial(_sleeps_in_c, str(started))], 2, executor="ray", grace_s=1.0)
-    assert time.monotonic() - t0 < 120  # far less than the task's 300 s (room for a loaded CI)
+    # after the Ctrl-C: the 1-s grace, then the kill; far less than the task's 300 s
+    assert time.monotonic() - pressed["at"] < 120
     _wait_until_gone(int(started.read_text()), timeout=30.0)  # its worker was killed
 
 
@@ -243,11 +271,14 @@ def test_ctrl_c_stops_the_running_tasks_with_a_checkpoint_and_the_queued_never_s
     jobs = [partial(run_job, settings(m), str(tmp_path), None) for m in methods]
     first, second, queued = (RunFiles(tmp_path, m, 0) for m in methods)
 
-    _ctrl_c_when(lambda: first.checkpoint.exists() and second.checkpoint.exists())
-    t0 = time.monotonic()
-    with pytest.raises(Interrupted, match="0 of 3 jobs finished"):
+    # Ctrl-C once both running runs have written their first checkpoint (episode 4), however
+    # long a loaded machine takes to start Ray, its workers and the runs
+    both = lambda: first.checkpoint.exists() and second.checkpoint.exists()  # noqa: E731
+    with _ctrl_c_when(both, "the running runs' first checkpoints") as pressed, \
+            pytest.raises(Interrupted, match="0 of 3 jobs finished"):
         run_jobs(jobs, 2, executor="ray")
-    assert time.monotonic() - t0 < 240  # far less than 3000 episodes (111 s seen under load)
+    # stopped at their next step: far less than the rest of 3000 episodes
+    assert time.monotonic() - pressed["at"] < 240
     for files in (first, second):  # stopped cleanly: a checkpoint of every logged episode
         m = files.read_manifest()
         assert m["status"] == "stopped" and m["stopped_by"] == "SIGINT"
