@@ -8,6 +8,7 @@ One local Ray for the module (its start costs seconds), in one pytest-xdist work
 import json
 import os
 import signal
+import socket
 import sys
 import threading
 import time
@@ -309,3 +310,103 @@ def test_the_cli_names_the_install_command_when_ray_is_missing(tmp_path, monkeyp
     assert r.exit_code == 2, r.output
     assert "Ray is not installed" in r.output and "pip install 'ray>=2.40,<3'" in r.output
     assert not (tmp_path / "o").exists()
+
+
+QUICK_RAY = REPRODUCE + ["--no-highway-check", "--executor", "ray"]
+
+
+class _NotRay:
+    """A TCP server on 127.0.0.1 that accepts connections and never answers (a service that
+    is not Ray): its `address` (host:port) and the connections it `held`."""
+
+    def __init__(self, address: str, held: list) -> None:
+        self.address, self.held = address, held
+
+
+@pytest.fixture
+def not_ray():
+    server = socket.create_server(("127.0.0.1", 0))
+    server.settimeout(0.1)
+    held, stop = [], threading.Event()
+
+    def accept():
+        while not stop.is_set():
+            try:
+                held.append(server.accept()[0])
+            except TimeoutError:
+                pass
+
+    thread = threading.Thread(target=accept, daemon=True)
+    thread.start()
+    yield _NotRay(f"127.0.0.1:{server.getsockname()[1]}", held)
+    stop.set()
+    thread.join()
+    for conn in held:
+        conn.close()
+    server.close()
+
+
+def _invoke_within(args: list[str], timeout: float):
+    """The CLI in a thread, waited for at most `timeout` s (a command that hangs fails the
+    test instead of holding it)."""
+    done: dict = {}
+    thread = threading.Thread(target=lambda: done.update(r=runner.invoke(app, args)),
+                              daemon=True)
+    thread.start()
+    thread.join(timeout)
+    if thread.is_alive():
+        pytest.fail(f"socialdrive {' '.join(args)}: still running after {timeout:g} s")
+    return done["r"]
+
+
+def test_an_address_where_something_else_than_ray_listens_is_refused_within_seconds(
+        tmp_path, not_ray, monkeypatch):
+    """`ray.init` would retry such an address for many minutes, deaf to Ctrl-C; it is refused
+    after a bounded connect and one bounded call of Ray's protocol (here 1 s), in one `error:`
+    line, exit 2."""
+    monkeypatch.setattr(executors, "RAY_PROBE_S", 1.0)
+    address = not_ray.address
+    t0 = time.monotonic()
+    r = _invoke_within(QUICK_RAY + ["--address", address, "--out", str(tmp_path / "o")], 120)
+    assert time.monotonic() - t0 < 30
+    assert r.exit_code == 2 and isinstance(r.exception, SystemExit), r.output
+    assert r.output.splitlines() == [
+        f"error: --address {address}: a server listens there but it is not a Ray head (no "
+        "answer to Ray's protocol within 1 s); start one with `ray start --head` and give the "
+        "address it prints"]
+    assert not (tmp_path / "o").exists()
+
+
+def test_ctrl_c_stops_the_address_check_at_once(not_ray):
+    """Ctrl-C once the check's call of Ray's protocol is under way (its second connection):
+    the check stops there, not at its 60-s bound."""
+    begun = lambda: len(not_ray.held) >= 2  # noqa: E731  (the TCP connect's, then gRPC's)
+    with _ctrl_c_when(begun, "the check's gRPC connection") as pressed, \
+            pytest.raises(KeyboardInterrupt):
+        executors._check_reachable(not_ray.address, timeout_s=60)
+    assert time.monotonic() - pressed["at"] < 10
+
+
+def test_a_ray_head_passes_the_address_check(local_ray):
+    executors._check_reachable(ray.get_runtime_context().gcs_address)
+
+
+def test_ctrl_c_during_rays_start_stops_the_command_at_once(tmp_path, monkeypatch):
+    """A Ray that takes long to start (as a cluster slow to answer; the start here waits in
+    Python, as `ray.init`'s own loops do): Ctrl-C stops the command there, exit 130, nothing
+    ran, and the half-started Ray is shut down."""
+    starting, shutdowns = threading.Event(), []
+
+    def slow_start(*args, **kwargs):
+        starting.set()
+        time.sleep(60)  # far more than the wait below
+        raise RuntimeError("Ray's start was not interrupted")
+
+    monkeypatch.setattr(ray, "is_initialized", lambda: False)  # a Ray of this module's
+    monkeypatch.setattr(ray, "init", slow_start)
+    monkeypatch.setattr(ray, "shutdown", lambda: shutdowns.append(1))
+    with _ctrl_c_when(starting.is_set, "Ray's start") as pressed:
+        r = runner.invoke(app, QUICK_RAY + ["--out", str(tmp_path / "o")])
+    assert time.monotonic() - pressed["at"] < 10
+    assert r.exit_code == 130, r.output
+    assert "interrupted: 0 of 1 jobs finished" in r.output and shutdowns, r.output

@@ -49,6 +49,11 @@ RAY_OBJECT_STORE_BYTES = 100 * 1024**2
 GRACE_S = 20.0
 #: the Ctrl-C that terminates the running jobs without waiting (the first asks them to stop)
 KILL_AFTER_SIGINTS = 3
+#: seconds a `host:port` address has to accept a connection, then to answer as a Ray head
+RAY_PROBE_S = 5.0
+#: the call of Ray's GCS (its gRPC service) that tells a Ray head: it takes an empty request
+#: and needs no cluster state (`ray.init` makes it first, to learn the cluster's id)
+RAY_PROBE_METHOD = "/ray.rpc.NodeInfoGcsService/GetClusterId"
 
 
 def check_executor(executor: str, address: str | None = None) -> None:
@@ -284,7 +289,7 @@ class _RayJobs(_Jobs):
     (the queued ones never start; in a running one it is a SIGINT, which sets the stop flag:
     a training run writes its checkpoint and stops), then `ray.cancel(force=True)` (the
     worker is killed: the run resumes from its previous checkpoint) after `grace_s` or a
-    third Ctrl-C."""
+    third Ctrl-C. A Ctrl-C while Ray starts stops the start there (nothing was submitted)."""
 
     def __init__(self, jobs, n_procs: int, on_done, grace_s: float,
                  address: str | None) -> None:
@@ -292,10 +297,25 @@ class _RayJobs(_Jobs):
         self.n_procs, self.address = n_procs, address
         self.ray = import_ray()
         self.started = False  # whether this call started Ray (then it shuts it down)
+        self.starting = False  # Ray's start under way: a Ctrl-C stops it there
+
+    def _on_sigint(self, signum: int, frame: Any) -> None:
+        super()._on_sigint(signum, frame)
+        if self.starting:  # in `ray.init` (nothing submitted yet): stop it now
+            self.starting = False
+            raise KeyboardInterrupt
 
     def _loop(self) -> None:
         ray = self.ray
-        self.started = _start_ray(ray, self.address, self.n_procs)
+        self.started = not ray.is_initialized()  # set first: `_close` shuts a half-started Ray
+        self.starting = True
+        try:
+            _start_ray(ray, self.address, self.n_procs)
+            self.starting = False
+        except KeyboardInterrupt:  # Ctrl-C during the start: no job ran, none is to stop
+            self.starting = False
+            self.interrupted = True
+            return
         task = ray.remote(num_cpus=1, max_retries=RAY_MAX_RETRIES,
                           retry_exceptions=False)(_ray_task)
         pending = {task.remote(job): i for i, job in enumerate(self.jobs)}
@@ -343,7 +363,7 @@ class _RayJobs(_Jobs):
 
     def _close(self) -> None:
         if self.started:
-            self.ray.shutdown()
+            self.ray.shutdown()  # also a Ray whose start a Ctrl-C stopped half-way
 
 
 def _start_ray(ray, address: str | None, n_procs: int) -> bool:
@@ -364,17 +384,47 @@ def _start_ray(ray, address: str | None, n_procs: int) -> bool:
     return True
 
 
-def _check_reachable(address: str, timeout_s: float = 5.0) -> None:
-    """A `host:port` address that no server answers is refused now (`ray.init` would retry
-    for minutes); `auto` and `ray://...` are left to Ray."""
+def _check_reachable(address: str, timeout_s: float | None = None) -> None:
+    """A `host:port` address is refused now, within about 2 x `timeout_s` (None:
+    `RAY_PROBE_S`), unless a Ray head answers there: where no server listens, or a server that
+    is not Ray's GCS, `ray.init` would retry for many minutes, deaf to Ctrl-C. A TCP connect,
+    then one gRPC call of the GCS (`RAY_PROBE_METHOD`), each bounded by `timeout_s`; an answer,
+    or a refusal for want of Ray's authentication token (which `ray.init` brings), is a Ray.
+    `auto` and `ray://...` are left to Ray."""
     host, sep, port = address.rpartition(":")
     if not sep or not port.isdigit() or "/" in address:
         return
+    timeout_s = RAY_PROBE_S if timeout_s is None else timeout_s
+    hint = "start one with `ray start --head` and give the address it prints"
     try:
         socket.create_connection((host, int(port)), timeout=timeout_s).close()
     except OSError as exc:
-        raise ValueError(f"--address {address}: no Ray there ({exc}); start one with `ray start "
-                         f"--head` and give the address it prints") from exc
+        raise ValueError(f"--address {address}: no Ray there ({exc}); {hint}") from exc
+    why = _not_ray(address, timeout_s)
+    if why is not None:
+        raise ValueError(f"--address {address}: a server listens there but it is not a Ray head "
+                         f"({why}); {hint}")
+
+
+def _not_ray(address: str, timeout_s: float) -> str | None:
+    """None if Ray's GCS answers `RAY_PROBE_METHOD` at `address` within `timeout_s`, else
+    what happened instead."""
+    import grpc  # Ray's own dependency: its GCS is a gRPC server
+
+    channel = grpc.insecure_channel(address)
+    try:  # the request has no fields: empty bytes; the reply is not decoded. A future, waited
+        # for in Python: a Ctrl-C stops the wait (a blocking call would hold it to the end)
+        channel.unary_unary(RAY_PROBE_METHOD).future(b"", timeout=timeout_s).result()
+    except grpc.RpcError as exc:
+        code = exc.code()
+        if code in (grpc.StatusCode.UNAUTHENTICATED, grpc.StatusCode.PERMISSION_DENIED):
+            return None  # the GCS refuses a caller without the cluster's token: a Ray
+        if code == grpc.StatusCode.DEADLINE_EXCEEDED:
+            return f"no answer to Ray's protocol within {timeout_s:g} s"
+        return f"it does not answer Ray's protocol: {code.name}: {exc.details()}"
+    finally:
+        channel.close()
+    return None
 
 
 def _first_line(exc: BaseException) -> str:
