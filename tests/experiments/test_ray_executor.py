@@ -364,7 +364,7 @@ def test_an_address_where_something_else_than_ray_listens_is_refused_within_seco
     """`ray.init` would retry such an address for many minutes, deaf to Ctrl-C; it is refused
     after a bounded connect and one bounded call of Ray's protocol (here 1 s), in one `error:`
     line, exit 2."""
-    monkeypatch.setattr(executors, "RAY_PROBE_S", 1.0)
+    monkeypatch.setattr(executors, "RAY_PROBE_S", 1.0, raising=False)  # (none before the check)
     address = not_ray.address
     t0 = time.monotonic()
     r = _invoke_within(QUICK_RAY + ["--address", address, "--out", str(tmp_path / "o")], 120)
