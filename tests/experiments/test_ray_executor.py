@@ -8,9 +8,11 @@ One local Ray for the module (its start costs seconds), in one pytest-xdist work
 import json
 import os
 import signal
+import socket
 import sys
 import threading
 import time
+from contextlib import contextmanager
 from functools import partial
 from pathlib import Path
 
@@ -201,24 +203,51 @@ def _sleeps_in_c(started: str):
     time.sleep(300)  # one C call: a SIGINT handler runs only after it
 
 
-def _ctrl_c_when(cond):
-    def wait_then_sigint():
-        deadline = time.time() + 90
-        while time.time() < deadline and not cond():
-            time.sleep(0.05)
-        os.kill(os.getpid(), signal.SIGINT)
+#: a guard only: the tests wait for an event (a file a job writes), however long a loaded
+#: machine takes to get there; past this they fail saying which event never came
+GUARD_S = 900.0
 
-    threading.Thread(target=wait_then_sigint, daemon=True).start()
+
+@contextmanager
+def _ctrl_c_when(cond, what: str, guard_s: float = GUARD_S):
+    """Ctrl-C (SIGINT to this process) as soon as `cond()` holds; `pressed["at"]` is when.
+    Only past `guard_s` is it pressed without `cond` (to end the run), and the test fails
+    naming `what` (the block's own exception, e.g. `pytest.raises`'s, goes inside it).
+    Nothing is pressed once the block is left."""
+    pressed: dict[str, float] = {}
+    left, lock = threading.Event(), threading.Lock()
+
+    def wait_then_sigint():
+        deadline = time.monotonic() + guard_s
+        while not left.wait(0.05):
+            reached = cond()
+            if reached or time.monotonic() > deadline:
+                with lock:
+                    if not left.is_set():
+                        pressed.update(at=time.monotonic(), reached=reached)
+                        os.kill(os.getpid(), signal.SIGINT)
+                return
+
+    thread = threading.Thread(target=wait_then_sigint, daemon=True)
+    thread.start()
+    try:
+        yield pressed
+    finally:
+        with lock:
+            left.set()
+        thread.join()
+    if not pressed.get("reached"):
+        pytest.fail(f"{what}: not within the {guard_s:g} s guard (Ctrl-C pressed without it)")
 
 
 def test_after_ctrl_c_a_task_that_does_not_stop_is_killed_after_the_grace_period(
         tmp_path, local_ray):
     started = tmp_path / "started"
-    _ctrl_c_when(started.exists)
-    t0 = time.monotonic()
-    with pytest.raises(Interrupted, match="0 of 1 jobs finished"):
+    with _ctrl_c_when(started.exists, "the task's start") as pressed, \
+            pytest.raises(Interrupted, match="0 of 1 jobs finished"):
         run_jobs([partial(_sleeps_in_c, str(started))], 2, executor="ray", grace_s=1.0)
-    assert time.monotonic() - t0 < 120  # far less than the task's 300 s (room for a loaded CI)
+    # after the Ctrl-C: the 1-s grace, then the kill; far less than the task's 300 s
+    assert time.monotonic() - pressed["at"] < 120
     _wait_until_gone(int(started.read_text()), timeout=30.0)  # its worker was killed
 
 
@@ -243,11 +272,14 @@ def test_ctrl_c_stops_the_running_tasks_with_a_checkpoint_and_the_queued_never_s
     jobs = [partial(run_job, settings(m), str(tmp_path), None) for m in methods]
     first, second, queued = (RunFiles(tmp_path, m, 0) for m in methods)
 
-    _ctrl_c_when(lambda: first.checkpoint.exists() and second.checkpoint.exists())
-    t0 = time.monotonic()
-    with pytest.raises(Interrupted, match="0 of 3 jobs finished"):
+    # Ctrl-C once both running runs have written their first checkpoint (episode 4), however
+    # long a loaded machine takes to start Ray, its workers and the runs
+    both = lambda: first.checkpoint.exists() and second.checkpoint.exists()  # noqa: E731
+    with _ctrl_c_when(both, "the running runs' first checkpoints") as pressed, \
+            pytest.raises(Interrupted, match="0 of 3 jobs finished"):
         run_jobs(jobs, 2, executor="ray")
-    assert time.monotonic() - t0 < 240  # far less than 3000 episodes (111 s seen under load)
+    # stopped at their next step: far less than the rest of 3000 episodes
+    assert time.monotonic() - pressed["at"] < 240
     for files in (first, second):  # stopped cleanly: a checkpoint of every logged episode
         m = files.read_manifest()
         assert m["status"] == "stopped" and m["stopped_by"] == "SIGINT"
@@ -278,3 +310,103 @@ def test_the_cli_names_the_install_command_when_ray_is_missing(tmp_path, monkeyp
     assert r.exit_code == 2, r.output
     assert "Ray is not installed" in r.output and "pip install 'ray>=2.40,<3'" in r.output
     assert not (tmp_path / "o").exists()
+
+
+QUICK_RAY = REPRODUCE + ["--no-highway-check", "--executor", "ray"]
+
+
+class _NotRay:
+    """A TCP server on 127.0.0.1 that accepts connections and never answers (a service that
+    is not Ray): its `address` (host:port) and the connections it `held`."""
+
+    def __init__(self, address: str, held: list) -> None:
+        self.address, self.held = address, held
+
+
+@pytest.fixture
+def not_ray():
+    server = socket.create_server(("127.0.0.1", 0))
+    server.settimeout(0.1)
+    held, stop = [], threading.Event()
+
+    def accept():
+        while not stop.is_set():
+            try:
+                held.append(server.accept()[0])
+            except TimeoutError:
+                pass
+
+    thread = threading.Thread(target=accept, daemon=True)
+    thread.start()
+    yield _NotRay(f"127.0.0.1:{server.getsockname()[1]}", held)
+    stop.set()
+    thread.join()
+    for conn in held:
+        conn.close()
+    server.close()
+
+
+def _invoke_within(args: list[str], timeout: float):
+    """The CLI in a thread, waited for at most `timeout` s (a command that hangs fails the
+    test instead of holding it)."""
+    done: dict = {}
+    thread = threading.Thread(target=lambda: done.update(r=runner.invoke(app, args)),
+                              daemon=True)
+    thread.start()
+    thread.join(timeout)
+    if thread.is_alive():
+        pytest.fail(f"socialdrive {' '.join(args)}: still running after {timeout:g} s")
+    return done["r"]
+
+
+def test_an_address_where_something_else_than_ray_listens_is_refused_within_seconds(
+        tmp_path, not_ray, monkeypatch):
+    """`ray.init` would retry such an address for many minutes, deaf to Ctrl-C; it is refused
+    after a bounded connect and one bounded call of Ray's protocol (here 1 s), in one `error:`
+    line, exit 2."""
+    monkeypatch.setattr(executors, "RAY_PROBE_S", 1.0, raising=False)  # (none before the check)
+    address = not_ray.address
+    t0 = time.monotonic()
+    r = _invoke_within(QUICK_RAY + ["--address", address, "--out", str(tmp_path / "o")], 120)
+    assert time.monotonic() - t0 < 30
+    assert r.exit_code == 2 and isinstance(r.exception, SystemExit), r.output
+    assert r.output.splitlines() == [
+        f"error: --address {address}: a server listens there but it is not a Ray head (no "
+        "answer to Ray's protocol within 1 s); start one with `ray start --head` and give the "
+        "address it prints"]
+    assert not (tmp_path / "o").exists()
+
+
+def test_ctrl_c_stops_the_address_check_at_once(not_ray):
+    """Ctrl-C once the check's call of Ray's protocol is under way (its second connection):
+    the check stops there, not at its 60-s bound."""
+    begun = lambda: len(not_ray.held) >= 2  # noqa: E731  (the TCP connect's, then gRPC's)
+    with _ctrl_c_when(begun, "the check's gRPC connection") as pressed, \
+            pytest.raises(KeyboardInterrupt):
+        executors._check_reachable(not_ray.address, timeout_s=60)
+    assert time.monotonic() - pressed["at"] < 10
+
+
+def test_a_ray_head_passes_the_address_check(local_ray):
+    executors._check_reachable(ray.get_runtime_context().gcs_address)
+
+
+def test_ctrl_c_during_rays_start_stops_the_command_at_once(tmp_path, monkeypatch):
+    """A Ray that takes long to start (as a cluster slow to answer; the start here waits in
+    Python, as `ray.init`'s own loops do): Ctrl-C stops the command there, exit 130, nothing
+    ran, and the half-started Ray is shut down."""
+    starting, shutdowns = threading.Event(), []
+
+    def slow_start(*args, **kwargs):
+        starting.set()
+        time.sleep(60)  # far more than the wait below
+        raise RuntimeError("Ray's start was not interrupted")
+
+    monkeypatch.setattr(ray, "is_initialized", lambda: False)  # a Ray of this module's
+    monkeypatch.setattr(ray, "init", slow_start)
+    monkeypatch.setattr(ray, "shutdown", lambda: shutdowns.append(1))
+    with _ctrl_c_when(starting.is_set, "Ray's start") as pressed:
+        r = runner.invoke(app, QUICK_RAY + ["--out", str(tmp_path / "o")])
+    assert time.monotonic() - pressed["at"] < 10
+    assert r.exit_code == 130, r.output
+    assert "interrupted: 0 of 1 jobs finished" in r.output and shutdowns, r.output

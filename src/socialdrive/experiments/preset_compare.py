@@ -188,8 +188,12 @@ def read_voi(path: str | Path) -> dict[str, Any]:
     p = Path(path)
     if not p.is_file():
         raise ValueError(f"--voi: no file {p} (write it with `socialdrive voi --csv {p}`)")
-    with p.open(newline="") as f:
-        rows = list(csv.DictReader(f))
+    try:
+        with p.open(newline="", encoding="utf-8") as f:
+            rows = list(csv.DictReader(f))
+    except (UnicodeDecodeError, csv.Error) as exc:  # a binary file, say: name it, not the codec
+        raise ValueError(f"{p}: not a `socialdrive voi --csv` file (not CSV text: {exc})"
+                         ) from exc
     if len(rows) != 1:
         raise ValueError(f"{p}: want one row (a `socialdrive voi --csv` file), found {len(rows)}")
     missing = [k for k in _VOI_NEEDS if k not in rows[0]]
@@ -253,8 +257,8 @@ def render_markdown(presets: Sequence[PresetResults], header: str) -> str:
               "H1: DQN-YI - DQN; H2: DQN-oracle - DQN (the value of information to a learner); "
               "difference of the means over seeds in points, Welch 95 % interval, Holm's "
               "adjustment over the four tests of the preset. H3: the share of H2's value DQN-YI "
-              "recovers, percentile bootstrap over seeds (docs/DESIGN.md, \"Issue 12: "
-              "pre-registration\"; experiments/hypotheses.py). *Pre-registered* on the presets "
+              "recovers, percentile bootstrap over seeds (docs/studies/preregistered.md; "
+              "experiments/hypotheses.py). *Pre-registered* on the presets "
               "of the protocol; *exploratory* elsewhere (the paper preset's runs came before "
               "the pre-registration).", "",
               "| preset | status | test | seeds | success, points | Holm p | collision, points "
