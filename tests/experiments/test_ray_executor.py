@@ -323,8 +323,25 @@ class _NotRay:
         self.address, self.held = address, held
 
 
+#: an HTTP/2 SETTINGS frame (empty): the server preface of an HTTP/2 server that then says nothing
+HTTP2_PREFACE = b"\x00\x00\x00\x04\x00\x00\x00\x00\x00"
+
+
 @pytest.fixture
 def not_ray():
+    """A TCP server that accepts and says nothing (gRPC gives up on it after its ~20-s connect
+    timeout)."""
+    yield from _silent_server(b"")
+
+
+@pytest.fixture
+def http2_not_ray():
+    """A server that opens HTTP/2 and then never answers: a gRPC call there ends only at its
+    deadline (or by Ctrl-C), however slowly a loaded machine gets to it."""
+    yield from _silent_server(HTTP2_PREFACE)
+
+
+def _silent_server(preface: bytes):
     server = socket.create_server(("127.0.0.1", 0))
     server.settimeout(0.1)
     held, stop = [], threading.Event()
@@ -332,9 +349,12 @@ def not_ray():
     def accept():
         while not stop.is_set():
             try:
-                held.append(server.accept()[0])
+                conn = server.accept()[0]
             except TimeoutError:
-                pass
+                continue
+            held.append(conn)
+            if preface:
+                conn.sendall(preface)
 
     thread = threading.Thread(target=accept, daemon=True)
     thread.start()
@@ -377,13 +397,15 @@ def test_an_address_where_something_else_than_ray_listens_is_refused_within_seco
     assert not (tmp_path / "o").exists()
 
 
-def test_ctrl_c_stops_the_address_check_at_once(not_ray):
+def test_ctrl_c_stops_the_address_check_at_once(http2_not_ray):
     """Ctrl-C once the check's call of Ray's protocol is under way (its second connection):
-    the check stops there, not at its 60-s bound."""
-    begun = lambda: len(not_ray.held) >= 2  # noqa: E731  (the TCP connect's, then gRPC's)
+    the check stops there, not at its 60-s bound. (The server answers HTTP/2's preface, so the
+    call cannot end on its own before the bound, even on a machine slow to press Ctrl-C; a
+    server that says nothing lets gRPC give up after ~20 s, which a loaded machine reached.)"""
+    begun = lambda: len(http2_not_ray.held) >= 2  # noqa: E731  (the TCP connect's, then gRPC's)
     with _ctrl_c_when(begun, "the check's gRPC connection") as pressed, \
             pytest.raises(KeyboardInterrupt):
-        executors._check_reachable(not_ray.address, timeout_s=60)
+        executors._check_reachable(http2_not_ray.address, timeout_s=60)
     assert time.monotonic() - pressed["at"] < 10
 
 

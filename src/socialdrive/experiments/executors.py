@@ -413,7 +413,7 @@ def _not_ray(address: str, timeout_s: float) -> str | None:
 
     channel = grpc.insecure_channel(address)
     try:  # the request has no fields: empty bytes; the reply is not decoded. A future, waited
-        # for in Python: a Ctrl-C stops the wait (a blocking call would hold it to the end)
+        # for in Python: a Ctrl-C stops the wait
         channel.unary_unary(RAY_PROBE_METHOD).future(b"", timeout=timeout_s).result()
     except grpc.RpcError as exc:
         code = exc.code()
