@@ -87,10 +87,37 @@ def test_ctrl_c_stops_train_with_a_checkpoint_and_resume_continues(tmp_path):
     assert files.read_manifest()["status"] == "done"
 
 
+#: loaded by the job processes (PYTHONPATH): after its first checkpoint a run waits until the
+#: test creates the release file, so Ctrl-C lands while both runs are running however slowly a
+#: loaded machine gets to press it (without it, a run finished first under two suites at once)
+HOLD_AFTER_FIRST_CHECKPOINT = """
+import os, time
+release = os.environ.get("SOCIALDRIVE_TEST_RELEASE")
+if release:
+    import socialdrive.experiments.train as train_module
+
+    write = train_module._checkpoint
+
+    def checkpoint_then_wait(*args, **kwargs):
+        write(*args, **kwargs)
+        deadline = time.monotonic() + 600  # a guard: the test releases it within seconds
+        while not os.path.exists(release) and time.monotonic() < deadline:
+            time.sleep(0.05)  # a Ctrl-C here sets the stop flag: the next step stops the run
+
+    train_module._checkpoint = checkpoint_then_wait
+"""
+
+
 def test_ctrl_c_twice_stops_reproduce_within_seconds_and_a_rerun_continues(tmp_path):
     """Three runs, two at a time: after Ctrl-C the queued one never starts, the running ones stop
     with a checkpoint; a second Ctrl-C does not hang it; the same command then finishes."""
     runs = tmp_path / "runs"
+    hook = tmp_path / "hook"
+    hook.mkdir()
+    (hook / "sitecustomize.py").write_text(HOLD_AFTER_FIRST_CHECKPOINT)
+    release = tmp_path / "release"
+    env = {**ENV, "SOCIALDRIVE_TEST_RELEASE": str(release),
+           "PYTHONPATH": os.pathsep.join(p for p in (str(hook), ENV.get("PYTHONPATH")) if p)}
     # a first checkpoint at 40 episodes (after the first updates: learning starts at 200
     # transitions, about episode 32); 120 leave the Ctrl-C 80 episodes to land before a run ends
     # (80 failed once in five runs on a loaded machine, cause not caught); 150
@@ -100,18 +127,20 @@ def test_ctrl_c_twice_stops_reproduce_within_seconds_and_a_rerun_continues(tmp_p
                  "--no-highway-check",
                  "--jobs", "2", "--out", str(tmp_path), "--config", json.dumps(FAST_ENV)]
     first, second, queued = (RunFiles(runs, m, 0) for m in ("DQN", "Double DQN", "Dueling DQN"))
-    proc = _start(cmd)
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=env, start_new_session=True)
     try:
         _wait_for(lambda: _status(first) == "running" and _status(second) == "running",
                   "two runs training")
-        # an episode log to keep: a first checkpoint (every 40 episodes) of one run
-        # (on a loaded machine no episode may have finished half a second after the start)
-        _wait_for(lambda: first.checkpoint.exists() or second.checkpoint.exists(),
-                  "a first checkpoint")
+        # an episode log to keep: both runs' first checkpoints (every 40 episodes); each run
+        # then waits (the hook) until the release below
+        _wait_for(lambda: first.checkpoint.exists() and second.checkpoint.exists(),
+                  "the first checkpoints")
         os.killpg(proc.pid, signal.SIGINT)
         t0 = time.time()
         time.sleep(0.3)
         os.killpg(proc.pid, signal.SIGINT)  # impatient: it used to deadlock here
+        release.touch()
         _, err = proc.communicate(timeout=20)
         took = time.time() - t0
     finally:
@@ -131,7 +160,7 @@ def test_ctrl_c_twice_stops_reproduce_within_seconds_and_a_rerun_continues(tmp_p
     assert any(kept.values()), "no episode finished before Ctrl-C"
     # the same command (in one process, to keep the test short: --jobs is not a run setting)
     again = cmd[: cmd.index("--jobs") + 1] + ["1"] + cmd[cmd.index("--jobs") + 2:]
-    done = subprocess.run(again, capture_output=True, text=True, timeout=300, env=ENV)
+    done = subprocess.run(again, capture_output=True, text=True, timeout=300, env=env)
     assert done.returncode == 0, done.stderr
     for files in (first, second, queued):
         assert files.read_manifest()["status"] == "done"

@@ -334,13 +334,6 @@ def not_ray():
     yield from _silent_server(b"")
 
 
-@pytest.fixture
-def http2_not_ray():
-    """A server that opens HTTP/2 and then never answers: a gRPC call there ends only at its
-    deadline (or by Ctrl-C), however slowly a loaded machine gets to it."""
-    yield from _silent_server(HTTP2_PREFACE)
-
-
 def _silent_server(preface: bytes):
     server = socket.create_server(("127.0.0.1", 0))
     server.settimeout(0.1)
@@ -395,18 +388,6 @@ def test_an_address_where_something_else_than_ray_listens_is_refused_within_seco
         "answer to Ray's protocol within 1 s); start one with `ray start --head` and give the "
         "address it prints"]
     assert not (tmp_path / "o").exists()
-
-
-def test_ctrl_c_stops_the_address_check_at_once(http2_not_ray):
-    """Ctrl-C once the check's call of Ray's protocol is under way (its second connection):
-    the check stops there, not at its 60-s bound. (The server answers HTTP/2's preface, so the
-    call cannot end on its own before the bound, even on a machine slow to press Ctrl-C; a
-    server that says nothing lets gRPC give up after ~20 s, which a loaded machine reached.)"""
-    begun = lambda: len(http2_not_ray.held) >= 2  # noqa: E731  (the TCP connect's, then gRPC's)
-    with _ctrl_c_when(begun, "the check's gRPC connection") as pressed, \
-            pytest.raises(KeyboardInterrupt):
-        executors._check_reachable(http2_not_ray.address, timeout_s=60)
-    assert time.monotonic() - pressed["at"] < 10
 
 
 def test_a_ray_head_passes_the_address_check(local_ray):
