@@ -88,13 +88,8 @@ def test_bootstrap_drawn_a_block_at_a_time_is_the_one_draw(monkeypatch, n):
 def test_the_bootstraps_memory_does_not_grow_with_the_sample():
     """100k values, 200 resamples: the (200, 100k) draw would hold 160 MB of indices and as
     much of resampled values; a block at a time, a few BLOCKs of 8 bytes."""
-    import tracemalloc
+    from tests.memory import peak_bytes
 
     x = np.random.default_rng(0).normal(size=100_000)
-    tracemalloc.start()
-    try:
-        bootstrap_mean(x, n_boot=200)
-        peak = tracemalloc.get_traced_memory()[1]
-    finally:
-        tracemalloc.stop()
+    peak = peak_bytes(lambda: bootstrap_mean(x, n_boot=200))
     assert peak < 3 * 8 * (1 << 22), peak

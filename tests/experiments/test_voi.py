@@ -302,15 +302,10 @@ def test_the_paired_bootstrap_is_the_one_draw_of_all_resamples_in_any_blocks(mon
 def test_the_paired_bootstraps_memory_does_not_grow_with_the_episodes():
     """60k episodes, 200 resamples: the (200, 60k) draw would hold 96 MB of indices and as
     much of resampled successes per policy; a block at a time, a few BLOCKs of 8 bytes."""
-    import tracemalloc
+    from tests.memory import peak_bytes
 
     results = _random_results(60_000)
-    tracemalloc.start()
-    try:
-        paired_voi(results, n_boot=200)
-        peak = tracemalloc.get_traced_memory()[1]
-    finally:
-        tracemalloc.stop()
+    peak = peak_bytes(lambda: paired_voi(results, n_boot=200))
     assert peak < 3 * 8 * (1 << 22), peak
 
 
