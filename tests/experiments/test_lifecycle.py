@@ -141,12 +141,14 @@ def test_ctrl_c_twice_stops_reproduce_within_seconds_and_a_rerun_continues(tmp_p
         time.sleep(0.3)
         os.killpg(proc.pid, signal.SIGINT)  # impatient: it used to deadlock here
         release.touch()
-        _, err = proc.communicate(timeout=20)
+        _, err = proc.communicate(timeout=90)  # a deadlock (a second Ctrl-C) never ends
         took = time.time() - t0
     finally:
         _kill_group(proc)
     assert proc.returncode == 130, err
-    assert took < 15
+    # stopped, not finished: each run had 80 episodes left when released (the status below);
+    # (15-17 s measured with two suites at once on 2 cores: a deadline would be about load)
+    assert took < 60
     assert "interrupted: " in err and "rerun the same command" in err, err
     assert "Traceback" not in err, err
     assert _status(first) == "stopped" and _status(second) == "stopped"

@@ -339,15 +339,18 @@ def _silent_server(preface: bytes):
     server.settimeout(0.1)
     held, stop = [], threading.Event()
 
-    def accept():
+    def accept():  # never dies: a peer gone before its accept or its preface is skipped
         while not stop.is_set():
             try:
                 conn = server.accept()[0]
-            except TimeoutError:
+            except OSError:  # the 0.1-s timeout, or a connection aborted in the queue
                 continue
             held.append(conn)
             if preface:
-                conn.sendall(preface)
+                try:
+                    conn.sendall(preface)
+                except OSError:  # the check's TCP probe closes at once
+                    pass
 
     thread = threading.Thread(target=accept, daemon=True)
     thread.start()
