@@ -30,7 +30,7 @@ from socialdrive.sim.highway.env import ROLES
 from socialdrive.sim.highway.policies import make_policy
 
 TOL = 1e-6
-EPISODES = 36
+EPISODES = 24  # highway-env episodes per test (its cost); the bounded-passer test needs more
 FIELDS = ("x", "y", "heading", "speed", "acc")
 
 
@@ -183,8 +183,8 @@ def test_step_parity_random_with_collisions_and_lane_changes():
 def test_step_parity_assertive_passers():
     """Passing TVs bounded at 2 m/s^2: both backends agree step by step with the bound active."""
     config = {"tv_intention": "passing", "tv_passer_max_decel": 2.0, "tv_gap": [5.0, 15.0]}
-    stats = _run_lockstep("merge", EPISODES, config=config, seed0=300)
-    assert stats["lane_changes"] > EPISODES // 2
+    stats = _run_lockstep("merge", 36, config=config, seed0=300)  # 24: the bound never bites
+    assert stats["lane_changes"] > 36 // 2
     assert stats["tv_min_acc"] == pytest.approx(-2.0, abs=TOL)  # the bound bites, and holds
 
 

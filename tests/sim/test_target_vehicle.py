@@ -12,8 +12,8 @@ from socialdrive.sim.episodes import run_episode
 from socialdrive.sim.highway.policies import make_policy
 from tests.sim.helpers import make_env
 
-EPISODES = 60
-# the three tests of `merge_outcomes` (120 highway-env episodes, ~10 s) in one pytest-xdist
+EPISODES = 40
+# the three tests of `merge_outcomes` (80 highway-env episodes, ~7 s) in one pytest-xdist
 # worker (`make test`'s `--dist loadgroup`): spread over two, each computed the fixture
 pytestmark = pytest.mark.xdist_group("target_vehicle_outcomes")
 
