@@ -1,13 +1,22 @@
-"""The Ray address check stops at Ctrl-C (`executors._check_reachable`). Apart from the other
-Ray tests (their `xdist_group` shares one local Ray in one pytest worker): this check needs no
-Ray, and a Ray running in the same process is not part of what it tests."""
+"""The Ray address check stops at Ctrl-C (`executors._check_reachable`), in a process of its
+own: the pytest worker's own threads and state (the other tests', a local Ray) are not part of
+what it tests, and a loaded machine once kept an in-process Ctrl-C from landing within the
+check's 60-s bound."""
 
+import os
+import signal
+import subprocess
+import sys
 import time
 
 import pytest
 
-from socialdrive.experiments import executors
-from tests.experiments.test_ray_executor import HTTP2_PREFACE, _ctrl_c_when, _silent_server
+from tests.experiments.test_ray_executor import HTTP2_PREFACE, _silent_server
+
+CHECK = ("from socialdrive.experiments import executors\n"
+         "print('checking', flush=True)\n"
+         "executors._check_reachable({address!r}, timeout_s=60)\n"
+         "print('returned', flush=True)\n")
 
 
 @pytest.fixture
@@ -18,12 +27,24 @@ def http2_not_ray():
 
 
 def test_ctrl_c_stops_the_address_check_at_once(http2_not_ray):
-    """Ctrl-C once the check's call of Ray's protocol is under way (its second connection):
-    the check stops there, not at its 60-s bound. (The server answers HTTP/2's preface, so the
-    call cannot end on its own before the bound, even on a machine slow to press Ctrl-C; a
-    server that says nothing lets gRPC give up after ~20 s, which a loaded machine reached.)"""
-    begun = lambda: len(http2_not_ray.held) >= 2  # noqa: E731  (the TCP connect's, then gRPC's)
-    with _ctrl_c_when(begun, "the check's gRPC connection") as pressed, \
-            pytest.raises(KeyboardInterrupt):
-        executors._check_reachable(http2_not_ray.address, timeout_s=60)
-    assert time.monotonic() - pressed["at"] < 10
+    """Ctrl-C once the check's call of Ray's protocol is under way (its second connection, after
+    the TCP probe's): the check stops there with KeyboardInterrupt, not at its 60-s bound."""
+    proc = subprocess.Popen([sys.executable, "-c", CHECK.format(address=http2_not_ray.address)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 900  # a guard only: the event below is what it waits for
+        while len(http2_not_ray.held) < 2 and proc.poll() is None:
+            assert time.monotonic() < deadline, "the check's gRPC connection: not within 900 s"
+            time.sleep(0.05)
+        assert proc.poll() is None, proc.communicate()
+        pressed = time.monotonic()
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=60)
+        took = time.monotonic() - pressed
+    finally:
+        if proc.poll() is None:
+            os.kill(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert "returned" not in out and "KeyboardInterrupt" in err, (out, err)
+    assert "not a Ray head" not in err, err  # not the 60-s deadline's refusal
+    assert took < 30, took  # seconds at most (a check deaf to Ctrl-C would run to its bound)
