@@ -408,23 +408,38 @@ def _check_reachable(address: str, timeout_s: float | None = None) -> None:
 
 def _not_ray(address: str, timeout_s: float) -> str | None:
     """None if Ray's GCS answers `RAY_PROBE_METHOD` at `address` within `timeout_s`, else
-    what happened instead."""
+    what happened instead. The call runs in a daemon thread and this thread waits for it in
+    Python, so a Ctrl-C always stops the wait: in the calling thread a gRPC call can sit in C
+    (its channel's close, its connect) past a Ctrl-C until its deadline (seen on a loaded
+    machine); the abandoned call ends at its deadline."""
+    found: dict[str, str | None] = {}
+    probe = threading.Thread(target=_probe_ray, args=(address, timeout_s, found), daemon=True,
+                             name="ray-address-probe")
+    probe.start()
+    while probe.is_alive():
+        probe.join(0.1)
+    return found.get("why", "the probe ended without an answer")
+
+
+def _probe_ray(address: str, timeout_s: float, found: dict[str, str | None]) -> None:
     import grpc  # Ray's own dependency: its GCS is a gRPC server
 
     channel = grpc.insecure_channel(address)
-    try:  # the request has no fields: empty bytes; the reply is not decoded. A future, waited
-        # for in Python: a Ctrl-C stops the wait
-        channel.unary_unary(RAY_PROBE_METHOD).future(b"", timeout=timeout_s).result()
+    try:  # the request has no fields: empty bytes; the reply is not decoded
+        channel.unary_unary(RAY_PROBE_METHOD)(b"", timeout=timeout_s)
+        found["why"] = None
     except grpc.RpcError as exc:
         code = exc.code()
         if code in (grpc.StatusCode.UNAUTHENTICATED, grpc.StatusCode.PERMISSION_DENIED):
-            return None  # the GCS refuses a caller without the cluster's token: a Ray
-        if code == grpc.StatusCode.DEADLINE_EXCEEDED:
-            return f"no answer to Ray's protocol within {timeout_s:g} s"
-        return f"it does not answer Ray's protocol: {code.name}: {exc.details()}"
+            found["why"] = None  # the GCS refuses a caller without the cluster's token: a Ray
+        elif code == grpc.StatusCode.DEADLINE_EXCEEDED:
+            found["why"] = f"no answer to Ray's protocol within {timeout_s:g} s"
+        else:
+            found["why"] = f"it does not answer Ray's protocol: {code.name}: {exc.details()}"
+    except Exception as exc:  # noqa: BLE001  (reported in the refusal, not raised in a thread)
+        found["why"] = f"the probe failed: {exc}"
     finally:
         channel.close()
-    return None
 
 
 def _first_line(exc: BaseException) -> str:
