@@ -13,10 +13,17 @@ import pytest
 
 from tests.experiments.test_ray_executor import HTTP2_PREFACE, _silent_server
 
-CHECK = ("from socialdrive.experiments import executors\n"
-         "print('checking', flush=True)\n"
-         "executors._check_reachable({address!r}, timeout_s=60)\n"
-         "print('returned', flush=True)\n")
+# the check, then an immediate exit: what is tested is that the check stops at Ctrl-C; the
+# interpreter's teardown may wait for gRPC's abandoned call (up to its deadline: `RAY_PROBE_S`,
+# 5 s, in the CLI; 60 s here), which a loaded machine made the test wait for
+CHECK = ("import os\n"
+         "from socialdrive.experiments import executors\n"
+         "try:\n"
+         "    executors._check_reachable({address!r}, timeout_s=60)\n"
+         "    print('returned', flush=True)\n"
+         "except KeyboardInterrupt:\n"
+         "    print('KeyboardInterrupt', flush=True)\n"
+         "    os._exit(130)\n")
 
 
 @pytest.fixture
@@ -45,6 +52,6 @@ def test_ctrl_c_stops_the_address_check_at_once(http2_not_ray):
         if proc.poll() is None:
             os.kill(proc.pid, signal.SIGKILL)
             proc.wait()
-    assert "returned" not in out and "KeyboardInterrupt" in err, (out, err)
+    assert proc.returncode == 130 and out.strip() == "KeyboardInterrupt", (out, err)
     assert "not a Ray head" not in err, err  # not the 60-s deadline's refusal
     assert took < 30, took  # seconds at most (a check deaf to Ctrl-C would run to its bound)
