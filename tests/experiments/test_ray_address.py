@@ -16,7 +16,10 @@ from tests.experiments.test_ray_executor import HTTP2_PREFACE, _silent_server
 # the check, then an immediate exit: what is tested is that the check stops at Ctrl-C; the
 # interpreter's teardown may wait for gRPC's abandoned call (up to its deadline: `RAY_PROBE_S`,
 # 5 s, in the CLI; 60 s here), which a loaded machine made the test wait for
-CHECK = ("import os\n"
+CHECK = ("import os, signal\n"
+         # Python's own Ctrl-C, whatever disposition or mask the pytest worker passed on
+         "signal.signal(signal.SIGINT, signal.default_int_handler)\n"
+         "signal.pthread_sigmask(signal.SIG_UNBLOCK, {{signal.SIGINT}})\n"
          "from socialdrive.experiments import executors\n"
          "try:\n"
          "    executors._check_reachable({address!r}, timeout_s=60)\n"
