@@ -11,7 +11,10 @@ import time
 
 import pytest
 
-from tests.experiments.test_ray_executor import HTTP2_PREFACE, _silent_server
+from tests.experiments.test_ray_executor import _silent_server
+
+#: an HTTP/2 SETTINGS frame (empty): the server preface of an HTTP/2 server that then says nothing
+HTTP2_PREFACE = b"\x00\x00\x00\x04\x00\x00\x00\x00\x00"
 
 # the check, then an immediate exit: what is tested is that the check stops at Ctrl-C; the
 # interpreter's teardown may wait for gRPC's abandoned call (up to its deadline: `RAY_PROBE_S`,

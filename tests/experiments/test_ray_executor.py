@@ -323,10 +323,6 @@ class _NotRay:
         self.address, self.held = address, held
 
 
-#: an HTTP/2 SETTINGS frame (empty): the server preface of an HTTP/2 server that then says nothing
-HTTP2_PREFACE = b"\x00\x00\x00\x04\x00\x00\x00\x00\x00"
-
-
 @pytest.fixture
 def not_ray():
     """A TCP server that accepts and says nothing (gRPC gives up on it after its ~20-s connect
