@@ -29,3 +29,16 @@ def ngsim_sample() -> Path:
     if not path.is_file():
         pytest.skip(f"NGSIM sample not found at {path} (set SOCIALDRIVE_NGSIM)")
     return path
+
+
+@pytest.fixture(scope="session")
+def intent_model_path(tmp_path_factory):
+    """A small intention model fit on synthetic frames (k = 6), saved once per session."""
+    from socialdrive.intent.model import fit_model
+    from socialdrive.intent.model_io import save_model
+    from socialdrive.intent.synthetic import synthetic_frames
+
+    df = synthetic_frames(n_cases=20, seed=0)
+    path = tmp_path_factory.mktemp("model") / "model.json"
+    save_model(fit_model(df, df["label"], k=6), path)
+    return path

@@ -34,9 +34,9 @@ def test_check_bounds_names_the_key_the_value_and_the_range():
 
 
 def test_the_settings_validate_at_construction():
-    from socialdrive.experiments.reproduce import ReproduceSettings
-    from socialdrive.experiments.runs import EvalSettings
-    from socialdrive.experiments.train import TrainSettings
+    from socialdrive.runs.job import EvalSettings
+    from socialdrive.runs.train import TrainSettings
+    from socialdrive.studies.learners.reproduce import ReproduceSettings
 
     with pytest.raises(ValueError, match=r"setting episodes=0: must be an integer >= 1"):
         EvalSettings(episodes=0)

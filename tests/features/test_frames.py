@@ -14,7 +14,7 @@ import socialdrive
 from socialdrive.features import frames as F
 from socialdrive.intent.frames_table import validate_frames
 from socialdrive.ngsim.cases import CaseRule
-from socialdrive.ngsim.frames import case_frames
+from socialdrive.ngsim.frame_features import case_frames
 
 SRC = pathlib.Path(socialdrive.__file__).parent
 

@@ -13,12 +13,12 @@ from typer.testing import CliRunner
 from socialdrive.cli import app
 from socialdrive.intent.bayesnet import PyAgrumPosterior
 from socialdrive.intent.default_models import default_model_path, load_default_model
-from socialdrive.intent.evaluate import EvalSettings, evaluate_frames
 from socialdrive.intent.frames_table import validate_frames
 from socialdrive.intent.model import fit_model
 from socialdrive.intent.model_io import load_model, model_to_dict, save_model
 from socialdrive.intent.posterior import posterior_yield
 from socialdrive.intent.synthetic import synthetic_frames
+from socialdrive.studies.intention.crossval import EvalSettings, evaluate_frames
 
 runner = CliRunner()
 EVIDENCE = {"SVO": [10, 45, 60, 80, 40], "RA": [-3, 0, 2, 5, 0.5], "RV": [-10, 0, 5, -2, 1],

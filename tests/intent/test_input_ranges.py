@@ -193,7 +193,7 @@ def test_model_file_edge_error_shows_plain_numbers(model, tmp_path):
 
 
 def test_series_error_shows_a_plain_case_id(tmp_path):
-    from socialdrive.intent.plot_cases import plot_all
+    from socialdrive.studies.intention.plot_cases import plot_all
 
     df = FRAMES.assign(case_id=FRAMES["case_id"].str[4:].astype(int))  # numeric case ids
     series = pd.DataFrame({"case_id": [999], "frame": [0], "ego_x": [0.0], "ego_v": [0.0],

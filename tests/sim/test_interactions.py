@@ -15,7 +15,6 @@ from socialdrive.features.frames import FRAME_COLUMNS_WITH_LC as FRAME_COLUMNS
 from socialdrive.intent.frames_table import lane_change_frames, read_frames
 from socialdrive.intent.model import fit_model
 from socialdrive.intent.model_io import model_to_dict
-from socialdrive.intent.plot_cases import SERIES_REQUIRED
 from socialdrive.sim.constants import ENV_ID
 from socialdrive.sim.highway.interactions import record_interactions
 from socialdrive.sim.highway.policies import make_policy
@@ -26,6 +25,7 @@ from socialdrive.sim.interactions import (
     interaction_window,
     lane_change_frame,
 )
+from socialdrive.studies.intention.plot_cases import SERIES_REQUIRED
 from tests.sim.helpers import check_kinematics
 
 runner = CliRunner()

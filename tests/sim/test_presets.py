@@ -64,7 +64,7 @@ def test_dense_starts_the_whole_stream_on_the_road():
 
 @pytest.mark.parametrize("preset", ["interactive", "dense"])
 def test_the_new_presets_step_alike_on_both_backends(preset):
-    from tests.sim.test_batch_parity import _run_lockstep
+    from tests.sim.batch.test_parity import _run_lockstep
 
     stats = _run_lockstep("oracle", 3, config={"preset": preset}, seed0=40)
     assert stats["lane_changes"] > 0

@@ -139,7 +139,7 @@ def test_rendering_leaves_a_users_display_alone(recording, monkeypatch):
 
 _CASE_SCRIPT = textwrap.dedent("""
     import numpy as np
-    from socialdrive.experiments.case_studies import run_case
+    from socialdrive.studies.learners.case_studies import run_case
 
     class Slower:  # a stand-in agent: always "SLOWER", it stays clear of the FV
         def act(self, obs, deterministic=True):

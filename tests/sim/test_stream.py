@@ -1,6 +1,6 @@
 """A stream of target-lane vehicles (`tv_count` > 1): the draws, the spawn, the scenario format,
 the neighbour search over V vehicles and the infos, on both backends (the step parity is in
-tests/sim/test_batch_parity.py, the sampler's distributions in tests/sim/test_scenario_draws.py)."""
+tests/sim/batch/test_parity.py, the sampler's distributions in tests/sim/test_scenario_draws.py)."""
 
 from __future__ import annotations
 

@@ -88,7 +88,7 @@ def train_cmd(
     config: Annotated[str | None, typer.Option(help="JSON object of env config overrides")] = None,
 ) -> None:
     """Train one method with one seed; checkpoints, episode CSV, TensorBoard scalars."""
-    from socialdrive.experiments.train import TrainSettings, train
+    from socialdrive.runs.train import TrainSettings, train
 
     settings = TrainSettings(method, seed=seed, episodes=episodes, num_envs=num_envs,
                              backend=backend, checkpoint_every=checkpoint_every,
@@ -125,11 +125,11 @@ def evaluate_cmd(
     file's sha256 and the settings, so `socialdrive table` reads it."""
     from socialdrive.agents.methods import check_policy_method, get_method, load_agent
     from socialdrive.atomic import atomic_write_text
-    from socialdrive.experiments.envs import make_method_env
-    from socialdrive.experiments.evaluate import evaluate_policy, summarise
-    from socialdrive.experiments.run_files import RunFiles
-    from socialdrive.experiments.runs import EvalSettings, evaluate_run
     from socialdrive.outputs import check_outputs
+    from socialdrive.runs.envs import make_method_env
+    from socialdrive.runs.evaluate import evaluate_policy, summarise
+    from socialdrive.runs.folder import RunFiles
+    from socialdrive.runs.job import EvalSettings, evaluate_run
 
     if (policy is None) == (run is None):
         raise ValueError("give one of --policy (a policy file) and --run (a run folder)")
@@ -227,9 +227,9 @@ def reproduce_cmd(
     studies. Resumable: the same command continues (finished runs are reused). One command at
     a time per --out; a rerun that would drop rows or runs the folder's outputs hold (fewer
     seeds or methods) is refused unless --force."""
-    from socialdrive.experiments.executors import check_executor
-    from socialdrive.experiments.protocols import parse_seed_range, parse_seeds_for
-    from socialdrive.experiments.reproduce import (
+    from socialdrive.runs.executors import check_executor
+    from socialdrive.studies.learners.protocols import parse_seed_range, parse_seeds_for
+    from socialdrive.studies.learners.reproduce import (
         QUICK,
         ReproduceSettings,
         protocol_settings,
@@ -248,7 +248,7 @@ def reproduce_cmd(
     common = dict(out=out, jobs=jobs, backend=backend, num_envs=num_envs,
                   model=str(model) if model else None, highway_check=highway_check)
     if protocol is not None:
-        from socialdrive.experiments.protocols import get_protocol
+        from socialdrive.studies.learners.protocols import get_protocol
 
         p = get_protocol(protocol)
         given = [opt for opt, v in (("--seeds", seeds), ("--methods", methods),
@@ -291,8 +291,8 @@ def table_cmd(
     """Table II (and the ablations) from the run folders on disk: no training, no evaluation.
     Holds --out's lock (one writer per results folder); refuses, unless --force, tables that
     would drop rows or hypotheses --out holds."""
-    from socialdrive.experiments.run_files import ResultsFiles
-    from socialdrive.experiments.table2 import write_run_tables
+    from socialdrive.runs.folder import ResultsFiles
+    from socialdrive.studies.learners.table import write_run_tables
 
     for note in write_run_tables(runs, out, backend, force=force, log=typer.echo):
         typer.echo(note)
@@ -329,10 +329,10 @@ def compare_cmd(
     """The presets' Table II side by side with the paper's, their value of information, H1-H3,
     the per-seed spread and the reward curves (from the folders on disk; nothing is trained).
     Every input is read before anything is written; all the files are written or none."""
-    from socialdrive.experiments.preset_compare import FILES, read_preset, write_compare
-    from socialdrive.experiments.run_files import ResultsFiles
     from socialdrive.outputs import check_outputs
     from socialdrive.provenance import command_line, git_revision
+    from socialdrive.runs.folder import ResultsFiles
+    from socialdrive.studies.learners.compare import FILES, read_preset, write_compare
 
     folders = _named_paths("--results", results)
     vois = _named_paths("--voi", voi or [])
@@ -368,7 +368,7 @@ def bench_train_cmd(
     model: ModelOpt = None,
 ) -> None:
     """A short training run: env steps/s and gradient updates/s, measured in one run."""
-    from socialdrive.experiments.bench_train import bench_train
+    from socialdrive.bench.train import bench_train
 
     for line in bench_train(method, transitions, num_envs, backend,
                             str(model) if model else None):
@@ -389,7 +389,7 @@ def bench_update_cmd(
 ) -> None:
     """The DQN update with and without torch.compile, in one run: updates/s, ratios, warm-up,
     and the parameters' largest difference from the eager update after the same batches."""
-    from socialdrive.experiments.bench_update import bench_update, format_lines
+    from socialdrive.bench.update import bench_update, format_lines
 
     names = tuple(v.strip() for v in variants.split(",") if v.strip())
     for line in format_lines(bench_update(names, updates, warmup, threads, seed,
@@ -414,7 +414,7 @@ def bench_protocol_cmd(
     """Issue 12's protocol: its runs (counted by reproduce's own job list), the time of a run
     (committed logs, scaled by short runs measured here), CPU-hours and the wall clock on N
     machines of 2 cores."""
-    from socialdrive.experiments.protocol_cost import format_lines, protocol_cost
+    from socialdrive.bench.protocol_cost import format_lines, protocol_cost
 
     try:
         ns = tuple(int(n) for n in machines.split(","))

@@ -175,14 +175,14 @@ def evaluate_cmd(
 ) -> None:
     """Leave-one-case-out (or cross-domain) evaluation against the baselines."""
     from socialdrive.features.feature_sets import feature_names
-    from socialdrive.intent.evaluate import EvalSettings, evaluate_frames
     from socialdrive.intent.frames_table import read_frames, require_features
-    from socialdrive.intent.group_scores import (
+    from socialdrive.studies.intention.crossval import EvalSettings, evaluate_frames
+    from socialdrive.studies.intention.group_scores import (
         group_table_markdown,
         read_case_groups,
         scores_by_group,
     )
-    from socialdrive.intent.report import render_markdown
+    from socialdrive.studies.intention.report import render_markdown
 
     if (groups is None) != (group_by is None):
         raise ValueError("--groups and --group-by go together")
@@ -207,7 +207,7 @@ def evaluate_cmd(
     split_table = None
     if splits or split_csv is not None or split_png is not None:
         from socialdrive.intent.frames_table import lane_change_frames
-        from socialdrive.intent.splits import split_markdown, split_scores
+        from socialdrive.studies.intention.splits import split_markdown, split_scores
 
         name = group_by or "group"
         split_table = split_scores(result.predictions,
@@ -232,7 +232,7 @@ def evaluate_cmd(
         atomic_write(split_csv, lambda tmp: split_table.to_csv(tmp, index=False))
         typer.echo(f"wrote {split_csv}")
     if split_table is not None and split_png is not None:
-        from socialdrive.intent.splits import plot_split_accuracy
+        from socialdrive.studies.intention.splits import plot_split_accuracy
 
         plot_split_accuracy(split_table, split_png, group_by or "group",
                             title=f"{frames.name}: {result.mode}, features {features} "
@@ -260,7 +260,7 @@ def plot_cmd(
     """SVO density per class (Fig. 11); per case posterior, time series, space-time."""
     from socialdrive.intent.frames_table import read_frames
     from socialdrive.intent.model_io import load_model
-    from socialdrive.intent.plot_cases import PLOT_FILES, plot_all, read_series
+    from socialdrive.studies.intention.plot_cases import PLOT_FILES, plot_all, read_series
 
     if (ngsim is None) != (cases is None):
         raise ValueError("--ngsim and --cases go together")
@@ -276,7 +276,7 @@ def plot_cmd(
     s = read_series(series) if series is not None else None
     if ngsim is not None and cases is not None:
         from socialdrive.cli.ngsim import echo_data_warnings
-        from socialdrive.intent.ngsim_series import read_case_series
+        from socialdrive.studies.intention.ngsim_series import read_case_series
 
         with echo_data_warnings():
             s = read_case_series(ngsim, cases)
@@ -292,7 +292,7 @@ def bench_intent_cmd(
     pyagrum_rows: Annotated[int, typer.Option(help="rows for the pyAgrum loop")] = 2000,
 ) -> None:
     """pyAgrum LazyPropagation vs batched numpy posteriors per second (numpy last)."""
-    from socialdrive.intent.bench import run_bench
+    from socialdrive.bench.posterior import run_bench
 
     if rows < 1 or pyagrum_rows < 1:
         raise ValueError("--rows and --pyagrum-rows must be >= 1")

@@ -116,7 +116,7 @@ def bench_ngsim_cmd(
     chunksize: ChunkOpt = DEFAULT_CHUNKSIZE,
 ) -> None:
     """Replicate the sample to ~ROWS rows, run read + cases + frames; print rows/s, peak RSS."""
-    from socialdrive.ngsim.bench import default_sample_path, run_bench
+    from socialdrive.bench.ngsim import default_sample_path, run_bench
 
     report = run_bench(rows, sample or default_sample_path(), chunksize=chunksize)
     typer.echo(f"rows={report['rows']} file_mb={report['file_mb']:.1f} "
@@ -157,11 +157,11 @@ def followers_cmd(
 ) -> None:
     """The new follower's response to every lane change into a main lane (issue 11)."""
     from socialdrive.atomic import atomic_write_text
-    from socialdrive.ngsim import followers as fl
     from socialdrive.ngsim.output import write_csv_atomic
     from socialdrive.ngsim.store import build_store
     from socialdrive.outputs import check_outputs
     from socialdrive.provenance import provenance_header
+    from socialdrive.studies.calibration import followers as fl
 
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {out} is a file; give a folder")
@@ -249,12 +249,12 @@ def _sim_followers(episodes: int, policy: str, seed: int, config: dict | None = 
     default config)."""
     import pandas as pd
 
-    from socialdrive.ngsim.followers import measure_log
     from socialdrive.sim.constants import VEHICLE_LENGTH
     from socialdrive.sim.episodes import run_episode
     from socialdrive.sim.highway.interactions import highway_env_factory
     from socialdrive.sim.highway.policies import make_policy
     from socialdrive.sim.interactions import lane_change_frame
+    from socialdrive.studies.calibration.followers import measure_log
 
     make_policy(policy)  # validates the name first
     env = highway_env_factory(config or {})
@@ -291,11 +291,11 @@ def headways_cmd(
     """Time headways (bumper gap / follower speed) in NGSIM's lanes, their lognormal fit, and
     the gaps lane changers accept (issue 11)."""
     from socialdrive.atomic import atomic_write_text
-    from socialdrive.ngsim import headways as hw
     from socialdrive.ngsim.output import write_csv_atomic
     from socialdrive.ngsim.store import build_store
     from socialdrive.outputs import check_outputs
     from socialdrive.provenance import provenance_header
+    from socialdrive.studies.calibration import headways as hw
 
     rule = hw.HeadwayRule(lanes=hw.parse_lanes(lanes))
     if out.exists() and not out.is_dir():

@@ -146,7 +146,7 @@ def bench_env(
     config: str = typer.Option(None, help="JSON object of env config overrides, e.g. '{\"tv_count\": 4}'"),
 ) -> None:
     """Env steps/s and memory per env of the backends; the last line is speedup=batch/highway."""
-    from socialdrive.sim.bench import bench_backends
+    from socialdrive.bench.env import bench_backends
     from socialdrive.sim.vector import BACKENDS
 
     overrides = env_config_overrides(preset, config)
@@ -171,7 +171,7 @@ def bench_env(
 def bench_obs(steps: int = typer.Option(2000, min=10, help="env steps per variant")) -> None:
     """Env steps/s with the numpy observation vs highway-env's stock (pandas) Kinematics."""
     import socialdrive  # noqa: F401
-    from socialdrive.sim.bench import bench_observation
+    from socialdrive.bench.env import bench_observation
 
     r = bench_observation(steps)
     typer.echo(f"numpy_observation_steps_per_s={r['fast']:.1f}")
@@ -222,7 +222,7 @@ def bench_episodes(
     seed: int = typer.Option(0),
 ) -> None:
     """Wall time of `episodes` episodes with P(yield) computed at every step."""
-    from socialdrive.experiments.posterior_timing import fit_timing_model, time_episodes
+    from socialdrive.bench.posterior_in_env import fit_timing_model, time_episodes
     from socialdrive.sim.highway.policies import make_policy
     from socialdrive.sim.vector import BACKENDS
 
@@ -257,7 +257,7 @@ def cases(
     """Case studies from saved policies: Fig. 13 and 14 again (as `reproduce` writes them), or
     the two scenes of a preset played by each policy."""
     from socialdrive.agents.methods import check_policy_method, get_method, load_agent
-    from socialdrive.experiments.case_studies import (
+    from socialdrive.studies.learners.case_studies import (
         CASE_PRESETS,
         CasePolicy,
         case_files,

@@ -1,5 +1,5 @@
 """`socialdrive voi`: the reference policies on the same episodes and the value of information
-(thin: `socialdrive.experiments.voi` does the work)."""
+(thin: `socialdrive.studies.voi.value` does the work)."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from socialdrive.cli.apps import app
 from socialdrive.cli.errors import exits_2_on_bad_input
 from socialdrive.cli.options import env_config_overrides
 
-#: `socialdrive.experiments.voi.MAX_EPISODES` (not imported here: the CLI imports the
+#: `socialdrive.studies.voi.value.MAX_EPISODES` (not imported here: the CLI imports the
 #: experiments when a command runs)
 MAX_EPISODES = 10_000_000
 EPISODES_HELP = f"(1 to {MAX_EPISODES:,}; batch: about 550 a second, 70 bytes each)"
@@ -21,7 +21,7 @@ EPISODES_HELP = f"(1 to {MAX_EPISODES:,}; batch: about 550 a second, 70 bytes ea
 def _check_episodes(command: str, episodes: int) -> None:
     """--episodes within `voi.EPISODES`, named as the option (before any work)."""
     from socialdrive.bounds import check_bounds
-    from socialdrive.experiments.voi import EPISODES
+    from socialdrive.studies.voi.value import EPISODES
 
     check_bounds({"--episodes": episodes}, {"--episodes": EPISODES}, what=command)
 
@@ -44,15 +44,15 @@ def voi_cmd(
 ) -> None:
     """Collision, success and neither rates of cautious, trusting, wary, oracle and estimate on
     the same episodes, then voi_success (oracle - best blind) and recovered (estimate's share)."""
-    from socialdrive.experiments.voi import (
+    from socialdrive.outputs import check_outputs
+    from socialdrive.provenance import command_line, git_revision, provenance_header
+    from socialdrive.studies.voi.value import (
         VoiSettings,
         format_voi,
         run_voi,
         summarise_voi,
         write_voi_csv,
     )
-    from socialdrive.outputs import check_outputs
-    from socialdrive.provenance import command_line, git_revision, provenance_header
 
     _check_episodes("voi", episodes)
     if csv is not None:
@@ -102,11 +102,11 @@ def voi_map_cmd(
     rerun that would drop rows of the map at --out is refused unless --force; one process at a
     time writes a map."""
     from socialdrive.atomic import atomic_write_files
-    from socialdrive.experiments import voi_map as vm
-    from socialdrive.experiments.voi import VoiSettings
     from socialdrive.outputs import check_outputs
     from socialdrive.progress import Progress
     from socialdrive.provenance import provenance_header
+    from socialdrive.studies.voi import value_map as vm
+    from socialdrive.studies.voi.value import VoiSettings
 
     _check_episodes("voi-map", episodes)
     if out.suffix.lower() != ".csv":

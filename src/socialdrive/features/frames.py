@@ -1,7 +1,7 @@
 """The frames of a lane-change interaction: their period, the case window, the frames table.
 
 Written once here for every writer and reader of a frames table: the NGSIM pipeline
-(:mod:`socialdrive.ngsim.cases`, :mod:`socialdrive.ngsim.frames`), the simulator's
+(:mod:`socialdrive.ngsim.cases`, :mod:`socialdrive.ngsim.frame_features`), the simulator's
 recorded interactions (``socialdrive intent record``) and the intention model's reader
 (:mod:`socialdrive.intent.frames_table`).
 

@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 #: Public name -> the submodule that defines it.
 _WHERE: dict[str, str] = {
     "CaseRule": "cases", "CaseTables": "cases", "extract_cases": "cases",
-    "NgsimFormatError": "errors", "case_frames": "frames",
+    "NgsimFormatError": "errors", "case_frames": "frame_features",
     "LaneChangeRule": "lanes", "find_lane_changes": "lanes",
     "Layout": "layouts", "detect_layout": "layouts",
     "PipelineResult": "pipeline", "run_pipeline": "pipeline",
@@ -34,7 +34,7 @@ __all__ = [
 if TYPE_CHECKING:
     from socialdrive.ngsim.cases import CaseRule, CaseTables, extract_cases
     from socialdrive.ngsim.errors import NgsimFormatError
-    from socialdrive.ngsim.frames import case_frames
+    from socialdrive.ngsim.frame_features import case_frames
     from socialdrive.ngsim.lanes import LaneChangeRule, find_lane_changes
     from socialdrive.ngsim.layouts import Layout, detect_layout
     from socialdrive.ngsim.pipeline import PipelineResult, run_pipeline

@@ -234,7 +234,7 @@ def extract_cases(store: TrajectoryStore, rule: CaseRule | None = None) -> CaseT
 
     Cases are numbered (``case_id`` 0, 1, ...) in order of recording, ego and frame.  The
     cases table also holds the helper columns ``ego_store_row`` and ``tv_store_row`` (store rows at
-    initiation) used by :func:`socialdrive.ngsim.frames.case_frames`.
+    initiation) used by :func:`socialdrive.ngsim.frame_features.case_frames`.
     """
     rule = rule or CaseRule()
     changes = find_lane_changes(store["lane"], store["segment"], rule.lane_change)

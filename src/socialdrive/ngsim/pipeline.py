@@ -9,7 +9,7 @@ from pathlib import Path
 import pandas as pd
 
 from socialdrive.ngsim.cases import CASE_COLUMNS, CaseRule, CaseTables, extract_cases
-from socialdrive.ngsim.frames import case_frames
+from socialdrive.ngsim.frame_features import case_frames
 from socialdrive.ngsim.store import build_store
 from socialdrive.ngsim.streaming import DEFAULT_CHUNKSIZE
 from socialdrive.ngsim.validate import ReadStats

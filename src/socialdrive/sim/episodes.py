@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable
 
-from socialdrive.sim.recorder import EpisodeOutcome, EpisodeRecorder, single_env_infos
+from socialdrive.sim.episode_stats import EpisodeOutcome, EpisodeRecorder, single_env_infos
 
 
 def run_episode(env, policy: Callable, seed: int | None = None) -> EpisodeOutcome:

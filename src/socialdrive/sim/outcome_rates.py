@@ -9,8 +9,8 @@ from tqdm import tqdm
 
 from socialdrive.intervals import wilson
 from socialdrive.sim.constants import ENV_ID
+from socialdrive.sim.episode_stats import EpisodeOutcome
 from socialdrive.sim.episodes import run_episode
-from socialdrive.sim.recorder import EpisodeOutcome
 
 RATES = {
     "collision": lambda o: o.crashed,

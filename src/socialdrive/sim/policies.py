@@ -1,6 +1,6 @@
 """Scripted AV policies for demos, tests and sanity baselines: `merge`, `keep` and `random`; and
 the reference policies of the value of information (issue 11): `trusting` (= `merge`), `cautious`
-and `oracle` (`estimate`, which needs the intention model, lives in `socialdrive.experiments.voi`).
+and `oracle` (`estimate`, which needs the intention model, lives in `socialdrive.studies.voi.value`).
 
 Written once over the state arrays of N envs (`PolicyState`), under both backends: the batch
 simulator passes its arrays (`socialdrive.sim.batch.policies.make_batch_policy`), the highway-env

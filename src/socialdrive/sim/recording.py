@@ -15,8 +15,8 @@ import pandas as pd
 from socialdrive.atomic import atomic_write
 from socialdrive.sim.config import DEFAULTS
 from socialdrive.sim.constants import LANE_WIDTH
+from socialdrive.sim.episode_stats import EpisodeOutcome
 from socialdrive.sim.episodes import run_episode
-from socialdrive.sim.recorder import EpisodeOutcome
 
 VIDEO_SUFFIXES = (".gif", ".mp4")
 #: the rendering keys of the view; `fit_view` leaves a view alone once a user set any of them

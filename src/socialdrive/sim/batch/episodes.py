@@ -15,7 +15,7 @@ from socialdrive.bounds import POSITIVE_INTEGER, check_bounds
 from socialdrive.sim.batch.policies import make_batch_policy
 from socialdrive.sim.batch.scenario import sample_scenarios
 from socialdrive.sim.batch.vector_env import BatchVectorEnv
-from socialdrive.sim.recorder import EpisodeOutcome, RecordEpisodes
+from socialdrive.sim.episode_stats import EpisodeOutcome, RecordEpisodes
 
 #: envs in lockstep at a time in `iter_batch_episodes` (a chunk's state, a few MB per
 #: thousand envs, is all it holds)

@@ -22,6 +22,7 @@ from socialdrive.features.frames import FRAME_COLUMNS_WITH_LC as FRAME_COLUMNS
 from socialdrive.sim.batch.policies import make_batch_policy
 from socialdrive.sim.batch.vector_env import BatchVectorEnv
 from socialdrive.sim.constants import AV, FV, TV, tv_roles
+from socialdrive.sim.episode_stats import EpisodeOutcome, RecordEpisodes
 from socialdrive.sim.interactions import (
     CASE_COLUMNS,
     STREAM_CASE_COLUMNS,
@@ -31,7 +32,6 @@ from socialdrive.sim.interactions import (
     series_from_log,
     stream_case,
 )
-from socialdrive.sim.recorder import EpisodeOutcome, RecordEpisodes
 
 _LOG_FIELDS = ("x", "y", "speed", "acc", "lane")
 

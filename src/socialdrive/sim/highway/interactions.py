@@ -19,6 +19,7 @@ from socialdrive.bounds import POSITIVE_INTEGER, check_bounds
 from socialdrive.features.feature_sets import DEFAULT_FEATURE_SET, feature_names
 from socialdrive.features.frames import FRAME_COLUMNS_WITH_LC as FRAME_COLUMNS
 from socialdrive.sim.config import make_config
+from socialdrive.sim.episode_stats import EpisodeOutcome
 from socialdrive.sim.episodes import run_episode
 from socialdrive.sim.highway.policies import make_policy
 from socialdrive.sim.interactions import (
@@ -30,7 +31,6 @@ from socialdrive.sim.interactions import (
     series_from_log,
     stream_case,
 )
-from socialdrive.sim.recorder import EpisodeOutcome
 
 #: ``config -> env``: makes the environment the episodes run in (one env for all episodes).
 EnvFactory = Callable[[dict], Any]

@@ -1,0 +1,119 @@
+"""Evaluate a trained policy: greedy episodes on evaluation seeds disjoint from training's.
+
+The episode set depends only on (`seed`, `num_envs`, `episodes`), never on the policy: the
+vector env is reset once with `seed` (env i gets `seed + i`, far above every training seed),
+each env then draws its episodes from its own stream, and env i contributes its first
+`quota_i` episodes (the quotas split `episodes` as evenly as possible). So every method is
+evaluated on the same initial conditions.
+
+Metrics, as the paper defines them (docs/runs.md, "Metrics and intervals"): collision rate, success
+rate (lane change completed, no collision), the third outcome *neither*, average episode
+reward (return), average speed (the AV's mean speed over an episode's steps, averaged over
+episodes).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import torch
+from scipy.stats import t as student_t
+
+from socialdrive.agents.base import Agent
+from socialdrive.agents.methods import Method, get_method
+from socialdrive.bounds import POSITIVE_INTEGER, check_bounds
+from socialdrive.intervals import bootstrap_mean, wilson
+from socialdrive.progress import Progress
+from socialdrive.runs.envs import make_method_env
+from socialdrive.sim.episode_stats import RecordEpisodes
+
+EVAL_SEED = 2_000_000_000
+EPISODE_KEYS = ("return", "length", "crashed", "success", "neither", "avg_speed", "tv_intention")
+
+
+def quotas(episodes: int, num_envs: int) -> np.ndarray:
+    q = np.full(num_envs, episodes // num_envs)
+    q[: episodes % num_envs] += 1
+    return q
+
+
+def evaluate_policy(agent: Agent, method: str | Method, episodes: int = 5000,
+                    num_envs: int = 16, backend: str = "batch",
+                    env_config: dict[str, Any] | None = None, model=None,
+                    seed: int = EVAL_SEED, progress: bool = False) -> list[dict[str, Any]]:
+    """Run `episodes` greedy episodes; one dict per episode (keys `EPISODE_KEYS`)."""
+    check_bounds({"episodes": episodes, "num_envs": num_envs},
+                 {"episodes": POSITIVE_INTEGER, "num_envs": POSITIVE_INTEGER})
+    torch.set_num_threads(1)  # small networks: one thread is fastest (see train.py)
+    m = get_method(method) if isinstance(method, str) else method
+    num_envs = min(num_envs, episodes)
+    env = RecordEpisodes(make_method_env(m, num_envs, backend, env_config, model))
+    quota = quotas(episodes, num_envs)
+    count = np.zeros(num_envs, dtype=int)
+    rows: list[dict[str, Any]] = []
+    bar = Progress(episodes, f"evaluate {m.name}") if progress else None
+    try:
+        obs, _ = env.reset(seed=seed)
+        while len(rows) < episodes:
+            actions = agent.act(obs, deterministic=True)
+            obs, *_ = env.step(actions)
+            for i, o in env.finished:
+                if count[i] < quota[i]:
+                    rows.append({"return": o.episode_return, "length": o.steps,
+                                 "crashed": o.crashed, "success": o.success,
+                                 "neither": not o.crashed and not o.success,
+                                 "avg_speed": o.avg_speed, "tv_intention": o.tv_intention,
+                                 "env": i, "index": int(count[i])})
+                    if bar is not None:
+                        bar.update(1)
+                count[i] += 1
+    finally:
+        if bar is not None:
+            bar.close()
+        env.close()
+    rows.sort(key=lambda r: (r["env"], r["index"]))
+    return rows
+
+
+def summarise(rows: Sequence[dict[str, Any]], boot_seed: int = 0) -> dict[str, float]:
+    """Rates with Wilson 95 % intervals, means with percentile-bootstrap 95 % intervals."""
+    n = len(rows)
+    if n == 0:
+        raise ValueError("summarise: no episodes")
+    out: dict[str, float] = {"episodes": n}
+    for name, key in (("collision_rate", "crashed"), ("success_rate", "success"),
+                      ("neither_rate", "neither")):
+        k = sum(bool(r[key]) for r in rows)
+        lo, hi = wilson(k, n)
+        out[name], out[f"{name}_lo"], out[f"{name}_hi"] = k / n, lo, hi
+    for name, key in (("avg_reward", "return"), ("avg_speed", "avg_speed")):
+        x = np.array([float(r[key]) for r in rows])
+        lo, hi = bootstrap_mean(x, seed=boot_seed)
+        out[name], out[f"{name}_lo"], out[f"{name}_hi"] = float(x.mean()), lo, hi
+    return out
+
+
+METRICS = ("collision_rate", "success_rate", "neither_rate", "avg_reward", "avg_speed")
+RATES = ("collision_rate", "success_rate", "neither_rate")
+
+def pool_seeds(per_seed: Sequence[dict[str, float]]) -> dict[str, float]:
+    """Across training seeds: the mean of the per-seed values, with a Student-t 95 % interval
+    over seeds (the seed-to-seed spread, which pooling the episodes would hide). One seed:
+    its own intervals."""
+    if not per_seed:
+        raise ValueError("pool_seeds: no seeds")
+    if len(per_seed) == 1:
+        return dict(per_seed[0])
+    out: dict[str, float] = {"episodes": int(sum(s["episodes"] for s in per_seed))}
+    k = len(per_seed)
+    for name in METRICS:
+        x = np.array([s[name] for s in per_seed], dtype=float)
+        half = float(student_t.ppf(0.975, k - 1)) * float(x.std(ddof=1)) / math.sqrt(k)
+        lo, hi = float(x.mean()) - half, float(x.mean()) + half
+        if name in RATES:
+            lo, hi = max(0.0, lo), min(1.0, hi)
+        out[name], out[f"{name}_lo"], out[f"{name}_hi"] = float(x.mean()), lo, hi
+    return out

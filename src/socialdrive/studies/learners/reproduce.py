@@ -1,0 +1,386 @@
+"""`socialdrive reproduce`: train and evaluate every method over seeds; write Table II, the
+reward curves and the case studies. Resumable: finished runs and evaluations are reused.
+
+Outputs in `out/`: `table2.csv`, `table2.md`, `hypotheses.md`/`.csv` (H1-H3, when DQN, DQN-YI
+and DQN-oracle are in), `reward_curves.png`, `case1.png`, `case2.png`, `case1.gif`,
+`case2.gif` (on the paper's world; on another preset `cases/` instead, the preset's two scenes
+drawn with DQN-YI and DQN seed 0: `case_studies.write_preset_cases`), `protocol.json` (settings,
+preset, revision, progress, wall times), and `runs/`
+with one folder per (method, seed) (episode logs, evaluations, policies, checkpoints).
+
+Each method has its own seed count (`seeds`, or `seeds_for[method]`; `--protocol` sets them from
+`protocols.PROTOCOLS`). The runs are ordered seed first (`protocols.seed_major`), and a piece of
+the protocol can be run (`only_seeds`, `max_runs`): the tables are then written over the runs
+finished so far, and the highway-env check and the case studies wait until every run is.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+from dataclasses import dataclass, field
+from functools import partial
+from pathlib import Path
+from typing import Any
+
+from socialdrive.agents.hyperparams import TABLE_I, Hyperparams
+from socialdrive.agents.methods import ABLATIONS, PAPER_METHODS, get_method, load_agent
+from socialdrive.atomic import atomic_write_files
+from socialdrive.bounds import POSITIVE_INTEGER, check_bounds
+from socialdrive.provenance import command_line, git_revision
+from socialdrive.runs.executors import check_executor, run_jobs
+from socialdrive.runs.folder import ResultsFiles, RunFiles
+from socialdrive.runs.job import EvalSettings, cached_evaluation, evaluate_run, run_job
+from socialdrive.runs.sb3_check import METHOD as SB3_METHOD
+from socialdrive.runs.sb3_check import sb3_job
+from socialdrive.runs.train import TrainSettings, settings_differ
+from socialdrive.studies.learners.case_studies import (
+    CasePolicy,
+    check_case_preset,
+    write_cases,
+    write_preset_cases,
+)
+from socialdrive.studies.learners.curves import episode_returns, reward_curves_png
+from socialdrive.studies.learners.protocols import get_protocol, seed_major
+from socialdrive.studies.learners.table import (
+    HIGHWAY,
+    check_rerun,
+    highway_picks,
+    render_tables,
+    run_evaluation,
+    training_wall_s,
+)
+
+
+@dataclass
+class ReproduceSettings:
+    out: Path = Path("results")
+    methods: tuple[str, ...] = tuple(m.name for m in PAPER_METHODS)
+    seeds: int = 5
+    train_episodes: int = 5000
+    eval_episodes: int = 5000
+    backend: str = "batch"
+    num_envs: int = 8
+    eval_num_envs: int = 100
+    jobs: int = 2
+    checkpoint_every: int = 250
+    highway_check: bool = True  # re-evaluate the best and worst seed on highway-env
+    cases: bool = True
+    sb3: bool = True  # the Stable-Baselines3 DQN check row
+    ablations: bool = False  # DQN-history, DQN-oracle, DQN-YI-ngsim -> ablations.md
+    hp: Hyperparams = TABLE_I
+    model: str | None = None
+    env_config: dict[str, Any] = field(default_factory=dict)  # `--preset` is its "preset" key
+    seeds_for: dict[str, int] = field(default_factory=dict)  # per-method seed counts
+    protocol: str | None = None  # the name of the `protocols.PROTOCOLS` entry it came from
+
+    def __post_init__(self) -> None:
+        for name in self.methods:
+            get_method(name)
+        check_bounds(self, {name: POSITIVE_INTEGER for name in (
+            "seeds", "train_episodes", "eval_episodes", "num_envs", "eval_num_envs", "jobs",
+            "checkpoint_every")})
+        self.out = Path(self.out)
+        self.seeds_for = dict(self.seeds_for)
+        runs = self.all_methods() + ((SB3_METHOD,) if self.sb3 else ())
+        for name, n in self.seeds_for.items():
+            if name not in runs:
+                raise ValueError(f"--seeds-for {name!r}: not a method of this run; its "
+                                 f"methods: {', '.join(runs)}")
+            if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+                raise ValueError(f"--seeds-for {name!r}: {n!r} seeds; want a whole number >= 1")
+
+    def all_methods(self) -> tuple[str, ...]:
+        """`methods`, then (with `ablations`) the ablations not among them."""
+        return self.methods + (tuple(m.name for m in ABLATIONS if m.name not in self.methods)
+                               if self.ablations else ())
+
+    def seed_counts(self) -> dict[str, int]:
+        """Each run method's seed count, in order (SB3's check last, when in)."""
+        names = self.all_methods() + ((SB3_METHOD,) if self.sb3 else ())
+        return {m: self.seeds_for.get(m, self.seeds) for m in names}
+
+    def to_dict(self) -> dict[str, Any]:
+        d = dataclasses.asdict(self)
+        d["out"], d["hp"], d["methods"] = str(self.out), self.hp.to_dict(), list(self.methods)
+        d["seeds_per_method"] = self.seed_counts()
+        return d
+
+
+def protocol_settings(name: str, seeds_for: dict[str, int] | None = None,
+                      **kw: Any) -> ReproduceSettings:
+    """The settings of `protocols.PROTOCOLS[name]`: its preset (laid under `kw["env_config"]`,
+    as `--preset` under `--config`), methods and seed counts (`seeds_for` overrides one method's);
+    `kw` the other settings (budgets, jobs, out, ...)."""
+    p = get_protocol(name)
+    for key in ("methods", "seeds", "sb3", "ablations", "protocol"):
+        if key in kw:
+            raise ValueError(f"--protocol {name} sets the {key}; give --seeds-for METHOD=N to "
+                             f"change a method's seed count")
+    counts = dict(p.seeds)
+    for method, n in (seeds_for or {}).items():
+        if method not in counts:
+            raise ValueError(f"--seeds-for {method!r}: not a method of protocol {name}; its "
+                             f"methods: {', '.join(counts)}")
+        counts[method] = n
+    env_config = dict(kw.pop("env_config", None) or {})
+    if env_config.get("preset", p.preset) != p.preset:
+        raise ValueError(f"--protocol {name} is on preset {p.preset}, not "
+                         f"{env_config['preset']!r} (--preset/--config)")
+    env_config["preset"] = p.preset
+    return ReproduceSettings(methods=p.methods, seeds_for=counts, sb3=p.sb3_seeds > 0,
+                             protocol=name, env_config=env_config, **kw)
+
+
+HIGHWAY_CHECK_ENVS = 16  # highway-env steps its envs one by one: more envs buy nothing
+
+#: `--quick`: small budgets, the README's main job (minutes on 2 cores)
+QUICK = {"seeds": 1, "train_episodes": 150, "eval_episodes": 100, "checkpoint_every": 50}
+
+
+def reproduce(settings: ReproduceSettings, log=print, executor: str = "process",
+              address: str | None = None, only_seeds: tuple[int, int] | None = None,
+              max_runs: int | None = None, force: bool = False) -> dict[str, Any]:
+    """The protocol. `executor`, `address`: how its jobs run (`executors.run_jobs`: processes
+    on this machine, or Ray tasks on the Ray at `address`, a local one when None); not a
+    setting of the results, which are the same either way.
+
+    A piece of it: `only_seeds` (lo, hi) runs only the seeds lo..hi (inclusive) of every
+    method; `max_runs` at most that many jobs not finished before, then stops: first the runs
+    (the first in seed-major order), then, once every run is finished, with what is left of
+    the budget, the highway-env check's evaluations not on disk yet. Finished runs and
+    evaluations are never run again. The tables cover the runs finished so far (and the check's
+    evaluations on disk); the reward curves and the case studies wait for all.
+
+    One writer: the results folder's lock (`ResultsFiles.lock`) is held for the whole call, so
+    a second `reproduce` (or `table`) on `settings.out` is refused at once. The tables,
+    hypotheses, reward curves and protocol.json are written together from one read of the runs
+    at the end (`atomic.atomic_write_files`), and the outputs of an earlier state this one does
+    not produce are removed. A run whose seed counts (or methods) would drop rows or runs the
+    folder's earlier outputs hold is refused before any job, saying what it would drop
+    (`table2.check_rerun`), unless `force`."""
+    check_executor(executor, address)
+    if max_runs is not None and (isinstance(max_runs, bool) or not isinstance(max_runs, int)
+                                 or max_runs < 0):
+        raise ValueError(f"--max-runs {max_runs!r}: want a whole number >= 0")
+    with ResultsFiles(settings.out).lock():
+        return _reproduce(settings, log, executor, address, only_seeds, max_runs, force)
+
+
+def _reproduce(settings: ReproduceSettings, log, executor: str, address: str | None,
+               only_seeds: tuple[int, int] | None, max_runs: int | None,
+               force: bool) -> dict[str, Any]:
+    t0 = time.perf_counter()
+    results = ResultsFiles(settings.out)
+    # a Ray worker's working directory need not be this one (on a cluster: another machine)
+    runs_dir = results.runs.resolve() if executor == "ray" else results.runs
+    run = partial(run_jobs, executor=executor, address=address)
+    counts = settings.seed_counts()
+    methods = settings.all_methods()
+    every = seed_major(counts)
+    finished = {job for job in every if run_finished(settings, runs_dir, *job)}
+    todo = [job for job in every if job not in finished
+            and (only_seeds is None or only_seeds[0] <= job[1] <= only_seeds[1])]
+    left_out = len(todo) - max_runs if max_runs is not None and len(todo) > max_runs else 0
+    todo = todo[:len(todo) - left_out]
+    # before any job: the tables will hold the runs finished before and those run now
+    for dropped in check_rerun(results.dir, _by_method(finished | set(todo)), force, counts):
+        log(f"--force: dropping {dropped}")
+    jobs = [_job(settings, runs_dir, executor, m, k) for m, k in todo]
+    log(f"{len(every)} runs ({', '.join(f'{m} x {n}' for m, n in counts.items())}); "
+        f"{len(finished)} finished before, {len(jobs)} to run now"
+        + (f" (seeds {only_seeds[0]}-{only_seeds[1]})" if only_seeds is not None else "")
+        + (f", {left_out} left for later (--max-runs {max_runs})" if left_out else "")
+        + f"; {settings.jobs} at a time; {settings.train_episodes} training and "
+        f"{settings.eval_episodes} evaluation episodes each, backend {settings.backend}"
+        + (f", preset {settings.env_config['preset']}"
+           if settings.env_config.get("preset") else "")
+        + (f"; as Ray tasks ({address or f'a local Ray of {settings.jobs} CPUs'})"
+           if executor == "ray" else ""))
+
+    def done(r: dict[str, Any]) -> None:
+        e = r["eval"]["summary"]
+        log(f"  {r['method']} seed {r['seed']}: collision {e['collision_rate']:.1%}, success "
+            f"{e['success_rate']:.1%}, avg reward {e['avg_reward']:.2f}")
+
+    if jobs:
+        run(jobs, settings.jobs, on_done=done)
+    t_runs = time.perf_counter() - t0
+    finished = {job for job in every if run_finished(settings, runs_dir, *job)}  # from disk
+    complete = len(finished) == len(every)
+    runs = _by_method(finished, counts)
+    check_rerun(results.dir, runs, force, counts)  # the runs on disk now: still nothing dropped
+    progress = {"finished": len(finished), "runs": len(every), "complete": complete,
+                "finished_per_method": {m: len(runs.get(m, [])) for m in counts}}
+    protocol = {"settings": settings.to_dict(), "protocol": settings.protocol,
+                "preset": settings.env_config.get("preset"), "revision": git_revision(),
+                "command": command_line(), "progress": progress,
+                "piece": {"only_seeds": list(only_seeds) if only_seeds else None,
+                          "max_runs": max_runs}}
+    if len(finished) < len(every):
+        log(f"{len(finished)} of {len(every)} runs finished; rerun the same command to continue "
+            f"(the highway-env check, the reward curves and the case studies wait for all)")
+    check = None  # the highway-env check's progress, once every run is finished
+    if complete and settings.highway_check and settings.backend != HIGHWAY:
+        budget = None if max_runs is None else max_runs - len(jobs)
+        check = _highway_check(settings, runs_dir, log, run, budget)
+        progress["highway_check"] = check
+        complete = check["finished"] == check["evaluations"]
+        progress["complete"] = complete
+    ours = {m: seeds for m, seeds in runs.items() if m != SB3_METHOD}
+    train_sum = training_wall_s(runs_dir, ours)
+    header = (f"command: `{command_line()}`  \nrevision: "
+              f"`{git_revision()}`  \nwall time of this command: "
+              f"{time.perf_counter() - t0:.0f} s (finished runs and evaluations are reused); "
+              f"training wall time summed over the runs (all sessions): {train_sum / 60:.0f} min "
+              f"({settings.jobs} at a time)"
+              + ("" if len(finished) == len(every) else f"  \n**partial: {len(finished)} of "
+                 f"{len(every)} runs of the protocol finished**")
+              + ("" if check is None or complete else f"  \n**partial: highway-env check "
+                 f"{check['finished']} of {check['evaluations']} evaluations**"))
+    ablations = [m for m in methods if m not in settings.methods]
+    # every output below comes from this one read of the runs (`runs`, the tables' evaluations)
+    files: dict[Path, str | bytes] = {}
+    remove = list(results.tables())  # no finished run: no tables (check_rerun let it drop them)
+    if runs:
+        tables = render_tables(settings.out, runs, ablations, "Table II, reproduced", header,
+                               settings.backend, check is not None, runs_dir=runs_dir)
+        for note in tables.notes:
+            log("  " + note)
+        files.update(tables.files)
+        remove = tables.remove
+    cases: dict[str, Any] = {}
+    if complete:
+        curves = {m: [episode_returns(RunFiles(runs_dir, m, seed)) for seed in range(counts[m])]
+                  for m in settings.methods}
+        files[results.reward_curves] = reward_curves_png(
+            curves, window=max(1, min(100, settings.train_episodes // 10)))
+        if settings.cases and "DQN-YI" in settings.methods:
+            preset = settings.env_config.get("preset")
+            if preset in (None, "paper"):
+                cases = _cases(settings, runs_dir, log)
+            else:
+                cases = _preset_cases(settings, runs_dir, preset, log)
+    else:  # the curves wait for every run: an earlier state's would not be of these runs
+        remove.append(results.reward_curves)
+    protocol.update({"wall_s_runs": round(t_runs, 1),
+                     "wall_s_training_all_runs": round(train_sum, 1),
+                     "wall_s_total": round(time.perf_counter() - t0, 1), "cases": cases})
+    files[results.protocol] = json.dumps(protocol, indent=2) + "\n"
+    stale = [p for p in remove if p.exists()]
+    atomic_write_files(files, stale)
+    for path in stale:
+        log(f"removed {path} (of an earlier state of the folder; this one does not produce it)")
+    if runs:
+        log(f"wrote {results.table2_csv}, {results.table2_md}"
+            + (f", {results.reward_curves}" if complete else ""))
+    return protocol
+
+
+def _by_method(jobs: set[tuple[str, int]], counts: dict[str, int] | None = None
+               ) -> dict[str, list[int]]:
+    """(method, seed) pairs -> method -> its seeds, sorted, in `counts`' order (methods with
+    none left out)."""
+    order = list(counts) if counts is not None else sorted({m for m, _ in jobs})
+    by = {m: sorted(k for mm, k in jobs if mm == m) for m in order}
+    return {m: seeds for m, seeds in by.items() if seeds}
+
+
+def run_finished(settings: ReproduceSettings, runs_dir: Path, method: str, seed: int) -> bool:
+    """Whether the run is trained to `settings.train_episodes` and evaluated under these
+    settings (its evaluation is that of the policy file on disk): its job would only read."""
+    files = RunFiles(runs_dir, method, seed)
+    ev = _eval_settings(settings)
+    if method == SB3_METHOD:
+        return cached_evaluation(files, ev, None, files.sb3_model) is not None
+    if not files.manifest.is_file():
+        return False
+    m = files.read_manifest()
+    now = _train_settings(settings, method, seed).to_dict()
+    return (m.get("status") == "done" and int(m.get("episodes", 0)) >= settings.train_episodes
+            and not settings_differ(m.get("settings", {}), now)
+            and cached_evaluation(files, ev, settings.model) is not None)
+
+
+def _job(settings: ReproduceSettings, runs_dir: Path, executor: str, method: str, seed: int):
+    if method == SB3_METHOD:
+        return partial(sb3_job, str(runs_dir), seed, settings.train_episodes,
+                       _eval_settings(settings), settings.hp, dict(settings.env_config),
+                       settings.num_envs)
+    return partial(run_job, _train_settings(settings, method, seed), str(runs_dir),
+                   _eval_settings(settings), settings.jobs == 1 and executor == "process")
+
+
+def _train_settings(settings: ReproduceSettings, method: str, seed: int) -> TrainSettings:
+    return TrainSettings(method, seed=seed, episodes=settings.train_episodes,
+                         num_envs=settings.num_envs, backend=settings.backend,
+                         checkpoint_every=settings.checkpoint_every,
+                         env_config=dict(settings.env_config), hp=settings.hp,
+                         model=settings.model)
+
+
+def _eval_settings(settings: ReproduceSettings) -> EvalSettings:
+    return EvalSettings(settings.eval_episodes, settings.eval_num_envs, settings.backend,
+                        env_config=dict(settings.env_config))
+
+
+def _highway_check(settings: ReproduceSettings, runs_dir: Path, log, run=run_jobs,
+                   budget: int | None = None) -> dict[str, int]:
+    """Best and worst seed (by success rate) of each method, evaluated again on highway-env
+    (jobs of `run`, `executors.run_jobs` by default: `settings.jobs` processes at a time; each
+    evaluation is cached beside its run); `table2.render_tables` notes them. At most `budget`
+    evaluations not on disk yet run (None: all). Returns how many there are and how many are
+    on disk now: {"evaluations": n, "finished": k}."""
+    ev = EvalSettings(settings.eval_episodes, HIGHWAY_CHECK_ENVS, HIGHWAY,
+                      env_config=dict(settings.env_config))
+    counts = settings.seed_counts()
+    per_run = {m: {k: run_evaluation(runs_dir, m, k, settings.backend)["summary"]
+                   for k in range(counts[m])} for m in settings.methods}
+    picks = highway_picks(per_run)
+
+    def on_disk(method: str, seed: int) -> bool:
+        return cached_evaluation(RunFiles(runs_dir, method, seed), ev, settings.model) is not None
+
+    todo = [pick for pick in picks if not on_disk(*pick)]
+    later = max(0, len(todo) - budget) if budget is not None else 0
+    todo = todo[:len(todo) - later]
+    log(f"highway-env check: {len(picks)} evaluations of {settings.eval_episodes} episodes; "
+        f"{len(picks) - len(todo) - later} on disk before, {len(todo)} to run now"
+        + (f", {later} left for later (--max-runs); rerun the same command to continue"
+           if later else ""))
+    if todo:
+        run([partial(_evaluate_job, str(runs_dir), method, seed, ev, settings.model)
+             for method, seed in todo], settings.jobs)
+    return {"evaluations": len(picks), "finished": sum(on_disk(*pick) for pick in picks)}
+
+
+def _evaluate_job(runs_dir: str, method: str, seed: int, ev: EvalSettings,
+                  model: str | None) -> dict[str, Any]:
+    r = evaluate_run(RunFiles(runs_dir, method, seed), method, ev, model)
+    return {"method": method, "seed": seed, "summary": r["summary"]}
+
+
+def _cases(settings: ReproduceSettings, runs_dir: Path, log) -> dict[str, Any]:
+    agent = load_agent(RunFiles(runs_dir, "DQN-YI", 0).policy)
+    return write_cases(agent, settings.out, "DQN-YI", "DQN-YI (seed 0)", model=settings.model,
+                       seed=0, log=log)
+
+
+#: the policies of the case studies on a preset other than the paper's, when in the run
+PRESET_CASE_METHODS = ("DQN-YI", "DQN")
+
+
+def _preset_cases(settings: ReproduceSettings, runs_dir: Path, preset: str,
+                  log) -> dict[str, Any]:
+    """`case_studies.write_preset_cases` into `out/cases/`: seed 0 of DQN-YI and of DQN (when
+    in the run) on the preset's two scenes; what `cases.json` holds, or why it was skipped."""
+    try:
+        check_case_preset(preset, settings.env_config)
+    except ValueError as exc:
+        log(f"case studies skipped: {exc}")
+        return {"skipped": str(exc)}
+    policies = [CasePolicy(load_agent(RunFiles(runs_dir, m, 0).policy), m, f"{m} (seed 0)")
+                for m in PRESET_CASE_METHODS if m in settings.methods]
+    return write_preset_cases(policies, preset, settings.out / "cases", model=settings.model,
+                              log=log, config=dict(settings.env_config))

@@ -1,0 +1,347 @@
+"""The value of information (issue 11): the scripted reference policies on the same episodes.
+
+Four policies play the same episodes (the same scenario draws: on the batch backend the
+scenarios of `sample_scenarios(config, default_rng(seed), episodes)`, on highway-env the seeds
+seed .. seed + episodes - 1), so every comparison is paired episode by episode:
+
+* `cautious`, `trusting`, `wary` and `oracle` from `socialdrive.sim.policies`;
+* `estimate`, the scripted counterpart of DQN-YI: at every step P(yield) of the TV from the
+  intention model (the features of `interaction_state()`, as `IntentionObservation` computes
+  them), then the gap rule trusting the TV when P(yield) >= `threshold`, wary otherwise (the
+  oracle's rule with the estimated intention); in a stream, P(yield) of each TV (pair by pair)
+  and the trust TV by TV.
+
+`voi_success` = success(oracle) - the best blind success (the best of cautious, trusting and
+wary), in points; `recovered` = (success(estimate) - best blind) / (success(oracle) - best
+blind).  Both with a paired percentile bootstrap over episodes: each resample draws episodes
+(the same draw for every policy) and takes the best blind policy of that resample, so the
+choice of the better blind policy is inside the interval.
+
+Memory does not grow with the episodes beyond a few bytes each: each policy's episodes are kept
+as `EpisodeArrays` (the numbers the summaries read, 14 bytes an episode), the batch backend runs
+them in chunks (`iter_batch_episodes`) and the bootstraps draw their resamples a block at a time
+(`intervals.resample_blocks`); the numbers are those of one lockstep run and one draw.  Episodes
+are bounded by `MAX_EPISODES`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from socialdrive.bounds import check_bounds, integer, number
+from socialdrive.intent.model import IntentModel
+from socialdrive.intervals import bootstrap_mean, resample_blocks, wilson
+from socialdrive.progress import Progress
+from socialdrive.sim.config import YIELDING, make_config
+from socialdrive.sim.constants import TV
+from socialdrive.sim.episode_stats import EpisodeOutcome
+from socialdrive.sim.policies import gap_rule_actions
+
+VOI_POLICIES = ("cautious", "trusting", "wary", "oracle", "estimate")
+BLIND = ("cautious", "trusting", "wary")
+BACKENDS = ("batch", "highway")
+OUTCOMES = ("collision", "success", "neither")
+N_BOOT = 2000
+#: most episodes of a VOI (`socialdrive voi`, and each cell of `voi-map`), which a 2-core
+#: machine runs: measured on one core (interactive preset, batch), about 550 episodes of the
+#: five policies a second (1e7: 5 h) and the summaries' bootstraps 35 min more at 1e7; memory
+#: about 0.5 GB plus 14 bytes an episode and policy (1e7: 0.7 GB; the bootstraps' peak at 1e7
+#: stays under 1 GB, within a 5 GB limit of address space)
+MAX_EPISODES = 10_000_000
+EPISODES = integer(1, MAX_EPISODES)
+
+
+def estimate_actions(model: IntentModel, threshold: float, state, interaction: Mapping) -> np.ndarray:
+    """The `estimate` policy on N envs: trusting toward a TV whose P(yield) >= threshold, wary
+    toward the others (the oracle's rule with the estimated intention); with a stream of k TVs,
+    TV by TV (P(yield) of each AV-TV j pair, trust (N, k))."""
+    from socialdrive.agents.observations import interaction_arrays, state_keys, yield_probability
+
+    k = state.x.shape[1] - TV  # the TVs of the state arrays: AV, FV, TV 0 .. TV k-1
+    p = yield_probability(model, interaction_arrays(interaction, state.n, k, "estimate",
+                                                    state_keys(model)))
+    return gap_rule_actions(state, (p >= threshold).reshape(state.n, k), wary=True)
+
+
+@dataclass(frozen=True)
+class VoiSettings:
+    episodes: int
+    backend: str = "batch"
+    config: Mapping[str, Any] = field(default_factory=dict)
+    seed: int = 0
+    threshold: float = 0.5
+    model: IntentModel | None = None  # None: the packaged "sim" model
+
+    def __post_init__(self) -> None:
+        check_bounds({"episodes": self.episodes, "seed": self.seed, "threshold": self.threshold},
+                     {"episodes": EPISODES, "seed": integer(0), "threshold": number(0, 1)},
+                     what="voi:")
+        if self.backend not in BACKENDS:
+            raise ValueError(f"backend {self.backend!r}; allowed: {', '.join(BACKENDS)}")
+        make_config(dict(self.config))  # validate before any work
+
+
+_CODES = {k: i for i, k in enumerate(OUTCOMES)}
+
+
+class EpisodeArrays:
+    """One policy's episodes as the VOI's summaries read them, in episode order: compact arrays
+    of 14 bytes an episode (a list of `EpisodeOutcome` takes about a kilobyte an episode).
+
+    `outcome` (int8): the index in OUTCOMES of the episode's outcome; `lane_change_step`
+    (int32): `EpisodeOutcome.lane_change_step`, 0 without a lane change; `episode_return`
+    (float64); `tv_yields` (bool): `tv_intention` is yielding (the scenario's, the same for
+    every policy: the pairing)."""
+
+    __slots__ = ("outcome", "lane_change_step", "episode_return", "tv_yields")
+    __hash__ = None  # type: ignore[assignment]  (mutable arrays)
+
+    def __init__(self, n: int) -> None:
+        self.outcome = np.zeros(n, dtype=np.int8)
+        self.lane_change_step = np.zeros(n, dtype=np.int32)
+        self.episode_return = np.zeros(n, dtype=np.float64)
+        self.tv_yields = np.zeros(n, dtype=bool)
+
+    @classmethod
+    def of(cls, outcomes: Sequence[EpisodeOutcome]) -> EpisodeArrays:
+        arrays = cls(len(outcomes))
+        arrays.put(0, outcomes)
+        return arrays
+
+    def put(self, start: int, outcomes: Sequence[EpisodeOutcome]) -> int:
+        """Episodes start, start + 1, ...: these outcomes; the next episode's index."""
+        n = len(outcomes)
+        at = slice(start, start + n)
+        self.outcome[at] = np.fromiter((_CODES[o.outcome] for o in outcomes), np.int8, n)
+        self.lane_change_step[at] = np.fromiter((o.lane_change_step or 0 for o in outcomes),
+                                                np.int32, n)
+        self.episode_return[at] = np.fromiter((o.episode_return for o in outcomes), np.float64, n)
+        self.tv_yields[at] = np.fromiter((o.tv_intention == YIELDING for o in outcomes), bool, n)
+        return start + n
+
+    def __len__(self) -> int:
+        return len(self.outcome)
+
+    @property
+    def success(self) -> np.ndarray:
+        """(n,) bool: the episode succeeded (no collision)."""
+        return self.outcome == _CODES["success"]
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, EpisodeArrays):
+            return NotImplemented
+        return all(np.array_equal(getattr(self, k), getattr(other, k)) for k in self.__slots__)
+
+
+Outcomes = EpisodeArrays | Sequence[EpisodeOutcome]
+
+
+def as_arrays(outcomes: Outcomes) -> EpisodeArrays:
+    return outcomes if isinstance(outcomes, EpisodeArrays) else EpisodeArrays.of(list(outcomes))
+
+
+def _batch_outcomes(name: str, s: VoiSettings, model: IntentModel,
+                    progress: Progress) -> EpisodeArrays:
+    from socialdrive.sim.batch.episodes import iter_batch_episodes
+    from socialdrive.sim.batch.policies import policy_state
+
+    policy: Any = name
+    if name == "estimate":
+        def policy(venv):
+            return estimate_actions(model, s.threshold, policy_state(venv.sim),
+                                    venv.interaction_state())
+    out, at = EpisodeArrays(s.episodes), 0
+    for part in iter_batch_episodes(policy, s.episodes, config=s.config, seed=s.seed):
+        at = out.put(at, part)
+        progress.update(len(part), policy=name)
+    return out
+
+
+def _highway_outcomes(name: str, s: VoiSettings, model: IntentModel,
+                      progress: Progress) -> EpisodeArrays:
+    import gymnasium as gym
+
+    import socialdrive  # noqa: F401  (registers the env)
+    from socialdrive.sim.constants import ENV_ID
+    from socialdrive.sim.episodes import run_episode
+    from socialdrive.sim.highway.arrays import policy_state
+    from socialdrive.sim.highway.policies import make_policy
+
+    if name == "estimate":
+        def policy(base, obs=None) -> int:
+            return int(estimate_actions(model, s.threshold, policy_state(base),
+                                        base.interaction_state())[0])
+    else:
+        policy = make_policy(name)
+    env = gym.make(ENV_ID, config=dict(s.config))
+    out = EpisodeArrays(s.episodes)
+    for i in range(s.episodes):
+        out.put(i, [run_episode(env, policy, seed=s.seed + i)])
+        progress.update(1, policy=name)
+    env.close()
+    return out
+
+
+def run_voi(s: VoiSettings, progress: bool = True) -> dict[str, EpisodeArrays]:
+    """Each policy's outcomes on the same `s.episodes` episodes, in episode order (`progress`
+    False: no bar, as inside the VOI map's own)."""
+    model = s.model
+    if model is None:
+        from socialdrive.intent import load_default_model
+
+        model = load_default_model("sim")
+    bar = Progress(s.episodes * len(VOI_POLICIES), f"voi {s.backend}", enabled=progress)
+    results = {}
+    try:
+        for name in VOI_POLICIES:
+            run = _batch_outcomes if s.backend == "batch" else _highway_outcomes
+            results[name] = run(name, s, model, bar)
+    finally:
+        bar.close()
+    return results
+
+
+@dataclass(frozen=True)
+class PolicySummary:
+    n: int
+    counts: dict[str, int]  # collision, success, neither
+    rates: dict[str, tuple[float, float, float]]  # rate, Wilson 95 % (fractions)
+    lane_change_time: tuple[float, float, float]  # s: mean, bootstrap 95 % (episodes with one)
+    lane_changes: int
+    episode_return: tuple[float, float, float]
+
+
+def summarise_policy(outcomes: Outcomes, policy_frequency: float) -> PolicySummary:
+    e = as_arrays(outcomes)
+    n = len(e)
+    counts = {k: int(np.count_nonzero(e.outcome == _CODES[k])) for k in OUTCOMES}
+    rates = {k: (c / n, *wilson(c, n)) for k, c in counts.items()}
+    steps = e.lane_change_step
+    times = steps[steps > 0] / policy_frequency
+    returns = e.episode_return
+    mean = lambda x: float(np.mean(x)) if len(x) else math.nan  # noqa: E731
+    return PolicySummary(n, counts, rates, (mean(times), *bootstrap_mean(times)), len(times),
+                         (mean(returns), *bootstrap_mean(returns)))
+
+
+@dataclass(frozen=True)
+class Voi:
+    best_blind: str
+    voi_success: tuple[float, float, float]  # points: estimate, 95 % paired bootstrap
+    recovered: tuple[float, float, float]  # fraction: estimate, 95 % over resamples with voi > 0
+    recovered_defined: int  # resamples whose denominator was > 0 (of N_BOOT)
+
+
+def paired_voi(results: Mapping[str, Outcomes], n_boot: int = N_BOOT, seed: int = 0) -> Voi:
+    """voi_success and recovered with the paired bootstrap over episodes (module docstring)."""
+    success = {k: as_arrays(v).success.view(np.uint8) for k, v in results.items()}
+    n = len(success["oracle"])
+    if any(len(v) != n for v in success.values()):
+        raise ValueError("paired_voi: the policies played different numbers of episodes")
+    # a success rate: successes / n (the mean of the 0/1 successes, exactly)
+    rate = {k: np.array(int(np.count_nonzero(v)) / n) for k, v in success.items()}
+    best = max(BLIND, key=lambda k: (rate[k], k == "trusting"))
+
+    def stats(means: Mapping[str, np.ndarray]):
+        blind = np.max([means[k] for k in BLIND], axis=0)
+        gain = means["oracle"] - blind
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = (means["estimate"] - blind) / gain
+        return gain, np.where(gain > 0, ratio, np.nan)
+
+    gain, ratio = stats(rate)
+    rng = np.random.default_rng(seed)
+    boot_counts: dict[str, list[np.ndarray]] = {k: [] for k in success}
+    for idx in resample_blocks(rng, n, n_boot):  # the same draw for every policy: paired
+        for k, v in success.items():
+            boot_counts[k].append(v[idx].sum(axis=1, dtype=np.int64))
+    b_gain, b_ratio = stats({k: np.concatenate(v) / n for k, v in boot_counts.items()})
+    lo, hi = np.quantile(b_gain, [0.025, 0.975])
+    ok = b_ratio[np.isfinite(b_ratio)]
+    r_lo, r_hi = np.quantile(ok, [0.025, 0.975]) if ok.size else (math.nan, math.nan)
+    return Voi(best, (100 * float(gain), 100 * float(lo), 100 * float(hi)),
+               (float(ratio), float(r_lo), float(r_hi)), int(ok.size))
+
+
+@dataclass(frozen=True)
+class VoiSummary:
+    """What is reported of one `run_voi`: each policy's summary, and the VOI."""
+
+    policies: dict[str, PolicySummary]
+    voi: Voi
+
+
+def summarise_voi(s: VoiSettings, results: Mapping[str, Outcomes] | VoiSummary) -> VoiSummary:
+    """The summaries of `run_voi`'s results (a `VoiSummary` is returned as it is: the report
+    and the CSV row of one run share its bootstraps)."""
+    if isinstance(results, VoiSummary):
+        return results
+    freq = float(make_config(dict(s.config))["policy_frequency"])
+    return VoiSummary({name: summarise_policy(results[name], freq) for name in VOI_POLICIES},
+                      paired_voi(results, seed=s.seed))
+
+
+def voi_row(s: VoiSettings, results: Mapping[str, Outcomes] | VoiSummary) -> dict[str, Any]:
+    """The numbers of one `run_voi` as a flat row (the VOI map's CSV row without its knobs):
+    each policy's outcome rates in % with Wilson 95 %, best_blind, voi_success and recovered
+    with their paired bootstrap intervals, the episodes."""
+    summary = summarise_voi(s, results)
+    row: dict[str, Any] = {}
+    for name in VOI_POLICIES:
+        p = summary.policies[name]
+        for k in OUTCOMES:
+            rate, lo, hi = p.rates[k]
+            row[f"{name}_{k}"], row[f"{name}_{k}_lo"], row[f"{name}_{k}_hi"] = (
+                round(100 * rate, 3), round(100 * lo, 3), round(100 * hi, 3))
+    v = summary.voi
+    row["best_blind"] = v.best_blind
+    row["voi_success"], row["voi_lo"], row["voi_hi"] = (round(x, 3) for x in v.voi_success)
+    row["recovered"], row["recovered_lo"], row["recovered_hi"] = (
+        round(x, 4) if math.isfinite(x) else math.nan for x in v.recovered)
+    row["episodes"] = s.episodes
+    return row
+
+
+def write_voi_csv(path, s: VoiSettings, results: Mapping[str, Outcomes] | VoiSummary,
+                  command: str, revision: str):
+    """`voi_row` as a one-row CSV (atomically), with the preset, the command and the revision."""
+    import pandas as pd
+
+    from socialdrive.atomic import atomic_write
+
+    row = {"preset": s.config.get("preset") or "paper", **voi_row(s, results),
+           "command": command, "revision": revision}
+    return atomic_write(path, lambda tmp: pd.DataFrame([row]).to_csv(tmp, index=False))
+
+
+def format_voi(s: VoiSettings, results: Mapping[str, Outcomes] | VoiSummary) -> str:
+    """The report `socialdrive voi` prints: a table per policy, then the voi and recovered lines."""
+    summary = summarise_voi(s, results)
+    preset = s.config.get("preset") or "paper (default)"
+    lines = [f"voi: preset={preset} backend={s.backend} episodes={s.episodes} seed={s.seed} "
+             f"threshold={s.threshold} (rates %, Wilson 95 %; means, bootstrap 95 %)",
+             f"{'policy':<9} {'collision %':>22} {'success %':>22} {'neither %':>22} "
+             f"{'lane change s (n)':>28} {'return':>26}"]
+    pct = lambda r: f"{100 * r[0]:6.2f} [{100 * r[1]:5.2f}, {100 * r[2]:6.2f}]"  # noqa: E731
+    num = lambda m: f"{m[0]:7.2f} [{m[1]:7.2f}, {m[2]:7.2f}]"  # noqa: E731
+    for name in VOI_POLICIES:
+        p = summary.policies[name]
+        lines.append(f"{name:<9} {pct(p.rates['collision']):>22} {pct(p.rates['success']):>22} "
+                     f"{pct(p.rates['neither']):>22} {num(p.lane_change_time) + f' ({p.lane_changes})':>28} "
+                     f"{num(p.episode_return):>26}")
+    v = summary.voi
+    g, r = v.voi_success, v.recovered
+    lines.append(f"best_blind={v.best_blind} (voi_success: success(oracle) - best blind, points, "
+                 f"paired bootstrap over episodes, {N_BOOT} resamples)")
+    lines.append(f"voi_success={g[0]:+.2f} [{g[1]:+.2f}, {g[2]:+.2f}]")
+    note = f" (over the {v.recovered_defined} of {N_BOOT} resamples with voi_success > 0)"
+    if not g[1] > 0:
+        note = (" (voi_success's interval is not above 0: no information to recover is shown, "
+                "the fraction is not meaningful)")
+    lines.append(f"recovered={r[0]:.3f} [{r[1]:.3f}, {r[2]:.3f}]{note}")
+    return "\n".join(lines)

@@ -1,0 +1,112 @@
+"""`bench protocol` and `bench update` (issue 12 item 4): the protocol's runs counted by
+`reproduce`'s own job list, the cost model worked by hand, the update benchmark's bookkeeping
+(eager only: a compile costs seconds to minutes, docs/runs.md "What a protocol costs")."""
+
+import json
+
+import pytest
+import torch
+from typer.testing import CliRunner
+
+from socialdrive.bench.protocol_cost import (
+    ISSUE12_PROTOCOL,
+    committed_training,
+    highway_checks,
+    protocol_cost,
+    protocol_runs,
+    schedule,
+    training_estimate,
+)
+from socialdrive.bench.update import apply_variant, bench_update, run_variants
+from socialdrive.cli import app
+from socialdrive.runs.sb3_check import METHOD as SB3_METHOD
+from socialdrive.studies.learners.protocols import Protocol
+
+runner = CliRunner()
+
+
+def test_issue12_protocol_has_the_issues_runs():
+    runs = protocol_runs(ISSUE12_PROTOCOL)
+    # by hand: interactive 3 x 20 + 10 + 10 + 4 x 5 + 3 = 103; dense 3 x 10 = 30
+    assert len(runs) == 133
+    assert sum(r.preset == "interactive" for r in runs) == 103
+    assert sum(r.preset == "dense" for r in runs) == 30
+    count = {}
+    for r in runs:
+        count[(r.preset, r.label)] = count.get((r.preset, r.label), 0) + 1
+    assert count[("interactive", "DQN-oracle")] == 20
+    assert count[("interactive", "DQN-YI+RES")] == 10 and count[("interactive", "DQN-YI")] == 20
+    assert count[("interactive", SB3_METHOD)] == 3 and count[("interactive", "A2C")] == 5
+    # the highway-env check: best and worst seed of each method of each group (3 + 1 + 1 + 4
+    # methods on interactive, SB3's row not checked, 3 on dense)
+    assert len(highway_checks(ISSUE12_PROTOCOL)) == 2 * 12
+
+
+def test_schedule_is_longest_first_on_the_first_free_slot():
+    # by hand, 2 slots: 5 | 4, 4+3=7, 5+3=8, 7+2=9, 8+1=9
+    assert schedule([1, 3, 5, 2, 4, 3], 2) == 9
+    assert schedule([1, 3, 5, 2, 4, 3], 1) == 18
+    assert schedule([1, 3, 5, 2, 4, 3], 10) == 5
+
+
+def test_training_estimate_by_hand():
+    committed = {"wall_s": 200.0, "agent_s": 150.0, "env_s": 30.0}
+    short = {"train_episodes": 100, "transitions": 1200, "env_s": 6.0, "train_s": 12.0}
+    paper = {"train_episodes": 100, "transitions": 1000, "env_s": 4.0, "train_s": 10.0}
+    # the same short run costs 1.2 x the CPU time on the preset: so does the long one
+    assert training_estimate(committed, short, paper) == (pytest.approx(240), pytest.approx(1.2))
+
+
+def _write_run(runs, method, seed, **fields):
+    d = runs / method.lower().replace(" ", "-") / f"seed{seed}"
+    d.mkdir(parents=True)
+    (d / "run.json").write_text(json.dumps({"method": method, "episodes": 5000,
+                                            "status": "done", **fields}))
+
+
+def test_protocol_cost_with_measured_numbers_given(tmp_path):
+    runs = tmp_path / "runs"
+    for k in (0, 1, 2):
+        _write_run(runs, "DQN", k, wall_s=200.0 + k, agent_s=150.0, env_s=30.0,
+                   updates=90000, transitions=90200)
+    _write_run(runs, "DQN", 3, wall_s=9999.0, status="stopped")  # not a finished run
+    _write_run(runs, "DQN", 4, wall_s=9999.0, episodes=150)  # not 5000 episodes
+
+    def measure(method, preset, episodes, eval_episodes, highway_episodes):
+        return {"train_s": 1.0, "train_episodes": 100, "transitions": 1000, "env_s": 4.0,
+                "updates": 800, "eval_s_per_episode": 0.01, "highway_s_per_episode": 0.1}
+
+    r = protocol_cost(runs, (Protocol("p", "paper", {"DQN": 2}),), machines=(1, 4),
+                      measure=measure)
+    # 2 runs of 201 s (the median) + 50 s of evaluation; 2 highway-env checks of 500 s
+    assert [p["train_s"] for p in r["runs"]] == [pytest.approx(201)] * 2
+    assert r["cpu_s_train"] == pytest.approx(402) and r["cpu_s_eval"] == pytest.approx(100)
+    assert r["cpu_s_checks"] == pytest.approx(1000)
+    assert r["wall_s"] == {1: pytest.approx(251 + 500), 4: pytest.approx(251 + 500)}
+    assert r["committed"]["DQN"]["runs"] == 3
+
+
+def test_committed_training_needs_finished_runs(tmp_path):
+    with pytest.raises(ValueError, match="no finished 5000-episode run logs"):
+        committed_training(tmp_path)
+    r = runner.invoke(app, ["bench", "protocol", "--runs", str(tmp_path)])
+    assert r.exit_code == 2 and "no finished" in r.output
+    r = runner.invoke(app, ["bench", "protocol", "--machines", "1,x"])
+    assert r.exit_code == 2 and "--machines" in r.output
+
+
+def test_bench_update_bookkeeping_eager():
+    torch.set_num_threads(1)
+    a, b = run_variants(("eager", "eager"), 4, 2, updates=5, warmup=1, rounds=2)
+    assert a["updates"] == b["updates"] == 6  # every call an update (past learning_starts)
+    # same seed: same weights, memory and batches -> the same parameters, bit for bit
+    assert all(torch.equal(a["params"][k], b["params"][k]) for k in a["params"])
+    r = bench_update(("eager",), updates=3, warmup=1, obs_dim=4, n_actions=2, rounds=3)
+    (row,) = r["rows"]
+    assert row["ratio"] == 1.0 and row["max_abs_diff"] == row["max_abs_diff_after_warmup"] == 0.0
+    with pytest.raises(ValueError, match="updates"):
+        bench_update(("eager",), updates=0, obs_dim=4, n_actions=2)
+    with pytest.raises(ValueError, match="unknown variant"):
+        bench_update(("jit",), obs_dim=4, n_actions=2)
+    with pytest.raises(ValueError, match="unknown variant"):
+        apply_variant(None, "jit")

@@ -1,0 +1,89 @@
+import csv
+import dataclasses
+import json
+
+import pytest
+from typer.testing import CliRunner
+
+from socialdrive.cli import app
+from socialdrive.studies.learners.reproduce import ReproduceSettings, reproduce
+from tests.envs import FAST_ENV
+
+runner = CliRunner()
+
+
+def test_reproduce_writes_every_output_and_resumes(tmp_path, intent_model_path):
+    s = ReproduceSettings(out=tmp_path, methods=("DQN", "DQN-YI"), seeds=2, train_episodes=3,
+                          eval_episodes=4, eval_num_envs=2, jobs=1, checkpoint_every=2,
+                          model=str(intent_model_path), env_config=FAST_ENV)
+    protocol = reproduce(s, log=lambda *_: None)
+    for name in ("table2.csv", "table2.md", "reward_curves.png", "case1.png", "case2.png",
+                 "case1.gif", "case2.gif", "protocol.json"):
+        assert (tmp_path / name).stat().st_size > 0, name
+    with (tmp_path / "table2.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert [(r["method"], r["seed"]) for r in rows] == [
+        ("DQN", "0"), ("DQN", "1"), ("DQN", "all"), ("DQN-YI", "0"), ("DQN-YI", "1"),
+        ("DQN-YI", "all"), ("SB3 DQN", "0"), ("SB3 DQN", "1"), ("SB3 DQN", "all")]
+    assert all(int(float(r["episodes"])) == 4 for r in rows if r["seed"] != "all")
+    assert set(protocol["cases"]) == {"case1", "case2"}
+    md = (tmp_path / "table2.md").read_text()
+    assert "| DQN-YI | " in md.split("Difference from DQN")[1]
+    assert "| SB3 DQN | " in md.split("By the TV's hidden intention")[0]
+    assert "highway-env check, SB3 DQN" not in md  # the check covers the table's methods
+    before = (tmp_path / "runs" / "dqn" / "seed0" / "eval_highway.json").read_text()
+    # everything is reused (the case studies, drawn again on every call, are not redrawn: 4 s)
+    reproduce(dataclasses.replace(s, cases=False), log=lambda *_: None)
+    assert (tmp_path / "runs" / "dqn" / "seed0" / "eval_highway.json").read_text() == before
+    # `socialdrive table` writes the same tables from the run folders alone
+    r = runner.invoke(app, ["table", "--runs", str(tmp_path), "--out", str(tmp_path / "t")])
+    assert r.exit_code == 0, r.output
+    assert (tmp_path / "t" / "table2.csv").read_bytes() == (tmp_path / "table2.csv").read_bytes()
+    assert ((tmp_path / "t" / "table2.md").read_text().splitlines()[5:]
+            == (tmp_path / "table2.md").read_text().splitlines()[5:])
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["train", "--method", "DQN-XL"], "unknown method"),
+    (["train", "--method", "DQN", "--backend", "carla"], "unknown backend"),
+    (["train", "--method", "DQN", "--hp", "{bad"], "--hp"),
+    (["train", "--method", "DQN", "--hp", '{"gamma": 2}'], "gamma"),
+    (["train", "--method", "DQN", "--config", '{"preset": "nope"}'], "preset"),
+    (["evaluate", "--policy", "missing.pt", "--method", "DQN"], "missing.pt"),
+    (["reproduce", "--methods", "DQN,Nope", "--quick"], "Nope"),
+    (["reproduce", "--quick", "--checkpoint-every", "0"], "checkpoint_every"),
+])
+def test_bad_input_exits_2_with_a_clear_message(tmp_path, args, needle):
+    result = runner.invoke(app, args + (["--out", str(tmp_path / "o")]
+                                        if args[0] != "evaluate" else []))
+    assert result.exit_code == 2, result.output
+    assert needle in result.output
+
+
+def test_corrupt_policy_and_unwritable_results(tmp_path):
+    bad = tmp_path / "policy.pt"
+    bad.write_bytes(b"garbage")
+    r = runner.invoke(app, ["evaluate", "--policy", str(bad), "--method", "DQN"])
+    assert r.exit_code == 2 and "policy.pt" in r.output
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    r = runner.invoke(app, ["train", "--method", "DQN", "--episodes", "1", "--out",
+                            str(blocker / "runs"), "--config", json.dumps(FAST_ENV)])
+    assert r.exit_code == 2 and "cannot write" in r.output
+
+
+@pytest.mark.parametrize("executor", ["process", "ray"])
+@pytest.mark.parametrize("inside", [False, True])
+def test_reproduce_refuses_an_out_that_is_a_file_before_any_run_starts(tmp_path, executor,
+                                                                        inside):
+    """--out a file (or a folder under a file): refused before the runs are counted, so no job
+    process and no Ray is started."""
+    from tests.cli.refusal import refused
+
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    out = blocker / "results" if inside else blocker
+    refused(["reproduce", "--quick", "--methods", "DQN", "--no-sb3", "--no-highway-check",
+             "--executor", executor, "--out", str(out)], f"--out {out}", "is a file",
+            absent="to run now")
+    assert blocker.read_text() == "x"
