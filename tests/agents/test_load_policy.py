@@ -1,4 +1,4 @@
-"""Agent.load_policy / check_header: the public side of loading a policy (issue 10)."""
+"""Agent.load_policy / check_header: the public side of loading a policy."""
 
 import numpy as np
 import pytest

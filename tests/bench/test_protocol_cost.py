@@ -1,4 +1,4 @@
-"""`bench protocol` and `bench update` (issue 12 item 4): the protocol's runs counted by
+"""`bench protocol` and `bench update`: the protocol's runs counted by
 `reproduce`'s own job list, the cost model worked by hand, the update benchmark's bookkeeping
 (eager only: a compile costs seconds to minutes, docs/runs.md "What a protocol costs")."""
 
@@ -9,7 +9,7 @@ import torch
 from typer.testing import CliRunner
 
 from socialdrive.bench.protocol_cost import (
-    ISSUE12_PROTOCOL,
+    PREREGISTERED_PROTOCOLS,
     committed_training,
     highway_checks,
     protocol_cost,
@@ -25,8 +25,8 @@ from socialdrive.studies.learners.protocols import Protocol
 runner = CliRunner()
 
 
-def test_issue12_protocol_has_the_issues_runs():
-    runs = protocol_runs(ISSUE12_PROTOCOL)
+def test_the_preregistered_protocols_have_their_runs():
+    runs = protocol_runs(PREREGISTERED_PROTOCOLS)
     # by hand: interactive 3 x 20 + 10 + 10 + 4 x 5 + 3 = 103; dense 3 x 10 = 30
     assert len(runs) == 133
     assert sum(r.preset == "interactive" for r in runs) == 103
@@ -39,7 +39,7 @@ def test_issue12_protocol_has_the_issues_runs():
     assert count[("interactive", SB3_METHOD)] == 3 and count[("interactive", "A2C")] == 5
     # the highway-env check: best and worst seed of each method of each group (3 + 1 + 1 + 4
     # methods on interactive, SB3's row not checked, 3 on dense)
-    assert len(highway_checks(ISSUE12_PROTOCOL)) == 2 * 12
+    assert len(highway_checks(PREREGISTERED_PROTOCOLS)) == 2 * 12
 
 
 def test_schedule_is_longest_first_on_the_first_free_slot():

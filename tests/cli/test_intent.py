@@ -170,7 +170,7 @@ def test_evaluate_scores_per_group(frames_csv: Path, tmp_path: Path) -> None:
 
 def test_evaluate_splits_by_group_and_time(frames_csv: Path, tmp_path: Path) -> None:
     """`--split-csv/--split-png`: per group (here: case parity) and per time bin, with the
-    pooled row equal to the overall score; without them the markdown is today's."""
+    pooled row equal to the overall score; without them the output has no per-time-bin scores."""
     df = pd.read_csv(frames_csv)
     cases = tmp_path / "cases.csv"
     ids = sorted(df["case_id"].unique())

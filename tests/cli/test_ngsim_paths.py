@@ -1,4 +1,4 @@
-"""Issue 9: `ngsim cases` / `ngsim info` refuse bad paths before any work, with exit code 2
+"""`ngsim cases` / `ngsim info` refuse bad paths before any work, with exit code 2
 and an `error:` line (an output on an input, two outputs on one file, an output that is a
 directory, an input that is a directory)."""
 

@@ -1,4 +1,4 @@
-"""Issue 9: `simulate` and `cases` refuse bad input with one `error:` line and exit code 2,
+"""`simulate` and `cases` refuse bad input with one `error:` line and exit code 2,
 before any work and without writing anything (no traceback)."""
 
 from __future__ import annotations

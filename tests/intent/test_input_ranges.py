@@ -1,4 +1,4 @@
-"""Issue 9: impossible inputs of the intention model are refused with a clear error: an
+"""Impossible inputs of the intention model are refused with a clear error: an
 unbounded number of bins, an SVO angle outside [0, 90] degrees (or an infinite value) as
 evidence or in a frames table, a model file of another format or version; and the numbers
 in the messages are plain (never ``np.float64(...)``)."""

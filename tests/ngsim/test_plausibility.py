@@ -1,4 +1,4 @@
-"""Issue 9: impossible NGSIM data is refused, and data that real files can hold is kept
+"""Impossible NGSIM data is refused, and data that real files can hold is kept
 with a warning: speeds (all zero, mostly negative, a few negative) and lengths in metres
 labelled as feet."""
 

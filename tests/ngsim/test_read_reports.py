@@ -1,4 +1,4 @@
-"""Issue 9: what reading reports is right: the kept-row count after duplicates are dropped,
+"""What reading reports is right: the kept-row count after duplicates are dropped,
 where a compressed file is cut, and plain numbers (never ``np.float64(...)``) in errors."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The run lifecycle (issue 9): Ctrl-C stops `train` and `reproduce` cleanly and leaves every run
+"""The run lifecycle: Ctrl-C stops `train` and `reproduce` cleanly and leaves every run
 resumable; one writer per run folder (an OS lock held for the run's life)."""
 
 import json
@@ -139,7 +139,7 @@ def test_ctrl_c_twice_stops_reproduce_within_seconds_and_a_rerun_continues(tmp_p
         os.killpg(proc.pid, signal.SIGINT)
         t0 = time.time()
         time.sleep(0.3)
-        os.killpg(proc.pid, signal.SIGINT)  # impatient: it used to deadlock here
+        os.killpg(proc.pid, signal.SIGINT)  # impatient: a second Ctrl-C must not deadlock it
         release.touch()
         _, err = proc.communicate(timeout=90)  # a deadlock (a second Ctrl-C) never ends
         took = time.time() - t0
@@ -262,4 +262,4 @@ def test_a_failing_job_stops_the_running_ones_and_its_error_is_raised():
     t0 = time.time()
     with pytest.raises(ValueError, match="bad input in job 1"):
         run_jobs([_sleeps, _fails, _sleeps], n_procs=2)
-    assert time.time() - t0 < 60  # the old pool waited for the sleeping job (120 s)
+    assert time.time() - t0 < 60  # not waiting for the sleeping job (120 s)

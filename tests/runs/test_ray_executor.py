@@ -1,4 +1,4 @@
-"""The Ray executor (issue 12): the same jobs as Ray tasks give the same tables as the process
+"""The Ray executor: the same jobs as Ray tasks give the same tables as the process
 executor; a worker killed mid-run is retried and its run resumes from its checkpoint; a job that
 raises is reported, not retried; Ctrl-C leaves the runs resumable; the CLI's refusals.
 

@@ -1,4 +1,4 @@
-"""DQN-YI+RES (issue 12): RES computed online from `interaction_state()` equals the recorded RES
+"""DQN-YI+RES: RES computed online from `interaction_state()` equals the recorded RES
 of the same episode, P(yield) with RES is pyAgrum's, the paper's model is unchanged, and the
 method takes only a model with the RES node."""
 

@@ -1,4 +1,4 @@
-"""DQN-YI in a stream of TVs (issue 11): P(yield) pair by pair, the observations of the
+"""DQN-YI in a stream of TVs: P(yield) pair by pair, the observations of the
 intention and oracle wrappers per TV, and the `estimate` policy's trust TV by TV."""
 
 from __future__ import annotations

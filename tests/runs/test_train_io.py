@@ -1,4 +1,4 @@
-"""Training I/O (issue 9): errors instead of tracebacks, nothing half-written, a policy file that
+"""Training I/O: errors instead of tracebacks, nothing half-written, a policy file that
 does not load is not kept, TensorBoard steps once each, progress without a terminal."""
 
 import json
@@ -98,7 +98,7 @@ def test_resume_of_a_finished_run_with_a_truncated_policy_trains_it_again(tmp_pa
     r = _train_cli(tmp_path, "--resume")
     assert r.exit_code == 0, r.output
     assert "policy.pt is unreadable" in r.output and "training it again" in r.output
-    again = load_payload(files.policy)["policy"]["q"]  # the old code kept the truncated file
+    again = load_payload(files.policy)["policy"]["q"]  # a non-atomic write would keep the truncated file
     assert again.keys() == good.keys()  # same machine, same seed: the same policy
     assert all(torch.equal(again[k], good[k]) for k in good)
     assert (files.dir / "policy.unreadable.pt").stat().st_size == size // 2

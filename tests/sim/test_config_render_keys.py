@@ -1,4 +1,4 @@
-"""Issue 9: the render keys and `preset` fail at config validation, with a ValueError naming
+"""The render keys and `preset` fail at config validation, with a ValueError naming
 the key, the value and what is allowed, not as a pygame error (or a TypeError) later."""
 
 from __future__ import annotations

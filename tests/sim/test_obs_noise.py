@@ -1,4 +1,4 @@
-"""Issue 11 item 3: observation noise (`socialdrive.sim.noise`, keys obs_noise_position and
+"""Observation noise (`socialdrive.sim.noise`, keys obs_noise_position and
 obs_noise_speed) on both backends: zero is a no-op, the noise has the requested standard
 deviation, the AV's row and the episodes are untouched, and both backends draw the same noise."""
 

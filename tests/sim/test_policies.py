@@ -66,7 +66,7 @@ def test_merge_decisions():
 
 
 def test_random_streams_are_unchanged():
-    """The highway policy's draws are `default_rng(seed).integers(5)` one at a time, as before."""
+    """The highway policy's draws are `default_rng(seed).integers(5)` one at a time."""
     env = make_env()
     env.reset(seed=0)
     p = make_policy("random", seed=7)

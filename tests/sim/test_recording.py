@@ -1,4 +1,4 @@
-"""Recorded videos (issue 9): one frame per simulation frame, and never blank.
+"""Recorded videos: one frame per simulation frame, and never blank.
 
 highway-env 1.12.1 switches its drawing off under ``SDL_VIDEODRIVER=dummy``; importing
 `socialdrive.sim.recording` used to set exactly that, so every GIF was one black frame.

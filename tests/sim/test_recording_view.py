@@ -52,7 +52,7 @@ def test_dense_first_frame_shows_every_vehicle(seed):
 
 
 def test_one_tv_keeps_the_default_view():
-    """`interactive` (one TV) is drawn as before: 800 x 200 at 5 px/m, the AV at 40 %."""
+    """`interactive` (one TV) is drawn at 800 x 200 at 5 px/m, the AV at 40 %."""
     env, base, frame = _first_frame({"preset": "interactive"}, DENSE_SEEDS[0])
     try:
         assert frame.shape == (200, 800, 3)

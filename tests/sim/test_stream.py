@@ -112,7 +112,7 @@ def _replayed_reset(seed: int, k: int, config: dict) -> dict:
 
 @pytest.mark.parametrize("k", [1, 3])
 def test_highway_stream_draws_and_spawn(k):
-    """The extra TVs' draws come after today's (intention, SVO, headway z, speed, reaction per
+    """The extra TVs' draws come after the first TV's (intention, SVO, headway z, speed, reaction per
     TV), then the deltas in road order; TV j spawns at its headway behind TV j-1."""
     config = {"tv_headway_sigma": 0.8}
     env = LaneChangeEnv({**config, "tv_count": k})
@@ -135,7 +135,7 @@ def test_highway_stream_draws_and_spawn(k):
 
 
 def test_one_tv_is_todays_scenario():
-    """tv_count = 1: the same draws, the same scenario dict and trace columns as before."""
+    """tv_count = 1: the same draws, the same scenario dict and trace columns as a single-TV scenario."""
     env = LaneChangeEnv({})
     env.reset(seed=5)
     assert sorted(env.scenario) == sorted(

@@ -120,7 +120,7 @@ class Agent(ABC):
     def load_policy(self, data: dict[str, Any], path: str = "<policy>") -> None:
         """Load the policy of a `save` (or `checkpoint`) payload into this agent, after
         `check_header`; the agent's `method` becomes the one recorded in the payload (None
-        in files written before issue 9).
+        in older files, which record none).
 
         Raises:
             ValueError: naming `path`, when the header does not match this agent, or the

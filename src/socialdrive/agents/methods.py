@@ -44,7 +44,7 @@ ABLATIONS: tuple[Method, ...] = (
     Method("DQN-oracle", "dqn", observation="oracle"),
     Method("DQN-YI-ngsim", "dqn", observation="intention-ngsim"),
 )
-#: issue 12's protocol arms beyond the paper and the ablations: DQN-YI whose network also has
+#: the protocol arms beyond the paper and the ablations: DQN-YI whose network also has
 #: the RES node (`paper+res`; the model fitted on the preset's recordings, by default the
 #: packaged `interactive_res`), RES computed online (docs/agents.md "DQN-YI with RES
 #: online")
@@ -86,7 +86,7 @@ def load_agent(path: str | os.PathLike[str]) -> Agent:
 def check_policy_method(agent: Agent, method: str | Method, path: str | os.PathLike[str],
                         obs_shape: tuple[int, ...] | None = None) -> None:
     """ValueError naming `path` when the policy in it is not one of `method`: another method
-    recorded in the file (files written since issue 9), another algorithm or flags, or (given
+    recorded in the file (when the file records one), another algorithm or flags, or (given
     `obs_shape`, the method's observation) another observation."""
     m = get_method(method) if isinstance(method, str) else method
     if agent.method is not None and agent.method != m.name:

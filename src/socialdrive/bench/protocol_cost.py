@@ -45,7 +45,7 @@ TRAIN_NUM_ENVS = 8  # `reproduce`'s num_envs
 
 
 #: the pre-registered protocols (docs/studies/preregistered.md), as `reproduce` runs them
-ISSUE12_PROTOCOL: tuple[Protocol, ...] = tuple(PROTOCOLS.values())
+PREREGISTERED_PROTOCOLS: tuple[Protocol, ...] = tuple(PROTOCOLS.values())
 
 
 @dataclass(frozen=True)
@@ -56,13 +56,13 @@ class Run:
     label: str  # the row it is reported under (the method, or the group's label)
 
 
-def protocol_runs(protocols: tuple[Protocol, ...] = ISSUE12_PROTOCOL) -> list[Run]:
+def protocol_runs(protocols: tuple[Protocol, ...] = PREREGISTERED_PROTOCOLS) -> list[Run]:
     """Every training run of the protocols, in `reproduce`'s job order."""
     return [Run(p.preset, method, seed, method) for p in protocols
             for method, seed in seed_major(p.seeds)]
 
 
-def highway_checks(protocols: tuple[Protocol, ...] = ISSUE12_PROTOCOL) -> list[Run]:
+def highway_checks(protocols: tuple[Protocol, ...] = PREREGISTERED_PROTOCOLS) -> list[Run]:
     """The highway-env check's evaluations (best and worst seed of each method of a protocol;
     SB3's check row is not re-evaluated)."""
     out = []
@@ -160,7 +160,7 @@ def schedule(durations: list[float], slots: int) -> float:
     return max(free) if durations else 0.0
 
 
-def protocol_cost(runs_dir: Path, groups: tuple[Protocol, ...] = ISSUE12_PROTOCOL,
+def protocol_cost(runs_dir: Path, groups: tuple[Protocol, ...] = PREREGISTERED_PROTOCOLS,
                   short_episodes: int = 300, eval_episodes: int = 500,
                   highway_episodes: int = 32, machines: tuple[int, ...] = (1, 4, 16),
                   cores_per_machine: int = 2, measure=measure_short) -> dict[str, Any]:

@@ -16,7 +16,7 @@ from socialdrive.cli.options import env_config_overrides
 
 MethodOpt = Annotated[str, typer.Option("--method", help="A2C, DQN, Double DQN, Dueling DQN, D3QN, "
                                                         "DQN-YI (ablations: DQN-history, "
-                                                        "DQN-oracle, DQN-YI-ngsim; issue 12: "
+                                                        "DQN-oracle, DQN-YI-ngsim; beyond: "
                                                         "DQN-YI+RES)")]
 BackendOpt = Annotated[str, typer.Option("--backend", help="simulator backend: batch (numpy, "
                                                          "fast) or highway (highway-env)")]
@@ -203,7 +203,7 @@ def reproduce_cmd(
     config: Annotated[str | None, typer.Option(
         help="JSON object of env config overrides, for training and evaluation")] = None,
     protocol: Annotated[str | None, typer.Option(
-        "--protocol", help="issue 12's protocol (interactive, dense): sets the preset, the "
+        "--protocol", help="a pre-registered protocol (interactive, dense): sets the preset, the "
                            "methods and each method's seeds")] = None,
     seeds_for: Annotated[list[str] | None, typer.Option(
         "--seeds-for", help="METHOD=N: N seeds for METHOD (repeatable; 'SB3 DQN=N' for the "
@@ -411,7 +411,7 @@ def bench_protocol_cmd(
         "--highway-episodes", help="episodes of the short highway-env evaluations")] = 32,
     machines: Annotated[str, typer.Option(help="comma-separated machine counts")] = "1,4,16",
 ) -> None:
-    """Issue 12's protocol: its runs (counted by reproduce's own job list), the time of a run
+    """The pre-registered protocols: their runs (counted by reproduce's own job list), the time of a run
     (committed logs, scaled by short runs measured here), CPU-hours and the wall clock on N
     machines of 2 cores."""
     from socialdrive.bench.protocol_cost import format_lines, protocol_cost

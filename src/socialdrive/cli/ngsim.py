@@ -155,7 +155,7 @@ def followers_cmd(
     chunksize: ChunkOpt = DEFAULT_CHUNKSIZE,
     progress: ProgressOpt = None,
 ) -> None:
-    """The new follower's response to every lane change into a main lane (issue 11)."""
+    """The new follower's response to every lane change into a main lane."""
     from socialdrive.atomic import atomic_write_text
     from socialdrive.ngsim.output import write_csv_atomic
     from socialdrive.ngsim.store import build_store
@@ -170,7 +170,7 @@ def followers_cmd(
     if sim_episodes:
         names.append("followers_sim.csv")
     check_outputs({f"--out {n}": out / n for n in names}, {"PATH": path})
-    if configs is None:  # neither option: the default config, the output as before
+    if configs is None:  # neither option: the default config, one unlabelled output
         sim = _sim_followers(sim_episodes, sim_policy, seed) if sim_episodes else None
         others = None
     else:
@@ -204,7 +204,7 @@ def sim_configs(configs: list[str], labels: list[str], episodes: int
                 ) -> list[tuple[str, dict]] | None:
     """(label, env config overrides) of each ``--sim-config``, validated before any work;
     None when neither ``--sim-config`` nor ``--sim-label`` is given (the default config, whose
-    output stays as before).  One ``--sim-label`` without ``--sim-config`` names the default
+    output is one unlabelled block).  One ``--sim-label`` without ``--sim-config`` names the default
     config.
 
     Raises:
@@ -289,7 +289,7 @@ def headways_cmd(
     progress: ProgressOpt = None,
 ) -> None:
     """Time headways (bumper gap / follower speed) in NGSIM's lanes, their lognormal fit, and
-    the gaps lane changers accept (issue 11)."""
+    the gaps lane changers accept."""
     from socialdrive.atomic import atomic_write_text
     from socialdrive.ngsim.output import write_csv_atomic
     from socialdrive.ngsim.store import build_store

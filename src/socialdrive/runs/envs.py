@@ -58,7 +58,7 @@ def resolve_model(method: Method, model: str | os.PathLike[str] | IntentModel | 
     elif model is not None:
         resolved, source = load_model(model), f"--model {model}"
     else:
-        from socialdrive.intent import load_default_model  # packaged models (issue 3)
+        from socialdrive.intent import load_default_model  # the packaged models
 
         name = DEFAULT_MODEL_OF.get(method.observation)
         if name is None:

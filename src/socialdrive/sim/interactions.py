@@ -27,7 +27,7 @@ unchanged.  The choices, mirrored on the NGSIM pipeline (docs/intention-model.md
 * **A stream** (`tv_count` > 1): the case is the AV and the TV it merges in front of, the
   nearest TV behind it at the lane-change frame, or, if none is behind, the nearest ahead
   (:func:`case_tv`); the label is that TV's hidden intention, and the cases table says which
-  TV it is (:data:`STREAM_CASE_COLUMNS`).  With one TV, TV 0 always, as before.
+  TV it is (:data:`STREAM_CASE_COLUMNS`).  With one TV, always TV 0.
 
 This module is the cut, shared by both backends' recorders: `record_interactions` in
 :mod:`socialdrive.sim.highway.interactions` (episode by episode) and `record_batch_interactions`
@@ -152,7 +152,7 @@ def case_tv(log: pd.DataFrame, lc: int) -> tuple[int, bool]:
     The TV the AV merges in front of, its new follower: the nearest TV behind the AV
     (``tv_x - av_x <= 0``; the first in stream order on ties); if none is behind (the AV merged
     behind them all), the nearest TV ahead, its new leader, which the AV let go by
-    (``is_follower`` False).  With one TV this is always TV 0, as before streams."""
+    (``is_follower`` False).  With one TV this is always TV 0."""
     av_x = float(log["av_x"].iloc[lc])
     xs = np.array([float(log[f"{r}_x"].iloc[lc]) for r in log_tv_roles(log)])
     behind = xs - av_x <= 0

@@ -1,5 +1,5 @@
 """Scripted AV policies for demos, tests and sanity baselines: `merge`, `keep` and `random`; and
-the reference policies of the value of information (issue 11): `trusting` (= `merge`), `cautious`
+the reference policies of the value of information: `trusting` (= `merge`), `cautious`
 and `oracle` (`estimate`, which needs the intention model, lives in `socialdrive.studies.voi.value`).
 
 Written once over the state arrays of N envs (`PolicyState`), under both backends: the batch

@@ -1,4 +1,4 @@
-"""Issue 11: the new follower's response to a lane change (socialdrive.studies.calibration.followers), on a
+"""The new follower's response to a lane change (socialdrive.studies.calibration.followers), on a
 synthetic scene with a known braking profile, and the `ngsim followers` CLI."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Issue 11: `ngsim followers --sim-config JSON --sim-label NAME` (repeatable): the parsing,
+"""`ngsim followers --sim-config JSON --sim-label NAME` (repeatable): the parsing,
 the per-config table of followers.md, and the overlay outputs (small episode counts)."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Issue 11: NGSIM time headways (socialdrive.studies.calibration.headways) on hand-made scenes in feet, the
+"""NGSIM time headways (socialdrive.studies.calibration.headways) on hand-made scenes in feet, the
 lognormal fit against scipy and a loop bootstrap, and the `ngsim headways` CLI."""
 
 from __future__ import annotations

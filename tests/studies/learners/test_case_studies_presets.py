@@ -1,4 +1,4 @@
-"""Case studies on the new presets (issue 12 item 5): the scene-selection rule, the multi-TV
+"""Case studies on the new presets: the scene-selection rule, the multi-TV
 plot and the GIF.
 
 The references are independent of `case_studies`: the selection is replayed on a bare

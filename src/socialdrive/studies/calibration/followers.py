@@ -1,4 +1,4 @@
-"""The new follower's response to a lane change in NGSIM (issue 11, item 1).
+"""The new follower's response to a lane change in NGSIM.
 
 For every lane change of the stable-run rule (:mod:`.lanes`) **into a main lane** (1-5, from
 any lane, so merges from the on-ramp's lane 6 count) with a vehicle behind the changer in the

@@ -1,4 +1,4 @@
-"""Time headways in NGSIM's main lanes, and the gaps lane changers accept (issue 11, item 2).
+"""Time headways in NGSIM's main lanes, and the gaps lane changers accept.
 
 The simulator's stream of target-lane vehicles draws lognormal headways
 ``h = max(tv_headway_min, median * exp(sigma * z))``; this module measures what the data say.

@@ -129,7 +129,7 @@ def run_case(agent: Agent, method: str, preset: str, seed: int = 0, model=None,
         for key, v in feats.items():
             table[f"{role}_{key}"] = v
             if j == 0:
-                table[key] = v  # TV 0's unprefixed, as before
+                table[key] = v  # TV 0's columns unprefixed
         if per_frame:
             table[f"{role}_p_yield"] = posterior_yield(shown, feats)
             if j == 0:

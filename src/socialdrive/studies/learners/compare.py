@@ -1,4 +1,4 @@
-"""Issue 12 item 5: the presets' results side by side with the paper's Table II.
+"""The presets' results side by side with the paper's Table II.
 
 `socialdrive compare` reads results folders already written (`reproduce --out`, one per preset:
 its table2.csv, ablations.csv when there is one, its run folders) and the `voi --csv` file of each

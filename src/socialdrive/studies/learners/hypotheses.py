@@ -36,7 +36,7 @@ COMPARISONS = (("H1", INFERRED), ("H2", ORACLE))
 ENDPOINTS = (("success_rate", +1), ("collision_rate", -1))
 ALPHA = 0.05
 H3_RESAMPLES = 10000
-H3_SEED = 12  # fixed before any result (issue 12)
+H3_SEED = 12  # fixed before any result (docs/studies/preregistered.md)
 
 CSV_FIELDS = ("hypothesis", "comparison", "endpoint", "n_seeds", "n_seeds_dqn", "estimate",
               "lo", "hi", "p_welch", "p_holm", "supported", "bootstrap_kept")

@@ -1,4 +1,4 @@
-"""Issue 12's protocols, written once: the preset, the methods and each method's seed count.
+"""The protocols, written once: the preset, the methods and each method's seed count.
 
 `socialdrive reproduce --protocol NAME` takes the preset, the methods and the seeds from here
 (docs/studies/preregistered.md and docs/runs.md, "Protocols");

@@ -1,4 +1,4 @@
-"""The value of information (issue 11): the scripted reference policies on the same episodes.
+"""The value of information: the scripted reference policies on the same episodes.
 
 Four policies play the same episodes (the same scenario draws: on the batch backend the
 scenarios of `sample_scenarios(config, default_rng(seed), episodes)`, on highway-env the seeds

@@ -1,4 +1,4 @@
-"""The VOI map (issue 11): `socialdrive voi` over a grid of config knobs, as a CSV and a heat map.
+"""The VOI map: `socialdrive voi` over a grid of config knobs, as a CSV and a heat map.
 
 Each cell of the grid is a config (the base overrides, then one value per axis) on which the
 four reference policies play the same episodes (`socialdrive.studies.voi.value.run_voi`); a row of
