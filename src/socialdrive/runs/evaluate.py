@@ -15,6 +15,7 @@ episodes).
 from __future__ import annotations
 
 import math
+from collections import Counter
 from collections.abc import Sequence
 from typing import Any
 
@@ -25,10 +26,10 @@ from scipy.stats import t as student_t
 from socialdrive.agents.base import Agent
 from socialdrive.agents.methods import Method, get_method
 from socialdrive.bounds import POSITIVE_INTEGER, check_bounds
-from socialdrive.intervals import bootstrap_mean, wilson
+from socialdrive.intervals import bootstrap_mean
 from socialdrive.progress import Progress
 from socialdrive.runs.envs import make_method_env
-from socialdrive.sim.episode_stats import RecordEpisodes
+from socialdrive.sim.episode_stats import RecordEpisodes, outcome_of, outcome_rates
 
 EVAL_SEED = 2_000_000_000
 EPISODE_KEYS = ("return", "length", "crashed", "success", "neither", "avg_speed", "tv_intention")
@@ -64,7 +65,7 @@ def evaluate_policy(agent: Agent, method: str | Method, episodes: int = 5000,
                 if count[i] < quota[i]:
                     rows.append({"return": o.episode_return, "length": o.steps,
                                  "crashed": o.crashed, "success": o.success,
-                                 "neither": not o.crashed and not o.success,
+                                 "neither": o.outcome == "neither",
                                  "avg_speed": o.avg_speed, "tv_intention": o.tv_intention,
                                  "env": i, "index": int(count[i])})
                     if bar is not None:
@@ -84,11 +85,10 @@ def summarise(rows: Sequence[dict[str, Any]], boot_seed: int = 0) -> dict[str, f
     if n == 0:
         raise ValueError("summarise: no episodes")
     out: dict[str, float] = {"episodes": n}
-    for name, key in (("collision_rate", "crashed"), ("success_rate", "success"),
-                      ("neither_rate", "neither")):
-        k = sum(bool(r[key]) for r in rows)
-        lo, hi = wilson(k, n)
-        out[name], out[f"{name}_lo"], out[f"{name}_hi"] = k / n, lo, hi
+    counts = Counter(outcome_of(bool(r["crashed"]), bool(r["success"])) for r in rows)
+    for outcome, (rate, lo, hi) in outcome_rates(counts, n).items():
+        name = f"{outcome}_rate"
+        out[name], out[f"{name}_lo"], out[f"{name}_hi"] = rate, lo, hi
     for name, key in (("avg_reward", "return"), ("avg_speed", "avg_speed")):
         x = np.array([float(r[key]) for r in rows])
         lo, hi = bootstrap_mean(x, seed=boot_seed)

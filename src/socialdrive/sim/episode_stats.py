@@ -18,10 +18,15 @@ labelled interactions of the batch backend.
 * `RecordEpisodes(env)`: a vector wrapper holding a recorder; after each `step`, `finished` lists
   the episodes that ended in it.
 * `single_env_infos(info, done)`: one Gymnasium env's step as the infos of a 1-env vector step.
+* `OUTCOMES`, `outcome_of(crashed, success)`, `outcome_rates(counts, n)`: the one definition of an
+  episode's outcome (collision, else success, else neither: exclusive and exhaustive) and of the
+  rates with their Wilson 95 % intervals, which training, evaluation, the backends' parity and
+  the VOI all summarise with.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -29,11 +34,29 @@ import numpy as np
 from gymnasium.vector import VectorWrapper
 
 from socialdrive.bounds import POSITIVE_INTEGER, check_bounds
+from socialdrive.intervals import wilson
 
 #: the info keys an outcome is made of (besides `speed`), as both backends give them
 OUTCOME_KEYS = ("tv_intention", "crashed", "lane_change_completed", "success", "tv_ahead",
                 "reached_destination")
 STEP_KEYS = (*OUTCOME_KEYS, "speed")
+#: an episode's outcome: exclusive and exhaustive (they add up to 100 %)
+OUTCOMES = ("collision", "success", "neither")
+
+
+def outcome_of(crashed: bool, success: bool) -> str:
+    """collision if the AV crashed, else success if it completed its lane change, else neither
+    (`success` as both backends report it: the lane change completed and no collision)."""
+    if crashed:
+        return "collision"
+    return "success" if success else "neither"
+
+
+def outcome_rates(counts: Mapping[str, int], n: int) -> dict[str, tuple[float, float, float]]:
+    """Each outcome of `OUTCOMES`: (rate, Wilson 95 % low, high) as fractions, from its count
+    of n episodes (a rate of nan and the interval (0, 1) when n is 0)."""
+    return {k: (counts.get(k, 0) / n if n else float("nan"), *wilson(counts.get(k, 0), n))
+            for k in OUTCOMES}
 
 
 @dataclass(frozen=True)
@@ -57,10 +80,8 @@ class EpisodeOutcome:
 
     @property
     def outcome(self) -> str:
-        """collision, success or neither: the three outcomes add up to 100 %."""
-        if self.crashed:
-            return "collision"
-        return "success" if self.success else "neither"
+        """collision, success or neither (`outcome_of`)."""
+        return outcome_of(self.crashed, self.success)
 
     def as_dict(self) -> dict:
         return {**asdict(self), "outcome": self.outcome}

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Callable, Iterable
 
 import gymnasium as gym
@@ -9,15 +10,11 @@ from tqdm import tqdm
 
 from socialdrive.intervals import wilson
 from socialdrive.sim.constants import ENV_ID
-from socialdrive.sim.episode_stats import EpisodeOutcome
+from socialdrive.sim.episode_stats import OUTCOMES, EpisodeOutcome, outcome_rates
 from socialdrive.sim.episodes import run_episode
 
-RATES = {
-    "collision": lambda o: o.crashed,
-    "success": lambda o: o.success,
-    "neither": lambda o: not o.crashed and not o.success,
-    "tv_yielded": lambda o: o.merged_ahead_of_tv and not o.crashed,
-}
+#: the rates of a row: the three outcomes, and the share of episodes the TV yielded in
+RATES = (*OUTCOMES, "tv_yielded")
 
 
 def run_many(policy_factory: Callable[[int], Callable], seeds: Iterable[int],
@@ -38,11 +35,11 @@ def summarise(outcomes: list[EpisodeOutcome]) -> list[dict]:
     for name, group in groups.items():
         n = len(group)
         row: dict = {"tv": name, "n": n}
-        for rate, pred in RATES.items():
-            k = sum(bool(pred(o)) for o in group)
-            lo, hi = wilson(k, n)
-            row[rate] = k / n if n else float("nan")
-            row[f"{rate}_lo"], row[f"{rate}_hi"] = lo, hi
+        rates = outcome_rates(Counter(o.outcome for o in group), n)
+        k = sum(o.merged_ahead_of_tv and not o.crashed for o in group)
+        rates["tv_yielded"] = (k / n if n else float("nan"), *wilson(k, n))
+        for rate in RATES:
+            row[rate], row[f"{rate}_lo"], row[f"{rate}_hi"] = rates[rate]
         row["avg_return"] = sum(o.episode_return for o in group) / n if n else float("nan")
         row["avg_speed"] = sum(o.avg_speed for o in group) / n if n else float("nan")
         rows.append(row)

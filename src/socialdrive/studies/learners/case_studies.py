@@ -38,6 +38,7 @@ from socialdrive.runs.folder import method_slug
 from socialdrive.sim.actions import LANE_LEFT, LANE_RIGHT
 from socialdrive.sim.config import INTENTIONS, PASSING, YIELDING, make_config
 from socialdrive.sim.constants import tv_roles
+from socialdrive.sim.episode_stats import outcome_of
 from socialdrive.sim.recording import (
     capture_frame,
     check_video_path,
@@ -173,7 +174,7 @@ def _tv_label(case: dict[str, Any], j: int) -> str:
 
 def _outcome(case: dict[str, Any]) -> str:
     o = case["outcome"]
-    return "collision" if o["crashed"] else ("success" if o["success"] else "neither")
+    return outcome_of(o["crashed"], o["success"])
 
 
 def plot_case(case: dict[str, Any], path: str | Path, title: str) -> Path:

@@ -35,17 +35,16 @@ import numpy as np
 
 from socialdrive.bounds import check_bounds, integer, number
 from socialdrive.intent.model import IntentModel
-from socialdrive.intervals import bootstrap_mean, resample_blocks, wilson
+from socialdrive.intervals import bootstrap_mean, resample_blocks
 from socialdrive.progress import Progress
 from socialdrive.sim.config import YIELDING, make_config
 from socialdrive.sim.constants import TV
-from socialdrive.sim.episode_stats import EpisodeOutcome
+from socialdrive.sim.episode_stats import OUTCOMES, EpisodeOutcome, outcome_rates
 from socialdrive.sim.policies import gap_rule_actions
 
 VOI_POLICIES = ("cautious", "trusting", "wary", "oracle", "estimate")
 BLIND = ("cautious", "trusting", "wary")
 BACKENDS = ("batch", "highway")
-OUTCOMES = ("collision", "success", "neither")
 N_BOOT = 2000
 #: most episodes of a VOI (`socialdrive voi`, and each cell of `voi-map`), which a 2-core
 #: machine runs: measured on one core (interactive preset, batch), about 550 episodes of the
@@ -220,7 +219,7 @@ def summarise_policy(outcomes: Outcomes, policy_frequency: float) -> PolicySumma
     e = as_arrays(outcomes)
     n = len(e)
     counts = {k: int(np.count_nonzero(e.outcome == _CODES[k])) for k in OUTCOMES}
-    rates = {k: (c / n, *wilson(c, n)) for k, c in counts.items()}
+    rates = outcome_rates(counts, n)
     steps = e.lane_change_step
     times = steps[steps > 0] / policy_frequency
     returns = e.episode_return
