@@ -177,12 +177,8 @@ def evaluate_cmd(
     from socialdrive.features.feature_sets import feature_names
     from socialdrive.intent.frames_table import read_frames, require_features
     from socialdrive.studies.intention.crossval import EvalSettings, evaluate_frames
-    from socialdrive.studies.intention.group_scores import (
-        group_table_markdown,
-        read_case_groups,
-        scores_by_group,
-    )
-    from socialdrive.studies.intention.report import render_markdown
+    from socialdrive.studies.intention.group_scores import read_case_groups
+    from socialdrive.studies.intention.report import evaluation_report
 
     if (groups is None) != (group_by is None):
         raise ValueError("--groups and --group-by go together")
@@ -199,29 +195,10 @@ def evaluate_cmd(
     settings = EvalSettings(k=k, p1=p1, p2=p2, temper=temper, forget=forget, eps=eps,
                             before_lc=before_lc, features=features)
     result = evaluate_frames(train, test, settings)
-    text = render_markdown(result)
-    if case_groups is not None and group_by is not None:
-        table = scores_by_group(result.predictions, case_groups)
-        text += (f"\nScores per `{group_by}` of the test cases ({groups.name}):\n\n"
-                 + group_table_markdown(table, group_by) + "\n")
-    split_table = None
-    if splits or split_csv is not None or split_png is not None:
-        from socialdrive.intent.frames_table import lane_change_frames
-        from socialdrive.studies.intention.splits import split_markdown, split_scores
-
-        name = group_by or "group"
-        split_table = split_scores(result.predictions,
-                                   lane_change_frames(test if test is not None else train),
-                                   case_groups)
-        note = ("" if case_groups is not None else
-                " No --groups: one group (NGSIM cases have label = outcome by construction: "
-                "their label is the outcome rule).")
-        from socialdrive.provenance import git_revision, provenance_header
-
-        text += ("\nScores split by group and by time before the lane change (95 % "
-                 "intervals: Wilson over frames, bootstrap over cases)." + note + "\n\n"
-                 + split_markdown(split_table, name) + "\n\n```\n" + provenance_header()
-                 + "```\n")
+    report = evaluation_report(result, test if test is not None else train, case_groups,
+                               group_by, groups.name if groups else "",
+                               splits or split_csv is not None or split_png is not None)
+    text, split_table = report.text, report.split_table
     typer.echo(text)
     if out is not None:
         atomic_write_text(out, text)
@@ -232,6 +209,7 @@ def evaluate_cmd(
         atomic_write(split_csv, lambda tmp: split_table.to_csv(tmp, index=False))
         typer.echo(f"wrote {split_csv}")
     if split_table is not None and split_png is not None:
+        from socialdrive.provenance import git_revision
         from socialdrive.studies.intention.splits import plot_split_accuracy
 
         plot_split_accuracy(split_table, split_png, group_by or "group",

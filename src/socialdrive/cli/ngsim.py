@@ -162,6 +162,11 @@ def followers_cmd(
     from socialdrive.outputs import check_outputs
     from socialdrive.provenance import provenance_header
     from socialdrive.studies.calibration import followers as fl
+    from socialdrive.studies.calibration.simulated import (
+        check_policy,
+        simulated_followers,
+        simulated_table,
+    )
 
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {out} is a file; give a folder")
@@ -171,14 +176,14 @@ def followers_cmd(
         names.append("followers_sim.csv")
     check_outputs({f"--out {n}": out / n for n in names}, {"PATH": path})
     if configs is None:  # neither option: the default config, one unlabelled output
-        sim = _sim_followers(sim_episodes, sim_policy, seed) if sim_episodes else None
+        sim = simulated_followers(sim_episodes, sim_policy, seed) if sim_episodes else None
         others = None
     else:
-        make_policy_check(sim_policy)
-        others = [(label, _sim_followers(sim_episodes, sim_policy, seed, config),
+        check_policy(sim_policy)
+        others = [(label, simulated_followers(sim_episodes, sim_policy, seed, config),
                    f"config {json.dumps(config, sort_keys=True)}")
                   for label, config in configs]
-        sim = sim_table(others)
+        sim = simulated_table(others)
     with echo_data_warnings():
         store = build_store(path, chunksize=chunksize, progress=progress)
     tables = fl.measure_followers(store)
@@ -226,55 +231,6 @@ def sim_configs(configs: list[str], labels: list[str], episodes: int
     if len(set(labels)) != len(labels) or not all(label.strip() for label in labels):
         raise ValueError(f"--sim-label {labels}: labels must be non-empty and distinct")
     return list(zip(labels, parsed, strict=True))
-
-
-def sim_table(others: list[tuple[str, object, str]]):
-    """followers_sim.csv of several configs: a ``config`` column (the label) first."""
-    import pandas as pd
-
-    parts = [t.assign(config=label) for label, t, _ in others]
-    sim = pd.concat(parts, ignore_index=True) if parts else pd.DataFrame()
-    return sim[["config", *[c for c in sim.columns if c != "config"]]]
-
-
-def make_policy_check(policy: str) -> None:
-    """Validate the scripted policy's name before any episode runs."""
-    from socialdrive.sim.highway.policies import make_policy
-
-    make_policy(policy)
-
-
-def _sim_followers(episodes: int, policy: str, seed: int, config: dict | None = None):
-    """The follower measurement on highway-env episodes of ``config`` (overrides; None: the
-    default config)."""
-    import pandas as pd
-
-    from socialdrive.sim.constants import VEHICLE_LENGTH
-    from socialdrive.sim.episodes import run_episode
-    from socialdrive.sim.highway.interactions import highway_env_factory
-    from socialdrive.sim.highway.policies import make_policy
-    from socialdrive.sim.interactions import lane_change_frame
-    from socialdrive.studies.calibration.followers import measure_log
-
-    make_policy(policy)  # validates the name first
-    env = highway_env_factory(config or {})
-    rows = []
-    for s in range(seed, seed + episodes):
-        outcome = run_episode(env, make_policy(policy, seed=s), seed=s)
-        log = pd.DataFrame(env.unwrapped.frame_log())
-        lc = lane_change_frame(log["av_lane"].to_numpy())
-        m = None if lc is None else measure_log(log, lc, VEHICLE_LENGTH)
-        if m is not None:
-            rows.append({"seed": s, "label": outcome.tv_intention, "lc_frame": lc, **m})
-    return pd.DataFrame(rows, columns=list(SIM_COLUMNS))
-
-
-#: Columns of followers_sim.csv (after ``config`` when there are several configs).
-SIM_COLUMNS: tuple[str, ...] = (
-    "seed", "label", "lc_frame", "ego_v_mps", "follower_v_mps", "gap_m", "time_gap_s", "dv_mps",
-    "a_ref_mps2", "a_min_mps2", "a_min_raw_mps2", "a_min_dv_mps2", "onset", "onset_delay_s",
-    "onset_from_initiation_s",
-)
 
 
 @ngsim_app.command("headways")

@@ -12,12 +12,14 @@ import pytest
 from typer.testing import CliRunner
 
 from socialdrive.cli import app
-from socialdrive.cli.ngsim import SIM_COLUMNS, sim_configs, sim_table
+from socialdrive.cli.ngsim import sim_configs
 from socialdrive.studies.calibration.followers import (
     SUMMARY_QUANTITIES,
     measure_response,
     others_markdown,
 )
+from socialdrive.studies.calibration.simulated import SIM_COLUMNS
+from socialdrive.studies.calibration.simulated import simulated_table as sim_table
 from tests.cli.refusal import refused
 from tests.ngsim.scenes import write_csv
 from tests.studies.calibration.test_followers import braking_follower, scene
