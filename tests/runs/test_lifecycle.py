@@ -119,10 +119,10 @@ def test_ctrl_c_twice_stops_reproduce_within_seconds_and_a_rerun_continues(tmp_p
     env = {**ENV, "SOCIALDRIVE_TEST_RELEASE": str(release),
            "PYTHONPATH": os.pathsep.join(p for p in (str(hook), ENV.get("PYTHONPATH")) if p)}
     # a first checkpoint at 40 episodes (after the first updates: learning starts at 200
-    # transitions, about episode 32); 120 leave the Ctrl-C 80 episodes to land before a run ends
-    # (80 failed once in five runs on a loaded machine, cause not caught); 150
-    # with checkpoints every 50 cost 70 episodes more, in the rerun
-    cmd = CLI + ["reproduce", "--quick", "--train-episodes", "120", "--checkpoint-every", "40",
+    # transitions, about episode 32); the runs wait there (the hook) until the Ctrl-C has
+    # landed; 64: the checkpoint holds 40-47 episodes (8 envs end episodes together) and the
+    # step after the release up to 8 more, so a stopped run cannot reach its end
+    cmd = CLI + ["reproduce", "--quick", "--train-episodes", "64", "--checkpoint-every", "40",
                  "--eval-episodes", "10", "--methods", "DQN,Double DQN,Dueling DQN", "--no-sb3",
                  "--no-highway-check",
                  "--jobs", "2", "--out", str(tmp_path), "--config", json.dumps(FAST_ENV)]
@@ -146,7 +146,7 @@ def test_ctrl_c_twice_stops_reproduce_within_seconds_and_a_rerun_continues(tmp_p
     finally:
         _kill_group(proc)
     assert proc.returncode == 130, err
-    # stopped, not finished: each run had 80 episodes left when released (the status below);
+    # stopped, not finished: each run had episodes left when released (the status below);
     # (15-17 s measured with two suites at once on 2 cores: a deadline would be about load)
     assert took < 60
     assert "interrupted: " in err and "rerun the same command" in err, err
@@ -167,9 +167,26 @@ def test_ctrl_c_twice_stops_reproduce_within_seconds_and_a_rerun_continues(tmp_p
     for files in (first, second, queued):
         assert files.read_manifest()["status"] == "done"
         rows = files.read_episodes()
-        assert len(rows) == 120 and rows[: len(kept.get(files.dir, []))] == kept.get(files.dir,
+        assert len(rows) == 64 and rows[: len(kept.get(files.dir, []))] == kept.get(files.dir,
                                                                                      [])
     assert (tmp_path / "table2.csv").is_file()
+
+
+#: loaded by the first writer (PYTHONPATH): each gradient update waits 20 ms first, so that the
+#: run holds its folder for the test's length without taking a core from the other tests
+SLOW_UPDATES = """
+import os, time
+if os.environ.get("SOCIALDRIVE_TEST_SLOW"):
+    from socialdrive.agents.dqn import DQNAgent
+
+    update = DQNAgent.update
+
+    def update_slowly(self, *args, **kwargs):
+        time.sleep(0.02)
+        return update(self, *args, **kwargs)
+
+    DQNAgent.update = update_slowly
+"""
 
 
 def test_a_second_writer_of_a_run_folder_is_refused_and_the_first_keeps_its_files(tmp_path):
@@ -179,7 +196,13 @@ def test_a_second_writer_of_a_run_folder_is_refused_and_the_first_keeps_its_file
     cmd = CLI + ["train", "--method", "DQN", "--episodes", "3000", "--num-envs", "2",
                  "--checkpoint-every", "1000", "--out", str(tmp_path), "--config",
                  json.dumps(FAST_ENV)]
-    proc = _start(cmd)
+    hook = tmp_path / "hook"
+    hook.mkdir()
+    (hook / "sitecustomize.py").write_text(SLOW_UPDATES)
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True, env={
+                                **ENV, "SOCIALDRIVE_TEST_SLOW": "1", "PYTHONPATH": os.pathsep.join(
+                                    p for p in (str(hook), ENV.get("PYTHONPATH")) if p)})
     try:
         _wait_for(lambda: _status(files) == "running", "first writer training")
         manifest = files.manifest.read_text()
@@ -247,19 +270,11 @@ def test_an_evaluation_does_not_write_into_a_run_folder_another_process_holds(tm
     assert evaluate_run(files, "DQN", ev)["summary"]["episodes"] == 4  # free again
 
 
-def _fails():
-    raise ValueError("bad input in job 1")
-
-
-def _sleeps():
-    time.sleep(120)
-    return {}
-
-
 def test_a_failing_job_stops_the_running_ones_and_its_error_is_raised():
     from socialdrive.runs.executors import run_jobs
+    from tests.runs.jobs import fails_with_bad_input, sleeps
 
     t0 = time.time()
     with pytest.raises(ValueError, match="bad input in job 1"):
-        run_jobs([_sleeps, _fails, _sleeps], n_procs=2)
+        run_jobs([sleeps, fails_with_bad_input, sleeps], n_procs=2)
     assert time.time() - t0 < 60  # not waiting for the sleeping job (120 s)

@@ -32,6 +32,13 @@ from socialdrive.runs.job import EvalSettings, run_job
 from socialdrive.runs.train import Interrupted, TrainSettings
 from socialdrive.studies.learners.reproduce import ReproduceSettings, reproduce
 from tests.envs import FAST_ENV
+from tests.runs.jobs import (
+    always_dies,
+    busy,
+    dies_once_after_its_first_checkpoint,
+    raises_bad_input,
+    sleeps_in_c,
+)
 
 pytestmark = pytest.mark.xdist_group("ray")
 
@@ -100,21 +107,6 @@ def test_a_tiny_protocol_through_ray_gives_the_process_executors_tables(
         assert _same_policy(a / "runs" / run / "policy.pt", b / "runs" / run / "policy.pt")
 
 
-def _dies_once_after_its_first_checkpoint(marker: str, job):
-    """A job whose process SIGKILLs itself right after the run's first checkpoint, once: the
-    marker file (episodes at the checkpoint, pid) keeps the retry from dying again."""
-    if not os.path.exists(marker):
-        write = train_module._checkpoint
-
-        def checkpoint_then_die(agent, files, rows, wall):
-            write(agent, files, rows, wall)
-            Path(marker).write_text(json.dumps({"episodes": len(rows), "pid": os.getpid()}))
-            os.kill(os.getpid(), signal.SIGKILL)
-
-        train_module._checkpoint = checkpoint_then_die
-    return {**job(), "pid": os.getpid()}
-
-
 def _without_wall_times(rows: list[dict]) -> list[dict]:
     return [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]
 
@@ -133,7 +125,7 @@ def test_a_worker_killed_mid_run_is_retried_and_resumes_from_its_checkpoint(
         tmp_path, local_ray, monkeypatch):
     ts, ev = _settings()
     marker = tmp_path / "killed.json"
-    job = partial(_dies_once_after_its_first_checkpoint, str(marker),
+    job = partial(dies_once_after_its_first_checkpoint, str(marker),
                   partial(run_job, ts, str(tmp_path / "ray"), ev))
     [result] = run_jobs([job], 2, executor="ray")
     killed = json.loads(marker.read_text())
@@ -160,29 +152,11 @@ def test_a_worker_killed_mid_run_is_retried_and_resumes_from_its_checkpoint(
     assert result["eval"]["summary"] == again["eval"]["summary"]
 
 
-def _raises(counter: str):
-    with open(counter, "a") as f:
-        f.write("x")
-    raise ValueError("bad input in a Ray task")
-
-
-def _busy(seconds: float = 600.0):
-    """Python code (a SIGINT handler runs between its steps), as a training loop."""
-    t0 = time.monotonic()
-    while time.monotonic() - t0 < seconds:
-        time.sleep(0.05)
-    return {}
-
-
-def _always_dies():
-    os.kill(os.getpid(), signal.SIGKILL)
-
-
 def test_a_job_that_raises_is_reported_not_retried_and_stops_the_others(tmp_path, local_ray):
     counter = tmp_path / "tries"
     t0 = time.monotonic()
     with pytest.raises(ValueError, match="bad input in a Ray task"):
-        run_jobs([_busy, partial(_raises, str(counter)), _busy], 2, executor="ray")
+        run_jobs([busy, partial(raises_bad_input, str(counter)), busy], 2, executor="ray")
     assert counter.read_text() == "x"  # one try
     # the busy job (600 s) was stopped, the queued one not started (room for a loaded machine:
     # 149 s were seen at a load of 6 on 2 cores)
@@ -192,15 +166,10 @@ def test_a_job_that_raises_is_reported_not_retried_and_stops_the_others(tmp_path
 def test_a_job_whose_worker_dies_on_every_try_is_reported_as_the_process_executor_does(
         local_ray, monkeypatch):
     monkeypatch.setattr(executors, "RAY_MAX_RETRIES", 1)  # each try costs a worker's start
-    with pytest.raises(ChildProcessError, match="job 1 of 1 \\(_always_dies\\) died 2 times "
+    with pytest.raises(ChildProcessError, match="job 1 of 1 \\(always_dies\\) died 2 times "
                                                 "\\(Ray ran it again 1 times.*rerun the same "
                                                 "command to resume it"):
-        run_jobs([_always_dies], 2, executor="ray")
-
-
-def _sleeps_in_c(started: str):
-    Path(started).write_text(str(os.getpid()))
-    time.sleep(300)  # one C call: a SIGINT handler runs only after it
+        run_jobs([always_dies], 2, executor="ray")
 
 
 #: a guard only: the tests wait for an event (a file a job writes), however long a loaded
@@ -245,7 +214,7 @@ def test_after_ctrl_c_a_task_that_does_not_stop_is_killed_after_the_grace_period
     started = tmp_path / "started"
     with _ctrl_c_when(started.exists, "the task's start") as pressed, \
             pytest.raises(Interrupted, match="0 of 1 jobs finished"):
-        run_jobs([partial(_sleeps_in_c, str(started))], 2, executor="ray", grace_s=1.0)
+        run_jobs([partial(sleeps_in_c, str(started))], 2, executor="ray", grace_s=1.0)
     # after the Ctrl-C: the 1-s grace, then the kill; far less than the task's 300 s
     assert time.monotonic() - pressed["at"] < 120
     _wait_until_gone(int(started.read_text()), timeout=30.0)  # its worker was killed

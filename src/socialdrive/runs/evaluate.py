@@ -21,7 +21,6 @@ from typing import Any
 
 import numpy as np
 import torch
-from scipy.stats import t as student_t
 
 from socialdrive.agents.base import Agent
 from socialdrive.agents.methods import Method, get_method
@@ -103,6 +102,8 @@ def pool_seeds(per_seed: Sequence[dict[str, float]]) -> dict[str, float]:
     """Across training seeds: the mean of the per-seed values, with a Student-t 95 % interval
     over seeds (the seed-to-seed spread, which pooling the episodes would hide). One seed:
     its own intervals."""
+    from scipy.stats import t as student_t  # here: scipy.stats costs a job process ~1 s to import
+
     if not per_seed:
         raise ValueError("pool_seeds: no seeds")
     if len(per_seed) == 1:
