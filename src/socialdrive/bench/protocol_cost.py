@@ -3,7 +3,7 @@ cost").
 
 The runs are counted from the protocols `reproduce --protocol` runs
 (`studies.learners.protocols.PROTOCOLS`, in `seed_major` job order) and the highway-env check's
-evaluations by `table2.highway_picks`. The time of a run comes from measurements:
+evaluations by `table.highway_picks`. The time of a run comes from measurements:
 
 * training, 5000 episodes: the committed run logs (`results/runs/*/seed*/run.json`, the paper
   preset, 5000 episodes, 8 envs; the median over a method's seeds), scaled to a preset by the

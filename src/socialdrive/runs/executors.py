@@ -2,7 +2,7 @@
 executor (Ray tasks, on a local Ray or a cluster); `run_jobs` runs a list of jobs on either.
 
 A job is a zero-argument callable (picklable: a `functools.partial` of a module function,
-e.g. `runs.run_job`); what it does, and that it resumes from its checkpoint when run again,
+e.g. `job.run_job`); what it does, and that it resumes from its checkpoint when run again,
 is the job's business (`runs`). The executors share the contract: results in job order,
 `on_done` per job as it finishes, a failing job's error raised after the others were stopped,
 Ctrl-C leaving every run resumable (`train.Interrupted`), and the job side (`_run_one`: the

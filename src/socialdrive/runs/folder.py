@@ -169,7 +169,7 @@ class ResultsFiles:
         self.lock_file = self.dir / ".lock"
 
     def tables(self) -> tuple[Path, ...]:
-        """The files the tables of the folder are (`table2.render_tables`): one set, written from
+        """The files the tables of the folder are (`table.render_tables`): one set, written from
         one read of the runs; a file of the set that a new table does not produce is removed."""
         return (self.table2_csv, self.table2_md, self.ablations_csv, self.ablations_md,
                 self.hypotheses_csv, self.hypotheses_md)

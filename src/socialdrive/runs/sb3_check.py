@@ -119,7 +119,7 @@ def sb3_job(out: str, seed: int, episodes: int, ev: EvalSettings, hp: Hyperparam
 
 
 def evaluate_sb3(out: str | Path, seed: int, ev: EvalSettings) -> dict[str, Any]:
-    """`runs.evaluate_run` on the SB3 model (cached beside it), on the DQN's observation."""
+    """`job.evaluate_run` on the SB3 model (cached beside it), on the DQN's observation."""
     from stable_baselines3 import DQN
 
     files = RunFiles(out, METHOD, seed)

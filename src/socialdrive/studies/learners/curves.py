@@ -65,5 +65,5 @@ def figure_png(fig, dpi: int) -> bytes:
 
 
 def episode_returns(files) -> np.ndarray:
-    """The training return of each episode of a run (`run_files.RunFiles`), in order."""
+    """The training return of each episode of a run (`folder.RunFiles`), in order."""
     return np.array([float(r["return"]) for r in files.read_episodes()])

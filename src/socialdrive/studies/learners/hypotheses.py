@@ -13,8 +13,8 @@ per-seed evaluations of DQN, DQN-YI and DQN-oracle.
   replacement, independently; `H3_RESAMPLES` resamples, seed `H3_SEED`), over the resamples
   whose denominator is > 0, and the fraction of such resamples.
 
-`hypotheses_texts` renders `hypotheses.md` and `hypotheses.csv` (`run_files.ResultsFiles`), which
-`table2.render_tables` puts with the tables they come from (one set of files, written together).
+`hypotheses_texts` renders `hypotheses.md` and `hypotheses.csv` (`folder.ResultsFiles`), which
+`table.render_tables` puts with the tables they come from (one set of files, written together).
 """
 
 from __future__ import annotations

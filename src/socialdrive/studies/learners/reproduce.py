@@ -159,7 +159,7 @@ def reproduce(settings: ReproduceSettings, log=print, executor: str = "process",
     at the end (`atomic.atomic_write_files`), and the outputs of an earlier state this one does
     not produce are removed. A run whose seed counts (or methods) would drop rows or runs the
     folder's earlier outputs hold is refused before any job, saying what it would drop
-    (`table2.check_rerun`), unless `force`."""
+    (`table.check_rerun`), unless `force`."""
     check_executor(executor, address)
     if max_runs is not None and (isinstance(max_runs, bool) or not isinstance(max_runs, int)
                                  or max_runs < 0):
@@ -329,7 +329,7 @@ def _highway_check(settings: ReproduceSettings, runs_dir: Path, log, run=run_job
                    budget: int | None = None) -> dict[str, int]:
     """Best and worst seed (by success rate) of each method, evaluated again on highway-env
     (jobs of `run`, `executors.run_jobs` by default: `settings.jobs` processes at a time; each
-    evaluation is cached beside its run); `table2.render_tables` notes them. At most `budget`
+    evaluation is cached beside its run); `table.render_tables` notes them. At most `budget`
     evaluations not on disk yet run (None: all). Returns how many there are and how many are
     on disk now: {"evaluations": n, "finished": k}."""
     ev = EvalSettings(settings.eval_episodes, HIGHWAY_CHECK_ENVS, HIGHWAY,

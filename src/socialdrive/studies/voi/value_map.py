@@ -229,7 +229,7 @@ def _dropped_message(path: Path, settings: MapSettings, columns: list[str],
 
 def map_lock(out: str | os.PathLike[str]) -> AbstractContextManager[None]:
     """The one writer of the map `out` (its CSV, .png and .md): the OS lock of
-    `run_files.folder_lock` on `.<name>.lock` beside it, held by `socialdrive voi-map` for its
+    `folder.folder_lock` on `.<name>.lock` beside it, held by `socialdrive voi-map` for its
     whole life; ValueError naming the map and the holder's pid when another process holds it."""
     path = Path(out)
     return folder_lock(path.parent / f".{path.name}.lock", path, "this map")
