@@ -1,4 +1,4 @@
-"""DQN-YI+RES (issue 12): RES computed online from `interaction_state()` equals the recorded RES
+"""DQN-YI+RES: RES computed online from `interaction_state()` equals the recorded RES
 of the same episode, P(yield) with RES is pyAgrum's, the paper's model is unchanged, and the
 method takes only a model with the RES node."""
 
@@ -15,7 +15,7 @@ import socialdrive  # noqa: F401  (registers the env)
 from socialdrive.agents.methods import get_method
 from socialdrive.agents.observations import (
     IntentionObservation,
-    online_residual,
+    online_feature,
     state_keys,
     yield_probability,
 )
@@ -29,7 +29,7 @@ from socialdrive.sim.batch.policies import make_batch_policy
 from socialdrive.sim.batch.vector_env import BatchVectorEnv
 from socialdrive.sim.constants import AV, ENV_ID, FV, INTERACTION_KEYS, TV
 from socialdrive.sim.highway.policies import make_policy
-from socialdrive.sim.interactions import as_case_log, residual_from_log
+from socialdrive.sim.interactions import as_case_log, features_from_log
 from tests.cli.refusal import refused
 
 
@@ -40,13 +40,13 @@ def res_model():
 
 def _online(state, j):
     """TV j's online RES (a scalar) from a LaneChangeEnv's interaction state."""
-    return float(np.atleast_1d(online_residual(state))[j])
+    return float(np.atleast_1d(online_feature(state, RES))[j])
 
 
 @pytest.mark.parametrize("tv_count", [1, 2])
 def test_online_res_is_the_recorded_res_highway(tv_count):
     """highway-env, `merge` (the AV merges in front of the TV: its leader turns from none to
-    the AV): at every policy step, RES from `interaction_state()` equals `residual_from_log`
+    the AV): at every policy step, RES from `interaction_state()` equals `features_from_log`
     on the episode's frame log (from frame 0: the recorder's desired speed is then the
     online one) at the same frame; TV j of a stream via the recorder's column swap."""
     config = {"preset": "interactive", "tv_count": tv_count}
@@ -66,7 +66,7 @@ def test_online_res_is_the_recorded_res_highway(tv_count):
         log = pd.DataFrame(env.frame_log())
         frames = sorted(online)
         for j in range(tv_count):
-            recorded = residual_from_log(as_case_log(log, j))
+            recorded = features_from_log(as_case_log(log, j), (RES,))[RES]
             np.testing.assert_allclose([online[f][j] for f in frames], recorded[frames],
                                        rtol=0, atol=1e-12, err_msg=f"seed {seed}, TV {j}")
     assert leaders == {0.0, 1.0}  # free road and a leader (the AV) both checked
@@ -83,7 +83,7 @@ def test_online_res_is_the_recorded_res_batch():
     act = make_batch_policy("merge", seed=np.random.SeedSequence([11, 1]))
     frames = [{"x": sim.state.x.copy(), "speed": sim.state.v.copy(), "acc": sim.state.acc.copy(),
                "lane": sim.state.lane.copy()}]
-    online = [online_residual(env.interaction_state())]
+    online = [online_feature(env.interaction_state(), RES)]
     live = np.ones(n, dtype=bool)
     ends = np.zeros(n, dtype=np.int64)
     leaders = set()
@@ -92,8 +92,8 @@ def test_online_res_is_the_recorded_res_batch():
         _, _, term, trunc, info = env.step(act(sim))
         frames += [{k: rec[k] for k in ("x", "speed", "acc", "lane")} for rec in sim.frame_records]
         done = term | trunc
-        res = online_residual(env.interaction_state())
-        final = online_residual(info["final_info"]["interaction"]) if done.any() else res
+        res = online_feature(env.interaction_state(), RES)
+        final = online_feature(info["final_info"]["interaction"], RES) if done.any() else res
         online.append(np.where(done, final, res))
         ends[live & done] = len(frames)
         live &= ~done
@@ -102,7 +102,7 @@ def test_online_res_is_the_recorded_res_batch():
         log = pd.DataFrame({f"{role}_{f}": [fr[f][i, v] for fr in frames[:ends[i]]]
                             for role, v in (("av", AV), ("fv", FV), ("tv", TV))
                             for f in ("x", "speed", "acc", "lane")})
-        recorded = residual_from_log(log)
+        recorded = features_from_log(log, (RES,))[RES]
         got = [online[s][i] for s in range(len(recorded[::step]))]
         np.testing.assert_allclose(got, recorded[::step], rtol=0, atol=1e-12, err_msg=f"env {i}")
     assert leaders == {0.0, 1.0}
@@ -119,7 +119,7 @@ def test_yield_probability_with_res_is_pyagrums(res_model):
     res = -2.0 - (-3 * (d_star / 100) ** 2)  # 2.44 m/s^2: the TV brakes less than IDM asks
     ev = {"SVO": [math.degrees(math.atan2(3.0, 4.0))], "RA": [2.5], "RV": [-10.0], "RD": [19.0],
           RES: [res]}
-    assert online_residual(state) == pytest.approx(res, abs=1e-12)
+    assert online_feature(state, RES) == pytest.approx(res, abs=1e-12)
     want = PyAgrumPosterior(res_model).posterior_yield(ev)[0]
     assert yield_probability(res_model, state) == pytest.approx(want, abs=1e-9)
     without = PyAgrumPosterior(res_model).posterior_yield({**ev, RES: [np.nan]})[0]
@@ -153,7 +153,7 @@ def test_intention_observation_feeds_res(res_model):
         obs, _, term, trunc, info = env.step(np.full(4, 0 if t else 1))
         s = env.unwrapped.interaction_state()
         ev = step_features(*(s[k] for k in INTERACTION_KEYS))
-        want = posterior_yield(res_model, {**ev, RES: online_residual(s)})
+        want = posterior_yield(res_model, {**ev, RES: online_feature(s, RES)})
         np.testing.assert_allclose(obs[:, -1], want, rtol=0, atol=1e-6)
         blind = posterior_yield(res_model, {**ev, RES: np.full(4, np.nan)})
         moved |= bool(np.any(np.abs(want - blind) > 0.01))
@@ -161,7 +161,7 @@ def test_intention_observation_feeds_res(res_model):
             fi = info["final_info"]["interaction"]
             fs = {k: fi[k][i] for k in fi if not k.startswith("_")}
             ev_f = step_features(*(fs[k] for k in INTERACTION_KEYS))
-            p = posterior_yield(res_model, {**ev_f, RES: online_residual(fs)})
+            p = posterior_yield(res_model, {**ev_f, RES: online_feature(fs, RES)})
             assert info["final_obs"][i][-1] == pytest.approx(float(p), abs=1e-6)
             ended = True
     assert ended and moved
@@ -171,7 +171,9 @@ def test_method_needs_a_res_model(tmp_path):
     """DQN-YI+RES: the packaged paper+res model by default; a model without RES is refused
     naming the method and the feature set, and DQN-YI refuses a RES model."""
     m = get_method("DQN-YI+RES")
-    assert (m.algo, m.observation) == ("dqn", "intention-res")
+    assert m.algo == "dqn" and m.observation.sees_intention
+    assert (m.observation.feature_set, m.observation.default_model) == ("paper+res",
+                                                                         "interactive_res")
     assert resolve_model(m, None).features[-1] == RES
     with pytest.raises(ValueError, match=r"DQN-YI\+RES needs .*RES.*'paper'"):
         resolve_model(m, default_model_path("sim"))

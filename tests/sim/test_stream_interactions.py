@@ -121,8 +121,8 @@ def test_stream_record_with_res_and_one_tv_unchanged():
 def test_res_of_a_stream_case_follows_the_tv_ahead_in_its_lane():
     """The case's TV (TV 1) has TV 0 ahead of it in its lane, the AV and FV in the next lane:
     RES is the IDM residual toward TV 0 (the k = 1 recorder knew only the AV and the FV)."""
-    from socialdrive.features.residual import residual_acceleration
-    from socialdrive.sim.interactions import residual_from_log
+    from socialdrive.features.residual import RES, residual_acceleration
+    from socialdrive.sim.interactions import features_from_log
 
     n = 3
     log = pd.DataFrame({"av_x": [0.0, 2.0, 4.0], "av_speed": [20.0] * n, "av_lane": [2] * n,
@@ -135,4 +135,4 @@ def test_res_of_a_stream_case_follows_the_tv_ahead_in_its_lane():
     gap = log["tv_x"].to_numpy() - log["tv1_x"].to_numpy()
     want = residual_acceleration(log["tv1_speed"].to_numpy(), log["tv1_acc"].to_numpy(), 29.0,
                                  np.ones(n, bool), gap, log["tv_speed"].to_numpy())
-    np.testing.assert_allclose(residual_from_log(w), want, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(features_from_log(w, (RES,))[RES], want, rtol=0, atol=1e-12)

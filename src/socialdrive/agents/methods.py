@@ -1,15 +1,17 @@
 """The methods of Table II (and the ablations) as configurations of two algorithms.
 
-A method is an algorithm (`dqn` or `a2c`), its flags, and the observation it sees
-(`observation`: "kinematics" for the baselines, "intention" for DQN-YI: the same kinematics plus
-P(yield); the ablations add "history" and "oracle"; "intention-ngsim" and "intention-res" are
-"intention" with another model: the NGSIM one, a paper+res one with RES online).
+A method is an algorithm (`dqn` or `a2c`), its flags, and the observation it sees, an explicit
+`ObservationSpec`: its kind (`ObservationKind`: KINEMATICS for the baselines, INTENTION for
+DQN-YI, the same kinematics plus P(yield); the ablations add HISTORY and ORACLE) and, for an
+intention observation, the feature set of the model it needs (the network's evidence nodes,
+`socialdrive.features`) and the packaged model it uses without one.
 """
 
 from __future__ import annotations
 
 import os
 from dataclasses import dataclass, field
+from enum import Enum
 from typing import Any
 
 from socialdrive.agents.a2c import A2CAgent
@@ -17,8 +19,63 @@ from socialdrive.agents.base import Agent
 from socialdrive.agents.dqn import DQNAgent
 from socialdrive.agents.hyperparams import TABLE_I, Hyperparams
 from socialdrive.agents.persistence import load_payload, require
+from socialdrive.features.evidence import DEFAULT_FEATURE_SET, feature_names
 
 ALGORITHMS: dict[str, type[Agent]] = {"dqn": DQNAgent, "a2c": A2CAgent}
+
+
+class ObservationKind(Enum):
+    """What a method's observation adds to the flat Kinematics matrix."""
+
+    KINEMATICS = "kinematics"  # nothing (the baselines)
+    INTENTION = "intention"  # P(yield) of each TV, from an intention model
+    HISTORY = "history"  # the last few Kinematics observations
+    ORACLE = "oracle"  # each TV's true intention
+
+
+@dataclass(frozen=True)
+class ObservationSpec:
+    """The observation of a method.
+
+    Attributes:
+        kind: see `ObservationKind`.
+        feature_set: INTENTION only: the feature set (`socialdrive.features.feature_sets`)
+            the intention model must have; its features are computed online.
+        default_model: INTENTION only: the packaged model (`socialdrive.intent.default_models`)
+            used when none is given.
+    """
+
+    kind: ObservationKind = ObservationKind.KINEMATICS
+    feature_set: str | None = None
+    default_model: str | None = None
+
+    def __post_init__(self) -> None:
+        intention = self.kind is ObservationKind.INTENTION
+        if intention and (self.feature_set is None or self.default_model is None):
+            raise ValueError("an intention observation needs a feature_set and a default_model")
+        if not intention and (self.feature_set is not None or self.default_model is not None):
+            raise ValueError(f"a {self.kind.value} observation has no feature_set or model")
+        if intention:
+            feature_names(self.feature_set, "ObservationSpec feature_set")
+
+    @property
+    def sees_intention(self) -> bool:
+        """True when the observation carries P(yield) (it needs an intention model)."""
+        return self.kind is ObservationKind.INTENTION
+
+    @property
+    def features(self) -> tuple[str, ...]:
+        """The evidence its model's network has (empty without an intention model)."""
+        return feature_names(self.feature_set, "feature_set") if self.sees_intention else ()
+
+
+KINEMATICS = ObservationSpec()
+
+
+def intention(feature_set: str = DEFAULT_FEATURE_SET, default_model: str = "sim"
+              ) -> ObservationSpec:
+    """An intention observation: P(yield) from a model of `feature_set`."""
+    return ObservationSpec(ObservationKind.INTENTION, feature_set, default_model)
 
 
 @dataclass(frozen=True)
@@ -26,7 +83,7 @@ class Method:
     name: str
     algo: str
     flags: dict[str, Any] = field(default_factory=dict)
-    observation: str = "kinematics"
+    observation: ObservationSpec = KINEMATICS
 
 
 #: Table II's six methods, in the paper's order
@@ -36,22 +93,28 @@ PAPER_METHODS: tuple[Method, ...] = (
     Method("D3QN", "dqn", {"double": True, "dueling": True}),
     Method("Double DQN", "dqn", {"double": True}),
     Method("Dueling DQN", "dqn", {"dueling": True}),
-    Method("DQN-YI", "dqn", observation="intention"),
+    Method("DQN-YI", "dqn", observation=intention(DEFAULT_FEATURE_SET, "sim")),
 )
 #: beyond the paper (results/ablations.md)
 ABLATIONS: tuple[Method, ...] = (
-    Method("DQN-history", "dqn", observation="history"),
-    Method("DQN-oracle", "dqn", observation="oracle"),
-    Method("DQN-YI-ngsim", "dqn", observation="intention-ngsim"),
+    Method("DQN-history", "dqn", observation=ObservationSpec(ObservationKind.HISTORY)),
+    Method("DQN-oracle", "dqn", observation=ObservationSpec(ObservationKind.ORACLE)),
+    Method("DQN-YI-ngsim", "dqn", observation=intention(DEFAULT_FEATURE_SET, "ngsim")),
 )
-#: issue 12's protocol arms beyond the paper and the ablations: DQN-YI whose network also has
-#: the RES node (`paper+res`; the model fitted on the preset's recordings, by default the
-#: packaged `interactive_res`), RES computed online (docs/agents.md "DQN-YI with RES
+#: the pre-registered protocol's arms beyond the paper and the ablations: DQN-YI whose network
+#: also has the RES node (`paper+res`; the model fitted on the preset's recordings, by default
+#: the packaged `interactive_res`), RES computed online (docs/agents.md "DQN-YI with RES
 #: online")
 EXTENSIONS: tuple[Method, ...] = (
-    Method("DQN-YI+RES", "dqn", observation="intention-res"),
+    Method("DQN-YI+RES", "dqn", observation=intention("paper+res", "interactive_res")),
 )
 METHODS: dict[str, Method] = {m.name: m for m in PAPER_METHODS + ABLATIONS + EXTENSIONS}
+
+
+def method_of_feature_set(feature_set: str) -> Method | None:
+    """The first method whose intention observation has this feature set (None if none)."""
+    return next((m for m in METHODS.values() if m.observation.sees_intention
+                 and m.observation.feature_set == feature_set), None)
 
 
 def get_method(name: str) -> Method:
@@ -86,7 +149,7 @@ def load_agent(path: str | os.PathLike[str]) -> Agent:
 def check_policy_method(agent: Agent, method: str | Method, path: str | os.PathLike[str],
                         obs_shape: tuple[int, ...] | None = None) -> None:
     """ValueError naming `path` when the policy in it is not one of `method`: another method
-    recorded in the file (files written since issue 9), another algorithm or flags, or (given
+    recorded in the file (when the file records one), another algorithm or flags, or (given
     `obs_shape`, the method's observation) another observation."""
     m = get_method(method) if isinstance(method, str) else method
     if agent.method is not None and agent.method != m.name:

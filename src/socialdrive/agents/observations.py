@@ -5,7 +5,9 @@
   computed online at every step, for every environment of the batch in one call, from the AV's
   and TV's last two simulation frames (`info["interaction"]`) with the feature function and the
   numpy posterior of `socialdrive.intent` (the very functions the NGSIM evaluation uses).
-  A model of feature set paper+res also gets RES online (`online_residual`; DQN-YI+RES).
+  The evidence is the model's features (`model.features`), each computed online by its
+  registered ``step`` function (`socialdrive.features.evidence`; e.g. RES for a paper+res
+  model, DQN-YI+RES).
 * `OracleObservation` (ablation, the upper bound): plus the TV's true intention (1 = yielding;
   a stream: each TV's, k numbers).
 * `HistoryObservation` (ablation): the last `k` Kinematics observations, newest first, zeros
@@ -28,11 +30,10 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv, VectorWrapper
 
 from socialdrive.bounds import POSITIVE_INTEGER, check_bounds
-from socialdrive.features.interaction import step_features
-from socialdrive.features.residual import RES, residual_acceleration
+from socialdrive.features.evidence import state_keys_of, step_values
 from socialdrive.intent.model import IntentModel
 from socialdrive.intent.posterior import posterior_yield
-from socialdrive.sim.constants import INTERACTION_KEYS, RES_STATE_KEYS
+from socialdrive.sim.constants import INTERACTION_KEYS, INTERACTION_STATE_KEYS
 
 
 def _require_same_step(env: VectorEnv) -> None:
@@ -42,9 +43,12 @@ def _require_same_step(env: VectorEnv) -> None:
 
 
 def state_keys(model: IntentModel) -> tuple[str, ...]:
-    """The interaction-state keys `model`'s evidence needs: `INTERACTION_KEYS` (the paper's
-    four features), and `RES_STATE_KEYS` too when the model has the RES node."""
-    return (*INTERACTION_KEYS, *RES_STATE_KEYS) if RES in model.features else INTERACTION_KEYS
+    """The interaction-state keys `model`'s evidence reads (its features' ``state_keys``), in
+    the order of `INTERACTION_STATE_KEYS` (a key the simulator does not have comes last):
+    `INTERACTION_KEYS` for the paper's four features, and `RES_STATE_KEYS` too with RES."""
+    keys = state_keys_of(model.features)
+    return (*(k for k in INTERACTION_STATE_KEYS if k in keys),
+            *(k for k in keys if k not in INTERACTION_STATE_KEYS))
 
 
 def interaction_arrays(inter: Mapping[str, Any], n: int, tv_count: int = 1,
@@ -76,35 +80,34 @@ def _interaction(info: dict[str, Any], n: int, where: str, tv_count: int = 1,
     return interaction_arrays(inter, n, tv_count, where, keys)
 
 
-def online_residual(state: Mapping[str, Any]) -> np.ndarray:
-    """RES (`features.residual.residual_acceleration`) of each TV from an interaction state's
-    tv_v, tv_a and `RES_STATE_KEYS`: the TV's current speed and acceleration against the IDM
-    toward its current lane leader, its speed at the episode's first frame standing for the
-    desired speed.  Shape of the tv_* entries; ValueError naming a missing key."""
-    missing = [k for k in ("tv_v", "tv_a", *RES_STATE_KEYS) if k not in state]
+def online_evidence(names: tuple[str, ...], state: Mapping[str, Any]) -> dict[str, np.ndarray]:
+    """The features `names` of a batch of interaction states, each by its registered ``step``
+    function: (N,) for one TV; for a stream (tv_* entries (N, k), av_* (N,)) pair by pair,
+    (N, k): column j is the AV's and TV j's (the av_* entries broadcast against every TV's
+    column).  ValueError naming a missing key and the feature that needs it."""
+    keys = state_keys_of(names)
+    missing = [k for k in keys if k not in state]
     if missing:
-        raise ValueError(f"interaction state lacks {missing} (needed for {RES})")
-    tv = {k: np.asarray(state[k], dtype=np.float64) for k in ("tv_v", "tv_a", *RES_STATE_KEYS)}
-    return residual_acceleration(tv["tv_v"], tv["tv_a"], tv["tv_v0"], tv["tv_has_leader"] > 0.5,
-                                 tv["tv_leader_gap"], tv["tv_leader_v"])
+        step_values(names, state)  # raises, naming the keys and the features
+    arrays = {k: np.asarray(state[k], dtype=np.float64) for k in keys}
+    ndim = max((v.ndim for k, v in arrays.items() if k.startswith("tv_")), default=0)
+    if ndim == 2:  # a stream: the AV's (N,) against every TV's column (not along the last axis)
+        arrays = {k: v.reshape(v.shape + (1,) * (ndim - v.ndim)) if k.startswith("av_") else v
+                  for k, v in arrays.items()}
+    return step_values(names, arrays)
+
+
+def online_feature(state: Mapping[str, Any], name: str) -> np.ndarray:
+    """One feature `name` (e.g. RES) of each TV from an interaction state (`online_evidence`)."""
+    return online_evidence((name,), state)[name]
 
 
 def yield_probability(model: IntentModel, state: Mapping[str, np.ndarray]) -> np.ndarray:
     """P(yield) of the TV for a batch of interaction states (keys `state_keys(model)`): (N,)
-    for one TV; for a stream (tv_* entries (N, k), av_* (N,)) pair by pair, (N, k): column j is
-    the network applied to the AV and TV j (`step_features` on av_* and tv_*[:, j]).  A model
-    with the RES node (feature set paper+res) also gets `online_residual(state)` as evidence;
-    the paper's model, the four features only."""
-    tv = {k: np.asarray(state[k], dtype=np.float64) for k in INTERACTION_KEYS if k[:3] == "tv_"}
-    av = {k: np.asarray(state[k], dtype=np.float64) for k in INTERACTION_KEYS if k[:3] == "av_"}
-    ndim = max(v.ndim for v in tv.values())
-    if ndim == 2:  # a stream: the AV's (N,) against every TV's column (not along the last axis)
-        av = {k: v.reshape(v.shape + (1,) * (ndim - v.ndim)) for k, v in av.items()}
-    both = {**av, **tv}
-    ev = step_features(*(both[k] for k in INTERACTION_KEYS))
-    if RES in model.features:
-        ev[RES] = online_residual(state)
-    return posterior_yield(model, ev)
+    for one TV; for a stream pair by pair, (N, k): column j is the network applied to the AV
+    and TV j.  The evidence is `online_evidence` of the model's features (the paper's four,
+    and RES for a paper+res model)."""
+    return posterior_yield(model, online_evidence(model.features, state))
 
 
 def env_tv_count(env: VectorEnv, tv_count: int | None = None) -> int:

@@ -103,7 +103,7 @@ def _class(method: str) -> str:
     is the observation's (P(yield) for DQN-YI), the agent side's the DQN's update."""
     if method == SB3_METHOD:
         return "DQN"
-    return "DQN-YI" if get_method(method).observation.startswith("intention") else "DQN"
+    return "DQN-YI" if get_method(method).observation.sees_intention else "DQN"
 
 
 def measure_short(method: str, preset: str, episodes: int, eval_episodes: int,

@@ -16,13 +16,14 @@ from socialdrive.cli.options import env_config_overrides
 
 MethodOpt = Annotated[str, typer.Option("--method", help="A2C, DQN, Double DQN, Dueling DQN, D3QN, "
                                                         "DQN-YI (ablations: DQN-history, "
-                                                        "DQN-oracle, DQN-YI-ngsim; issue 12: "
+                                                        "DQN-oracle, DQN-YI-ngsim; extensions: "
                                                         "DQN-YI+RES)")]
 BackendOpt = Annotated[str, typer.Option("--backend", help="simulator backend: batch (numpy, "
                                                          "fast) or highway (highway-env)")]
-ModelOpt = Annotated[Path | None, typer.Option("--model", help="intention model JSON for "
-                                                               "DQN-YI (default: packaged; "
-                                                               "DQN-YI+RES needs a paper+res one)")]
+ModelOpt = Annotated[Path | None, typer.Option("--model", help="intention model JSON of a DQN-YI "
+                                                               "method (default: its packaged "
+                                                               "one; of the method's feature "
+                                                               "set, paper+res for DQN-YI+RES)")]
 HpOpt = Annotated[str | None, typer.Option("--hp", help="JSON object of hyperparameter "
                                                         "overrides (Table I is the default)")]
 ForceOpt = Annotated[bool, typer.Option(
@@ -203,7 +204,7 @@ def reproduce_cmd(
     config: Annotated[str | None, typer.Option(
         help="JSON object of env config overrides, for training and evaluation")] = None,
     protocol: Annotated[str | None, typer.Option(
-        "--protocol", help="issue 12's protocol (interactive, dense): sets the preset, the "
+        "--protocol", help="the pre-registered protocol (interactive, dense): sets the preset, the "
                            "methods and each method's seeds")] = None,
     seeds_for: Annotated[list[str] | None, typer.Option(
         "--seeds-for", help="METHOD=N: N seeds for METHOD (repeatable; 'SB3 DQN=N' for the "

@@ -10,17 +10,17 @@ import typer
 from socialdrive.atomic import atomic_write_text
 from socialdrive.cli.apps import bench_app, intent_app
 from socialdrive.cli.errors import exits_2_on_bad_input
+from socialdrive.features.evidence import extra_features, feature_sets_help, get_feature
+from socialdrive.features.interaction import FEATURES
 from socialdrive.intent.discretise import check_k
 from socialdrive.intent.model import DEFAULT_K, DEFAULT_P1, DEFAULT_P2
 from socialdrive.intent.temporal import DEFAULT_EPS, DEFAULT_FORGET, DEFAULT_TEMPER
 from socialdrive.outputs import check_outputs
 
 FramesOpt = Annotated[Path, typer.Option("--frames", help="frames CSV: case_id, frame, label, "
-                                                           "SVO, RA, RV, RD")]
+                                                           f"{', '.join(FEATURES)}")]
 FeaturesOpt = Annotated[str, typer.Option(
-    "--features", help="evidence set: paper (SVO, RA, RV, RD; the default, the paper's model) "
-                       "or paper+res (plus RES, the TV's deceleration beyond its own "
-                       "car-following; a documented extension)")]
+    "--features", help=f"evidence set: {feature_sets_help()}")]
 KOpt = Annotated[int, typer.Option("--k", help="bins per evidence variable (1..1000)")]
 P1Opt = Annotated[float, typer.Option("--p1", help="lower support percentile (eq. 7)")]
 P2Opt = Annotated[float, typer.Option("--p2", help="upper support percentile (eq. 7)")]
@@ -123,23 +123,36 @@ def posterior_cmd(
     res: Annotated[float | None, typer.Option(
         "--res", help="RES, the TV's acceleration beyond its IDM car-following (m/s^2); only "
                       "for a paper+res model, where leaving it out means not observed")] = None,
+    evidence: Annotated[list[str] | None, typer.Option(
+        "--evidence", help="NAME=VALUE of a feature beyond the paper's (registered: "
+                           f"{', '.join(extra_features())}), repeatable; only for a model with "
+                           "that node, where leaving it out means not observed")] = None,
 ) -> None:
-    """P(yielding | SVO, RA, RV, RD [, RES]), printed as the last line."""
+    """P(yielding | SVO, RA, RV, RD [, the model's further features]), printed as the last line."""
     from socialdrive.intent.model_io import load_model
     from socialdrive.intent.posterior import bin_indices, check_evidence_value, posterior_yield
 
-    for option, name, value in (("--svo", "SVO", svo), ("--ra", "RA", ra), ("--rv", "RV", rv),
-                                ("--rd", "RD", rd)):
+    given = {"SVO": (svo, "--svo"), "RA": (ra, "--ra"), "RV": (rv, "--rv"), "RD": (rd, "--rd")}
+    if res is not None:
+        given["RES"] = (res, "--res")
+    for item in evidence or []:
+        name, sep, value = item.partition("=")
+        get_feature(name.strip())  # an unknown name: refused, listing the registered ones
+        if not sep or name.strip() in given:
+            raise ValueError(f"--evidence {item!r}: NAME=VALUE of a feature not given otherwise")
+        try:
+            given[name.strip()] = (float(value), f"--evidence {name.strip()}")
+        except ValueError:
+            raise ValueError(f"--evidence {item!r}: {value!r} is not a number") from None
+    for name, (value, option) in given.items():
         check_evidence_value(name, value, option)
     m = load_model(model)
-    ev = {"SVO": [svo], "RA": [ra], "RV": [rv], "RD": [rd]}
-    if "RES" in m.features:
-        ev["RES"] = [float("nan") if res is None else res]
-        if res is not None:
-            check_evidence_value("RES", res, "--res")
-    elif res is not None:
-        raise ValueError(f"--res: the model {model} has the feature set {m.feature_set!r}, "
-                         f"without RES")
+    unused = [option for name, (_, option) in given.items() if name not in m.features]
+    if unused:
+        raise ValueError(f"{', '.join(unused)}: the model {model} has the feature set "
+                         f"{m.feature_set!r}, without "
+                         f"{', '.join(n for n in given if n not in m.features)}")
+    ev = {name: [given[name][0] if name in given else float("nan")] for name in m.features}
     bins = bin_indices(m, ev)[0]
     typer.echo("bins " + " ".join(f"{n}={int(b)}" for n, b in zip(ev, bins, strict=True)))
     typer.echo(f"{float(posterior_yield(m, ev)[0]):.6f}")

@@ -19,6 +19,7 @@ import typer
 
 from socialdrive.cli.apps import bench_app, ngsim_app
 from socialdrive.cli.errors import exits_2_on_bad_input
+from socialdrive.features.evidence import feature_sets_help
 from socialdrive.ngsim.streaming import DEFAULT_CHUNKSIZE
 
 ChunkOpt = Annotated[int, typer.Option("--chunksize", min=1000,
@@ -59,8 +60,7 @@ def cases_cmd(
     chunksize: ChunkOpt = DEFAULT_CHUNKSIZE,
     progress: ProgressOpt = None,
     features: Annotated[str, typer.Option(
-        "--features", help="evidence set of --frames: paper (SVO, RA, RV, RD) or paper+res "
-                           "(plus RES, the TV's deceleration beyond its own car-following)")]
+        "--features", help=f"evidence set of --frames: {feature_sets_help()}")]
     = "paper",
 ) -> None:
     """Extract lane-change conflict cases (paper Section V) and label them."""

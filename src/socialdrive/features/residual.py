@@ -33,6 +33,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
+from socialdrive.features.evidence import EvidenceFeature, Series, State
+
 #: The feature's name (a column of the frames table, an evidence node of the network).
 RES = "RES"
 #: highway-env IDMVehicle's constants (m/s^2, m/s^2, m centre to centre, s, exponent).
@@ -100,3 +102,24 @@ def lane_leader(x: ArrayLike, lane: ArrayLike, others_x: ArrayLike, others_v: Ar
     gap = np.where(has, d_masked[rows, j], np.nan)
     speed = np.where(has, np.asarray(others_v, dtype=np.float64)[rows, j], np.nan)
     return has, gap, speed
+
+
+def _res_trajectory(r: Series) -> np.ndarray:
+    """Over a recording: the desired speed is the TV's speed at the recording's first frame."""
+    tv_v = r["tv_v"]
+    return residual_acceleration(tv_v, r["tv_a"], tv_v[0], r["tv_has_leader"] > 0.5,
+                                 r["tv_leader_gap"], r["tv_leader_v"])
+
+
+def _res_step(s: State) -> np.ndarray:
+    """Online: the TV's current speed and acceleration against the IDM toward its current lane
+    leader, its speed at the episode's first frame (``tv_v0``) standing for the desired speed."""
+    return residual_acceleration(s["tv_v"], s["tv_a"], s["tv_v0"], s["tv_has_leader"] > 0.5,
+                                 s["tv_leader_gap"], s["tv_leader_v"])
+
+
+#: RES as an evidence feature (its feature set: ``paper+res``).
+RES_FEATURE = EvidenceFeature(
+    RES, (-np.inf, np.inf), "m/s^2", "the TV's deceleration beyond its own car-following",
+    ("tv_v", "tv_a", "tv_has_leader", "tv_leader_gap", "tv_leader_v", "tv_v0"),
+    _res_trajectory, _res_step)

@@ -8,8 +8,8 @@ once in :mod:`socialdrive.features.frames`):
 * ``label``: 1 / "yielding" or 0 / "passing", constant within a case;
 * ``SVO``, ``RA``, ``RV``, ``RD``: evidence, see :mod:`socialdrive.features.interaction`.
 
-Optional: the extra evidence of :data:`socialdrive.features.feature_sets.EXTRA_FEATURES`
-(``RES``), needed by the feature set ``paper+res``; there an empty / NaN value means not
+Optional: the evidence beyond the paper's, every registered feature of
+:func:`socialdrive.features.feature_sets.extra_features` (``RES``), needed by the feature set ``paper+res``; there an empty / NaN value means not
 observed (an NGSIM leader absent from the file), an infinite or non-numeric one is refused.
 
 Optional: ``lc_frame``, the lane-change point of the case (in ``frame`` units).  Without it the
@@ -25,7 +25,7 @@ import os
 import numpy as np
 import pandas as pd
 
-from socialdrive.features.feature_sets import EXTRA_FEATURES, feature_names
+from socialdrive.features.feature_sets import extra_features, feature_names
 from socialdrive.features.frames import FRAME_COLUMNS, LC_COLUMN
 from socialdrive.features.interaction import EVIDENCE_RANGE, FEATURES
 from socialdrive.intent.input_files import existing_file
@@ -53,7 +53,7 @@ def validate_frames(df: pd.DataFrame, source: str = "<frames>") -> pd.DataFrame:
             raise ValueError(f"{source}: column {col!r} has {bad} non-numeric or non-finite "
                              f"value(s)")
         out[col] = vals.astype(np.float64)
-    for col in (c for c in EXTRA_FEATURES if c in out.columns):  # NaN allowed: not observed
+    for col in (c for c in extra_features() if c in out.columns):  # NaN allowed: not observed
         vals = pd.to_numeric(out[col], errors="coerce")
         bad = (vals.isna() & out[col].notna()) | np.isinf(vals.fillna(0.0))
         if bad.any():

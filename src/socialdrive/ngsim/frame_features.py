@@ -1,18 +1,18 @@
 """Per-frame interaction features of every case: SVO, RA, RV, RD (paper Section IV-B).
 
 One row per frame from initiation to completion (61 rows per case), in the columns of
-:data:`socialdrive.features.frames.FRAME_COLUMNS`.  The features come
-from the package's shared definition,
-:func:`socialdrive.features.interaction.interaction_features`, fed the longitudinal ``y``
-(m), speed ``v`` (m/s) and acceleration ``a`` (m/s^2) of the ego (``av_*``, the lane
-changer) and of the conflicting vehicle (``tv_*``).  Units: SVO in degrees, RA in m/s^2,
-RV in m/s, RD in m (all AV minus TV).
+:data:`socialdrive.features.frames.FRAME_COLUMNS`.  The features are the registered ones
+(:mod:`socialdrive.features.evidence`, the definitions the simulator shares), each one's
+``trajectory`` on the case's recorded series (`case_recording`): the longitudinal ``y`` (m),
+speed ``v`` (m/s) and acceleration ``a`` (m/s^2) of the ego (``av_*``, the lane changer) and
+of the conflicting vehicle (``tv_*``).  Units: SVO in degrees, RA in m/s^2, RV in m/s, RD in
+m (all AV minus TV).
 
-With ``feature_set="paper+res"`` the rows also carry RES
-(:mod:`socialdrive.features.residual`): the TV's acceleration minus the IDM acceleration toward
-its own leader, the vehicle in its ``Preceding`` column at that frame (the ego once it is in the
-TV's lane), free road where ``Preceding`` is 0.  Where that leader is absent from the file at
-the frame, RES is NaN (not observed: the intention model marginalises the node out).
+With ``feature_set="paper+res"`` the rows also carry RES (:mod:`socialdrive.features.residual`):
+the TV's acceleration minus the IDM acceleration toward its own leader, the vehicle in its
+``Preceding`` column at that frame (the ego once it is in the TV's lane), free road where
+``Preceding`` is 0 (`tv_leader`).  Where that leader is absent from the file at the frame,
+RES is NaN (not observed: the intention model marginalises the node out).
 """
 
 from __future__ import annotations
@@ -20,15 +20,21 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from socialdrive.features.evidence import (
+    LEADER_SERIES,
+    RECORDED_SERIES,
+    recorded_keys_of,
+    trajectory_values,
+)
 from socialdrive.features.feature_sets import DEFAULT_FEATURE_SET, feature_names
 from socialdrive.features.frames import FRAME_COLUMNS
-from socialdrive.features.interaction import FEATURES, interaction_features
-from socialdrive.features.residual import RES, residual_acceleration
 from socialdrive.ngsim.store import TrajectoryStore
 
 
-def tv_residual(store: TrajectoryStore, tv: slice) -> np.ndarray:
-    """RES over the TV's store rows ``tv`` (one vehicle, consecutive frames)."""
+def tv_leader(store: TrajectoryStore, tv: slice) -> dict[str, np.ndarray]:
+    """The TV's lane leader over its store rows ``tv`` (one vehicle, consecutive frames), as
+    `features.evidence.LEADER_SERIES`: the vehicle in its ``Preceding`` column at the frame,
+    NaN gap and speed where that vehicle is absent from the file at the frame."""
     rec = int(store["recording"][tv.start])
     lead, frames = store["preceding"][tv], store["frame"][tv]
     y, v = store["y"], store["v"]
@@ -39,8 +45,23 @@ def tv_residual(store: TrajectoryStore, tv: slice) -> np.ndarray:
         r = store.row(rec, int(lead[j]), int(frames[j]))
         if r is not None:
             gap[j], lead_v[j] = y[r] - y[tv.start + j], v[r]
-    tv_v = v[tv].astype(np.float64)
-    return residual_acceleration(tv_v, store["a"][tv], tv_v[0], has, gap, lead_v)
+    return dict(zip(LEADER_SERIES, (has, gap, lead_v), strict=True))
+
+
+def case_recording(store: TrajectoryStore, ego: slice, tv: slice,
+                   keys: tuple[str, ...]) -> dict[str, np.ndarray]:
+    """The recorded series `keys` (`features.evidence.RECORDED_SERIES`) of one case: the
+    longitudinal ``y``, ``v`` and ``a`` of the ego (``av_*``) and the TV, and the TV's lane
+    leader (`tv_leader`) when asked for."""
+    unknown = [k for k in keys if k not in RECORDED_SERIES]
+    if unknown:
+        raise ValueError(f"the NGSIM store records no series {unknown}; it has "
+                         f"{list(RECORDED_SERIES)}")
+    out = {f"{role}_{k}": store[col][rows] for role, rows in (("av", ego), ("tv", tv))
+           for k, col in (("x", "y"), ("v", "v"), ("a", "a")) if f"{role}_{k}" in keys}
+    if any(k in LEADER_SERIES for k in keys):
+        out.update(tv_leader(store, tv))
+    return out
 
 
 def case_frames(store: TrajectoryStore, cases: pd.DataFrame,
@@ -54,9 +75,11 @@ def case_frames(store: TrajectoryStore, cases: pd.DataFrame,
     missing = {"ego_store_row", "tv_store_row"} - set(cases.columns)
     if missing:
         raise ValueError(f"cases table lacks {sorted(missing)}: pass extract_cases(...).cases")
-    extra = feature_names(feature_set, "feature_set")[len(FEATURES):]
+    names = feature_names(feature_set, "feature_set")
+    extra = names[len(feature_names(DEFAULT_FEATURE_SET)):]
+    keys = recorded_keys_of(names)
     parts: list[pd.DataFrame] = []
-    frame, y, v, a = store["frame"], store["y"], store["v"], store["a"]
+    frame = store["frame"]
     for case in cases.itertuples(index=False):
         n = int(case.end_frame) - int(case.start_frame) + 1
         ego = slice(int(case.ego_store_row), int(case.ego_store_row) + n)
@@ -65,13 +88,11 @@ def case_frames(store: TrajectoryStore, cases: pd.DataFrame,
         if not (np.array_equal(frame[ego], expected) and np.array_equal(frame[tv], expected)):
             raise ValueError(f"case {case.case_id}: store rows do not match frames "
                              f"{case.start_frame}..{case.end_frame}")
-        feats = interaction_features(
-            av_x=y[ego], av_v=v[ego], av_a=a[ego], tv_x=y[tv], tv_v=v[tv], tv_a=a[tv])
-        if RES in extra:
-            feats = {**feats, RES: tv_residual(store, tv)}
+        feats = trajectory_values(names, case_recording(store, ego, tv, keys),
+                                  f"case {case.case_id}")
         parts.append(pd.DataFrame({
             "case_id": np.full(n, case.case_id, dtype=np.int64), "frame": expected,
-            "label": case.label, **{k: feats[k] for k in (*FEATURES, *extra)}}))
+            "label": case.label, **{k: feats[k] for k in names}}))
     columns = [*FRAME_COLUMNS, *extra]
     if not parts:
         return pd.DataFrame({c: pd.Series(dtype="float64") for c in columns})

@@ -7,14 +7,14 @@ from typing import Any
 
 from gymnasium.vector import VectorEnv
 
-from socialdrive.agents.methods import Method
+from socialdrive.agents.methods import Method, ObservationKind, method_of_feature_set
 from socialdrive.agents.observations import (
     FlatObservation,
     HistoryObservation,
     IntentionObservation,
     OracleObservation,
 )
-from socialdrive.features.residual import RES
+from socialdrive.features.evidence import DEFAULT_FEATURE_SET, feature_names
 from socialdrive.intent.model import IntentModel
 from socialdrive.intent.model_io import load_model
 from socialdrive.sim import config as sim_config
@@ -36,59 +36,65 @@ def make_vector_env(num_envs: int, backend: str = "batch",
     return make_vec(num_envs, backend, cfg, render_mode=render_mode)
 
 
-#: the packaged model (`socialdrive.intent.default_models`) of each intention observation, used
-#: when no model is given
-DEFAULT_MODEL_OF: dict[str, str] = {"intention": "sim", "intention-ngsim": "ngsim",
-                                    "intention-res": "interactive_res"}
+def _features_phrase(feature_set: str) -> str:
+    names = ", ".join(feature_names(feature_set))
+    if feature_set == DEFAULT_FEATURE_SET:
+        return f"the paper's features ({names})"
+    return f"the features of feature set {feature_set!r} ({names})"
 
 
 def resolve_model(method: Method, model: str | os.PathLike[str] | IntentModel | None
                   ) -> IntentModel | None:
     """The intention model a method needs (None for methods that see no P(yield)): `model`
-    (a file or a model), else the observation's packaged one (`DEFAULT_MODEL_OF`).
+    (a file or a model), else the observation's packaged one (its `default_model`).
 
     Raises:
-        ValueError: the model's feature set does not fit the method: "intention-res"
-            (DQN-YI+RES) needs the RES node (paper+res), the others the paper's four features.
+        ValueError: the model's feature set is not the observation's `feature_set` (DQN-YI+RES
+            needs the RES node, paper+res; the others the paper's four features), naming the
+            nodes it lacks or the method its feature set is for.
     """
-    if not method.observation.startswith("intention"):
+    spec = method.observation
+    if not spec.sees_intention:
         return None
     if isinstance(model, IntentModel):
         resolved, source = model, "the model given"
     elif model is not None:
         resolved, source = load_model(model), f"--model {model}"
     else:
-        from socialdrive.intent import load_default_model  # packaged models (issue 3)
+        from socialdrive.intent import load_default_model  # the packaged models
 
-        name = DEFAULT_MODEL_OF.get(method.observation)
-        if name is None:
-            raise ValueError(f"method {method.name}: unknown observation {method.observation!r}")
-        resolved, source = load_default_model(name), f"the packaged model {name!r}"
-    wants_res = method.observation == "intention-res"
-    if wants_res and RES not in resolved.features:
-        raise ValueError(f"method {method.name} needs an intention model with the {RES} node "
-                         f"(feature set paper+res), but {source} has feature set "
+        resolved = load_default_model(spec.default_model)
+        source = f"the packaged model {spec.default_model!r}"
+    if resolved.feature_set == spec.feature_set:
+        return resolved
+    lacks = [n for n in spec.features if n not in resolved.features]
+    if lacks:
+        nodes = ", ".join(lacks)
+        raise ValueError(f"method {method.name} needs an intention model with the {nodes} "
+                         f"node{'s' if len(lacks) > 1 else ''} (feature set "
+                         f"{spec.feature_set}), but {source} has feature set "
                          f"{resolved.feature_set!r}; fit one with `socialdrive intent record "
-                         f"--features paper+res` then `socialdrive intent fit --features "
-                         f"paper+res`, or omit --model for the packaged 'interactive_res'")
-    if not wants_res and RES in resolved.features:
-        raise ValueError(f"method {method.name} sees the paper's features, but {source} has "
-                         f"feature set {resolved.feature_set!r} (with {RES}): that is method "
-                         f"DQN-YI+RES")
-    return resolved
+                         f"--features {spec.feature_set}` then `socialdrive intent fit "
+                         f"--features {spec.feature_set}`, or omit --model for the packaged "
+                         f"{spec.default_model!r}")
+    extra = ", ".join(n for n in resolved.features if n not in spec.features)
+    other = method_of_feature_set(resolved.feature_set)
+    raise ValueError(f"method {method.name} sees {_features_phrase(spec.feature_set)}, but "
+                     f"{source} has feature set {resolved.feature_set!r} (with {extra})"
+                     + (f": that is method {other.name}" if other is not None else ""))
 
 
 def wrap_observation(env: VectorEnv, method: Method, model: IntentModel | None) -> VectorEnv:
-    kind = method.observation
-    if kind == "kinematics":
+    kind = method.observation.kind
+    if kind is ObservationKind.KINEMATICS:
         return FlatObservation(env)
-    if kind.startswith("intention"):
+    if kind is ObservationKind.INTENTION:
         if model is None:
             raise ValueError(f"method {method.name} needs an intention model")
         return IntentionObservation(env, model)
-    if kind == "oracle":
+    if kind is ObservationKind.ORACLE:
         return OracleObservation(env)
-    if kind == "history":
+    if kind is ObservationKind.HISTORY:
         return HistoryObservation(env, HISTORY_K)
     raise ValueError(f"method {method.name}: unknown observation {kind!r}")
 

@@ -12,9 +12,10 @@ unchanged.  The choices, mirrored on the NGSIM pipeline (docs/intention-model.md
   ``merged_ahead_of_tv``, ``crashed``, ...).
 * **Frames** are the *simulation* frames (`frame_log()`, 10 Hz, 0.1 s apart like NGSIM's),
   not the 2 Hz policy steps.  ``frame`` is the frame's index in the episode (0 = reset).
-* **Features** come from :func:`socialdrive.features.interaction.interaction_features`, fed the
-  longitudinal position ``x``, the scalar ``speed`` and highway-env's applied longitudinal
-  ``acc`` of the AV and of the TV.  ``speed`` (not ``vx``) because NGSIM's ``v_Vel``, which
+* **Features** come from the registered features' ``trajectory`` functions
+  (:mod:`socialdrive.features.evidence`, `features_from_log`), fed the longitudinal position
+  ``x``, the scalar ``speed`` and highway-env's applied longitudinal ``acc`` of the AV and of
+  the TV (and the TV's lane leader, for a feature that reads it).  ``speed`` (not ``vx``) because NGSIM's ``v_Vel``, which
   the NGSIM pipeline uses, is the speed along the trajectory; on this straight road they
   differ by the cosine of the heading (< 1 % during a lane change).
 * **Window**: lane-change point = the first simulation frame whose AV lane index differs
@@ -45,10 +46,15 @@ import numpy as np
 import pandas as pd
 
 from socialdrive.atomic import atomic_write
+from socialdrive.features.evidence import (
+    LEADER_SERIES,
+    RECORDED_SERIES,
+    recorded_keys_of,
+    trajectory_values,
+)
 from socialdrive.features.feature_sets import DEFAULT_FEATURE_SET, feature_names
 from socialdrive.features.frames import CASE_HALF_WINDOW_FRAMES as HALF_WINDOW
-from socialdrive.features.interaction import FEATURES, interaction_features
-from socialdrive.features.residual import RES, lane_leader, residual_acceleration
+from socialdrive.features.residual import lane_leader
 from socialdrive.sim.constants import tv_roles
 
 #: Columns of the cases table, one row per recorded case.
@@ -120,21 +126,51 @@ def interaction_window(n_frames: int, lc: int, half: int = HALF_WINDOW) -> tuple
 LEADER_ROLES: tuple[str, ...] = ("av", "fv")
 
 
-def residual_from_log(w: pd.DataFrame) -> np.ndarray:
-    """RES (:mod:`socialdrive.features.residual`) over a window of the frame log: the TV's
-    leader among :data:`LEADER_ROLES` (and, in a stream, the other TVs: the case TV's leader
-    may be the TV ahead of it) by lane index, its desired speed the window's first speed."""
+#: recorded series (`features.evidence.KINEMATIC_SERIES`) -> its frame-log column
+_LOG_COLUMNS = {"av_x": "av_x", "av_v": "av_speed", "av_a": "av_acc", "tv_x": "tv_x",
+                "tv_v": "tv_speed", "tv_a": "tv_acc"}
+
+
+def leader_from_log(w: pd.DataFrame) -> dict[str, np.ndarray]:
+    """The TV's lane leader over a window of the frame log (`features.evidence.LEADER_SERIES`):
+    the nearest vehicle strictly ahead of it in its lane, by lane index, among
+    :data:`LEADER_ROLES` (and, in a stream, the other TVs: the case TV's leader may be the TV
+    ahead of it)."""
     roles = (*LEADER_ROLES, *log_tv_roles(w)[1:])
     missing = [f"{r}_{k}" for r in roles for k in ("x", "speed", "lane")
                if f"{r}_{k}" not in w.columns] + [c for c in ("tv_lane",) if c not in w.columns]
     if missing:
-        raise ValueError(f"frame log lacks column(s) {missing} (needed for {RES})")
+        raise ValueError(f"frame log lacks column(s) {missing} (needed for the TV's lane "
+                         f"leader)")
     others = {k: np.column_stack([w[f"{r}_{k}"].to_numpy() for r in roles])
               for k in ("x", "speed", "lane")}
     has, gap, lead_v = lane_leader(w["tv_x"].to_numpy(), w["tv_lane"].to_numpy(),
                                    others["x"], others["speed"], others["lane"])
-    tv_v = w["tv_speed"].to_numpy(dtype=np.float64)
-    return residual_acceleration(tv_v, w["tv_acc"].to_numpy(), tv_v[0], has, gap, lead_v)
+    return dict(zip(LEADER_SERIES, (has, gap, lead_v), strict=True))
+
+
+def recording_from_log(w: pd.DataFrame, keys: tuple[str, ...]) -> dict[str, np.ndarray]:
+    """The recorded series `keys` (of `features.evidence.RECORDED_SERIES`) of a window of the
+    frame log: the AV's and TV's ``x``, ``speed``, ``acc``, and the TV's lane leader
+    (`leader_from_log`) when asked for."""
+    unknown = [k for k in keys if k not in RECORDED_SERIES]
+    if unknown:
+        raise ValueError(f"a frame log records no series {unknown}; it has "
+                         f"{list(RECORDED_SERIES)}")
+    missing = [c for k, c in _LOG_COLUMNS.items() if k in keys and c not in w.columns]
+    if missing:
+        raise ValueError(f"frame log lacks column(s) {missing}")
+    out = {k: w[c].to_numpy(dtype=np.float64) for k, c in _LOG_COLUMNS.items() if k in keys}
+    if any(k in LEADER_SERIES for k in keys):
+        out.update(leader_from_log(w))
+    return out
+
+
+def features_from_log(w: pd.DataFrame, names: tuple[str, ...]) -> dict[str, np.ndarray]:
+    """The evidence features `names` (registered, `features.evidence`) over a window of the
+    frame log: each feature's ``trajectory`` on `recording_from_log`; the desired speed of a
+    feature that needs one is the window's first speed."""
+    return trajectory_values(names, recording_from_log(w, recorded_keys_of(names)), "frame log")
 
 
 def log_tv_roles(log: pd.DataFrame) -> list[str]:
@@ -163,7 +199,7 @@ def case_tv(log: pd.DataFrame, lc: int) -> tuple[int, bool]:
 
 def as_case_log(log: pd.DataFrame, j: int) -> pd.DataFrame:
     """The frame log with TV j's columns as ``tv_*`` (the case's TV) and TV 0's under TV j's
-    role (``tv<j>_*``): every other TV stays a possible leader for RES.  ``j = 0``: `log`."""
+    role (``tv<j>_*``): every other TV stays a possible lane leader of the case's TV.  ``j = 0``: `log`."""
     if j == 0:
         return log
     role = tv_roles(j + 1)[j]
@@ -197,8 +233,9 @@ def case_from_log(log: pd.DataFrame, case_id: int, label: str,
     """The frames rows and the window facts of one episode's frame log, or None without a
     lane change.  ``log`` has one row per simulation frame with ``av_x, av_speed, av_acc,
     av_lane, tv_x, tv_speed, tv_acc`` (the columns of ``LaneChangeEnv.frame_log()``), and for
-    ``feature_set="paper+res"`` also ``tv_lane`` and the :data:`LEADER_ROLES`' ``x, speed,
-    lane``: the rows then carry a RES column after ``lc_frame``."""
+    a feature set whose features read the TV's lane leader (``paper+res``) also ``tv_lane`` and
+    the :data:`LEADER_ROLES`' ``x, speed, lane``: the rows then carry the set's features beyond
+    the paper's (``RES``) after ``lc_frame``."""
     names = feature_names(feature_set, "feature_set")
     missing = [c for c in ("av_x", "av_speed", "av_acc", "av_lane", "tv_x", "tv_speed",
                            "tv_acc") if c not in log.columns]
@@ -209,16 +246,15 @@ def case_from_log(log: pd.DataFrame, case_id: int, label: str,
         return None
     start, end = interaction_window(len(log), lc, half)
     w = log.iloc[start:end + 1]
-    feats = interaction_features(
-        av_x=w["av_x"], av_v=w["av_speed"], av_a=w["av_acc"],
-        tv_x=w["tv_x"], tv_v=w["tv_speed"], tv_a=w["tv_acc"])
+    feats = features_from_log(w, names)
     n = end - start + 1
+    paper = feature_names(DEFAULT_FEATURE_SET)
     rows = pd.DataFrame({"case_id": np.full(n, case_id, dtype=np.int64),
                          "frame": np.arange(start, end + 1, dtype=np.int64),
-                         "label": label, **{k: feats[k] for k in FEATURES},
+                         "label": label, **{k: feats[k] for k in paper},
                          "lc_frame": np.full(n, lc, dtype=np.int64)})
-    if RES in names:
-        rows[RES] = residual_from_log(w)
+    for name in names[len(paper):]:
+        rows[name] = feats[name]
     av_x, tv_x = log["av_x"].to_numpy(), log["tv_x"].to_numpy()
     facts = {"lc_frame": lc, "start_frame": start, "end_frame": end, "n_frames": n,
              "outcome_label": "passing" if tv_x[end] > av_x[end] else "yielding",

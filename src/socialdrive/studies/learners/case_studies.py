@@ -28,8 +28,8 @@ import pandas as pd
 from socialdrive.agents.base import Agent
 from socialdrive.agents.methods import get_method
 from socialdrive.atomic import atomic_write, atomic_write_text
-from socialdrive.features.interaction import interaction_features
-from socialdrive.features.residual import RES
+from socialdrive.features.evidence import KINEMATIC_SERIES, recorded_keys_of, trajectory_values
+from socialdrive.features.interaction import FEATURES
 from socialdrive.intent.posterior import posterior_yield
 from socialdrive.provenance import command_line, git_revision
 from socialdrive.runs.envs import make_method_env, resolve_model
@@ -102,7 +102,7 @@ def run_case(agent: Agent, method: str, preset: str, seed: int = 0, model=None,
         actions: list[tuple[float, int]] = []
         seen: list[tuple[float, list[float]]] = []
         while True:
-            if m.observation.startswith("intention"):  # the observation's last k numbers
+            if m.observation.sees_intention:  # the observation's last k numbers
                 seen.append((float(base.time), [float(p) for p in np.asarray(obs)[0, -k:]]))
             a = agent.act(obs, deterministic=True)
             actions.append((float(base.time), int(np.asarray(a).reshape(-1)[0])))
@@ -121,17 +121,22 @@ def run_case(agent: Agent, method: str, preset: str, seed: int = 0, model=None,
     table = pd.DataFrame(frames, columns=names)
     roles = tv_roles(k)
     shown = intent_model if intent_model is not None else display_model
-    per_frame = shown is not None and RES not in shown.features  # RES: only the decisions' values
+    # per-frame P(yield) curves when the shown model's features need only the vehicles'
+    # kinematics (a feature reading the TV's lane leader, RES: only the decisions' values)
+    per_frame = shown is not None and set(recorded_keys_of(shown.features)) <= set(
+        KINEMATIC_SERIES)
     for j, role in enumerate(roles):
-        feats = interaction_features(table.av_x, table.av_speed, table.av_acc,
-                                     table[f"{role}_x"], table[f"{role}_speed"],
-                                     table[f"{role}_acc"])
+        series = {"av_x": table.av_x, "av_v": table.av_speed, "av_a": table.av_acc,
+                  "tv_x": table[f"{role}_x"], "tv_v": table[f"{role}_speed"],
+                  "tv_a": table[f"{role}_acc"]}
+        feats = trajectory_values(FEATURES, series, "case trace")
         for key, v in feats.items():
             table[f"{role}_{key}"] = v
             if j == 0:
                 table[key] = v  # TV 0's unprefixed, as before
         if per_frame:
-            table[f"{role}_p_yield"] = posterior_yield(shown, feats)
+            table[f"{role}_p_yield"] = posterior_yield(
+                shown, trajectory_values(shown.features, series, "case trace"))
             if j == 0:
                 table["p_yield"] = table[f"{role}_p_yield"]
     done = [i for i, (_, completed) in enumerate(status) if completed]
@@ -363,7 +368,7 @@ def write_preset_cases(policies: Sequence[CasePolicy], preset: str, out: str | P
     log(f"  case studies on {preset}: scenes {seeds} (the first seeds from {SCENE_SEED_BASE} "
         f"whose case TV yields / passes, with {first.label})")
     shown = next((resolve_model(get_method(p.method), model) for p in policies
-                  if get_method(p.method).observation.startswith("intention")), None)
+                  if get_method(p.method).observation.sees_intention), None)
     episodes = []
     for scene, seed in seeds.items():
         for p, slug in zip(policies, slugs, strict=True):
