@@ -1,4 +1,4 @@
-"""`intent record` on a stream of TVs (issue 11): a case is the AV and the TV it merges in front
+"""`intent record` on a stream of TVs: a case is the AV and the TV it merges in front
 of (its new follower at the lane-change frame), or the nearest TV ahead when none is behind."""
 
 from __future__ import annotations

@@ -155,7 +155,7 @@ def followers_cmd(
     chunksize: ChunkOpt = DEFAULT_CHUNKSIZE,
     progress: ProgressOpt = None,
 ) -> None:
-    """The new follower's response to every lane change into a main lane (issue 11)."""
+    """The new follower's response to every lane change into a main lane."""
     from socialdrive.atomic import atomic_write_text
     from socialdrive.ngsim.output import write_csv_atomic
     from socialdrive.ngsim.store import build_store
@@ -289,7 +289,7 @@ def headways_cmd(
     progress: ProgressOpt = None,
 ) -> None:
     """Time headways (bumper gap / follower speed) in NGSIM's lanes, their lognormal fit, and
-    the gaps lane changers accept (issue 11)."""
+    the gaps lane changers accept."""
     from socialdrive.atomic import atomic_write_text
     from socialdrive.ngsim.output import write_csv_atomic
     from socialdrive.ngsim.store import build_store
