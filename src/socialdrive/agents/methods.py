@@ -12,16 +12,26 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field
 from enum import Enum
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from socialdrive.agents.a2c import A2CAgent
-from socialdrive.agents.base import Agent
-from socialdrive.agents.dqn import DQNAgent
 from socialdrive.agents.hyperparams import TABLE_I, Hyperparams
-from socialdrive.agents.persistence import load_payload, require
 from socialdrive.features.evidence import DEFAULT_FEATURE_SET, feature_names
 
-ALGORITHMS: dict[str, type[Agent]] = {"dqn": DQNAgent, "a2c": A2CAgent}
+if TYPE_CHECKING:
+    from socialdrive.agents.base import Agent
+
+#: the algorithms a method is a configuration of (key -> the Agent class's module and name,
+#: imported when an agent is made: the table itself imports no torch)
+ALGORITHMS: dict[str, tuple[str, str]] = {"dqn": ("socialdrive.agents.dqn", "DQNAgent"),
+                                          "a2c": ("socialdrive.agents.a2c", "A2CAgent")}
+
+
+def algorithm(key: str) -> type[Agent]:
+    """The Agent class of an algorithm key of `ALGORITHMS`."""
+    import importlib
+
+    module, name = ALGORITHMS[key]
+    return getattr(importlib.import_module(module), name)
 
 
 class ObservationKind(Enum):
@@ -126,20 +136,22 @@ def get_method(name: str) -> Method:
 def make_agent(method: str | Method, obs_shape: tuple[int, ...], n_actions: int,
                hp: Hyperparams = TABLE_I, seed: int = 0) -> Agent:
     m = get_method(method) if isinstance(method, str) else method
-    agent = ALGORITHMS[m.algo](obs_shape, n_actions, hp, seed, **m.flags)
+    agent = algorithm(m.algo)(obs_shape, n_actions, hp, seed, **m.flags)
     agent.method = m.name
     return agent
 
 
 def load_agent(path: str | os.PathLike[str]) -> Agent:
     """Rebuild the agent saved by `Agent.save` or `Agent.checkpoint` (its policy only)."""
+    from socialdrive.agents.persistence import load_payload, require
+
     data = load_payload(path)
     algo = require(data, "algo", path)
     if algo not in ALGORITHMS:
         raise ValueError(f"{path}: unknown algorithm {algo!r}; known: {', '.join(ALGORITHMS)}")
     hp = Hyperparams.from_dict(require(data, "hyperparams", path), source=str(path))
     flags = dict(require(data, "flags", path))
-    agent = ALGORITHMS[algo](tuple(require(data, "obs_shape", path)),
+    agent = algorithm(algo)(tuple(require(data, "obs_shape", path)),
                              int(require(data, "n_actions", path)), hp,
                              int(data.get("seed", 0)), **flags)
     agent.load_policy(data, str(path))

@@ -10,14 +10,20 @@ from typing import Annotated
 
 import typer
 
+from socialdrive.agents.methods import ABLATIONS, EXTENSIONS, PAPER_METHODS
 from socialdrive.cli.apps import app, bench_app
 from socialdrive.cli.errors import exits_2_on_bad_input
 from socialdrive.cli.options import env_config_overrides
 
-MethodOpt = Annotated[str, typer.Option("--method", help="A2C, DQN, Double DQN, Dueling DQN, D3QN, "
-                                                        "DQN-YI (ablations: DQN-history, "
-                                                        "DQN-oracle, DQN-YI-ngsim; extensions: "
-                                                        "DQN-YI+RES)")]
+
+def _names(methods) -> str:
+    return ", ".join(m.name for m in methods)
+
+
+#: the methods' help, from the methods' table
+METHODS_HELP = (f"{_names(PAPER_METHODS)} (ablations: {_names(ABLATIONS)}; extensions: "
+                f"{_names(EXTENSIONS)})")
+MethodOpt = Annotated[str, typer.Option("--method", help=METHODS_HELP)]
 BackendOpt = Annotated[str, typer.Option("--backend", help="simulator backend: batch (numpy, "
                                                          "fast) or highway (highway-env)")]
 ModelOpt = Annotated[Path | None, typer.Option("--model", help="intention model JSON of a DQN-YI "
@@ -182,7 +188,8 @@ def reproduce_cmd(
     seeds: Annotated[int | None, typer.Option(help="training seeds per method")] = None,
     jobs: Annotated[int, typer.Option(help="runs in parallel processes")] = 2,
     out: Annotated[Path, typer.Option(help="results folder")] = Path("results"),
-    methods: Annotated[str | None, typer.Option(help="comma-separated subset of methods")] = None,
+    methods: Annotated[str | None, typer.Option(
+        help=f"comma-separated subset of the methods: {METHODS_HELP}")] = None,
     train_episodes: Annotated[int | None, typer.Option("--train-episodes")] = None,
     eval_episodes: Annotated[int | None, typer.Option("--eval-episodes")] = None,
     checkpoint_every: Annotated[int | None, typer.Option(
