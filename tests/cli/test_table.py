@@ -58,7 +58,7 @@ def test_evaluate_writes_into_the_run_folder_and_table_reads_it(tmp_path):
 
     files = train(TrainSettings("DQN", num_envs=2, episodes=4, checkpoint_every=2,
                                 env_config=FAST_ENV, tensorboard=False),
-                  tmp_path / "res" / "runs", progress=False)
+                  tmp_path / "res" / "runs", progress=False).files
     args = ["--method", "DQN", "--episodes", "4", "--num-envs", "2"]
     r = runner.invoke(app, ["evaluate", "--run", str(files.dir)] + args
                       + ["--out", str(tmp_path / "extra.json")])

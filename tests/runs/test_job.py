@@ -8,6 +8,7 @@ import pytest
 from socialdrive.agents.hyperparams import TABLE_I
 from socialdrive.runs.folder import RunFiles, file_sha256
 from socialdrive.runs.job import EvalSettings, evaluate_run, run_job
+from socialdrive.runs.run import Run
 from socialdrive.runs.train import TrainSettings
 from socialdrive.studies.learners.table import retrain_summary
 from tests.envs import FAST_ENV
@@ -81,15 +82,15 @@ def test_an_evaluation_is_cached_by_the_policy_files_sha256_and_the_settings(tmp
         loads.append(1)
         return _Constant()
 
-    first = evaluate_run(files, "DQN", ev, load=load)
+    first = evaluate_run(Run(files, "DQN"), ev, load=load)
     assert first["settings"]["policy_sha256"] == hashlib.sha256(b"one").hexdigest()
-    assert evaluate_run(files, "DQN", ev, load=load) == first and len(loads) == 1
+    assert evaluate_run(Run(files, "DQN"), ev, load=load) == first and len(loads) == 1
     files.policy.write_bytes(b"two")  # a retrain: the evaluation of the old file is stale
-    second = evaluate_run(files, "DQN", ev, load=load)
+    second = evaluate_run(Run(files, "DQN"), ev, load=load)
     assert len(loads) == 2 and second["settings"]["policy_sha256"] == hashlib.sha256(
         b"two").hexdigest()
     assert json.loads(files.eval_file("batch").read_text()) == second
-    evaluate_run(files, "DQN", EvalSettings(episodes=3, num_envs=2, env_config=FAST_ENV),
+    evaluate_run(Run(files, "DQN"), EvalSettings(episodes=3, num_envs=2, env_config=FAST_ENV),
                  load=load)  # other settings: another key
     assert len(loads) == 3
 

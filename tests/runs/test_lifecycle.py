@@ -14,6 +14,7 @@ import pytest
 from socialdrive.agents.persistence import load_payload
 from socialdrive.runs.folder import RunFiles
 from socialdrive.runs.job import EvalSettings, evaluate_run
+from socialdrive.runs.run import Run
 from socialdrive.runs.train import TrainSettings, train
 from tests.envs import FAST_ENV
 
@@ -235,16 +236,16 @@ def test_an_sb3_run_does_not_write_into_a_run_folder_another_process_holds(tmp_p
 def test_an_evaluation_does_not_write_into_a_run_folder_another_process_holds(tmp_path):
     s = TrainSettings("DQN", episodes=4, num_envs=2, checkpoint_every=2, env_config=FAST_ENV,
                       tensorboard=False)
-    files = train(s, tmp_path, progress=False)
+    files = train(s, tmp_path, progress=False).files
     ev = EvalSettings(episodes=4, num_envs=2, env_config=FAST_ENV)
     holder = _hold_lock(tmp_path, "DQN")
     try:
         with pytest.raises(ValueError, match="is in use"):
-            evaluate_run(files, "DQN", ev)
+            evaluate_run(Run(files, "DQN"), ev)
         assert not list(files.dir.glob("eval_*.json"))
     finally:
         holder.communicate("", timeout=30)
-    assert evaluate_run(files, "DQN", ev)["summary"]["episodes"] == 4  # free again
+    assert evaluate_run(Run(files, "DQN"), ev)["summary"]["episodes"] == 4  # free again
 
 
 def _fails():

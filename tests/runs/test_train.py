@@ -19,7 +19,8 @@ TINY = {"episodes": 6, "checkpoint_every": 2, "env_config": FAST_ENV, "tensorboa
 
 
 def test_a_run_writes_its_files(tmp_path):
-    files = train(TrainSettings("DQN", seed=1, num_envs=2, **TINY), tmp_path, progress=False)
+    files = train(TrainSettings("DQN", seed=1, num_envs=2, **TINY), tmp_path,
+                  progress=False).files
     rows = files.read_episodes()
     assert len(rows) == 6 and list(rows[0]) == list(EPISODE_FIELDS)
     assert [int(r["episode"]) for r in rows] == list(range(6))
@@ -35,16 +36,18 @@ def test_an_existing_run_needs_resume_and_the_same_settings(tmp_path):
     with pytest.raises(ValueError, match="--resume"):
         train(s, tmp_path, progress=False)
     again = train(s, tmp_path, resume=True, progress=False)  # done: nothing to do
-    assert len(again.read_episodes()) == 6
+    assert again.status == "done before"
+    assert len(again.files.read_episodes()) == 6
     with pytest.raises(ValueError, match="num_envs"):
         train(TrainSettings("DQN", num_envs=3, **TINY), tmp_path, resume=True, progress=False)
 
 
 def test_a_resumed_run_extends_to_more_episodes(tmp_path):
     train(TrainSettings("A2C", **TINY), tmp_path, progress=False)
-    files = train(TrainSettings("A2C", **{**TINY, "episodes": 9}), tmp_path, resume=True,
-                  progress=False)
-    assert len(files.read_episodes()) == 9
+    result = train(TrainSettings("A2C", **{**TINY, "episodes": 9}), tmp_path, resume=True,
+                   progress=False)
+    assert result.status == "trained" and result.timing["transitions"] > 0
+    assert len(result.files.read_episodes()) == 9
 
 
 @pytest.mark.parametrize("bad", [{"method": "DQN-XL"}, {"seed": -1}, {"episodes": 0},

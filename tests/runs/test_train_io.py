@@ -90,7 +90,7 @@ def test_a_full_disk_when_writing_the_policy_leaves_no_policy_file(tmp_path, mon
 
 def test_resume_of_a_finished_run_with_a_truncated_policy_trains_it_again(tmp_path):
     s = TrainSettings("DQN", num_envs=2, **TINY)
-    files = train(s, tmp_path, progress=False)
+    files = train(s, tmp_path, progress=False).files
     good = load_payload(files.policy)["policy"]["q"]
     size = files.policy.stat().st_size
     with files.policy.open("r+b") as f:  # a copy cut short
@@ -118,7 +118,7 @@ def _tb_steps(tb_dir):
 def test_a_restart_before_the_first_checkpoint_logs_each_tensorboard_step_once(tmp_path):
     s = TrainSettings("DQN", num_envs=2, **{**TINY, "checkpoint_every": 100,
                                             "tensorboard": True})
-    files = train(s, tmp_path, progress=False)
+    files = train(s, tmp_path, progress=False).files
     assert _tb_steps(files.tensorboard) == list(range(6))
     # as if the first session had been killed before its first checkpoint: TensorBoard events
     # and run.json ("running") on disk, no checkpoint and no policy
@@ -151,7 +151,7 @@ def test_resume_with_another_method_is_refused_naming_the_run_on_disk(tmp_path):
 
 
 def test_evaluate_refuses_an_out_that_is_a_directory_before_any_work(tmp_path):
-    files = train(TrainSettings("DQN", num_envs=2, **TINY), tmp_path, progress=False)
+    files = train(TrainSettings("DQN", num_envs=2, **TINY), tmp_path, progress=False).files
     out = tmp_path / "summary"
     out.mkdir()
     r = runner.invoke(app, ["evaluate", "--policy", str(files.policy), "--method", "DQN",
@@ -163,7 +163,7 @@ def test_evaluate_refuses_an_out_that_is_a_directory_before_any_work(tmp_path):
 
 @pytest.mark.parametrize("method", ["A2C", "D3QN", "DQN-YI"])
 def test_evaluate_with_another_method_than_the_policys_exits_2(tmp_path, method):
-    files = train(TrainSettings("DQN", num_envs=2, **TINY), tmp_path, progress=False)
+    files = train(TrainSettings("DQN", num_envs=2, **TINY), tmp_path, progress=False).files
     r = runner.invoke(app, ["evaluate", "--policy", str(files.policy), "--method", method,
                             "--episodes", "4", "--num-envs", "2"])
     assert r.exit_code == 2, r.output

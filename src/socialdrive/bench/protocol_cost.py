@@ -32,8 +32,8 @@ import torch
 
 from socialdrive.agents.methods import get_method, make_agent
 from socialdrive.runs.evaluate import evaluate_policy
-from socialdrive.runs.sb3_check import METHOD as SB3_METHOD
 from socialdrive.runs.train import TrainSettings, train
+from socialdrive.runs.trainers import trainer_of
 from socialdrive.studies.learners.protocols import PROTOCOLS, Protocol, seed_major
 from socialdrive.studies.learners.reproduce import HIGHWAY_CHECK_ENVS
 from socialdrive.studies.learners.table import highway_picks
@@ -100,10 +100,10 @@ def committed_training(runs_dir: Path) -> dict[str, dict[str, Any]]:
 
 def _class(method: str) -> str:
     """The method whose short runs stand for `method` on another preset: the env side's cost
-    is the observation's (P(yield) for DQN-YI), the agent side's the DQN's update."""
-    if method == SB3_METHOD:
-        return "DQN"
-    return "DQN-YI" if get_method(method).observation.startswith("intention") else "DQN"
+    is the observation's (P(yield) for DQN-YI; a check's: the method it checks), the agent
+    side's the DQN's update."""
+    observation = get_method(trainer_of(method).obs_method).observation
+    return "DQN-YI" if observation.startswith("intention") else "DQN"
 
 
 def measure_short(method: str, preset: str, episodes: int, eval_episodes: int,
@@ -118,9 +118,8 @@ def measure_short(method: str, preset: str, episodes: int, eval_episodes: int,
         s = TrainSettings(method, seed=seed, episodes=episodes, num_envs=TRAIN_NUM_ENVS,
                           checkpoint_every=10**6, env_config=config, tensorboard=False)
         t0 = time.process_time()
-        files = train(s, tmp, progress=False)
+        timing = train(s, tmp, progress=False).timing
         train_s = time.process_time() - t0
-        timing = files.timing  # type: ignore[attr-defined]
     m = get_method(method)
     from socialdrive.runs.envs import make_method_env
 

@@ -15,8 +15,7 @@ def bench_train(method: str, transitions: int, num_envs: int = 1, backend: str =
     with tempfile.TemporaryDirectory() as tmp:
         s = TrainSettings(method, episodes=10**6, num_envs=num_envs, backend=backend,
                           checkpoint_every=10**6, model=model, tensorboard=False)
-        files = train(s, tmp, progress=False, max_transitions=transitions)
-        t = files.timing  # type: ignore[attr-defined]
+        t = train(s, tmp, progress=False, max_transitions=transitions).timing
     env_rate = t["transitions"] / t["env_s"] if t["env_s"] else float("inf")
     upd_rate = t["updates"] / t["agent_s"] if t["agent_s"] else float("inf")
     return [f"method={method} backend={backend} num_envs={num_envs}",

@@ -95,8 +95,9 @@ def train_cmd(
                              env_config=env_config_overrides(None, config), hp=_hp(hp),
                              model=str(model) if model else None)
     with _exits_130_on_ctrl_c("rerun the same command with --resume to continue"):
-        files = train(settings, out, resume=resume, require_run=resume)
-    if getattr(files, "status", None) == "done before":
+        result = train(settings, out, resume=resume, require_run=resume)
+    files = result.files
+    if result.status == "done before":
         typer.echo(f"{files.dir}: already trained ({episodes} episodes); policy {files.policy}")
     else:
         typer.echo(f"wrote {files.policy}")
@@ -130,6 +131,7 @@ def evaluate_cmd(
     from socialdrive.runs.evaluate import evaluate_policy, summarise
     from socialdrive.runs.folder import RunFiles
     from socialdrive.runs.job import EvalSettings, evaluate_run
+    from socialdrive.runs.run import Run
 
     if (policy is None) == (run is None):
         raise ValueError("give one of --policy (a policy file) and --run (a run folder)")
@@ -152,7 +154,8 @@ def evaluate_cmd(
         probe.close()
     with _exits_130_on_ctrl_c("nothing was written"):
         if in_run:
-            result = evaluate_run(files, meth.name, EvalSettings(episodes, num_envs, backend),
+            result = evaluate_run(Run(files, meth.name), EvalSettings(episodes, num_envs,
+                                                                       backend),
                                   model_path, progress=True, load=lambda: agent)
             summary = result["summary"]
         else:

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -24,7 +25,7 @@ from scipy.stats import t as student_t
 
 from socialdrive.agents.base import Agent
 from socialdrive.agents.methods import Method, get_method
-from socialdrive.bounds import POSITIVE_INTEGER, check_bounds
+from socialdrive.bounds import POSITIVE_INTEGER, check_bounds, integer
 from socialdrive.intervals import bootstrap_mean, wilson
 from socialdrive.progress import Progress
 from socialdrive.runs.envs import make_method_env
@@ -32,6 +33,23 @@ from socialdrive.sim.episode_stats import RecordEpisodes
 
 EVAL_SEED = 2_000_000_000
 EPISODE_KEYS = ("return", "length", "crashed", "success", "neither", "avg_speed", "tv_intention")
+
+#: EvalSettings' declared bounds (`socialdrive.bounds`)
+EVAL_BOUNDS = {"episodes": POSITIVE_INTEGER, "num_envs": POSITIVE_INTEGER, "seed": integer(0)}
+
+
+@dataclass
+class EvalSettings:
+    """The settings of a run's evaluation (with the policy file's sha256, its cache key)."""
+
+    episodes: int = 5000
+    num_envs: int = 100
+    backend: str = "batch"
+    seed: int = EVAL_SEED
+    env_config: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        check_bounds(self, EVAL_BOUNDS)
 
 
 def quotas(episodes: int, num_envs: int) -> np.ndarray:

@@ -5,7 +5,7 @@ A job is a zero-argument callable (picklable: a `functools.partial` of a module 
 e.g. `runs.run_job`); what it does, and that it resumes from its checkpoint when run again,
 is the job's business (`runs`). The executors share the contract: results in job order,
 `on_done` per job as it finishes, a failing job's error raised after the others were stopped,
-Ctrl-C leaving every run resumable (`train.Interrupted`), and the job side (`_run_one`: the
+Ctrl-C leaving every run resumable (`lifecycle.Interrupted`), and the job side (`_run_one`: the
 outcome of a job as ("ok", result) or ("error", exception), SIGINT as the stop flag).
 The Ray executor adds: a task whose worker dies (killed, out of memory, its node lost) is run
 again by Ray and resumes from its checkpoint (docs/runs.md, "Executors: processes and Ray").
@@ -28,13 +28,13 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 from socialdrive.bounds import POSITIVE_INTEGER, check_bounds
-from socialdrive.runs.train import (
+from socialdrive.runs.lifecycle import (
     Interrupted,
-    TrainSettings,
     clear_stop,
     request_stop,
     stop_requested,
 )
+from socialdrive.runs.train import TrainSettings
 
 #: the executors `run_jobs` knows (`socialdrive reproduce --executor`)
 EXECUTORS = ("process", "ray")

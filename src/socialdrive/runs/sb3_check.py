@@ -11,11 +11,18 @@ the paper's squared error. Training stops after `episodes` episodes (SB3's
 restarts (SB3 runs are short beside the protocol, and this row is a check, not a result).
 SB3 stops after `ceil(episodes / N)` episodes per env (its callback counts per env); ours stops
 at the first `episodes` episodes over all envs.
+
+`SB3Trainer` is its trainer (`trainer.Trainer`, a `check`): the policy file is SB3's
+`model.zip`, the policy sees DQN's observation, and a run is finished when its evaluation
+belongs to the model on disk. Stable-Baselines3 is imported only when a run is trained or
+loaded.
 """
 
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -24,9 +31,12 @@ import numpy as np
 from socialdrive.agents.hyperparams import TABLE_I, Hyperparams
 from socialdrive.atomic import atomic_write, atomic_write_text
 from socialdrive.provenance import git_revision
+from socialdrive.runs.evaluate import EvalSettings
 from socialdrive.runs.folder import RunFiles
-from socialdrive.runs.job import EvalSettings, evaluate_run
+from socialdrive.runs.job import evaluate_run
+from socialdrive.runs.run import Run
 from socialdrive.runs.train import Interrupted, stop_requested, train_env_seed
+from socialdrive.runs.trainer import RunSpec, Trainer
 
 METHOD = "SB3 DQN"
 
@@ -119,9 +129,44 @@ def sb3_job(out: str, seed: int, episodes: int, ev: EvalSettings, hp: Hyperparam
 
 
 def evaluate_sb3(out: str | Path, seed: int, ev: EvalSettings) -> dict[str, Any]:
-    """`runs.evaluate_run` on the SB3 model (cached beside it), on the DQN's observation."""
-    from stable_baselines3 import DQN
+    """`job.evaluate_run` on the SB3 model (cached beside it), on the DQN's observation."""
+    run = SB3.run(out, seed)
+    return evaluate_run(run, ev, obs_method=SB3.obs_method,
+                        load=partial(SB3.load_policy, run.policy))
 
-    files = RunFiles(out, METHOD, seed)
-    return evaluate_run(files, METHOD, ev, obs_method="DQN", policy=files.sb3_model,
-                        load=lambda: SB3Policy(DQN.load(files.sb3_model, device="cpu")))
+
+class SB3Trainer(Trainer):
+    """Stable-Baselines3's DQN as a trainer: a check on our DQN (`model.zip`)."""
+
+    method = METHOD
+    check = True
+
+    @property
+    def obs_method(self) -> str:
+        return "DQN"
+
+    def policy_file(self, files: RunFiles) -> Path:
+        return files.sb3_model
+
+    def load_policy(self, path: Path) -> SB3Policy:
+        from stable_baselines3 import DQN
+
+        return SB3Policy(DQN.load(path, device="cpu"))
+
+    def is_done(self, run: Run, spec: RunSpec, ev: EvalSettings) -> bool:
+        # the model is written once, at the end; its evaluation sees no intention model
+        return run.evaluation(ev, None) is not None
+
+    def job(self, spec: RunSpec, runs_dir: str, ev: EvalSettings,
+            progress: bool = False) -> Callable[[], dict[str, Any]]:
+        return partial(sb3_job, runs_dir, spec.seed, spec.episodes, ev, spec.hp,
+                       dict(spec.env_config), spec.num_envs)
+
+    def table_note(self, run: Run) -> str:
+        m = run.manifest()
+        return (f"{METHOD}: Stable-Baselines3's DQN with Table I's hyperparameters on "
+                f"the same {m.get('num_envs')} envs of the {m.get('backend')} backend (a "
+                f"check on our DQN; its loss is Huber, ours the paper's squared error).")
+
+
+SB3 = SB3Trainer()

@@ -15,20 +15,17 @@ life; a second writer gets a ValueError naming the folder.
 
 Ctrl-C (SIGINT) stops a run cleanly: the loop ends at the next vector step, the log and a
 checkpoint of the episodes finished so far are written, `run.json` says "stopped", and
-`Interrupted` (a KeyboardInterrupt) is raised; `--resume` continues from there.
+`Interrupted` (a KeyboardInterrupt) is raised; `--resume` continues from there. The run's life
+around the loop (the stop flag, the resume rules, the retrain of a finished run whose policy
+file is gone) is `lifecycle.py`'s; `train` returns a `TrainResult`.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import json
 import shutil
-import signal
-import threading
 import time
 from collections import deque
-from collections.abc import Iterator
-from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -37,62 +34,28 @@ import numpy as np
 import torch
 
 from socialdrive.agents.hyperparams import TABLE_I, Hyperparams
-from socialdrive.agents.methods import check_policy_method, get_method, load_agent, make_agent
+from socialdrive.agents.methods import get_method, make_agent
 from socialdrive.agents.persistence import load_payload, require
-from socialdrive.atomic import atomic_write_text
 from socialdrive.bounds import POSITIVE_INTEGER, check_bounds, integer
 from socialdrive.progress import Progress
 from socialdrive.provenance import command_line, git_revision, machine
 from socialdrive.runs.envs import make_method_env
-from socialdrive.runs.folder import RunFiles, run_manifests
+from socialdrive.runs.folder import RunFiles
+from socialdrive.runs.lifecycle import (
+    Interrupted,
+    finished_before,
+    refuse_overwrite,
+    refuse_resume_without_run,
+    sigint_stops_training,
+    stop_requested,
+)
+from socialdrive.runs.run import Run
 from socialdrive.sim.episode_stats import RecordEpisodes
 
 MAX_SEED = 899  # training env seeds stay below 1e9; evaluation seeds start at 2e9 (disjoint)
 TRAIN_SEED_STRIDE = 1_000_003
-
-
-class Interrupted(KeyboardInterrupt):
-    """Stopped by SIGINT (Ctrl-C) with every run left resumable; the message says where."""
-
-
-_STOP = threading.Event()
-
-
-def request_stop(signum: int | None = None, frame: Any = None) -> None:
-    """Ask the training loop of this process to stop at its next step (the SIGINT handler)."""
-    _STOP.set()
-
-
-def stop_requested() -> bool:
-    return _STOP.is_set()
-
-
-def clear_stop() -> None:
-    """Forget an earlier stop request (a Ray worker process runs task after task)."""
-    _STOP.clear()
-
-
-def _is_stop_handler(handler: Any) -> bool:
-    return handler is request_stop or bool(getattr(handler, "stops_training", False))
-
-
-@contextmanager
-def _sigint_stops_training() -> Iterator[None]:
-    """Within: SIGINT only sets the stop flag, which the loop reads at every step (no exception
-    in the middle of an update or a file write). Outside the main thread: nothing (signals go
-    to the main thread). In a job process (`executors.run_jobs`) the flag is the process's: a SIGINT
-    received before training began stops it too."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.getsignal(signal.SIGINT)
-    if not _is_stop_handler(previous):
-        _STOP.clear()  # this call owns SIGINT: a stale flag of an earlier run does not count
-    signal.signal(signal.SIGINT, request_stop)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous if previous is not None else signal.SIG_DFL)
+__all__ = ["Interrupted", "TrainResult", "TrainSettings", "stop_requested", "train",
+           "train_env_seed"]
 
 
 def train_env_seed(seed: int, episodes_done: int) -> int:
@@ -128,54 +91,20 @@ class TrainSettings:
         return d
 
 
-def _retrain_notice(files: RunFiles, problem: str) -> None:
-    """A finished run whose policy file is gone (not kept by a fresh checkout) or unreadable is
-    trained again from its seed. Its evaluations become stale by their key (the policy file's
-    sha256); a copy of each is kept as the before-retrain record (`RunFiles.before_retrain_file`)
-    for the comparison: on the same machine the retrain is identical, on another it need not be
-    (docs/runs.md, 'Seeds and resumption'). An unreadable policy file is kept aside
-    (`RunFiles.unreadable_policy`)."""
-    for ev in files.eval_files():
-        atomic_write_text(files.before_retrain_file(ev.stem.removeprefix("eval_")),
-                          ev.read_text())
-    files.checkpoint.unlink(missing_ok=True)
-    if files.policy.exists():
-        files.policy.replace(files.unreadable_policy)
-    print(f"{files.dir}: finished, but {files.policy.name} {problem}: training it again from "
-          f"its seed (identical on the same machine, not necessarily on another)", flush=True)
+@dataclass(frozen=True)
+class TrainResult:
+    """What a `train` call did: the run's files, `status` ("trained": this call trained it, to
+    the end or to `max_transitions`; "done before": it was finished, nothing to do) and the
+    timings of the session (`run.TIMING_KEYS`: this call's, or the finished run's)."""
 
-
-def _policy_problem(files: RunFiles, method) -> str | None:
-    """None when the run's policy file loads and is a policy of `method`; else what is wrong."""
-    if not files.policy.is_file():
-        return "is missing"
-    try:
-        check_policy_method(load_agent(files.policy), method, files.policy)
-    except (ValueError, OSError) as exc:
-        return f"is unreadable ({exc})"
-    return None
-
-
-def _refuse_resume_without_run(files: RunFiles, out: str | Path, method: str, seed: int) -> None:
-    """`train --resume` continues a run: a folder without one is an error (another --method or
-    --seed than the run's would otherwise start a new run silently)."""
-    if files.manifest.exists():
-        return
-    others = []
-    for manifest in run_manifests(out, seed):
-        try:
-            others.append(str(json.loads(manifest.read_text()).get("method")))
-        except (ValueError, OSError, AttributeError):
-            others.append(manifest.parent.parent.name)
-    hint = (f"; {out} holds runs of seed {seed} of: {', '.join(others)} (--method must be the "
-            f"run's)" if others else "")
-    raise ValueError(f"--resume: {files.dir} holds no run of {method} seed {seed} to continue"
-                     f"{hint}; drop --resume to start a new run")
+    files: RunFiles
+    status: str
+    timing: dict[str, Any]
 
 
 def train(settings: TrainSettings, out: str | Path, resume: bool = False, progress: bool = True,
-          max_transitions: int | None = None, require_run: bool = False) -> RunFiles:
-    """Train `settings.method` for `settings.episodes` episodes; returns the run's files.
+          max_transitions: int | None = None, require_run: bool = False) -> TrainResult:
+    """Train `settings.method` for `settings.episodes` episodes (`TrainResult`).
 
     `max_transitions` stops early (benchmarks, tests): the run is then left resumable.
     `require_run` (with `resume`; the CLI's `--resume`): the folder must hold a run to continue.
@@ -185,38 +114,28 @@ def train(settings: TrainSettings, out: str | Path, resume: bool = False, progre
     method = get_method(settings.method)
     files = RunFiles(out, method.name, settings.seed)
     if resume and require_run:
-        _refuse_resume_without_run(files, out, method.name, settings.seed)
-    with files.lock(), _sigint_stops_training():
+        refuse_resume_without_run(files, out, method.name, settings.seed)
+    with files.lock(), sigint_stops_training():
         if stop_requested():  # a job process told to stop before this run began
             raise Interrupted(f"{files.dir}: not started")
-        return _train_locked(settings, files, method, resume, progress, max_transitions)
-
-
-def _train_locked(settings: TrainSettings, files: RunFiles, method, resume: bool, progress: bool,
-                  max_transitions: int | None) -> RunFiles:
-    files.status = "trained"  # type: ignore[attr-defined]
-    if not resume and any(p.exists() for p in (files.checkpoint, files.manifest, files.policy)):
-        raise ValueError(f"{files.dir} already holds a run of {method.name} seed {settings.seed}: "
-                         f"pass --resume to continue it, or another --out")
-    if resume and files.manifest.exists():
-        before = files.read_manifest()
-        _check_same_run(before.get("settings", {}), settings.to_dict(), files)
-        if before.get("status") == "done" and before.get("episodes", 0) >= settings.episodes:
-            problem = _policy_problem(files, method)
-            if problem is None:
-                files.timing = {k: before.get(k) for k in _TIMING_KEYS}  # type: ignore[attr-defined]
-                files.status = "done before"  # type: ignore[attr-defined]
-                return files
-            _retrain_notice(files, problem)
-    env = RecordEpisodes(make_method_env(method, settings.num_envs, settings.backend, settings.env_config, settings.model))
-    try:
-        return _loop(settings, files, method, env, resume, progress, max_transitions)
-    finally:
-        env.close()
+        if not resume:
+            refuse_overwrite(files, method.name, settings.seed)
+        run = Run(files, method.name, settings.seed)
+        if resume and finished_before(run, method, settings.to_dict(), settings.episodes):
+            return TrainResult(files, "done before", run.timing)
+        env = RecordEpisodes(make_method_env(method, settings.num_envs, settings.backend,
+                                             settings.env_config, settings.model))
+        try:
+            timing = _loop(settings, files, method, env, resume, progress, max_transitions)
+        finally:
+            env.close()
+        return TrainResult(files, "trained", timing)
 
 
 def _loop(settings: TrainSettings, files: RunFiles, method, env, resume: bool, progress: bool,
-          max_transitions: int | None) -> RunFiles:
+          max_transitions: int | None) -> dict[str, Any]:
+    """The training loop: explore, step, observe, log each finished episode, checkpoint;
+    returns the session's timings. Resumes from the checkpoint when `resume`."""
     agent = make_agent(method, env.single_observation_space.shape,
                        int(env.single_action_space.n), settings.hp, seed=settings.seed)
     rows: list[dict[str, Any]] = []
@@ -300,33 +219,10 @@ def _loop(settings: TrainSettings, files: RunFiles, method, env, resume: bool, p
         files.write_manifest({**manifest, "status": "stopped", "episodes": len(rows),
                               "stopped_by": "SIGINT" if interrupted else "max_transitions",
                               **timing})
-    files.timing = timing  # type: ignore[attr-defined]
     if interrupted:
-        files.status = "stopped"  # type: ignore[attr-defined]
         raise Interrupted(f"{files.dir}: stopped at episode {len(rows)} of {settings.episodes} "
                           f"(checkpoint written)")
-    return files
-
-
-_TIMING_KEYS = ("wall_s", "env_s", "agent_s", "transitions", "updates")
-#: settings a resumed run may change (a longer run continues a shorter one)
-_RESUMABLE_CHANGES = {"episodes", "checkpoint_every", "tensorboard"}
-
-
-def settings_differ(before: dict[str, Any], now: dict[str, Any]) -> list[str]:
-    """The settings (`TrainSettings.to_dict()` keys) in which the run on disk (`before`) is
-    another experiment than `now`: those a resumed run may not change."""
-    return sorted(k for k in set(before) | set(now)
-                  if k not in _RESUMABLE_CHANGES and before.get(k) != now.get(k))
-
-
-def _check_same_run(before: dict[str, Any], now: dict[str, Any], files: RunFiles) -> None:
-    """A resumed run must be the same experiment: say which settings contradict the one on disk."""
-    differ = settings_differ(before, now)
-    if differ:
-        detail = ", ".join(f"{k}: {before.get(k)!r} on disk, {now.get(k)!r} now" for k in differ)
-        raise ValueError(f"{files.manifest}: cannot resume with different settings ({detail}); "
-                         f"use another --out to start a new run")
+    return timing
 
 
 def _checkpoint(agent, files: RunFiles, rows: list[dict[str, Any]], wall: float) -> None:

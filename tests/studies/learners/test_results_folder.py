@@ -20,7 +20,7 @@ import socialdrive.studies.learners.reproduce as reproduce_mod
 from socialdrive.cli import app
 from socialdrive.runs.evaluate import METRICS
 from socialdrive.runs.folder import RunFiles, file_sha256
-from socialdrive.runs.job import _eval_key
+from socialdrive.runs.run import eval_key as _eval_key
 from tests.cli.refusal import refused
 from tests.studies.learners.test_compare import _write_folder
 

@@ -3,7 +3,7 @@
 `socialdrive reproduce --protocol NAME` takes the preset, the methods and the seeds from here
 (docs/studies/preregistered.md and docs/runs.md, "Protocols");
 `--seeds-for METHOD=N` overrides one method's count. SB3's DQN check is a method of its own
-(`sb3_check.METHOD`), counted here like the others.
+(`sb3_check.METHOD`, a check: `trainer.Trainer.check`), counted here like the others.
 
 DQN-YI with the residual feature (the pre-registration's "DQN-YI with RES") is the method
 `DQN-YI+RES` (`agents/methods.py` EXTENSIONS; its packaged paper+res model is fitted on the
@@ -16,15 +16,15 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
 
-from socialdrive.agents.methods import get_method
 from socialdrive.runs.sb3_check import METHOD as SB3_METHOD
+from socialdrive.runs.trainers import is_check, trainer_of
 
 
 @dataclass(frozen=True)
 class Protocol:
     name: str
     preset: str
-    #: method -> training seeds 0..n-1, in the table's order (SB3's check, when in, last)
+    #: method -> training seeds 0..n-1, in the table's order (the checks, when in, last)
     seeds: Mapping[str, int]
     #: its hypotheses, endpoints, seeds and analysis were committed before any of its runs
     #: (docs/studies/preregistered.md): `compare` labels its tests pre-registered
@@ -32,17 +32,17 @@ class Protocol:
 
     def __post_init__(self) -> None:
         for method in self.seeds:
-            if method != SB3_METHOD:
-                get_method(method)
+            trainer_of(method)
 
     @property
     def methods(self) -> tuple[str, ...]:
-        """Our methods (SB3's check excluded), in order."""
-        return tuple(m for m in self.seeds if m != SB3_METHOD)
+        """Our methods (the checks excluded), in order."""
+        return tuple(m for m in self.seeds if not is_check(m))
 
     @property
-    def sb3_seeds(self) -> int:
-        return int(self.seeds.get(SB3_METHOD, 0))
+    def checks(self) -> tuple[str, ...]:
+        """The checks on our methods it runs (SB3's DQN), in order."""
+        return tuple(m for m in self.seeds if is_check(m))
 
 
 PROTOCOLS: Mapping[str, Protocol] = MappingProxyType({p.name: p for p in (

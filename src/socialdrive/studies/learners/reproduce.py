@@ -29,12 +29,12 @@ from socialdrive.agents.methods import ABLATIONS, PAPER_METHODS, get_method, loa
 from socialdrive.atomic import atomic_write_files
 from socialdrive.bounds import POSITIVE_INTEGER, check_bounds
 from socialdrive.provenance import command_line, git_revision
+from socialdrive.runs.evaluate import EvalSettings
 from socialdrive.runs.executors import check_executor, run_jobs
-from socialdrive.runs.folder import ResultsFiles, RunFiles
-from socialdrive.runs.job import EvalSettings, cached_evaluation, evaluate_run, run_job
-from socialdrive.runs.sb3_check import METHOD as SB3_METHOD
-from socialdrive.runs.sb3_check import sb3_job
-from socialdrive.runs.train import TrainSettings, settings_differ
+from socialdrive.runs.folder import ResultsFiles
+from socialdrive.runs.job import evaluate_run
+from socialdrive.runs.trainer import RunSpec
+from socialdrive.runs.trainers import check_methods, open_run, trainer_of
 from socialdrive.studies.learners.case_studies import (
     CasePolicy,
     check_case_preset,
@@ -45,10 +45,10 @@ from socialdrive.studies.learners.curves import episode_returns, reward_curves_p
 from socialdrive.studies.learners.protocols import get_protocol, seed_major
 from socialdrive.studies.learners.table import (
     HIGHWAY,
+    Tables,
     check_rerun,
     highway_picks,
     render_tables,
-    run_evaluation,
     training_wall_s,
 )
 
@@ -67,7 +67,7 @@ class ReproduceSettings:
     checkpoint_every: int = 250
     highway_check: bool = True  # re-evaluate the best and worst seed on highway-env
     cases: bool = True
-    sb3: bool = True  # the Stable-Baselines3 DQN check row
+    sb3: bool = True  # the checks' rows (`trainers.CHECKS`: Stable-Baselines3's DQN)
     ablations: bool = False  # DQN-history, DQN-oracle, DQN-YI-ngsim -> ablations.md
     hp: Hyperparams = TABLE_I
     model: str | None = None
@@ -83,7 +83,7 @@ class ReproduceSettings:
             "checkpoint_every")})
         self.out = Path(self.out)
         self.seeds_for = dict(self.seeds_for)
-        runs = self.all_methods() + ((SB3_METHOD,) if self.sb3 else ())
+        runs = self.all_methods() + self.checks()
         for name, n in self.seeds_for.items():
             if name not in runs:
                 raise ValueError(f"--seeds-for {name!r}: not a method of this run; its "
@@ -96,9 +96,13 @@ class ReproduceSettings:
         return self.methods + (tuple(m.name for m in ABLATIONS if m.name not in self.methods)
                                if self.ablations else ())
 
+    def checks(self) -> tuple[str, ...]:
+        """The checks on our methods it runs (`sb3`: SB3's DQN), or none."""
+        return check_methods() if self.sb3 else ()
+
     def seed_counts(self) -> dict[str, int]:
-        """Each run method's seed count, in order (SB3's check last, when in)."""
-        names = self.all_methods() + ((SB3_METHOD,) if self.sb3 else ())
+        """Each run method's seed count, in order (the checks last, when in)."""
+        names = self.all_methods() + self.checks()
         return {m: self.seeds_for.get(m, self.seeds) for m in names}
 
     def to_dict(self) -> dict[str, Any]:
@@ -129,7 +133,7 @@ def protocol_settings(name: str, seeds_for: dict[str, int] | None = None,
         raise ValueError(f"--protocol {name} is on preset {p.preset}, not "
                          f"{env_config['preset']!r} (--preset/--config)")
     env_config["preset"] = p.preset
-    return ReproduceSettings(methods=p.methods, seeds_for=counts, sb3=p.sb3_seeds > 0,
+    return ReproduceSettings(methods=p.methods, seeds_for=counts, sb3=bool(p.checks),
                              protocol=name, env_config=env_config, **kw)
 
 
@@ -176,28 +180,85 @@ def _reproduce(settings: ReproduceSettings, log, executor: str, address: str | N
     # a Ray worker's working directory need not be this one (on a cluster: another machine)
     runs_dir = results.runs.resolve() if executor == "ray" else results.runs
     run = partial(run_jobs, executor=executor, address=address)
+    plan = plan_runs(settings, runs_dir, only_seeds, max_runs)
+    # before any job: the tables will hold the runs finished before and those run now
+    for dropped in check_rerun(results.dir, _by_method(plan.finished | set(plan.todo)), force,
+                               plan.counts):
+        log(f"--force: dropping {dropped}")
+    log(plan.describe(settings, executor, address))
+    run_planned(plan, settings, runs_dir, executor, run, log)
+    t_runs = time.perf_counter() - t0
+    state = finished_state(settings, runs_dir, plan, results, force, log)
+    if state.complete and settings.highway_check and settings.backend != HIGHWAY:
+        budget = None if max_runs is None else max_runs - len(plan.todo)
+        state.set_highway_check(_highway_check(settings, runs_dir, log, run, budget))
+    files, remove = table_files(settings, runs_dir, state, t0, log)
+    if state.complete:
+        files[results.reward_curves] = reward_curves(settings, runs_dir, plan.counts)
+    else:  # the curves wait for every run: an earlier state's would not be of these runs
+        remove.append(results.reward_curves)
+    cases = case_studies(settings, runs_dir, log) if state.complete else {}
+    protocol = protocol_record(settings, state, only_seeds, max_runs, cases, t_runs,
+                               time.perf_counter() - t0)
+    files[results.protocol] = json.dumps(protocol, indent=2) + "\n"
+    stale = [p for p in remove if p.exists()]
+    atomic_write_files(files, stale)
+    for path in stale:
+        log(f"removed {path} (of an earlier state of the folder; this one does not produce it)")
+    if state.runs:
+        log(f"wrote {results.table2_csv}, {results.table2_md}"
+            + (f", {results.reward_curves}" if state.complete else ""))
+    return protocol
+
+
+@dataclass
+class Plan:
+    """The protocol's runs (`every`, seed-major), those finished before (`finished`), those to
+    run now (`todo`) and how many wait for a later piece (`left_out`, by `--max-runs`)."""
+
+    counts: dict[str, int]
+    every: list[tuple[str, int]]
+    finished: set[tuple[str, int]]
+    todo: list[tuple[str, int]]
+    left_out: int
+    only_seeds: tuple[int, int] | None
+    max_runs: int | None
+
+    def describe(self, settings: ReproduceSettings, executor: str, address: str | None) -> str:
+        only, max_runs = self.only_seeds, self.max_runs
+        return (f"{len(self.every)} runs ({', '.join(f'{m} x {n}' for m, n in self.counts.items())}); "
+                f"{len(self.finished)} finished before, {len(self.todo)} to run now"
+                + (f" (seeds {only[0]}-{only[1]})" if only is not None else "")
+                + (f", {self.left_out} left for later (--max-runs {max_runs})"
+                   if self.left_out else "")
+                + f"; {settings.jobs} at a time; {settings.train_episodes} training and "
+                f"{settings.eval_episodes} evaluation episodes each, backend {settings.backend}"
+                + (f", preset {settings.env_config['preset']}"
+                   if settings.env_config.get("preset") else "")
+                + (f"; as Ray tasks ({address or f'a local Ray of {settings.jobs} CPUs'})"
+                   if executor == "ray" else ""))
+
+
+def plan_runs(settings: ReproduceSettings, runs_dir: Path, only_seeds: tuple[int, int] | None,
+              max_runs: int | None) -> Plan:
+    """The plan: every run of the protocol, which are finished (`run_finished`) and which of
+    the others this piece runs (`only_seeds`, then the first `max_runs`)."""
     counts = settings.seed_counts()
-    methods = settings.all_methods()
     every = seed_major(counts)
     finished = {job for job in every if run_finished(settings, runs_dir, *job)}
     todo = [job for job in every if job not in finished
             and (only_seeds is None or only_seeds[0] <= job[1] <= only_seeds[1])]
     left_out = len(todo) - max_runs if max_runs is not None and len(todo) > max_runs else 0
-    todo = todo[:len(todo) - left_out]
-    # before any job: the tables will hold the runs finished before and those run now
-    for dropped in check_rerun(results.dir, _by_method(finished | set(todo)), force, counts):
-        log(f"--force: dropping {dropped}")
-    jobs = [_job(settings, runs_dir, executor, m, k) for m, k in todo]
-    log(f"{len(every)} runs ({', '.join(f'{m} x {n}' for m, n in counts.items())}); "
-        f"{len(finished)} finished before, {len(jobs)} to run now"
-        + (f" (seeds {only_seeds[0]}-{only_seeds[1]})" if only_seeds is not None else "")
-        + (f", {left_out} left for later (--max-runs {max_runs})" if left_out else "")
-        + f"; {settings.jobs} at a time; {settings.train_episodes} training and "
-        f"{settings.eval_episodes} evaluation episodes each, backend {settings.backend}"
-        + (f", preset {settings.env_config['preset']}"
-           if settings.env_config.get("preset") else "")
-        + (f"; as Ray tasks ({address or f'a local Ray of {settings.jobs} CPUs'})"
-           if executor == "ray" else ""))
+    return Plan(counts, every, finished, todo[:len(todo) - left_out], left_out, only_seeds,
+                max_runs)
+
+
+def run_planned(plan: Plan, settings: ReproduceSettings, runs_dir: Path, executor: str,
+                run=run_jobs, log=print) -> None:
+    """The plan's jobs (each its method's trainer's: `Trainer.job`), `settings.jobs` at a
+    time; one line per finished run."""
+    progress = settings.jobs == 1 and executor == "process"
+    jobs = [_job(settings, runs_dir, m, k, progress) for m, k in plan.todo]
 
     def done(r: dict[str, Any]) -> None:
         e = r["eval"]["summary"]
@@ -206,76 +267,106 @@ def _reproduce(settings: ReproduceSettings, log, executor: str, address: str | N
 
     if jobs:
         run(jobs, settings.jobs, on_done=done)
-    t_runs = time.perf_counter() - t0
-    finished = {job for job in every if run_finished(settings, runs_dir, *job)}  # from disk
-    complete = len(finished) == len(every)
-    runs = _by_method(finished, counts)
-    check_rerun(results.dir, runs, force, counts)  # the runs on disk now: still nothing dropped
-    progress = {"finished": len(finished), "runs": len(every), "complete": complete,
-                "finished_per_method": {m: len(runs.get(m, [])) for m in counts}}
-    protocol = {"settings": settings.to_dict(), "protocol": settings.protocol,
-                "preset": settings.env_config.get("preset"), "revision": git_revision(),
-                "command": command_line(), "progress": progress,
-                "piece": {"only_seeds": list(only_seeds) if only_seeds else None,
-                          "max_runs": max_runs}}
-    if len(finished) < len(every):
-        log(f"{len(finished)} of {len(every)} runs finished; rerun the same command to continue "
-            f"(the highway-env check, the reward curves and the case studies wait for all)")
-    check = None  # the highway-env check's progress, once every run is finished
-    if complete and settings.highway_check and settings.backend != HIGHWAY:
-        budget = None if max_runs is None else max_runs - len(jobs)
-        check = _highway_check(settings, runs_dir, log, run, budget)
-        progress["highway_check"] = check
-        complete = check["finished"] == check["evaluations"]
-        progress["complete"] = complete
-    ours = {m: seeds for m, seeds in runs.items() if m != SB3_METHOD}
-    train_sum = training_wall_s(runs_dir, ours)
+
+
+@dataclass
+class State:
+    """What is finished on disk after the jobs: the runs (method -> seeds), their training wall
+    time (our runs', all sessions), and the progress `protocol.json` records (the highway-env
+    check's, once every run is finished)."""
+
+    runs: dict[str, list[int]]
+    finished: int
+    total: int
+    progress: dict[str, Any]
+    training_wall_s: float
+    check: dict[str, int] | None = None
+
+    @property
+    def complete(self) -> bool:
+        return self.progress["complete"]
+
+    def set_highway_check(self, check: dict[str, int]) -> None:
+        self.check = check
+        self.progress["highway_check"] = check
+        self.progress["complete"] = check["finished"] == check["evaluations"]
+
+
+def finished_state(settings: ReproduceSettings, runs_dir: Path, plan: Plan,
+                   results: ResultsFiles, force: bool, log=print) -> State:
+    """The runs finished now, read from disk again; still nothing the folder holds dropped
+    (`check_rerun`)."""
+    finished = {job for job in plan.every if run_finished(settings, runs_dir, *job)}
+    runs = _by_method(finished, plan.counts)
+    check_rerun(results.dir, runs, force, plan.counts)
+    complete = len(finished) == len(plan.every)
+    progress = {"finished": len(finished), "runs": len(plan.every), "complete": complete,
+                "finished_per_method": {m: len(runs.get(m, [])) for m in plan.counts}}
+    if not complete:
+        log(f"{len(finished)} of {len(plan.every)} runs finished; rerun the same command to "
+            f"continue (the highway-env check, the reward curves and the case studies wait for "
+            f"all)")
+    return State(runs, len(finished), len(plan.every), progress,
+                 training_wall_s(runs_dir, runs))
+
+
+def table_files(settings: ReproduceSettings, runs_dir: Path, state: State, t0: float,
+                 log=print) -> tuple[dict[Path, str | bytes], list[Path]]:
+    """The tables of the finished runs (`table.render_tables`, with this command's header):
+    the files to write and those of the set to remove (all of them without a finished run)."""
     header = (f"command: `{command_line()}`  \nrevision: "
               f"`{git_revision()}`  \nwall time of this command: "
               f"{time.perf_counter() - t0:.0f} s (finished runs and evaluations are reused); "
-              f"training wall time summed over the runs (all sessions): {train_sum / 60:.0f} min "
+              f"training wall time summed over the runs (all sessions): {state.training_wall_s / 60:.0f} min "
               f"({settings.jobs} at a time)"
-              + ("" if len(finished) == len(every) else f"  \n**partial: {len(finished)} of "
-                 f"{len(every)} runs of the protocol finished**")
-              + ("" if check is None or complete else f"  \n**partial: highway-env check "
-                 f"{check['finished']} of {check['evaluations']} evaluations**"))
-    ablations = [m for m in methods if m not in settings.methods]
-    # every output below comes from this one read of the runs (`runs`, the tables' evaluations)
-    files: dict[Path, str | bytes] = {}
-    remove = list(results.tables())  # no finished run: no tables (check_rerun let it drop them)
-    if runs:
-        tables = render_tables(settings.out, runs, ablations, "Table II, reproduced", header,
-                               settings.backend, check is not None, runs_dir=runs_dir)
-        for note in tables.notes:
-            log("  " + note)
-        files.update(tables.files)
-        remove = tables.remove
-    cases: dict[str, Any] = {}
-    if complete:
-        curves = {m: [episode_returns(RunFiles(runs_dir, m, seed)) for seed in range(counts[m])]
-                  for m in settings.methods}
-        files[results.reward_curves] = reward_curves_png(
-            curves, window=max(1, min(100, settings.train_episodes // 10)))
-        if settings.cases and "DQN-YI" in settings.methods:
-            preset = settings.env_config.get("preset")
-            if preset in (None, "paper"):
-                cases = _cases(settings, runs_dir, log)
-            else:
-                cases = _preset_cases(settings, runs_dir, preset, log)
-    else:  # the curves wait for every run: an earlier state's would not be of these runs
-        remove.append(results.reward_curves)
-    protocol.update({"wall_s_runs": round(t_runs, 1),
-                     "wall_s_training_all_runs": round(train_sum, 1),
-                     "wall_s_total": round(time.perf_counter() - t0, 1), "cases": cases})
-    files[results.protocol] = json.dumps(protocol, indent=2) + "\n"
-    stale = [p for p in remove if p.exists()]
-    atomic_write_files(files, stale)
-    for path in stale:
-        log(f"removed {path} (of an earlier state of the folder; this one does not produce it)")
-    if runs:
-        log(f"wrote {results.table2_csv}, {results.table2_md}"
-            + (f", {results.reward_curves}" if complete else ""))
-    return protocol
+              + ("" if state.finished == state.total else f"  \n**partial: {state.finished} of "
+                 f"{state.total} runs of the protocol finished**")
+              + ("" if state.check is None or state.complete else f"  \n**partial: highway-env "
+                 f"check {state.check['finished']} of {state.check['evaluations']} "
+                 f"evaluations**"))
+    if not state.runs:  # no finished run: no tables (check_rerun let it drop them)
+        return {}, list(ResultsFiles(settings.out).tables())
+    ablations = [m for m in settings.all_methods() if m not in settings.methods]
+    tables: Tables = render_tables(settings.out, state.runs, ablations, "Table II, reproduced",
+                                   header, settings.backend, state.check is not None,
+                                   runs_dir=runs_dir)
+    for note in tables.notes:
+        log("  " + note)
+    return dict(tables.files), tables.remove
+
+
+def reward_curves(settings: ReproduceSettings, runs_dir: Path, counts: dict[str, int]) -> bytes:
+    """reward_curves.png: the training returns of every seed of each of `settings.methods`."""
+    curves = {m: [episode_returns(open_run(runs_dir, m, seed).files) for seed in range(counts[m])]
+              for m in settings.methods}
+    return reward_curves_png(curves, window=max(1, min(100, settings.train_episodes // 10)))
+
+
+def case_studies(settings: ReproduceSettings, runs_dir: Path, log=print) -> dict[str, Any]:
+    """The case studies (with DQN-YI among the methods): the paper's scenes on its world
+    (`_cases`), else the preset's (`_preset_cases`); what protocol.json records of them."""
+    if not settings.cases or "DQN-YI" not in settings.methods:
+        return {}
+    preset = settings.env_config.get("preset")
+    if preset in (None, "paper"):
+        return _cases(settings, runs_dir, log)
+    return _preset_cases(settings, runs_dir, preset, log)
+
+
+def protocol_record(settings: ReproduceSettings, state: State,
+                    only_seeds: tuple[int, int] | None, max_runs: int | None,
+                    cases: dict[str, Any], wall_s_runs: float,
+                    wall_s_total: float) -> dict[str, Any]:
+    """protocol.json: the settings, the preset, the revision, the progress, the piece's
+    options, the wall times and what the case studies wrote."""
+    return {"settings": settings.to_dict(), "protocol": settings.protocol,
+            "preset": settings.env_config.get("preset"), "revision": git_revision(),
+            "command": command_line(), "progress": state.progress,
+            "piece": {"only_seeds": list(only_seeds) if only_seeds else None,
+                      "max_runs": max_runs},
+            "wall_s_runs": round(wall_s_runs, 1),
+            "wall_s_training_all_runs": round(state.training_wall_s, 1),
+            "wall_s_total": round(wall_s_total, 1), "cases": cases}
 
 
 def _by_method(jobs: set[tuple[str, int]], counts: dict[str, int] | None = None
@@ -289,35 +380,22 @@ def _by_method(jobs: set[tuple[str, int]], counts: dict[str, int] | None = None
 
 def run_finished(settings: ReproduceSettings, runs_dir: Path, method: str, seed: int) -> bool:
     """Whether the run is trained to `settings.train_episodes` and evaluated under these
-    settings (its evaluation is that of the policy file on disk): its job would only read."""
-    files = RunFiles(runs_dir, method, seed)
-    ev = _eval_settings(settings)
-    if method == SB3_METHOD:
-        return cached_evaluation(files, ev, None, files.sb3_model) is not None
-    if not files.manifest.is_file():
-        return False
-    m = files.read_manifest()
-    now = _train_settings(settings, method, seed).to_dict()
-    return (m.get("status") == "done" and int(m.get("episodes", 0)) >= settings.train_episodes
-            and not settings_differ(m.get("settings", {}), now)
-            and cached_evaluation(files, ev, settings.model) is not None)
+    settings (its evaluation is that of the policy file on disk): its job would only read
+    (its trainer says: `Trainer.is_done`)."""
+    trainer = trainer_of(method)
+    return trainer.is_done(trainer.run(runs_dir, seed), _spec(settings, method, seed),
+                           _eval_settings(settings))
 
 
-def _job(settings: ReproduceSettings, runs_dir: Path, executor: str, method: str, seed: int):
-    if method == SB3_METHOD:
-        return partial(sb3_job, str(runs_dir), seed, settings.train_episodes,
-                       _eval_settings(settings), settings.hp, dict(settings.env_config),
-                       settings.num_envs)
-    return partial(run_job, _train_settings(settings, method, seed), str(runs_dir),
-                   _eval_settings(settings), settings.jobs == 1 and executor == "process")
+def _job(settings: ReproduceSettings, runs_dir: Path, method: str, seed: int, progress: bool):
+    return trainer_of(method).job(_spec(settings, method, seed), str(runs_dir),
+                                  _eval_settings(settings), progress)
 
 
-def _train_settings(settings: ReproduceSettings, method: str, seed: int) -> TrainSettings:
-    return TrainSettings(method, seed=seed, episodes=settings.train_episodes,
-                         num_envs=settings.num_envs, backend=settings.backend,
-                         checkpoint_every=settings.checkpoint_every,
-                         env_config=dict(settings.env_config), hp=settings.hp,
-                         model=settings.model)
+def _spec(settings: ReproduceSettings, method: str, seed: int) -> RunSpec:
+    return RunSpec(method, seed, episodes=settings.train_episodes, num_envs=settings.num_envs,
+                   backend=settings.backend, checkpoint_every=settings.checkpoint_every,
+                   env_config=dict(settings.env_config), hp=settings.hp, model=settings.model)
 
 
 def _eval_settings(settings: ReproduceSettings) -> EvalSettings:
@@ -335,12 +413,12 @@ def _highway_check(settings: ReproduceSettings, runs_dir: Path, log, run=run_job
     ev = EvalSettings(settings.eval_episodes, HIGHWAY_CHECK_ENVS, HIGHWAY,
                       env_config=dict(settings.env_config))
     counts = settings.seed_counts()
-    per_run = {m: {k: run_evaluation(runs_dir, m, k, settings.backend)["summary"]
+    per_run = {m: {k: open_run(runs_dir, m, k).current_evaluation(settings.backend)["summary"]
                    for k in range(counts[m])} for m in settings.methods}
     picks = highway_picks(per_run)
 
     def on_disk(method: str, seed: int) -> bool:
-        return cached_evaluation(RunFiles(runs_dir, method, seed), ev, settings.model) is not None
+        return open_run(runs_dir, method, seed).evaluation(ev, settings.model) is not None
 
     todo = [pick for pick in picks if not on_disk(*pick)]
     later = max(0, len(todo) - budget) if budget is not None else 0
@@ -357,12 +435,12 @@ def _highway_check(settings: ReproduceSettings, runs_dir: Path, log, run=run_job
 
 def _evaluate_job(runs_dir: str, method: str, seed: int, ev: EvalSettings,
                   model: str | None) -> dict[str, Any]:
-    r = evaluate_run(RunFiles(runs_dir, method, seed), method, ev, model)
+    r = evaluate_run(open_run(runs_dir, method, seed), ev, model)
     return {"method": method, "seed": seed, "summary": r["summary"]}
 
 
 def _cases(settings: ReproduceSettings, runs_dir: Path, log) -> dict[str, Any]:
-    agent = load_agent(RunFiles(runs_dir, "DQN-YI", 0).policy)
+    agent = load_agent(open_run(runs_dir, "DQN-YI", 0).policy)
     return write_cases(agent, settings.out, "DQN-YI", "DQN-YI (seed 0)", model=settings.model,
                        seed=0, log=log)
 
@@ -380,7 +458,7 @@ def _preset_cases(settings: ReproduceSettings, runs_dir: Path, preset: str,
     except ValueError as exc:
         log(f"case studies skipped: {exc}")
         return {"skipped": str(exc)}
-    policies = [CasePolicy(load_agent(RunFiles(runs_dir, m, 0).policy), m, f"{m} (seed 0)")
+    policies = [CasePolicy(load_agent(open_run(runs_dir, m, 0).policy), m, f"{m} (seed 0)")
                 for m in PRESET_CASE_METHODS if m in settings.methods]
     return write_preset_cases(policies, preset, settings.out / "cases", model=settings.model,
                               log=log, config=dict(settings.env_config))

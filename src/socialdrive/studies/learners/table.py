@@ -28,15 +28,9 @@ from socialdrive.agents.methods import ABLATIONS, EXTENSIONS, PAPER_METHODS
 from socialdrive.atomic import atomic_write_files, atomic_write_text
 from socialdrive.provenance import command_line, git_revision
 from socialdrive.runs.evaluate import METRICS, pool_seeds
-from socialdrive.runs.folder import (
-    ResultsFiles,
-    RunFiles,
-    file_sha256,
-    method_slug,
-    run_manifests,
-)
-from socialdrive.runs.job import read_evaluation, retrain_comparison
-from socialdrive.runs.sb3_check import METHOD as SB3_METHOD
+from socialdrive.runs.folder import ResultsFiles, RunFiles
+from socialdrive.runs.run import find_runs
+from socialdrive.runs.trainers import check_methods, is_check, open_run, trainer_of
 from socialdrive.studies.learners.comparisons import render_by_intention, render_differences
 from socialdrive.studies.learners.hypotheses import (
     BASELINE,
@@ -148,54 +142,23 @@ ABLATION_NOTE = ("DQN-history: the last 4 policy steps (2 s) of Kinematics obser
                  "the NGSIM-fit model instead of the simulator-fit one.")
 
 
-def policy_file(files: RunFiles, method: str) -> Path:
-    """The file an evaluation of this run is keyed by: SB3's model or our policy."""
-    return files.sb3_model if method == SB3_METHOD else files.policy
-
-
-def run_evaluation(runs_dir: Path, method: str, seed: int, backend: str) -> dict[str, Any] | None:
-    """The run's evaluation on `backend` when it belongs to the policy file on disk (by its
-    sha256); None when there is none; ValueError naming the run when it is stale."""
-    files = RunFiles(runs_dir, method, seed)
-    ev = read_evaluation(files.eval_file(backend))
-    if ev is None:
-        return None
-    policy = policy_file(files, method)
-    if not policy.is_file():
-        raise ValueError(f"{files.dir}: {files.eval_file(backend).name} has no policy file "
-                         f"({policy.name}) to belong to; train the run again")
-    if ev.get("settings", {}).get("policy_sha256") != file_sha256(policy):
-        raise ValueError(f"{files.eval_file(backend)}: an evaluation of another policy file "
-                         f"than {policy} (its sha256 differs); evaluate it again "
-                         f"(`socialdrive evaluate --run {files.dir} --method '{method}'`)")
-    return ev
-
-
 def training_wall_s(runs_dir: Path, runs: Mapping[str, Sequence[int]]) -> float:
-    """Training wall time summed over runs and their sessions (resumes included), from run.json."""
-    return sum(float(RunFiles(runs_dir, m, k).read_manifest().get("wall_s", 0.0))
-               for m, seeds in runs.items() for k in seeds)
+    """Training wall time summed over our runs (the checks' left out) and their sessions
+    (resumes included), from run.json."""
+    return sum(open_run(runs_dir, m, k).training_wall_s
+               for m, seeds in runs.items() if not is_check(m) for k in seeds)
 
 
 def method_order() -> list[str]:
     """Every method a results folder can hold, in the tables' order: the paper's methods, the
-    ablations, the extensions, SB3's DQN."""
-    return [m.name for m in PAPER_METHODS + ABLATIONS + EXTENSIONS] + [SB3_METHOD]
+    ablations, the extensions, the checks (SB3's DQN)."""
+    return [m.name for m in PAPER_METHODS + ABLATIONS + EXTENSIONS] + list(check_methods())
 
 
 def runs_on_disk(runs_dir: Path) -> dict[str, list[int]]:
     """The (method, seeds) of the run folders under `runs_dir`, in the protocol's order: the
-    paper's methods, the ablations, SB3's DQN (each method by its run.json)."""
-    found: dict[str, list[int]] = {}
-    for manifest in run_manifests(runs_dir):
-        try:
-            method = json.loads(manifest.read_text()).get("method")
-        except (ValueError, AttributeError) as exc:
-            raise ValueError(f"{manifest}: not a run's JSON object ({exc})") from exc
-        seed = int(manifest.parent.name.removeprefix("seed"))
-        if not isinstance(method, str) or method_slug(method) != manifest.parent.parent.name:
-            raise ValueError(f"{manifest}: method {method!r} does not name its folder")
-        found.setdefault(method, []).append(seed)
+    paper's methods, the ablations, the checks (each method by its run.json: `run.find_runs`)."""
+    found = find_runs(runs_dir)
     order = method_order()
     unknown = sorted(set(found) - set(order))
     if unknown:
@@ -237,32 +200,33 @@ def render_tables(results_dir: str | Path, runs: Mapping[str, Sequence[int]],
     for method, seeds in runs.items():
         per_run[method] = {}
         for seed in seeds:
-            ev = run_evaluation(out.runs, method, seed, backend)
+            run = open_run(out.runs, method, seed)
+            ev = run.current_evaluation(backend)
             if ev is None:
-                raise ValueError(f"{RunFiles(out.runs, method, seed).dir}: no evaluation "
-                                 f"({RunFiles(out.runs, method, seed).eval_file(backend).name}); "
+                raise ValueError(f"{run.dir}: no evaluation "
+                                 f"({run.files.eval_file(backend).name}); "
                                  f"evaluate the run first (`socialdrive evaluate --run ...`)")
             per_run[method][seed] = ev["summary"]
             if ev.get("by_intention"):
                 per_intent.setdefault(method, {})[seed] = ev["by_intention"]
             eval_settings = {k: v for k, v in ev["settings"].items() if k != "policy_sha256"}
-    ours = [(m, k) for m, seeds in runs.items() if m != SB3_METHOD for k in seeds]
-    train_episodes = sorted({RunFiles(out.runs, m, k).read_manifest().get("settings", {})
-                             .get("episodes") for m, k in ours} - {None})
+    ours = [open_run(out.runs, m, k) for m, seeds in runs.items() if not is_check(m)
+            for k in seeds]
+    train_episodes = sorted({run.train_episodes for run in ours} - {None})
     notes = [f"{'/'.join(map(str, train_episodes))} training episodes per run, "
              f"{eval_settings.get('episodes')} greedy evaluation "
              f"episodes per run on the {backend} backend, evaluation seeds disjoint from "
              f"training seeds (docs/runs.md, 'Metrics and intervals').", REWARD_NOTE]
-    if SB3_METHOD in runs:
-        sb3 = RunFiles(out.runs, SB3_METHOD, runs[SB3_METHOD][0]).read_manifest()
-        notes.append(f"{SB3_METHOD}: Stable-Baselines3's DQN with Table I's hyperparameters on "
-                     f"the same {sb3.get('num_envs')} envs of the {sb3.get('backend')} backend (a "
-                     f"check on our DQN; its loss is Huber, ours the paper's squared error).")
+    for method, seeds in runs.items():
+        trainer = trainer_of(method)
+        note = trainer.table_note(trainer.run(out.runs, seeds[0])) if trainer.check else None
+        if note is not None:
+            notes.append(note)
     table_methods = [m for m in runs if m not in ablations]
     highway_notes = []
     if highway_check and backend != HIGHWAY:
         highway_notes = _highway_notes(out.runs, {m: per_run[m] for m in table_methods
-                                                  if m != SB3_METHOD}, backend)
+                                                  if not is_check(m)}, backend)
     notes += highway_notes
     rows = table_rows({m: per_run[m] for m in table_methods})
     files: dict[Path, str] = {out.table2_csv: csv_text(rows)}
@@ -275,8 +239,7 @@ def render_tables(results_dir: str | Path, runs: Mapping[str, Sequence[int]],
                 render_differences({m: per_run[m] for m in keep}),
                 render_by_intention({m: per_intent[m] for m in keep if m in per_intent})],
             notes=notes + [ABLATION_NOTE])
-    retrains = sorted((c for m, k in ours
-                       if (c := retrain_comparison(RunFiles(out.runs, m, k), m, k, backend))),
+    retrains = sorted((c for run in ours if (c := run.retrain_comparison(backend))),
                       key=lambda c: (c["method"], c["seed"]))
     if retrains:
         notes.append(retrain_summary(retrains, backend))
@@ -390,7 +353,7 @@ def highway_picks(per_run: Mapping[str, Mapping[int, Mapping[str, float]]]
 def _highway_notes(runs_dir: Path, per_run, backend: str) -> list[str]:
     notes = []
     for method, seed in highway_picks(per_run):
-        ev = run_evaluation(runs_dir, method, seed, HIGHWAY)
+        ev = open_run(runs_dir, method, seed).current_evaluation(HIGHWAY)
         if ev is None:
             continue
         r, b = ev["summary"], per_run[method][seed]
@@ -432,9 +395,9 @@ def _table_order(results_dir: str | Path, runs: dict[str, list[int]]
     if not isinstance(listed, list):
         return runs, [m.name for m in ABLATIONS + EXTENSIONS if m.name in runs]
     first = [m for m in listed if m in runs]
-    order = first + [m for m in runs if m not in first and m != SB3_METHOD] + [
-        m for m in (SB3_METHOD,) if m in runs]
-    return {m: runs[m] for m in order}, [m for m in order if m not in first and m != SB3_METHOD]
+    order = first + [m for m in runs if m not in first and not is_check(m)] + [
+        m for m in check_methods() if m in runs]
+    return {m: runs[m] for m in order}, [m for m in order if m not in first and not is_check(m)]
 
 
 def write_run_tables(results_dir: str | Path, out: str | Path, backend: str = "batch",
@@ -452,7 +415,7 @@ def write_run_tables(results_dir: str | Path, out: str | Path, backend: str = "b
         runs, ablations = _table_order(results_dir, runs_on_disk(runs_dir))
         for dropped in check_rerun(out, runs, force):
             log(f"--force: dropping {dropped}")
-        wall = training_wall_s(runs_dir, {m: k for m, k in runs.items() if m != SB3_METHOD})
+        wall = training_wall_s(runs_dir, runs)
         header = (f"command: `{command_line()}`  \nrevision: `{git_revision()}`  \n"
                   f"from the run folders in {runs_dir} (no training, no evaluation); training "
                   f"wall time summed over the runs (all sessions, from their run.json): "
