@@ -14,12 +14,9 @@ from typing import Any
 import numpy as np
 
 from socialdrive.bounds import POSITIVE_INTEGER, Bound, integer, number
-from socialdrive.sim.constants import VEHICLE_LENGTH
+from socialdrive.sim.constants import INTENTIONS, PASSING, VEHICLE_LENGTH, YIELDING
+from socialdrive.sim.tv_models.registry import DEFAULT_TV_MODEL, check_tv_model
 from socialdrive.text import shown
-
-YIELDING = "yielding"
-PASSING = "passing"
-INTENTIONS = (YIELDING, PASSING)
 
 #: keys sampled per episode: number or [low, high]
 RANGE_KEYS = (
@@ -55,7 +52,9 @@ DEFAULTS: dict[str, Any] = {
     "svo_passing_mean": 5.0,  # deg, individualistic
     "svo_passing_std": 5.0,
     "tv_reaction_time": [0.3, 0.8],  # s, perception delay of the TV
-    # the TV driver model (see docs/tv-models.md)
+    # the TV driver model (see docs/tv-models.md): a key of the registry of
+    # `socialdrive.sim.tv_models`, then the svo model's parameters
+    "tv_model": DEFAULT_TV_MODEL,  # "svo": the paper's SVO utility
     "tv_other_weight": 2.0,  # kappa: curvature of U_other relative to U_self
     "tv_engage_ahead": 15.0,  # m, the TV stops yielding once its centre is this far ahead of the AV
     "tv_max_yield_decel": 6.0,  # m/s^2
@@ -312,6 +311,7 @@ def validate_config(config: Mapping[str, Any]) -> None:
     if not isinstance(config["tv_passer_delayed_leader"], bool):
         raise ValueError(f"config key 'tv_passer_delayed_leader' = "
                          f"{shown(config['tv_passer_delayed_leader'])}; allowed: True or False")
+    check_tv_model(config["tv_model"])
     if config["tv_intention"] not in (None, *INTENTIONS):
         raise ValueError(
             f"config key 'tv_intention' = {shown(config['tv_intention'])}; allowed: None, {list(INTENTIONS)}"

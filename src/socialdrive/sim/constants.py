@@ -12,6 +12,11 @@ ENV_ID = "socialdrive/LaneChange-v0"
 #: stream of `tv_count` TVs, TV is the first of them, TV 0; TV j is column TV + j, V = 2 + tv_count).
 AV, FV, TV = 0, 1, 2
 
+#: a TV's hidden intention (the config key ``tv_intention``, `socialdrive.sim.config`)
+YIELDING = "yielding"
+PASSING = "passing"
+INTENTIONS = (YIELDING, PASSING)
+
 VEHICLE_LENGTH = 5.0  # m, highway_env Vehicle.LENGTH (and AbstractLane.VEHICLE_LENGTH)
 VEHICLE_WIDTH = 2.0  # m, highway_env Vehicle.WIDTH
 LANE_WIDTH = 4.0  # m, highway_env AbstractLane.DEFAULT_WIDTH

@@ -37,7 +37,7 @@ from typing import Any
 
 import numpy as np
 
-from socialdrive.sim.config import PASSING
+from socialdrive.sim.constants import PASSING
 
 Scalar = float | np.ndarray  # a float for one TV, an array for a batch of them
 

@@ -1,10 +1,11 @@
-"""The FV's and the TV's decisions on arrays, from the pure models of `driver_models` and `tv_model`.
+"""The FV's and the TV's decisions on arrays, from the pure models of `driver_models` and the TV
+driver model (`socialdrive.sim.tv_models`).
 
-`fv_act` is IDMVehicle.act (MOBIL's change_lane_policy, then IDM, the minimum over the current and
-the target lane while changing lanes); `tv_act` is TargetVehicle.act (IDM toward its own leader,
-bent by its SVO toward the merging AV as it perceives it `reaction_time` earlier; an assertive
-passer's delayed leader and braking bound from `tv_model`), for each of the k TVs of a stream at
-once (their arrays (N, k)).  Both read the
+`fv_tv_act` is IDMVehicle.act for the FV (MOBIL's change_lane_policy, then IDM, the minimum over
+the current and the target lane while changing lanes) and TargetVehicle.act for each of the k
+TVs of a stream at once (their arrays (N, k)): IDM toward its own leader and the AV as it
+perceived it `reaction_time` earlier, gathered into one `TVInputs`, decided by the configured
+TV driver model.  Both read the
 state `s` (a `BatchState`) and return the new values for the vehicles that are not crashed.
 Several neighbour searches and IDM evaluations are stacked into one call each (fewer numpy calls).
 """
@@ -20,6 +21,7 @@ from socialdrive.sim import tv_model
 from socialdrive.sim.batch.dynamics import clip
 from socialdrive.sim.batch.road import neighbours, own_lane_fronts, reachable
 from socialdrive.sim.constants import AV, FV, LANE_WIDTH, TV, VEHICLE_LENGTH
+from socialdrive.sim.tv_models import TVDriverModel, TVInputs
 
 
 def idm(s, rows, delta, ego, front):
@@ -156,9 +158,9 @@ def delayed_percept(s, alive, need_now, dx, dv, leader_now):
             np.where(full, old[..., 2], dv), full & (old[..., 3] > 0.5))
 
 
-def fv_tv_act(s, p: tv_model.TVParams, lanes_count: int):
-    """The FV's (target_lane, timer), the accelerations (N, 1 + k) of the FV and the k TVs, the
-    TVs' need (N, k).
+def fv_tv_act(s, p: tv_model.TVParams, model: TVDriverModel, lanes_count: int):
+    """The FV's (target_lane, timer), the accelerations (N, 1 + k) of the FV and the k TVs (theirs
+    from the TV driver `model`), the TVs' need (N, k).
 
     A crashed vehicle decides nothing (IDMVehicle.act returns at once): its target lane, timer,
     percepts and need stay; its steering and acceleration are overridden by `bicycle_step`.
@@ -183,11 +185,14 @@ def fv_tv_act(s, p: tv_model.TVParams, lanes_count: int):
     alive_tv = ~s.crashed[:, TV:]
     av_leads = own_fronts[:, TV:] == AV
     need, dx, dv, av_led = delayed_percept(s, alive_tv, need_now, dx, dv, av_leads)
-    a_tv_idm = a[1:1 + k].T
-    if p.passer_delayed_leader and av_leads.any():
-        a_free = idm(s, _tiled_rows(n, k), s.delta[:, TV:].T.ravel(), egos[n:n * (1 + k)],
-                     np.full(n * k, -1)).reshape(k, n).T
-        a_tv_idm = tv_model.passer_idm(a_tv_idm, a_free, av_leads, av_led, p.intention, True)
-    a_tv = tv_model.tv_acceleration(p, a_tv_idm, need, dx, dv, VEHICLE_LENGTH)
+
+    def free_road_idm():
+        return idm(s, _tiled_rows(n, k), s.delta[:, TV:].T.ravel(), egos[n:n * (1 + k)],
+                   np.full(n * k, -1)).reshape(k, n).T
+
+    a_tv = model.acceleration(TVInputs(
+        params=p, a_idm=a[1:1 + k].T, need=need, dx=dx, dv=dv, av_is_leader=av_leads,
+        av_was_leader=av_led, speed=s.v[:, TV:], vehicle_length=VEHICLE_LENGTH,
+        free_road_idm=free_road_idm))
     acc = clip(np.concatenate([a_fv[:, None], a_tv], axis=1), -dm.ACC_MAX, dm.ACC_MAX)
     return fv_target, fv_timer, acc, np.where(alive_tv, need, s.need)

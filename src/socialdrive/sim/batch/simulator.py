@@ -33,6 +33,7 @@ from socialdrive.sim.noise import ObservationNoise
 from socialdrive.sim.observation import KinematicsObserver
 from socialdrive.sim.reward import reward_terms, total_reward
 from socialdrive.sim.tv_model import TVParams
+from socialdrive.sim.tv_models import make_tv_model
 
 #: info["follower_intention"] before the lane change, or when no TV was behind the AV then
 NO_FOLLOWER = "none"
@@ -61,6 +62,7 @@ class BatchSimulator:
         self.svos = np.zeros((self.n, k))
         self.reactions = np.zeros((self.n, k))
         self.tv_params = TVParams.from_config(c, self.intentions, self.svos, self.reactions)
+        self.tv_driver = make_tv_model(c)  # the TVs' driver model (config key tv_model)
         #: per env: the TVs' intentions joined by "," (info["tv_intentions"]); the intention of
         #: the TV the AV merged in front of, "none" before the lane change or without one behind
         self.intentions_joined = np.full(self.n, "", dtype=object)
@@ -161,7 +163,8 @@ class BatchSimulator:
                 s.speed_index, self.target_speeds, self.lanes)
             s.target_speed[:, AV] = self.target_speeds[s.speed_index]
         acc_av = speed_control(s.v[:, AV], s.target_speed[:, AV])
-        fv_target, fv_timer, acc_others, s.need = fv_tv_act(s, self.tv_params, self.lanes)
+        fv_target, fv_timer, acc_others, s.need = fv_tv_act(s, self.tv_params, self.tv_driver,
+                                                       self.lanes)
         s.target_lane[:, FV] = fv_target
         s.timer[:, FV] = fv_timer
         steer = steering_control(s.y, s.h, s.v, s.target_lane)  # all three: toward their target lanes

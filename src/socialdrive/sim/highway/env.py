@@ -26,6 +26,7 @@ from socialdrive.sim.highway.observation import FastKinematicObservation
 from socialdrive.sim.highway.vehicles import ForwardVehicle, TargetVehicle
 from socialdrive.sim.reward import reward_terms, total_reward
 from socialdrive.sim.tv_model import TVParams
+from socialdrive.sim.tv_models import make_tv_model
 
 #: highway-env's own keys that a user may set (rendering only)
 _RENDER_KEYS = {
@@ -163,8 +164,9 @@ class LaneChangeEnv(AbstractEnv):
         fv.randomize_behavior()
         for tv in tvs:  # road order
             tv.randomize_behavior()
+        model = make_tv_model(c)
         for tv, i, phi, r in zip(tvs, intentions, svos, reactions, strict=True):
-            tv.attach(av, TVParams.from_config(c, i, phi, r), c["simulation_frequency"])
+            tv.attach(av, TVParams.from_config(c, i, phi, r), c["simulation_frequency"], model)
             tv.color = (160, 90, 220)
         self.road.vehicles.extend([av, fv, *tvs])
         self.controlled_vehicles = [av]

@@ -1,8 +1,9 @@
 """highway-env vehicle classes of the scenario: the target vehicle (TV) and the forward vehicle (FV).
 
 Their decisions are pure functions shared with the batch backend: IDM and MOBIL in
-`socialdrive.sim.driver_models`, the TV's in `socialdrive.sim.tv_model`.  These classes only
-gather the inputs from the road (the TV with its perception delay) and apply the results.
+`socialdrive.sim.driver_models`, the TV's in its driver model (`socialdrive.sim.tv_models`, the
+config key ``tv_model``).  These classes only gather the inputs from the road (the TV's
+`TVInputs`, with its perception delay) and apply the results.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from socialdrive.sim import driver_models as dm
 from socialdrive.sim import tv_model
 from socialdrive.sim.constants import TV_MAX_SPEED
 from socialdrive.sim.tv_model import TVParams
+from socialdrive.sim.tv_models import SVOModel, TVDriverModel, TVInputs
 
 
 class PureIDMVehicle(IDMVehicle):
@@ -56,7 +58,8 @@ class ForwardVehicle(PureIDMVehicle):
 
 
 class TargetVehicle(PureIDMVehicle):
-    """The TV: keeps its lane; IDM toward its own leader, bent by its SVO toward a merging AV.
+    """The TV: keeps its lane; its driver model (the paper's SVO utility by default) decides
+    its acceleration from IDM toward its own leader and what it perceives of a merging AV.
 
     Its intention and SVO are hidden: they show only in its acceleration.
     """
@@ -68,14 +71,17 @@ class TargetVehicle(PureIDMVehicle):
         kwargs.setdefault("enable_lane_change", False)
         super().__init__(road, position, heading, speed, **kwargs)
         self.params = params
+        self.model: TVDriverModel = SVOModel()
         self.av: Vehicle | None = None
         self.need = 0.0
         self._perceived: deque = deque()
 
-    def attach(self, av: Vehicle, params: TVParams, simulation_frequency: float) -> None:
-        """Give the TV the AV to watch and its driver parameters."""
+    def attach(self, av: Vehicle, params: TVParams, simulation_frequency: float,
+               model: TVDriverModel | None = None) -> None:
+        """Give the TV the AV to watch, its driver parameters and its driver model (None: svo)."""
         self.av = av
         self.params = params
+        self.model = SVOModel() if model is None else model
         delay_frames = int(round(params.reaction_time * simulation_frequency))
         self._perceived = deque(maxlen=delay_frames + 1)
 
@@ -114,13 +120,14 @@ class TargetVehicle(PureIDMVehicle):
         front, rear = self.road.neighbour_vehicles(self, self.lane_index)
         a_idm = self.acceleration(ego_vehicle=self, front_vehicle=front, rear_vehicle=rear)
         if self.av is not None and self.params is not None:
-            p = self.params
             need, dx, dv, av_was_leader = self._perceive(front)
             self.need = need
-            if p.passer_delayed_leader and front is self.av:
-                a_free = self.acceleration(ego_vehicle=self, front_vehicle=None, rear_vehicle=rear)
-                a_idm = tv_model.passer_idm(a_idm, a_free, True, av_was_leader, p.intention, True)
-            a = float(tv_model.tv_acceleration(p, a_idm, need, dx, dv, self.LENGTH))
+            a = float(self.model.acceleration(TVInputs(
+                params=self.params, a_idm=a_idm, need=need, dx=dx, dv=dv,
+                av_is_leader=front is self.av, av_was_leader=av_was_leader, speed=self.speed,
+                vehicle_length=self.LENGTH,
+                free_road_idm=lambda: self.acceleration(ego_vehicle=self, front_vehicle=None,
+                                                        rear_vehicle=rear))))
         else:
             a = float(a_idm)
         Vehicle.act(self, {"steering": steering,
