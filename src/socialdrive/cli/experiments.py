@@ -12,7 +12,7 @@ import typer
 
 from socialdrive.cli.apps import app, bench_app
 from socialdrive.cli.errors import exits_2_on_bad_input
-from socialdrive.cli.options import env_config_overrides
+from socialdrive.cli.options import PRESETS_LISTED, env_config_overrides
 
 MethodOpt = Annotated[str, typer.Option("--method", help="A2C, DQN, Double DQN, Dueling DQN, D3QN, "
                                                         "DQN-YI (ablations: DQN-history, "
@@ -198,13 +198,13 @@ def reproduce_cmd(
         "--highway-check/--no-highway-check",
         help="re-evaluate each method's best and worst seed on highway-env")] = True,
     preset: Annotated[str | None, typer.Option(
-        help="scenario preset of every training and evaluation env (paper, interactive, dense, "
-             "...); --config is laid over it")] = None,
+        help=f"scenario preset of every training and evaluation env ({PRESETS_LISTED}); "
+             "--config is laid over it")] = None,
     config: Annotated[str | None, typer.Option(
         help="JSON object of env config overrides, for training and evaluation")] = None,
     protocol: Annotated[str | None, typer.Option(
-        "--protocol", help="issue 12's protocol (interactive, dense): sets the preset, the "
-                           "methods and each method's seeds")] = None,
+        "--protocol", help="a preset's evaluation protocol (interactive, dense): sets the "
+                           "preset, the methods and each method's seeds")] = None,
     seeds_for: Annotated[list[str] | None, typer.Option(
         "--seeds-for", help="METHOD=N: N seeds for METHOD (repeatable; 'SB3 DQN=N' for the "
                             "SB3 check)")] = None,

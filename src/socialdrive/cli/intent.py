@@ -10,6 +10,7 @@ import typer
 from socialdrive.atomic import atomic_write_text
 from socialdrive.cli.apps import bench_app, intent_app
 from socialdrive.cli.errors import exits_2_on_bad_input
+from socialdrive.cli.options import POLICIES_LISTED, PRESETS_LISTED
 from socialdrive.intent.discretise import check_k
 from socialdrive.intent.model import DEFAULT_K, DEFAULT_P1, DEFAULT_P2
 from socialdrive.intent.temporal import DEFAULT_EPS, DEFAULT_FORGET, DEFAULT_TEMPER
@@ -56,8 +57,8 @@ def record_cmd(
                                                      "columns plus lc_frame)")],
     episodes: Annotated[int, typer.Option("--episodes", help="episodes; episode i uses seed "
                                                              "SEED + i")] = 400,
-    policy: Annotated[str, typer.Option("--policy", help="scripted AV policy: merge, keep, "
-                                                         "random")] = "merge",
+    policy: Annotated[str, typer.Option("--policy", help=f"scripted AV policy: "
+                                                         f"{POLICIES_LISTED}")] = "merge",
     seed: Annotated[int, typer.Option("--seed", help="seed of the first episode")] = 0,
     cases: Annotated[Path | None, typer.Option(
         "--cases", help="cases CSV: one row per case with seed, window and outcome")] = None,
@@ -66,7 +67,8 @@ def record_cmd(
                          "of --out, the AV (ego_*) and the case's TV (tv_*): x, v, a, y "
                          "(m, m/s, m/s^2)")] = None,
     preset: Annotated[str | None, typer.Option(
-        "--preset", help="scenario preset, applied as make_config({'preset': P, **config})")] = None,
+        "--preset", help=f"scenario preset ({PRESETS_LISTED}), applied as "
+                         "make_config({'preset': P, **config})")] = None,
     config: Annotated[str | None, typer.Option("--config", help="JSON object of config "
                                                                 "overrides")] = None,
     progress: Annotated[bool | None, typer.Option(

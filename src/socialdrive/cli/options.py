@@ -4,6 +4,17 @@ from __future__ import annotations
 
 import json
 
+from socialdrive.sim.config import PRESETS
+from socialdrive.sim.policies import SCRIPTED_POLICIES
+from socialdrive.sim.tv_models import tv_model_names
+
+#: the names the help texts list, from their registries (the presets of `sim.config`, the
+#: scripted policies of `sim.policies`, the registered TV driver models of `sim.tv_models`)
+PRESETS_LISTED = ", ".join(PRESETS)
+POLICIES_LISTED = ", ".join(SCRIPTED_POLICIES)
+CONFIG_HELP = ("JSON object of config overrides, e.g. '{\"tv_speed\": [38, 42]}'; the TV "
+               f"driver model: '{{\"tv_model\": NAME}}', NAME one of {', '.join(tv_model_names())}")
+
 
 def env_config_overrides(preset: str | None, config_json: str | None, *,
                          option: str = "--config") -> dict:

@@ -9,20 +9,25 @@ import typer
 
 from socialdrive.cli.apps import app, bench_app
 from socialdrive.cli.errors import exits_2_on_bad_input
-from socialdrive.cli.options import env_config_overrides
+from socialdrive.cli.options import (
+    CONFIG_HELP,
+    POLICIES_LISTED,
+    PRESETS_LISTED,
+    env_config_overrides,
+)
 from socialdrive.outputs import check_outputs
 
 
 @app.command()
 @exits_2_on_bad_input
 def simulate(
-    preset: str = typer.Option(None, help="paper-case-1 (yielding TV) or paper-case-2 (passing TV)"),
-    policy: str = typer.Option("merge", help="scripted AV policy: merge, keep, random, or a reference policy: cautious, trusting, oracle"),
+    preset: str = typer.Option(None, help=f"scenario preset: {PRESETS_LISTED}"),
+    policy: str = typer.Option("merge", help=f"scripted AV policy: {POLICIES_LISTED}"),
     out: Path = typer.Option(None, help="video of the episode (.gif or .mp4)"),
     csv: Path = typer.Option(None, help="CSV of every vehicle's state per frame (default: beside --out)"),
     seed: int = typer.Option(0, help="episode seed (the first one with --episodes)"),
     episodes: int = typer.Option(1, min=1, help="more than 1: print outcome rates instead of a video"),
-    config: str = typer.Option(None, help="JSON object of config overrides"),
+    config: str = typer.Option(None, help=CONFIG_HELP),
     backend: str = typer.Option(
         None, help="batch or highway; default: batch for outcome rates, highway for one recorded episode"),
     frames: Path = typer.Option(
@@ -142,7 +147,8 @@ def bench_env(
     batch_steps: int = typer.Option(300, min=2, help="vector steps timed on the batch backend"),
     highway_steps: int = typer.Option(3, min=2, help="vector steps timed on the highway backend"),
     seed: int = typer.Option(0),
-    preset: str = typer.Option(None, help="the env preset benchmarked (default: the default scenario)"),
+    preset: str = typer.Option(None, help=f"the env preset benchmarked, one of {PRESETS_LISTED} "
+                               "(default: the default scenario)"),
     config: str = typer.Option(None, help="JSON object of env config overrides, e.g. '{\"tv_count\": 4}'"),
 ) -> None:
     """Env steps/s and memory per env of the backends; the last line is speedup=batch/highway."""
@@ -216,7 +222,7 @@ def bench_parity(
 @exits_2_on_bad_input
 def bench_episodes(
     episodes: int = typer.Option(5000, min=1, help="episodes to finish"),
-    policy: str = typer.Option("random", help="scripted policy: merge, keep, random, cautious, trusting or oracle"),
+    policy: str = typer.Option("random", help=f"scripted policy: {POLICIES_LISTED}"),
     backend: str = typer.Option("batch", help="batch or highway"),
     num_envs: int = typer.Option(1024, min=1, help="environments stepped together"),
     seed: int = typer.Option(0),

@@ -1,5 +1,5 @@
 """Scripted AV policies for demos, tests and sanity baselines: `merge`, `keep` and `random`; and
-the reference policies of the value of information (issue 11): `trusting` (= `merge`), `cautious`
+the reference policies of the value of information: `trusting` (= `merge`), `cautious`
 and `oracle` (`estimate`, which needs the intention model, lives in `socialdrive.studies.voi.value`).
 
 Written once over the state arrays of N envs (`PolicyState`), under both backends: the batch
@@ -224,19 +224,27 @@ def random_actions_factory(seed) -> PolicyKernel:
     return random_actions
 
 
+#: every scripted policy by name: a factory of its kernel from a seed (only `random` uses it);
+#: the demo's `POLICIES` first, then the `REFERENCE_POLICIES`
+SCRIPTED_POLICIES: dict[str, Callable[[Any], PolicyKernel]] = {
+    "merge": lambda seed: merge_actions,
+    "keep": lambda seed: keep_actions,
+    "random": random_actions_factory,
+    "trusting": lambda seed: merge_actions,
+    "cautious": lambda seed: cautious_actions,
+    "wary": lambda seed: wary_actions,
+    "oracle": lambda seed: oracle_actions,
+}
+
+
+def policy_names() -> list[str]:
+    """The scripted policies' names, in `SCRIPTED_POLICIES`' order."""
+    return list(SCRIPTED_POLICIES)
+
+
 def policy_kernel(name: str, seed=None) -> PolicyKernel:
     """The scripted policy called `name` (ValueError naming the allowed ones otherwise)."""
-    if name in ("merge", "trusting"):
-        return merge_actions
-    if name == "cautious":
-        return cautious_actions
-    if name == "wary":
-        return wary_actions
-    if name == "oracle":
-        return oracle_actions
-    if name == "keep":
-        return keep_actions
-    if name == "random":
-        return random_actions_factory(seed)
-    raise ValueError(f"unknown policy {name!r}; allowed: {list(POLICIES)}, reference policies: "
-                     f"{list(REFERENCE_POLICIES)}")
+    if name not in SCRIPTED_POLICIES:
+        raise ValueError(f"unknown policy {name!r}; allowed: {list(POLICIES)}, reference "
+                         f"policies: {list(REFERENCE_POLICIES)}")
+    return SCRIPTED_POLICIES[name](seed)
