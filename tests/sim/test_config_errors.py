@@ -29,6 +29,7 @@ from tests.sim.helpers import make_env
     ({"tv_passer_max_decel": 12.0}, ["tv_passer_max_decel", "(0, 10]"]),
     ({"tv_passer_max_decel": "soft"}, ["tv_passer_max_decel", "number"]),
     ({"tv_passer_delayed_leader": 1}, ["tv_passer_delayed_leader", "True or False"]),
+    ({"tv_model": "sov"}, ["tv_model", "'sov'", "'svo'"]),
     ({"tv_count": 0}, ["tv_count", "[1, 8]"]),
     ({"tv_count": 9}, ["tv_count", "[1, 8]"]),
     ({"tv_count": 2.0}, ["tv_count", "integers"]),

@@ -26,7 +26,8 @@ brakes at most at that deceleration, whatever its IDM asks for (`passer_braking_
 yielding TV keeps IDM's full authority.  None (the default): no bound beyond today's.  With
 ``tv_passer_delayed_leader`` a passing TV takes the AV in its lane as its IDM leader only once it
 perceived it there `reaction_time` ago (`passer_idm`); before, it drives on free-road IDM.
-See docs/tv-models.md.
+These are the kernels of the ``svo`` TV driver model (`socialdrive.sim.tv_models.svo`, the
+default of the config key ``tv_model``).  See docs/tv-models.md.
 """
 
 from __future__ import annotations
