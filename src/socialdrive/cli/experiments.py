@@ -13,7 +13,7 @@ import typer
 from socialdrive.agents.methods import ABLATIONS, EXTENSIONS, PAPER_METHODS
 from socialdrive.cli.apps import app, bench_app
 from socialdrive.cli.errors import exits_2_on_bad_input
-from socialdrive.cli.options import env_config_overrides
+from socialdrive.cli.options import PRESETS_LISTED, env_config_overrides
 
 
 def _names(methods) -> str:
@@ -209,8 +209,8 @@ def reproduce_cmd(
         "--highway-check/--no-highway-check",
         help="re-evaluate each method's best and worst seed on highway-env")] = True,
     preset: Annotated[str | None, typer.Option(
-        help="scenario preset of every training and evaluation env (paper, interactive, dense, "
-             "...); --config is laid over it")] = None,
+        help=f"scenario preset of every training and evaluation env ({PRESETS_LISTED}); "
+             "--config is laid over it")] = None,
     config: Annotated[str | None, typer.Option(
         help="JSON object of env config overrides, for training and evaluation")] = None,
     protocol: Annotated[str | None, typer.Option(
