@@ -53,11 +53,15 @@ class ObservationSpec:
             the intention model must have; its features are computed online.
         default_model: INTENTION only: the packaged model (`socialdrive.intent.default_models`)
             used when none is given.
+        aligned: INTENTION and ORACLE only: the intention inputs per Kinematics row.
     """
 
     kind: ObservationKind = ObservationKind.KINEMATICS
     feature_set: str | None = None
     default_model: str | None = None
+    #: INTENTION and ORACLE: the intention inputs follow the Kinematics rows (a flag and the
+    #: value per row) instead of the TVs' stream order (`observations.align_to_rows`)
+    aligned: bool = False
 
     def __post_init__(self) -> None:
         intention = self.kind is ObservationKind.INTENTION
@@ -67,6 +71,8 @@ class ObservationSpec:
             raise ValueError(f"a {self.kind.value} observation has no feature_set or model")
         if intention:
             feature_names(self.feature_set, "ObservationSpec feature_set")
+        if self.aligned and self.kind not in (ObservationKind.INTENTION, ObservationKind.ORACLE):
+            raise ValueError(f"a {self.kind.value} observation has no intention inputs to align")
 
     @property
     def sees_intention(self) -> bool:
@@ -117,6 +123,12 @@ ABLATIONS: tuple[Method, ...] = (
 #: online")
 EXTENSIONS: tuple[Method, ...] = (
     Method("DQN-YI+RES", "dqn", observation=intention("paper+res", "interactive_res")),
+    # the intention inputs aligned with the Kinematics rows (a flag and the value per row),
+    # for a stream of TVs (docs/agents.md, "Intention inputs aligned with the rows")
+    Method("DQN-YI-aligned", "dqn", observation=ObservationSpec(
+        ObservationKind.INTENTION, DEFAULT_FEATURE_SET, "sim", aligned=True)),
+    Method("DQN-oracle-aligned", "dqn", observation=ObservationSpec(
+        ObservationKind.ORACLE, aligned=True)),
 )
 METHODS: dict[str, Method] = {m.name: m for m in PAPER_METHODS + ABLATIONS + EXTENSIONS}
 

@@ -10,6 +10,11 @@
   model, DQN-YI+RES).
 * `OracleObservation` (ablation, the upper bound): plus the TV's true intention (1 = yielding;
   a stream: each TV's, k numbers).
+* `aligned=True` (both): the intention inputs follow the Kinematics rows instead of the TVs'
+  stream order: for each row, a flag (the row shows a TV) and that TV's P(yield) or true
+  intention (0 on the AV's, the FV's and empty rows), from `info["obs_rows"]` (the vehicle each
+  row shows, which both backends report with the observation). A stream's TV j is then wherever
+  the distance order puts it, as the Kinematics row it belongs to.
 * `HistoryObservation` (ablation): the last `k` Kinematics observations, newest first, zeros
   before the episode's first step: does the Bayesian network add anything beyond history?
 * `FlatObservation` (the baselines): the same Kinematics observation, flattened.
@@ -33,7 +38,7 @@ from socialdrive.bounds import POSITIVE_INTEGER, check_bounds
 from socialdrive.features.evidence import state_keys_of, step_values
 from socialdrive.intent.model import IntentModel
 from socialdrive.intent.posterior import posterior_yield
-from socialdrive.sim.constants import INTERACTION_KEYS, INTERACTION_STATE_KEYS
+from socialdrive.sim.constants import INTERACTION_KEYS, INTERACTION_STATE_KEYS, TV
 
 
 def _require_same_step(env: VectorEnv) -> None:
@@ -126,6 +131,32 @@ def env_tv_count(env: VectorEnv, tv_count: int | None = None) -> int:
     return int(own)
 
 
+def observed_rows(info: dict[str, Any], n: int, count: int, where: str,
+                  rows: np.ndarray | None = None) -> np.ndarray:
+    """(n, count) int64: the vehicle each Kinematics row shows (`info["obs_rows"]`: 0 the AV, 1
+    the FV, 2 + j TV j, -1 an empty row); envs outside `rows` (e.g. final_info's envs that did
+    not end) are -1."""
+    if "obs_rows" not in info:
+        raise ValueError(f"{where}: the env's info has no 'obs_rows' (the vehicle each "
+                         "observation row shows): aligned intention inputs need the "
+                         "FastKinematics observation (the default) on either backend")
+    shown = np.full((n, count), -1, dtype=np.int64)
+    for i in range(n) if rows is None else np.flatnonzero(rows):
+        shown[i] = np.asarray(info["obs_rows"][i], dtype=np.int64).reshape(count)
+    return shown
+
+
+def align_to_rows(values: np.ndarray, shown: np.ndarray) -> np.ndarray:
+    """(n, 2 * count) float32: for each Kinematics row r, [1 if it shows a TV else 0, that TV's
+    value of `values` (n, k) (0 for the AV, the FV and empty rows)]."""
+    n, k = values.shape
+    tv = shown - TV
+    is_tv = (tv >= 0) & (tv < k)
+    value = np.take_along_axis(values, np.clip(tv, 0, k - 1), axis=1)
+    pairs = np.stack([is_tv.astype(np.float64), np.where(is_tv, value, 0.0)], axis=2)
+    return pairs.reshape(n, -1).astype(np.float32)
+
+
 class _ExtendedObservation(VectorWrapper):
     """Base: a flat observation of `extra_dim` more numbers than the Kinematics matrix."""
 
@@ -193,15 +224,26 @@ class FlatObservation(_ExtendedObservation):
 
 class IntentionObservation(_ExtendedObservation):
     """DQN-YI's state: the flat Kinematics observation and P(yield) of the TV, in [0, 1]; with a
-    stream of k TVs, P(yield) of each, TV j's (pair AV-TV j) at column base_dim + j."""
+    stream of k TVs, P(yield) of each, TV j's (pair AV-TV j) at column base_dim + j. With
+    `aligned`, a (flag, P(yield)) pair per Kinematics row instead (`align_to_rows`)."""
 
-    def __init__(self, env: VectorEnv, model: IntentModel, tv_count: int | None = None) -> None:
+    def __init__(self, env: VectorEnv, model: IntentModel, tv_count: int | None = None,
+                 aligned: bool = False) -> None:
         if not isinstance(model, IntentModel):
             raise ValueError(f"IntentionObservation needs an IntentModel, got {type(model).__name__}")
         self.model = model
         self.tv_count = env_tv_count(env, tv_count)
-        self.extra_dim = self.tv_count
+        self.aligned = aligned
+        self.rows_count = int(env.single_observation_space.shape[0])
+        self.extra_dim = 2 * self.rows_count if aligned else self.tv_count
         super().__init__(env)
+
+    def _extra(self, values: np.ndarray, info: dict[str, Any], where: str,
+               rows: np.ndarray | None = None) -> np.ndarray:
+        if not self.aligned:
+            return values.astype(np.float32)
+        return align_to_rows(values, observed_rows(info, self.num_envs, self.rows_count, where,
+                                                   rows))
 
     def _p(self, info: dict[str, Any], where: str) -> np.ndarray:
         """(num_envs, tv_count)"""
@@ -211,10 +253,11 @@ class IntentionObservation(_ExtendedObservation):
 
     def _current(self, obs, infos):
         p = self._p(infos, "IntentionObservation")
-        return np.concatenate([obs, p.astype(np.float32)], axis=1)
+        return np.concatenate([obs, self._extra(p, infos, "IntentionObservation")], axis=1)
 
     def _final(self, final_obs, final_info, done):
-        p = self._p(final_info, "IntentionObservation (final_info)")
+        where = "IntentionObservation (final_info)"
+        p = self._extra(self._p(final_info, where), final_info, where, rows=done)
         return np.concatenate([final_obs, np.where(done[:, None], p, 0.0).astype(np.float32)],
                               axis=1)
 
@@ -244,20 +287,32 @@ def _intention_flag(info: dict[str, Any], n: int, where: str, tv_count: int = 1,
 
 class OracleObservation(_ExtendedObservation):
     """Ablation: the flat Kinematics observation and the TV's true intention (1 = yielding); with
-    a stream of k TVs, each TV's, TV j's at column base_dim + j."""
+    a stream of k TVs, each TV's, TV j's at column base_dim + j. With `aligned`, a (flag,
+    intention) pair per Kinematics row instead (`align_to_rows`)."""
 
-    def __init__(self, env: VectorEnv, tv_count: int | None = None) -> None:
+    def __init__(self, env: VectorEnv, tv_count: int | None = None, aligned: bool = False
+                 ) -> None:
         self.tv_count = env_tv_count(env, tv_count)
-        self.extra_dim = self.tv_count
+        self.aligned = aligned
+        self.rows_count = int(env.single_observation_space.shape[0])
+        self.extra_dim = 2 * self.rows_count if aligned else self.tv_count
         super().__init__(env)
 
+    def _extra(self, flag: np.ndarray, info: dict[str, Any], where: str,
+               rows: np.ndarray | None = None) -> np.ndarray:
+        if not self.aligned:
+            return flag
+        return align_to_rows(flag, observed_rows(info, self.num_envs, self.rows_count, where,
+                                                 rows))
+
     def _current(self, obs, infos):
-        return np.concatenate([obs, _intention_flag(infos, self.num_envs, "Oracle",
-                                                    self.tv_count)], 1)
+        flag = _intention_flag(infos, self.num_envs, "Oracle", self.tv_count)
+        return np.concatenate([obs, self._extra(flag, infos, "Oracle")], 1)
 
     def _final(self, final_obs, final_info, done):
-        flag = _intention_flag(final_info, self.num_envs, "Oracle (final_info)", self.tv_count,
-                               rows=done)
+        where = "Oracle (final_info)"
+        flag = _intention_flag(final_info, self.num_envs, where, self.tv_count, rows=done)
+        flag = self._extra(flag, final_info, where, rows=done)
         return np.concatenate([final_obs, np.where(done[:, None], flag, 0.0)], axis=1)
 
 

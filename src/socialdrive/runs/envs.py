@@ -91,9 +91,9 @@ def wrap_observation(env: VectorEnv, method: Method, model: IntentModel | None) 
     if kind is ObservationKind.INTENTION:
         if model is None:
             raise ValueError(f"method {method.name} needs an intention model")
-        return IntentionObservation(env, model)
+        return IntentionObservation(env, model, aligned=method.observation.aligned)
     if kind is ObservationKind.ORACLE:
-        return OracleObservation(env)
+        return OracleObservation(env, aligned=method.observation.aligned)
     if kind is ObservationKind.HISTORY:
         return HistoryObservation(env, HISTORY_K)
     raise ValueError(f"method {method.name}: unknown observation {kind!r}")

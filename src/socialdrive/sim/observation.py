@@ -52,6 +52,12 @@ class KinematicsObserver:
     def observe(self, x, y, cos_h, sin_h, v) -> np.ndarray:
         """(N, vehicles_count, features) float32 from (N, V) arrays over the AV (column 0) and
         the other vehicles in road order (the FV, then the TVs)."""
+        return self.observe_rows(x, y, cos_h, sin_h, v)[0]
+
+    def observe_rows(self, x, y, cos_h, sin_h, v) -> tuple[np.ndarray, np.ndarray]:
+        """`observe`, and which vehicle each row shows: (N, vehicles_count) int64, the column of
+        the (N, V) arrays (0 the AV, 1 the FV, 2 + j TV j), -1 for an empty row. Both come from
+        the same arrays, so with observation noise the rows are the noisy observation's."""
         n, size = x.shape
         dist = x - x[:, [AV]]
         dy = y - y[:, [AV]]
@@ -82,4 +88,6 @@ class KinematicsObserver:
                     if self.clip:
                         col = np.minimum(np.maximum(col, -1), 1)  # np.clip, faster
             out[:, :k, j] = np.where(present, col, 0.0)[:, :k]
-        return out.astype(np.float32)
+        rows = np.full((n, self.count), -1, dtype=np.int64)
+        rows[:, :k] = np.where(present, order, -1)[:, :k]
+        return out.astype(np.float32), rows

@@ -68,6 +68,8 @@ class BatchSimulator:
         self.intentions_joined = np.full(self.n, "", dtype=object)
         self.follower_intention = np.full(self.n, NO_FOLLOWER, dtype=object)
         self.observer = KinematicsObserver(c["observation"], self.lanes)
+        #: (n, vehicles_count): the vehicle each row of the last observation shows (-1: none)
+        self.obs_rows = np.full((self.n, self.observer.count), -1, dtype=np.int64)
         self.noise = ObservationNoise.from_config(c, self.n)  # seeded by the vector env
         self.record = False  # True: keep every frame of the last step in `frame_records`
         self.frame_records: list[dict[str, np.ndarray]] = []
@@ -216,9 +218,13 @@ class BatchSimulator:
         """Observations of all envs, or of envs `rows` only."""
         s = self.state
         if rows is None:
-            return self.observer.observe(*self.noise.apply(s.x, s.y, s.cos_h, s.sin_h, s.v))
-        return self.observer.observe(*self.noise.apply(
+            obs, self.obs_rows = self.observer.observe_rows(
+                *self.noise.apply(s.x, s.y, s.cos_h, s.sin_h, s.v))
+            return obs
+        obs, shown = self.observer.observe_rows(*self.noise.apply(
             s.x[rows], s.y[rows], s.cos_h[rows], s.sin_h[rows], s.v[rows], rows=rows))
+        self.obs_rows[rows] = shown
+        return obs
 
     def reward_terms(self) -> dict[str, np.ndarray]:
         s = self.state

@@ -129,6 +129,7 @@ class BatchVectorEnv(VectorEnv):
         info = self.sim.info(terms if terms is not None else self.sim.reward_terms())
         info["interaction"] = self.interaction_state()
         info["action"] = self._actions.copy()
+        info["obs_rows"] = self.sim.obs_rows.copy()  # the vehicle each observation row shows
         return info
 
     def interaction_state(self) -> dict[str, np.ndarray]:

@@ -326,7 +326,8 @@ class LaneChangeEnv(AbstractEnv):
 
     def _info(self, obs, action=None) -> dict:
         av = self.vehicle
-        return {
+        rows = getattr(self.observation_type, "rows", None)  # FastKinematics only
+        return {**({} if rows is None else {"obs_rows": rows.copy()}),
             "speed": float(av.speed),
             "crashed": bool(av.crashed),
             "lane_change_completed": bool(self.lane_change_completed),

@@ -40,6 +40,9 @@ class FastKinematicObservation(ObservationType):
                         "absolute": absolute, "normalize": normalize, "clip": clip,
                         "see_behind": see_behind}
         self._observer: KinematicsObserver | None = None  # made at the first observation
+        #: the vehicle each row of the last observation shows (0 the AV, 1 the FV, 2 + j TV j;
+        #: -1 an empty row), in the env's info as `obs_rows`
+        self.rows = np.full(vehicles_count, -1, dtype=np.int64)
         self._noise = ObservationNoise.from_config(env.config)  # seeded by each reset(seed=s)
 
     def space(self) -> spaces.Space:
@@ -55,4 +58,6 @@ class FastKinematicObservation(ObservationType):
             lanes = len(self.env.road.network.all_side_lanes(ego.lane_index))
             self._observer = KinematicsObserver(self.options, lanes)
         arrays = self._noise.apply(*kinematics([ego, *others]), episode_of=self.env)
-        return self._observer.observe(*arrays)[0]
+        obs, rows = self._observer.observe_rows(*arrays)
+        self.rows = rows[0]  # the vehicle each row shows: 0 the AV, 1 the FV, 2 + j TV j, -1 none
+        return obs[0]
