@@ -35,6 +35,9 @@ DEFAULTS: dict[str, Any] = {
     "policy_frequency": 2,  # Hz; one decision every 0.5 s
     "duration": 15.0,  # s; truncation
     "destination": 300.0,  # m travelled by the AV; termination
+    # the x at which the AV's start lane ends (the centre of a 2 m x 2 m highway-env Obstacle
+    # there, as merge-v0 places it); None: the lane never ends
+    "av_lane_end": None,
     # initial conditions (the AV is in the rightmost lane, FV ahead of it, TV behind in the adjacent lane)
     "av_x": 80.0,  # m
     "av_speed": [28.0, 32.0],  # m/s
@@ -159,6 +162,7 @@ _BOUNDS: dict[str, Bound] = {
     "duration": number(0.5, 600),
     "destination": number(1, 10000),
     "av_x": number(0, 5000),
+    "av_lane_end": number(0, 9000, lo_incl=False),
     "av_speed": number(0, 40),
     "fv_gap": number(6, 500),
     "fv_speed": number(0, 40),
@@ -191,7 +195,7 @@ _BOUNDS: dict[str, Bound] = {
 }
 
 #: None: tv_svo_deg sampled from the class-conditional distribution; tv_passer_max_decel unbounded
-_NULLABLE = {"tv_svo_deg", "tv_passer_max_decel", "tv_max_decel"}
+_NULLABLE = {"tv_svo_deg", "tv_passer_max_decel", "tv_max_decel", "av_lane_end"}
 
 _OBS_KEYS = {
     "type",
@@ -308,6 +312,7 @@ def validate_config(config: Mapping[str, Any]) -> None:
             f"config keys 'simulation_frequency' ({sim_f}) and 'policy_frequency' ({pol_f}) "
             "contradict: the first must be a whole multiple of the second"
         )
+    _check_lane_end(config)
     if not isinstance(config["tv_passer_delayed_leader"], bool):
         raise ValueError(f"config key 'tv_passer_delayed_leader' = "
                          f"{shown(config['tv_passer_delayed_leader'])}; allowed: True or False")
@@ -334,6 +339,24 @@ def validate_config(config: Mapping[str, Any]) -> None:
         raise ValueError("config keys 'obs_noise_position'/'obs_noise_speed' need "
                          "'observation.type' = 'FastKinematics' (highway-env's pandas "
                          "'Kinematics' observation has no noise)")
+
+
+#: highway-env's RoadObject.LENGTH: the obstacle at the lane end is 2 m long (and 2 m wide)
+OBSTACLE_LENGTH = 2.0
+
+
+def _check_lane_end(config: Mapping[str, Any]) -> None:
+    """The lane end must leave room for the AV and the FV at their start (bumper behind the
+    obstacle's rear face, at any `fv_gap`)."""
+    end = config["av_lane_end"]
+    if end is None:
+        return
+    front = config["av_x"] + range_of("fv_gap", config["fv_gap"])[1] + VEHICLE_LENGTH / 2
+    if not front < end - OBSTACLE_LENGTH / 2:
+        raise ValueError(
+            f"config keys 'av_lane_end' ({shown(end)}) and 'av_x' + 'fv_gap' contradict: the "
+            f"lane end must be ahead of the FV's front bumper at its largest gap ({front:g} m) "
+            f"plus the obstacle's half length ({OBSTACLE_LENGTH / 2:g} m)")
 
 
 def _check_preset(preset: Any) -> None:

@@ -128,6 +128,7 @@ def _run_lockstep(policy: str, episodes: int, config=None, seed0: int = 0):
                 stats["fv_lane_changes"] += any(r["fv_lane"] != first[i]["fv_lane"]
                                                 for r in e.frame_log())
     stats["merged_in_front_of"] = set(merged.values())  # TV indices (None: no TV behind)
+    stats["envs"] = envs  # the highway-env episodes, at their end
     return stats
 
 
@@ -336,4 +337,54 @@ def test_collision_parity_on_random_boxes_of_a_stream():
     pair's impact overwriting an earlier one's."""
     _check_collisions_on_random_boxes(seed=1, n=200, size=5, x_span=12.0)
 
+
+
+
+#: a lane end 160 m ahead of the AV at congested speeds; the FV (ahead, slower) merges left by
+#: MOBIL once the obstacle slows it; a DiscreteMetaAction set point of 0 lets the AV stop
+LANE_END = 260.0
+LANE_END_CONFIG = {"av_x": 100.0, "av_lane_end": LANE_END, "av_speed": [10.0, 14.0],
+                   "av_target_speeds": [0.0, 5.0, 10.0, 15.0], "fv_gap": [20.0, 40.0],
+                   "fv_speed": [8.0, 12.0], "tv_gap": [40.0, 80.0], "tv_speed": [10.0, 14.0],
+                   "duration": 25.0}
+#: the AV's centre when its front bumper touches the obstacle's rear face (a 2 m box centred at
+#: the lane end): where highway-env's impact puts a vehicle that runs into it
+AT_OBSTACLE = LANE_END - 1.0 - 2.5
+
+
+def _stop_before_lane_end(env) -> int:
+    """SLOWER from 45 m before the lane end on (down to the set point 0), IDLE before."""
+    return 4 if env.vehicle.position[0] > LANE_END - 45 else 1
+
+
+def test_step_parity_lane_end_av_stops_before_it():
+    """The AV brakes to a stop before the obstacle: it stands, uncrashed, in its lane, short of
+    the obstacle, to the episode's end (truncated, no lane change: the outcome neither)."""
+    stats = _run_lockstep(_stop_before_lane_end, 6, config=LANE_END_CONFIG, seed0=1100)
+    assert stats["truncated"] == 6 and stats["collisions"] == 0 and stats["lane_changes"] == 0
+    for e in stats["envs"]:
+        assert e.vehicle.speed < 0.05 and e.vehicle.position[0] < AT_OBSTACLE - 5
+        assert e.vehicle.lane_index[2] == e.start_lane
+
+
+def test_step_parity_lane_end_av_hits_it():
+    """The AV holds its speed (IDLE) into the obstacle, the FV having merged left: every episode
+    ends in a collision with the obstacle, the AV's centre where highway-env's impact leaves a
+    box touching it (hand-worked: lane end - 1 m - 2.5 m)."""
+    stats = _run_lockstep(lambda env: 1, 6, config=LANE_END_CONFIG, seed0=1100)
+    assert stats["collisions"] == 6 and stats["fv_lane_changes"] == 6
+    for e in stats["envs"]:
+        assert e.vehicle.crashed and e.vehicle.position[0] == pytest.approx(AT_OBSTACLE, abs=1e-9)
+        assert not e.fv.crashed
+
+
+def test_step_parity_lane_end_av_merges_before_it():
+    """The gap rule merges before the lane end into a stream of three TVs: every AV changes
+    lanes, and all but one drive on past the lane end; that one (seed 1105) rear-ends the FV,
+    which had merged ahead of it, 55 m short of the obstacle."""
+    stats = _run_lockstep("merge", 6, config={**LANE_END_CONFIG, "tv_count": 3}, seed0=1100)
+    assert stats["lane_changes"] == 6 and stats["collisions"] == 1
+    beyond = [e.vehicle.position[0] > LANE_END for e in stats["envs"]]
+    assert beyond == [True] * 5 + [False]
+    assert stats["envs"][5].fv.crashed and stats["envs"][5].vehicle.position[0] < LANE_END - 50
 

@@ -142,3 +142,41 @@ def handle_collisions(x, y, cos_h, sin_h, speed, crashed, impact, has_impact, dt
         h = sel & hit
         crashed[r[h], i] = True
         crashed[r[h], j] = True
+
+
+#: highway-env's RoadObject: an Obstacle is a 2 m x 2 m box (RoadObject.LENGTH, WIDTH)
+OBSTACLE_LENGTH = OBSTACLE_WIDTH = 2.0
+OBSTACLE_DIAGONAL = np.sqrt(OBSTACLE_LENGTH**2 + OBSTACLE_WIDTH**2)
+_OBSTACLE_CORNERS = np.array([[-OBSTACLE_LENGTH / 2, -OBSTACLE_WIDTH / 2],
+                              [-OBSTACLE_LENGTH / 2, +OBSTACLE_WIDTH / 2],
+                              [+OBSTACLE_LENGTH / 2, +OBSTACLE_WIDTH / 2],
+                              [+OBSTACLE_LENGTH / 2, -OBSTACLE_WIDTH / 2]])
+
+
+def handle_obstacle_collisions(x, y, cos_h, sin_h, speed, crashed, impact, has_impact, dt: float,
+                               obstacle_x: float, obstacle_y: float):
+    """Each vehicle against a static highway-env `Obstacle` (heading 0, speed 0) centred at
+    (obstacle_x, obstacle_y); updates `crashed`, `impact`, `has_impact` in place.
+
+    `Road.step` checks vehicle i against the road's objects after its pairs with the later
+    vehicles, and no later pair touches vehicle i, so running these checks after
+    `handle_collisions` gives the same impacts.  The pre-check is `RoadObject._is_colliding`'s
+    with the two diagonals' mean; a vehicle about to intersect gets the whole minimum
+    translation as its impact (the obstacle does not move), one intersecting crashes.
+    """
+    dx, dy = obstacle_x - x, obstacle_y - y
+    close = ~(np.sqrt(dx ** 2 + dy ** 2) > (DIAGONAL + OBSTACLE_DIAGONAL) / 2 + speed * dt)
+    r, a = np.nonzero(close)
+    if r.size == 0:
+        return
+    ca, sa, va = cos_h[r, a], sin_h[r, a], speed[r, a]
+    ax, ay = corners(x[r, a], y[r, a], ca, sa)
+    bx = np.broadcast_to(1.0 * _OBSTACLE_CORNERS[:, 0] - 0.0 * _OBSTACLE_CORNERS[:, 1] + obstacle_x,
+                         (r.size, 4))
+    by = np.broadcast_to(0.0 * _OBSTACLE_CORNERS[:, 0] + 1.0 * _OBSTACLE_CORNERS[:, 1] + obstacle_y,
+                         (r.size, 4))
+    da = np.stack([va * ca * dt, va * sa * dt], axis=-1)
+    hit, will, translation = separating_axis(ax, ay, bx, by, da, np.zeros_like(da))
+    impact[r[will], a[will]] = translation[will]
+    has_impact[r[will], a[will]] = True
+    crashed[r[hit], a[hit]] = True

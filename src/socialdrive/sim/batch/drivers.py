@@ -12,6 +12,7 @@ Several neighbour searches and IDM evaluations are stacked into one call each (f
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from functools import cache
 
 import numpy as np
@@ -24,10 +25,37 @@ from socialdrive.sim.constants import AV, FV, LANE_WIDTH, TV, VEHICLE_LENGTH
 from socialdrive.sim.tv_models import TVDriverModel, TVInputs
 
 
+@dataclass
+class WithLaneEnd:
+    """The state's vehicle arrays (N, V) with the lane end's obstacle as column V: what
+    `Road.neighbour_vehicles` scans (the road's vehicles, then its objects) and IDM reads of a
+    leader (an Obstacle: speed 0, heading 0).  `vehicles` = V: an obstacle ego has no IDM."""
+
+    x: np.ndarray
+    y: np.ndarray
+    v: np.ndarray
+    cos_h: np.ndarray
+    sin_h: np.ndarray
+    target_speed: np.ndarray
+    delta: np.ndarray
+    lane: np.ndarray
+    vehicles: int
+
+    @classmethod
+    def of(cls, s, x_end: float, lane: int) -> WithLaneEnd:
+        def pad(a, value):
+            return np.concatenate([a, np.full((a.shape[0], 1), value, dtype=a.dtype)], axis=1)
+        return cls(x=pad(s.x, x_end), y=pad(s.y, LANE_WIDTH * lane), v=pad(s.v, 0.0),
+                   cos_h=pad(s.cos_h, 1.0), sin_h=pad(s.sin_h, 0.0),
+                   target_speed=pad(s.target_speed, 0.0), delta=pad(s.delta, 0.0),
+                   lane=pad(s.lane, lane), vehicles=s.x.shape[1])
+
+
 def idm(s, rows, delta, ego, front):
     """IDMVehicle.acceleration(ego, front) in envs `rows` with the caller's exponent `delta`.
 
-    ego, front: (M,) vehicle indices, -1 for none (no ego: 0, as highway-env).
+    ego, front: (M,) vehicle indices, -1 for none (no ego: 0, as highway-env); `s` a
+    `BatchState` or a `WithLaneEnd` (its obstacle as an ego: 0, not a Vehicle).
     """
     size = s.x.shape[1]
     e, f = rows * size + np.maximum(ego, 0), rows * size + np.maximum(front, 0)
@@ -36,6 +64,8 @@ def idm(s, rows, delta, ego, front):
         v.take(e), s.target_speed.ravel().take(e), delta, has_front=front >= 0,
         gap=x.take(f) - x.take(e), ego_direction=(c.take(e), sn.take(e)), front_speed=v.take(f),
         front_direction=(c.take(f), sn.take(f)))
+    if isinstance(s, WithLaneEnd):
+        return np.where((ego >= 0) & (ego < s.vehicles), a, 0.0)
     return np.where(ego >= 0, a, 0.0)
 
 
@@ -52,10 +82,11 @@ def _mobil(s, rows, lane, candidate):
                              self_pred_a=a[3], old_following_a=a[4], old_following_pred_a=a[5])
 
 
-def fv_target_lane(s, lanes_count: int, own_front):
+def fv_target_lane(s, lanes_count: int, own_front, search=None):
     """(target_lane, timer) of the FV after IDMVehicle.change_lane_policy.
 
-    `own_front`: the FV's leader in its current lane (-1 if none).  Without one MOBIL cannot
+    `own_front`: the FV's leader in its current lane (-1 if none); `search`: the arrays MOBIL's
+    neighbour searches and IDM read (a `WithLaneEnd`; None: the state's).  Without one MOBIL cannot
     recommend a change (its own gain is IDM with the new leader minus free-road IDM, never
     positive), so it is evaluated only where the FV has a leader; the decisions are the same.
     """
@@ -87,23 +118,27 @@ def fv_target_lane(s, lanes_count: int, own_front):
             valid = ((candidate >= 0) & (candidate < lanes_count)
                      & reachable(s.x[rows, i], s.y[rows, i], candidate) & ~(np.abs(s.v[rows, i]) < 1))
             if valid.any():
-                go = valid & _mobil(s, rows, sub_lane, np.clip(candidate, 0, lanes_count - 1))
+                go = valid & _mobil(s if search is None else search, rows, sub_lane,
+                                    np.clip(candidate, 0, lanes_count - 1))
                 sub_target = np.where(go, candidate, sub_target)
         new_target = new_target.copy()
         new_target[rows] = sub_target
     return new_target, new_timer
 
 
-def perceived_now(s, p: tv_model.TVParams, av_front):
-    """(need, dx, dv) of the AV as each TV sees it at this frame (TargetVehicle._perceive), (N, k)."""
+def perceived_now(s, p: tv_model.TVParams, av_front, search=None):
+    """(need, dx, dv) of the AV as each TV sees it at this frame (TargetVehicle._perceive), (N, k).
+
+    `search`: the arrays the AV's leader `av_front` indexes (a `WithLaneEnd`; None: the state's)."""
     lane_av, lane_tv = s.lane[:, AV:AV + 1], s.lane[:, TV:]
     toward = np.sign(LANE_WIDTH * lane_tv - LANE_WIDTH * lane_av)
     lateral = (s.y[:, AV] - LANE_WIDTH * s.lane[:, AV])[:, None]
     lateral_speed = (s.v[:, AV] * s.sin_h[:, AV])[:, None]
     has_leader = av_front >= 0
     f = np.maximum(av_front, 0)
-    gap = np.where(has_leader, s.x[s.rows, f] - s.x[:, AV], np.inf)
-    leader_speed = np.where(has_leader, s.v[s.rows, f], 0.0)
+    lead = s if search is None else search
+    gap = np.where(has_leader, lead.x[s.rows, f] - s.x[:, AV], np.inf)
+    leader_speed = np.where(has_leader, lead.v[s.rows, f], 0.0)
     constrained = tv_model.is_constrained(gap, s.v[:, AV], leader_speed, has_leader, p)
     need = tv_model.merge_pressure(lateral * toward, lateral_speed * toward, constrained[:, None],
                                    lane_av == lane_tv, p)
@@ -158,9 +193,14 @@ def delayed_percept(s, alive, need_now, dx, dv, leader_now):
             np.where(full, old[..., 2], dv), full & (old[..., 3] > 0.5))
 
 
-def fv_tv_act(s, p: tv_model.TVParams, model: TVDriverModel, lanes_count: int):
+def fv_tv_act(s, p: tv_model.TVParams, model: TVDriverModel, lanes_count: int,
+              lane_end: tuple[float, int] | None = None):
     """The FV's (target_lane, timer), the accelerations (N, 1 + k) of the FV and the k TVs (theirs
     from the TV driver `model`), the TVs' need (N, k).
+
+    `lane_end`: (x, lane) of the obstacle where the AV's start lane ends (None: no end); every
+    neighbour search sees it as highway-env's `Road.neighbour_vehicles` sees its objects (after
+    the vehicles), a stopped leader of heading 0.
 
     A crashed vehicle decides nothing (IDMVehicle.act returns at once): its target lane, timer,
     percepts and need stay; its steering and acceleration are overridden by `bicycle_step`.
@@ -168,20 +208,25 @@ def fv_tv_act(s, p: tv_model.TVParams, model: TVDriverModel, lanes_count: int):
     n = s.v.shape[0]
     size = s.x.shape[1]
     k = size - TV
-    own_fronts = own_lane_fronts(s.x, s.y, s.lane)
+    search = None if lane_end is None else WithLaneEnd.of(s, *lane_end)
+    if search is None:
+        own_fronts = own_lane_fronts(s.x, s.y, s.lane)
+    else:
+        own_fronts = own_lane_fronts(search.x, search.y, search.lane)[:, :size]
     fv_front = own_fronts[:, FV]
-    fv_target, fv_timer = fv_target_lane(s, lanes_count, fv_front)
+    fv_target, fv_timer = fv_target_lane(s, lanes_count, fv_front, search)
+    near = s if search is None else search  # what the IDM of a leader reads
     # IDM of the FV in its lane (and its target lane), of each TV in its lane
     changing = s.lane[:, FV] != fv_target
     target = bool(changing.any())  # the FV's IDM toward its target lane's leader too
     egos = _egos(n, size, target)  # FV, the TVs (, FV again), each over the n envs
     fronts = own_fronts[:, egos[::n][:1 + k]].T.ravel()
     if target:
-        fronts = np.concatenate([fronts, neighbours(s.x, s.y, FV, fv_target)[0]])
+        fronts = np.concatenate([fronts, neighbours(near.x, near.y, FV, fv_target)[0]])
     m = egos.size // n
-    a = idm(s, _tiled_rows(n, m), s.delta[:, egos[::n]].T.ravel(), egos, fronts).reshape(m, n)
+    a = idm(near, _tiled_rows(n, m), s.delta[:, egos[::n]].T.ravel(), egos, fronts).reshape(m, n)
     a_fv = np.where(changing, np.minimum(a[0], a[-1]), a[0]) if target else a[0]
-    need_now, dx, dv = perceived_now(s, p, own_fronts[:, AV])
+    need_now, dx, dv = perceived_now(s, p, own_fronts[:, AV], search)
     alive_tv = ~s.crashed[:, TV:]
     av_leads = own_fronts[:, TV:] == AV
     need, dx, dv, av_led = delayed_percept(s, alive_tv, need_now, dx, dv, av_leads)

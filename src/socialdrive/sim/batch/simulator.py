@@ -15,7 +15,7 @@ import numpy as np
 
 from socialdrive.sim import config as cfg
 from socialdrive.sim.actions import check_actions
-from socialdrive.sim.batch.collisions import handle_collisions
+from socialdrive.sim.batch.collisions import handle_collisions, handle_obstacle_collisions
 from socialdrive.sim.batch.drivers import fv_tv_act
 from socialdrive.sim.batch.dynamics import (
     bicycle_step,
@@ -54,6 +54,9 @@ class BatchSimulator:
         self.dt = 1.0 / c["simulation_frequency"]
         self.target_speeds = np.asarray(c["av_target_speeds"], dtype=float)
         self.tv_count = k = c["tv_count"]
+        #: (x, lane) of the obstacle where the AV's start lane ends; None: it never ends
+        self.lane_end = (None if c["av_lane_end"] is None
+                         else (float(c["av_lane_end"]), self.start_lane))
         self.max_speed = max_speeds(k)
         _, high = cfg.range_of("tv_reaction_time", c["tv_reaction_time"])
         self.state = BatchState.empty(self.n, int(round(high * c["simulation_frequency"])) + 1, k)
@@ -164,7 +167,7 @@ class BatchSimulator:
             s.target_speed[:, AV] = self.target_speeds[s.speed_index]
         acc_av = speed_control(s.v[:, AV], s.target_speed[:, AV])
         fv_target, fv_timer, acc_others, s.need = fv_tv_act(s, self.tv_params, self.tv_driver,
-                                                       self.lanes)
+                                                            self.lanes, self.lane_end)
         s.target_lane[:, FV] = fv_target
         s.timer[:, FV] = fv_timer
         steer = steering_control(s.y, s.h, s.v, s.target_lane)  # all three: toward their target lanes
@@ -185,6 +188,10 @@ class BatchSimulator:
             raise RuntimeError("a vehicle reached the end of the 10 km road (follow_road not modelled)")
         s.lane = closest_lane(x, y, h, self.lanes)
         handle_collisions(s.x, s.y, s.cos_h, s.sin_h, s.v, s.crashed, s.impact, s.has_impact, dt)
+        if self.lane_end is not None:  # every vehicle against the obstacle, after the pairs
+            end_x, end_lane = self.lane_end
+            handle_obstacle_collisions(s.x, s.y, s.cos_h, s.sin_h, s.v, s.crashed, s.impact,
+                                       s.has_impact, dt, end_x, LANE_WIDTH * end_lane)
         s.steps += 1
         # the lane change counts as done within 1 m of the new lane's centre
         av_lane = s.lane[:, AV]

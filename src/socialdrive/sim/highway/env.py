@@ -17,6 +17,7 @@ from highway_env.envs.common.abstract import AbstractEnv
 from highway_env.envs.common.action import action_factory
 from highway_env.envs.common.observation import observation_factory
 from highway_env.road.road import Road, RoadNetwork
+from highway_env.vehicle.objects import Obstacle
 
 from socialdrive.features.residual import lane_leader
 from socialdrive.sim import config as cfg
@@ -169,6 +170,8 @@ class LaneChangeEnv(AbstractEnv):
             tv.attach(av, TVParams.from_config(c, i, phi, r), c["simulation_frequency"], model)
             tv.color = (160, 90, 220)
         self.road.vehicles.extend([av, fv, *tvs])
+        if c["av_lane_end"] is not None:  # the start lane ends: an obstacle there, as merge-v0
+            self.road.objects.append(Obstacle(self.road, av_lane.position(c["av_lane_end"], 0)))
         self.controlled_vehicles = [av]
         self.fv, self.tvs, self.tv = fv, tvs, tvs[0]
         self.tv_intentions = tuple(intentions)
