@@ -68,3 +68,32 @@ def test_the_new_presets_step_alike_on_both_backends(preset):
 
     stats = _run_lockstep("oracle", 3, config={"preset": preset}, seed0=40)
     assert stats["lane_changes"] > 0
+
+
+def test_us101_holds_the_ngsim_numbers():
+    """Against results/calibration/us101_parameters.md, typed by hand: lane 5's speeds
+    (p10-p90 10.42-18.01 m/s) and lognormal headways (1.42 s, sigma 0.495, p2 0.56 s), lane 6's
+    speeds (12.99-20.50) and length (187.87 to 399.13 m), the followers' strongest tenth from
+    d v_Vel / dt (-4.89 m/s^2) and onsets (p10 0.10, median 1.10 s); the passers kept
+    assertive; the whole stream of eight starts on the road (2000 episodes)."""
+    from socialdrive.sim.batch.vector_env import BatchVectorEnv
+    from socialdrive.sim.config import make_config
+
+    c = make_config({"preset": "us101"})
+    lo, hi = c["tv_speed"]
+    assert lo + 0.1 * (hi - lo) == pytest.approx(10.42, abs=0.2)
+    assert lo + 0.9 * (hi - lo) == pytest.approx(18.01, abs=0.2)
+    lo, hi = c["av_speed"]
+    assert (lo + 0.1 * (hi - lo), lo + 0.9 * (hi - lo)) == pytest.approx((12.99, 20.50), abs=0.2)
+    assert c["fv_speed"] == c["av_speed"]
+    assert (c["tv_headway_median"], c["tv_headway_sigma"], c["tv_headway_min"]) == (1.42, 0.5, 0.56)
+    assert c["av_lane_end"] - c["av_x"] == pytest.approx(399.13 - 187.87, abs=0.5)
+    assert c["tv_max_decel"] == pytest.approx(4.89, abs=0.05)
+    lo, hi = c["tv_reaction_time"]
+    assert (lo, (lo + hi) / 2) == pytest.approx((0.0, 1.10), abs=0.05)
+    assert (c["tv_passer_max_decel"], c["tv_passer_delayed_leader"]) == (2.5, True)
+    assert c["av_target_speeds"][0] == 0.0 and c["observation"]["vehicles_count"] == 10
+    env = BatchVectorEnv(2000, {"preset": "us101"}, seed=3)
+    env.reset()
+    assert (env.sim.state.x[:, 2:] > 5.0).all()
+    assert env.sim.lane_end == (c["av_lane_end"], 2)

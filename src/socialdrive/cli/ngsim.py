@@ -275,3 +275,42 @@ def headways_cmd(
     md = hw.summary_markdown(tables, fits, provenance_header(), rule)
     typer.echo(f"wrote {atomic_write_text(out / 'headways.md', md)}")
     typer.echo(f"wrote {hw.plot_headways(tables, fits, out / 'headways.png')}")
+
+
+@ngsim_app.command("us101")
+@exits_2_on_bad_input
+def us101_cmd(
+    path: Annotated[Path, typer.Argument(help="NGSIM US-101 file (any layout ngsim cases reads)")],
+    out: Annotated[Path, typer.Option("--out", help="folder for us101_parameters.csv and "
+                                                    "us101_parameters.md")],
+    preset: Annotated[str, typer.Option("--preset", help="the scenario preset whose values "
+                                                         "stand beside the quantiles")] = "us101",
+    chunksize: ChunkOpt = DEFAULT_CHUNKSIZE,
+    progress: ProgressOpt = None,
+) -> None:
+    """US-101's merge in NGSIM: target-lane speeds and headways, the auxiliary lane, accepted
+    gaps, the new followers' braking (from the speed derivative) and onset delays, p10/p50/p90,
+    beside the preset's values."""
+    from socialdrive.atomic import atomic_write_text
+    from socialdrive.ngsim.output import write_csv_atomic
+    from socialdrive.ngsim.store import build_store
+    from socialdrive.outputs import check_outputs
+    from socialdrive.provenance import provenance_header
+    from socialdrive.sim.config import make_config
+    from socialdrive.studies.calibration import us101
+
+    config = make_config({"preset": preset})  # ValueError naming a bad preset, before any work
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out} is a file; give a folder")
+    names = ["us101_parameters.csv", "us101_parameters.md"]
+    check_outputs({f"--out {n}": out / n for n in names}, {"PATH": path})
+    if not path.exists():
+        raise ValueError(f"{path}: no such file")
+    with echo_data_warnings():
+        store = build_store(path, chunksize=chunksize, progress=progress)
+    table, notes = us101.parameter_table(store)
+    out.mkdir(parents=True, exist_ok=True)
+    csv = table.assign(preset=us101.preset_values(table, config))
+    typer.echo(f"wrote {write_csv_atomic(csv.round(4), out / 'us101_parameters.csv')}")
+    md = us101.table_markdown(table, notes, provenance_header(), config, preset)
+    typer.echo(f"wrote {atomic_write_text(out / 'us101_parameters.md', md)}")

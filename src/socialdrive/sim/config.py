@@ -118,6 +118,30 @@ NGSIM_HEADWAYS: dict[str, Any] = {
     "tv_headway_min": 0.52,
 }
 DENSE_TV_COUNT = 4
+#: US-101's merge in NGSIM (results/calibration/us101_parameters.md; docs/scenario.md, "The
+#: us101 preset"): the uniform ranges match the sample's p10 and p90 (or, for the reaction
+#: time, its p10 and median), the headways are the target lane's (lane 5) lognormal
+US101_TV_COUNT = 8
+US101_AV_X = 500.0  # m: the whole stream of eight starts on the road (lanes begin at x = 0)
+US101: dict[str, Any] = {
+    **ASSERTIVE_PASSERS,  # the passers' bound and delayed leader: not calibrated, an axis to map
+    "av_x": US101_AV_X,
+    "av_lane_end": US101_AV_X + 211.0,  # lane 6's length in the sample (187.9 to 399.1 m)
+    "av_speed": [12.0, 21.5],  # lane 6's speeds, p10-p90 12.99-20.50
+    "av_target_speeds": [0.0, 4.0, 8.0, 12.0, 16.0, 20.0],  # 0: the AV can stop at the lane end
+    "fv_gap": [20.5, 112.0],  # centres: lane 6's bumper gaps (p10-p90 24.6-98.0 m) + 5 m
+    "fv_speed": [12.0, 21.5],  # the FV is lane 6's leader: lane 6's speeds
+    "tv_gap": [0.0, 25.0],  # one stream spacing at the median: 5 m + 1.42 s x 14 m/s
+    "tv_speed": [9.5, 19.0],  # lane 5's speeds, p10-p90 10.42-18.01
+    "tv_headway_median": 1.42,  # lane 5's lognormal
+    "tv_headway_sigma": 0.5,
+    "tv_headway_min": 0.56,  # lane 5's 2nd percentile
+    "tv_reaction_time": [0.0, 2.2],  # the onsets' p10 0.10 and median 1.10 s
+    "tv_max_decel": 4.9,  # the new followers' strongest tenth from d v_Vel / dt (p10 -4.89)
+    "tv_count": US101_TV_COUNT,
+    "duration": 30.0,  # s: the lane end at ~15 s, as long again to wait there
+    "observation": {"vehicles_count": 2 + US101_TV_COUNT},
+}
 
 PRESETS: dict[str, dict[str, Any]] = {
     # today's default world, by name (the paper's Table II set-up)
@@ -128,6 +152,9 @@ PRESETS: dict[str, dict[str, Any]] = {
     # that the whole stream starts on it (lanes begin at x = 0); the observation holds them all
     "dense": {**ASSERTIVE_PASSERS, **NGSIM_HEADWAYS, "tv_count": DENSE_TV_COUNT, "av_x": 600.0,
               "observation": {"vehicles_count": 2 + DENSE_TV_COUNT}},
+    # US-101's congested mandatory merge: the AV's lane ends 211 m ahead, a stream of eight
+    # TVs at NGSIM's speeds and headways beside it
+    "us101": US101,
     # Paper, Section VII, case 1: AV at 80 m and 30 m/s, FV 50 m ahead at 25 m/s,
     # a yielding TV 10 m behind at 42 m/s.
     "paper-case-1": {

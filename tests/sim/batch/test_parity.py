@@ -388,3 +388,17 @@ def test_step_parity_lane_end_av_merges_before_it():
     assert beyond == [True] * 5 + [False]
     assert stats["envs"][5].fv.crashed and stats["envs"][5].vehicle.position[0] < LANE_END - 50
 
+
+
+@pytest.mark.parametrize("policy", ["merge", "keep"])
+def test_step_parity_us101(policy):
+    """The `us101` preset (a lane end 211 m ahead, eight TVs at NGSIM's speeds and headways):
+    seeded episodes in lockstep; `keep` runs into the obstacle (the scripted rules know no lane
+    end), `merge` changes lanes."""
+    stats = _run_lockstep(policy, 3, config={"preset": "us101"}, seed0=1300)
+    if policy == "keep":
+        assert stats["lane_changes"] == 0 and stats["collisions"] == 3
+        assert all(e.vehicle.position[0] == pytest.approx(e.config["av_lane_end"] - 3.5, abs=1e-9)
+                   for e in stats["envs"])
+    else:
+        assert stats["lane_changes"] > 0
