@@ -35,6 +35,9 @@ DEFAULTS: dict[str, Any] = {
     "policy_frequency": 2,  # Hz; one decision every 0.5 s
     "duration": 15.0,  # s; truncation
     "destination": 300.0,  # m travelled by the AV; termination
+    # the x at which the AV's start lane ends (the centre of a 2 m x 2 m highway-env Obstacle
+    # there, as merge-v0 places it); None: the lane never ends
+    "av_lane_end": None,
     # initial conditions (the AV is in the rightmost lane, FV ahead of it, TV behind in the adjacent lane)
     "av_x": 80.0,  # m
     "av_speed": [28.0, 32.0],  # m/s
@@ -115,6 +118,30 @@ NGSIM_HEADWAYS: dict[str, Any] = {
     "tv_headway_min": 0.52,
 }
 DENSE_TV_COUNT = 4
+#: US-101's merge in NGSIM (results/calibration/us101_parameters.md; docs/scenario.md, "The
+#: us101 preset"): the uniform ranges match the sample's p10 and p90 (or, for the reaction
+#: time, its p10 and median), the headways are the target lane's (lane 5) lognormal
+US101_TV_COUNT = 8
+US101_AV_X = 500.0  # m: the whole stream of eight starts on the road (lanes begin at x = 0)
+US101: dict[str, Any] = {
+    **ASSERTIVE_PASSERS,  # the passers' bound and delayed leader: not calibrated, an axis to map
+    "av_x": US101_AV_X,
+    "av_lane_end": US101_AV_X + 211.0,  # lane 6's length in the sample (187.9 to 399.1 m)
+    "av_speed": [12.0, 21.5],  # lane 6's speeds, p10-p90 12.99-20.50
+    "av_target_speeds": [0.0, 4.0, 8.0, 12.0, 16.0, 20.0],  # 0: the AV can stop at the lane end
+    "fv_gap": [20.5, 112.0],  # centres: lane 6's bumper gaps (p10-p90 24.6-98.0 m) + 5 m
+    "fv_speed": [12.0, 21.5],  # the FV is lane 6's leader: lane 6's speeds
+    "tv_gap": [0.0, 25.0],  # one stream spacing at the median: 5 m + 1.42 s x 14 m/s
+    "tv_speed": [9.5, 19.0],  # lane 5's speeds, p10-p90 10.42-18.01
+    "tv_headway_median": 1.42,  # lane 5's lognormal
+    "tv_headway_sigma": 0.5,
+    "tv_headway_min": 0.56,  # lane 5's 2nd percentile
+    "tv_reaction_time": [0.0, 2.2],  # the onsets' p10 0.10 and median 1.10 s
+    "tv_max_decel": 4.9,  # the new followers' strongest tenth from d v_Vel / dt (p10 -4.89)
+    "tv_count": US101_TV_COUNT,
+    "duration": 30.0,  # s: the lane end at ~15 s, as long again to wait there
+    "observation": {"vehicles_count": 2 + US101_TV_COUNT},
+}
 
 PRESETS: dict[str, dict[str, Any]] = {
     # today's default world, by name (the paper's Table II set-up)
@@ -125,6 +152,9 @@ PRESETS: dict[str, dict[str, Any]] = {
     # that the whole stream starts on it (lanes begin at x = 0); the observation holds them all
     "dense": {**ASSERTIVE_PASSERS, **NGSIM_HEADWAYS, "tv_count": DENSE_TV_COUNT, "av_x": 600.0,
               "observation": {"vehicles_count": 2 + DENSE_TV_COUNT}},
+    # US-101's congested mandatory merge: the AV's lane ends 211 m ahead, a stream of eight
+    # TVs at NGSIM's speeds and headways beside it
+    "us101": US101,
     # Paper, Section VII, case 1: AV at 80 m and 30 m/s, FV 50 m ahead at 25 m/s,
     # a yielding TV 10 m behind at 42 m/s.
     "paper-case-1": {
@@ -159,6 +189,7 @@ _BOUNDS: dict[str, Bound] = {
     "duration": number(0.5, 600),
     "destination": number(1, 10000),
     "av_x": number(0, 5000),
+    "av_lane_end": number(0, 9000, lo_incl=False),
     "av_speed": number(0, 40),
     "fv_gap": number(6, 500),
     "fv_speed": number(0, 40),
@@ -191,7 +222,7 @@ _BOUNDS: dict[str, Bound] = {
 }
 
 #: None: tv_svo_deg sampled from the class-conditional distribution; tv_passer_max_decel unbounded
-_NULLABLE = {"tv_svo_deg", "tv_passer_max_decel", "tv_max_decel"}
+_NULLABLE = {"tv_svo_deg", "tv_passer_max_decel", "tv_max_decel", "av_lane_end"}
 
 _OBS_KEYS = {
     "type",
@@ -308,6 +339,7 @@ def validate_config(config: Mapping[str, Any]) -> None:
             f"config keys 'simulation_frequency' ({sim_f}) and 'policy_frequency' ({pol_f}) "
             "contradict: the first must be a whole multiple of the second"
         )
+    _check_lane_end(config)
     if not isinstance(config["tv_passer_delayed_leader"], bool):
         raise ValueError(f"config key 'tv_passer_delayed_leader' = "
                          f"{shown(config['tv_passer_delayed_leader'])}; allowed: True or False")
@@ -334,6 +366,24 @@ def validate_config(config: Mapping[str, Any]) -> None:
         raise ValueError("config keys 'obs_noise_position'/'obs_noise_speed' need "
                          "'observation.type' = 'FastKinematics' (highway-env's pandas "
                          "'Kinematics' observation has no noise)")
+
+
+#: highway-env's RoadObject.LENGTH: the obstacle at the lane end is 2 m long (and 2 m wide)
+OBSTACLE_LENGTH = 2.0
+
+
+def _check_lane_end(config: Mapping[str, Any]) -> None:
+    """The lane end must leave room for the AV and the FV at their start (bumper behind the
+    obstacle's rear face, at any `fv_gap`)."""
+    end = config["av_lane_end"]
+    if end is None:
+        return
+    front = config["av_x"] + range_of("fv_gap", config["fv_gap"])[1] + VEHICLE_LENGTH / 2
+    if not front < end - OBSTACLE_LENGTH / 2:
+        raise ValueError(
+            f"config keys 'av_lane_end' ({shown(end)}) and 'av_x' + 'fv_gap' contradict: the "
+            f"lane end must be ahead of the FV's front bumper at its largest gap ({front:g} m) "
+            f"plus the obstacle's half length ({OBSTACLE_LENGTH / 2:g} m)")
 
 
 def _check_preset(preset: Any) -> None:
