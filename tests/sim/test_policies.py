@@ -21,6 +21,7 @@ from socialdrive.sim.policies import (
     oracle_actions,
     passer_model,
     policy_kernel,
+    trusting_actions,
     wary_actions,
 )
 from tests.sim.helpers import make_env
@@ -127,8 +128,11 @@ def test_oracle_trusts_the_yielders_and_is_wary_of_the_passers():
         oracle_actions(_state(rows))
 
 
-def test_trusting_is_merge_and_names_resolve():
-    assert policy_kernel("trusting") is merge_actions is policy_kernel("merge")
+def test_trusting_is_merge_with_the_brake_and_names_resolve():
+    """The rule is the reference: `trusting` (the VOI's) is `merge` plus the post-merge brake;
+    `merge` (the probe of record) keeps the rule without it."""
+    assert policy_kernel("trusting") is trusting_actions
+    assert policy_kernel("merge") is merge_actions
     assert policy_kernel("cautious") is cautious_actions
     assert policy_kernel("oracle") is oracle_actions
 
@@ -245,3 +249,36 @@ def test_the_passer_model_comes_from_the_config_on_both_backends():
     env.reset(seed=0)
     assert policy_state(env).passer == PasserModel(2.5, 2.0)
     assert batch_state(BatchSimulator(2, config)).passer == PasserModel(2.5, 2.0)
+
+
+def test_post_merge_brake_by_hand():
+    """Changing lanes (target lane 1), the FV rule toward the nearest TV ahead in the new lane:
+    SLOWER within 10 m (bumper gap) or 3 s (time to collision); `merge` (no brake) holds."""
+    rows = [
+        (0, 100, 8, 25, 25, 25, 1),  # TV 8 m ahead: bumper gap 3 m < 10: SLOWER (merge: IDLE)
+        (0, 100, 30, 30, 25, 20, 1),  # gap 25 m, closing 10 m/s: ttc 2.5 s < 3: SLOWER
+        (0, 100, 30, 25, 25, 20, 1),  # gap 25 m, closing 5 m/s: ttc 5 s: hold, none behind: IDLE
+        (0, 100, 16, 25, 25, 40, 1),  # gap 11 m, opening: IDLE
+        (0, 100, -20, 25, 25, 30, 1),  # TV behind: the hold's FASTER, no brake
+        (0, 100, 8, 25, 25, 25, 2),  # not changing, TV 8 m ahead (gap 3): the wait, IDLE
+    ]
+    s = _state(rows, yields=[True] * 6)
+    braked = [SLOWER, SLOWER, IDLE, IDLE, FASTER]
+    for kernel in (trusting_actions, cautious_actions, wary_actions, oracle_actions):
+        np.testing.assert_array_equal(kernel(s)[:5], braked, err_msg=kernel.__name__)
+    np.testing.assert_array_equal(merge_actions(s)[:5], [IDLE, IDLE, IDLE, IDLE, FASTER])
+    assert cautious_actions(s)[5] == IDLE and merge_actions(s)[5] == IDLE
+
+
+def test_post_merge_brake_reads_the_nearest_tv_ahead_in_the_new_lane():
+    """Two TVs ahead: the nearest (20 m, opening) decides, not the farther one (40 m ahead at
+    10 m/s: gap 35 m closing 20 m/s, ttc 1.75 s, which would brake); a TV ahead in another lane
+    does not count."""
+    s = _stream([(0, 30, 1, [(40, 10), (20, 35)])])
+    assert trusting_actions(s)[0] == IDLE
+    near_slow = _stream([(0, 30, 1, [(20, 35), (40, 10)]), (0, 30, 1, [(40, 10), (300, 35)])])
+    np.testing.assert_array_equal(trusting_actions(near_slow), [IDLE, SLOWER])
+    other_lane = _stream([(0, 30, 1, [(40, 10), (300, 35)])])
+    object.__setattr__(other_lane, "target_lane", other_lane.target_lane.copy())
+    other_lane.target_lane[0, 2] = 0  # TV 0 heads for lane 0: not in the AV's new lane
+    assert trusting_actions(other_lane)[0] == IDLE

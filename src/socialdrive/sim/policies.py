@@ -1,6 +1,6 @@
 """Scripted AV policies for demos, tests and sanity baselines: `merge`, `keep` and `random`; and
-the reference policies of the value of information: `trusting` (= `merge`), `cautious`
-and `oracle` (`estimate`, which needs the intention model, lives in `socialdrive.studies.voi.value`).
+the reference policies of the value of information: `trusting` (`merge` with the post-merge
+brake), `cautious`, `wary` and `oracle` (`estimate`, which needs the intention model, lives in `socialdrive.studies.voi.value`).
 
 Written once over the state arrays of N envs (`PolicyState`), under both backends: the batch
 simulator passes its arrays (`socialdrive.sim.batch.policies.make_batch_policy`), the highway-env
@@ -42,7 +42,8 @@ LANE_CROSSING_TIME = 0.5
 
 #: the demo's policies (`socialdrive demo` rates each)
 POLICIES = ("merge", "keep", "random")
-#: the reference policies of `socialdrive voi` that live here (`trusting` is `merge`)
+#: the reference policies of `socialdrive voi` that live here (`trusting` is `merge` with the
+#: post-merge brake, `hold_actions`)
 REFERENCE_POLICIES = ("trusting", "cautious", "wary", "oracle")
 
 
@@ -91,12 +92,38 @@ class PolicyState:
 PolicyKernel = Callable[[PolicyState], np.ndarray]
 
 
-def fv_too_close(s: PolicyState) -> np.ndarray:
-    """(N,) bool: the FV is within FV_MIN_GAP (bumper gap) or FV_TTC (time to collision)."""
-    gap = s.x[:, FV] - s.x[:, AV] - VEHICLE_LENGTH
-    closing = s.v[:, AV] - s.v[:, FV]
+def too_close(gap: np.ndarray, closing: np.ndarray) -> np.ndarray:
+    """(N,) bool: the FV rule toward a vehicle ahead at bumper `gap` (m), approached at
+    `closing` (m/s, AV speed minus its speed): within FV_MIN_GAP, or within FV_TTC of it."""
     ttc = gap / np.where(closing > 0, closing, 1.0)
     return (gap < FV_MIN_GAP) | ((closing > 0) & (ttc < FV_TTC))
+
+
+def fv_too_close(s: PolicyState) -> np.ndarray:
+    """(N,) bool: the FV is within FV_MIN_GAP (bumper gap) or FV_TTC (time to collision)."""
+    return too_close(s.x[:, FV] - s.x[:, AV] - VEHICLE_LENGTH, s.v[:, AV] - s.v[:, FV])
+
+
+def tv_ahead_too_close(s: PolicyState) -> np.ndarray:
+    """(N,) bool: the FV rule (`too_close`) toward the nearest TV ahead of the AV (centre ahead)
+    in the AV's target lane; False where there is none."""
+    dx = s.x[:, TV:] - s.x[:, AV:AV + 1]
+    ahead = (dx > 0) & (s.target_lane[:, TV:] == s.target_lane[:, AV:AV + 1])
+    j = np.argmin(np.where(ahead, dx, np.inf), axis=1)
+    rows = np.arange(s.n)
+    gap = dx[rows, j] - VEHICLE_LENGTH
+    closing = s.v[:, AV] - s.v[rows, TV + j]
+    return ahead.any(axis=1) & too_close(gap, closing)
+
+
+def hold_actions(s: PolicyState, brake: bool = True) -> np.ndarray:
+    """What the gap rules do once changing lanes: hold speed, speeding up (FASTER) below
+    `HOLD_SPEED_BELOW` while any TV is behind; with `brake` (the post-merge brake), SLOWER
+    first where the FV rule says the nearest TV ahead in the new lane is too close
+    (`tv_ahead_too_close`)."""
+    any_behind = (s.x[:, TV:] < s.x[:, AV:AV + 1]).any(axis=1)
+    hold = np.where((s.v[:, AV] < HOLD_SPEED_BELOW) & any_behind, FASTER, IDLE)
+    return np.where(tv_ahead_too_close(s), SLOWER, hold) if brake else hold
 
 
 def keep_actions(s: PolicyState) -> np.ndarray:
@@ -160,7 +187,7 @@ def gap_boundaries(s: PolicyState) -> tuple[np.ndarray, np.ndarray, np.ndarray, 
     return follower, behind.any(axis=1), leader, (~behind).any(axis=1)
 
 
-def gap_rule_actions(s: PolicyState, trust, wary: bool = False) -> np.ndarray:
+def gap_rule_actions(s: PolicyState, trust, wary: bool = False, brake: bool = True) -> np.ndarray:
     """Change lanes as soon as the gap beside the AV allows; wait otherwise.
 
     The gap is bounded by two TVs at most (`gap_boundaries`): the follower, which must leave
@@ -170,15 +197,15 @@ def gap_rule_actions(s: PolicyState, trust, wary: bool = False) -> np.ndarray:
     `front_ok_trusting` (it will brake), toward the others as `front_ok_safe` (it may not brake
     at all) or, with `wary`, as `front_ok_wary` (it brakes as a passer does).  With one TV this
     is: room in front of it if it is behind, room behind it if it is ahead.  Once changing (the
-    AV's target lane is no longer the start lane) it holds speed, speeding up below
-    `HOLD_SPEED_BELOW` while any TV is behind.
+    AV's target lane is no longer the start lane) it holds (`hold_actions`): holds speed,
+    speeding up below `HOLD_SPEED_BELOW` while any TV is behind, and with `brake` (the post-merge
+    brake, the reference policies' behaviour) slows down where the nearest TV ahead in the new
+    lane is too close by the FV rule; `brake=False` is the rule before the brake (`merge`).
     """
-    av_v = s.v[:, AV]
     rows = np.arange(s.n)
     follower, has_follower, leader, has_leader = gap_boundaries(s)
-    any_behind = (s.x[:, TV:] < s.x[:, AV:AV + 1]).any(axis=1)
     changing = s.target_lane[:, AV] != s.start_lane
-    hold = np.where((av_v < HOLD_SPEED_BELOW) & any_behind, FASTER, IDLE)
+    hold = hold_actions(s, brake)
     front = np.where(np.broadcast_to(trust, (s.n, s.x.shape[1] - TV)), front_ok_trusting(s),
                      front_ok_wary(s) if wary else front_ok_safe(s))
     ok = ((~has_follower | front[rows, follower])
@@ -188,9 +215,14 @@ def gap_rule_actions(s: PolicyState, trust, wary: bool = False) -> np.ndarray:
 
 
 def merge_actions(s: PolicyState) -> np.ndarray:
-    """`trusting`: the gap rule trusting every TV to yield (`gap_rule_actions`), which a
-    yielding TV does and a passing TV may not.  It is the scripted probe of TV behaviour, not a
-    good driver."""
+    """`merge`: the gap rule trusting every TV to yield (`gap_rule_actions`), which a
+    yielding TV does and a passing TV may not, without the post-merge brake.  It is the
+    scripted probe of TV behaviour (the parity checks and rates of record), not a good driver."""
+    return gap_rule_actions(s, True, brake=False)
+
+
+def trusting_actions(s: PolicyState) -> np.ndarray:
+    """`trusting`: `merge` with the post-merge brake (the VOI's reference)."""
     return gap_rule_actions(s, True)
 
 
@@ -230,7 +262,7 @@ SCRIPTED_POLICIES: dict[str, Callable[[Any], PolicyKernel]] = {
     "merge": lambda seed: merge_actions,
     "keep": lambda seed: keep_actions,
     "random": random_actions_factory,
-    "trusting": lambda seed: merge_actions,
+    "trusting": lambda seed: trusting_actions,
     "cautious": lambda seed: cautious_actions,
     "wary": lambda seed: wary_actions,
     "oracle": lambda seed: oracle_actions,

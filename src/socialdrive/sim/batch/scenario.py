@@ -53,19 +53,47 @@ def sample_scenarios(config: Mapping[str, Any], rng: np.random.Generator, n: int
     return scenarios_from_uniforms(config, rng.random((n, len(uniform_columns(config["tv_count"])))))
 
 
+def _svo_given(config: Mapping[str, Any], yielding, u_svo) -> np.ndarray:
+    """SVO (deg) of TVs of intentions `yielding` (bool) from uniforms of the same shape: the
+    class-conditional normal clipped to [0, 90], unless `tv_svo_deg` fixes it."""
+    if config["tv_svo_deg"] is not None:
+        return np.full(np.shape(u_svo), float(config["tv_svo_deg"]))
+    mean = np.where(yielding, config["svo_yielding_mean"], config["svo_passing_mean"])
+    std = np.where(yielding, config["svo_yielding_std"], config["svo_passing_std"])
+    return np.clip(mean + std * ndtri(u_svo), 0.0, 90.0)
+
+
 def _intentions_and_svo(config: Mapping[str, Any], u_intention, u_svo):
     """(intention (object), SVO) from two uniform columns of equal shape."""
     if config["tv_intention"] is not None:
         yielding = np.full(u_intention.shape, config["tv_intention"] == cfg.YIELDING)
     else:
         yielding = u_intention < config["p_yield"]
-    if config["tv_svo_deg"] is not None:
-        svo = np.full(u_svo.shape, float(config["tv_svo_deg"]))
-    else:
-        mean = np.where(yielding, config["svo_yielding_mean"], config["svo_passing_mean"])
-        std = np.where(yielding, config["svo_yielding_std"], config["svo_passing_std"])
-        svo = np.clip(mean + std * ndtri(u_svo), 0.0, 90.0)
+    svo = _svo_given(config, yielding, u_svo)
     return np.where(yielding, cfg.YIELDING, cfg.PASSING).astype(object), svo
+
+
+#: what a scenario hides from the AV (`hidden_draws`), the arguments of `BatchSimulator.set_hidden`
+HIDDEN_KEYS = ("tv_intention", "tv_svo_deg", "tv_reaction_time", "tv_delta", "fv_delta")
+
+
+def hidden_draws(config: Mapping[str, Any], u: np.ndarray, yielding=None) -> dict:
+    """What the AV cannot observe of n scenarios drawn from uniforms `u` (as
+    `scenarios_from_uniforms`: the same distributions), arrays (n, k) (`fv_delta` (n,)): each
+    TV's intention, SVO, reaction time and IDM exponent, and the FV's exponent.  `yielding`
+    ((n, k) bool) imposes the intentions; the SVO is then drawn from each TV's imposed class."""
+    k = config["tv_count"]
+    sc = scenarios_from_uniforms(config, u)
+    n = u.shape[0]
+    out = {key: np.asarray(sc[key]).reshape(n, k) for key in HIDDEN_KEYS if key != "fv_delta"}
+    out["fv_delta"] = np.asarray(sc["fv_delta"]).reshape(n)
+    if yielding is not None:
+        yielding = np.asarray(yielding, dtype=bool).reshape(n, k)
+        names = uniform_columns(k)
+        svo_cols = [names.index("svo")] + [names.index(f"svo{j}") for j in range(1, k)]
+        out["tv_intention"] = np.where(yielding, cfg.YIELDING, cfg.PASSING).astype(object)
+        out["tv_svo_deg"] = _svo_given(config, yielding, u[:, svo_cols])
+    return out
 
 
 def _uniform(config: Mapping[str, Any], key: str, u) -> np.ndarray:

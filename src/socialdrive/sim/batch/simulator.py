@@ -8,7 +8,9 @@ flag is updated (and, when it turns true, the TV the AV merged in front of is no
 
 from __future__ import annotations
 
+import copy as _copy
 from collections.abc import Mapping
+from dataclasses import fields, replace
 from typing import Any
 
 import numpy as np
@@ -71,6 +73,13 @@ class BatchSimulator:
         self.noise = ObservationNoise.from_config(c, self.n)  # seeded by the vector env
         self.record = False  # True: keep every frame of the last step in `frame_records`
         self.frame_records: list[dict[str, np.ndarray]] = []
+        #: m/s^2 >= 0, per env: the strongest braking of any TV (max over the TVs and the frames
+        #: of -acceleration, crashed TVs left out, 0 if none braked) since the AV's lane-change decision (its target
+        #: lane no longer the start lane), this episode: the courtesy endpoint of `socialdrive voi`
+        self.tv_brake_max = np.zeros(self.n)
+        #: the same of the episode each env ended at its last reset (read once the vector env
+        #: has reset it: its SAME_STEP autoreset comes before the caller sees the step)
+        self.ended_tv_brake_max = np.zeros(self.n)
 
     @property
     def intention(self) -> np.ndarray:
@@ -143,6 +152,56 @@ class BatchSimulator:
         self.reactions[rows] = sc["tv_reaction_time"]
         self.intentions_joined[rows] = [",".join(r) for r in sc["tv_intention"]]
         self.follower_intention[rows] = NO_FOLLOWER
+        self.ended_tv_brake_max[rows] = self.tv_brake_max[rows]
+        self.tv_brake_max[rows] = 0.0
+
+    # ------------------------------------------------------------------ copies
+    def copy(self, rows=None, reps: int = 1) -> BatchSimulator:
+        """A new simulator of len(rows) * reps envs: env r * reps + m is an exact copy of env
+        rows[r] (every state array, the hidden intentions, SVOs and reaction times, the episode's
+        flags), stepping on independently; this simulator is not touched (the copies' arrays are
+        new).  The configuration, the observer and the TV driver model (stateless) are shared;
+        the copies' observation noise is off (unseeded): the look-ahead planners never observe."""
+        rows = np.arange(self.n) if rows is None else np.asarray(rows, dtype=np.int64)
+        reps = int(reps)
+        if reps < 1:
+            raise ValueError(f"reps must be >= 1, got {reps!r}")
+        new = _copy.copy(self)
+        new.n = rows.size * reps
+
+        def take(a: np.ndarray) -> np.ndarray:
+            return np.repeat(a[rows], reps, axis=0)
+
+        new.state = BatchState(**{f.name: take(getattr(self.state, f.name))
+                                  for f in fields(BatchState) if f.name != "rows"},
+                               rows=np.arange(new.n))
+        new.intentions, new.svos, new.reactions = (take(self.intentions), take(self.svos),
+                                                   take(self.reactions))
+        new.tv_params = replace(self.tv_params, intention=new.intentions, svo_deg=new.svos,
+                                reaction_time=new.reactions)
+        new.intentions_joined = take(self.intentions_joined)
+        new.follower_intention = take(self.follower_intention)
+        new.tv_brake_max = take(self.tv_brake_max)
+        new.ended_tv_brake_max = take(self.ended_tv_brake_max)
+        new.noise = ObservationNoise(n=new.n)
+        new.record, new.frame_records = False, []
+        return new
+
+    def set_hidden(self, intentions, svos, reactions, tv_delta, fv_delta) -> None:
+        """Replace what the AV cannot observe, in every env: the TVs' intentions, SVOs (deg),
+        reaction times (s; the perception delay in frames follows) and IDM exponents, (N, k)
+        each, and the FV's IDM exponent (N,).  The TVs' stored percepts stay: a TV whose new
+        delay is longer than its history sees no merge pressure yet, as at an episode's start."""
+        k, s = self.tv_count, self.state
+        self.intentions[:] = np.asarray(intentions, dtype=object).reshape(self.n, k)
+        self.svos[:] = np.asarray(svos, dtype=float).reshape(self.n, k)
+        self.reactions[:] = np.asarray(reactions, dtype=float).reshape(self.n, k)
+        delay = np.round(self.reactions * self.config["simulation_frequency"]).astype(np.int64)
+        s.grow_buffer(int(delay.max()) + 1)
+        s.delay_frames[:] = delay
+        s.delta[:, TV:] = np.asarray(tv_delta, dtype=float).reshape(self.n, k)
+        s.delta[:, FV] = np.asarray(fv_delta, dtype=float).reshape(self.n)
+        self.intentions_joined[:] = [",".join(r) for r in self.intentions]
 
     # ------------------------------------------------------------------ dynamics
     def step(self, actions) -> None:
@@ -181,6 +240,10 @@ class BatchSimulator:
             s.has_impact[:] = False
         s.x, s.y, s.h, s.v = x, y, h, v
         s.cos_h, s.sin_h = np.cos(h), np.sin(h)
+        committed = s.target_lane[:, AV] != self.start_lane
+        if committed.any():  # the courtesy endpoint: the TVs' strongest braking since then
+            braking = np.maximum(np.where(s.crashed[:, TV:], 0.0, -s.acc[:, TV:]).max(axis=1), 0.0)
+            np.maximum(self.tv_brake_max, np.where(committed, braking, 0.0), out=self.tv_brake_max)
         if (x >= LANE_LENGTH - VEHICLE_LENGTH / 2).any():
             raise RuntimeError("a vehicle reached the end of the 10 km road (follow_road not modelled)")
         s.lane = closest_lane(x, y, h, self.lanes)
