@@ -41,9 +41,18 @@ def voi_cmd(
     csv: Annotated[Path | None, typer.Option(
         "--csv", help="also write the numbers as a one-row CSV (the VOI map's columns, plus "
                       "preset, command and revision)")] = None,
+    planners: Annotated[bool, typer.Option(
+        "--planners/--no-planners", help="also the look-ahead planners planner-blind, "
+                                         "planner-informed, planner-exact (batch only)")] = True,
+    planner_copies: Annotated[int, typer.Option(
+        help="planners: scenario copies per env and decision (2 to 1024)")] = 16,
+    planner_horizon: Annotated[float, typer.Option(
+        help="planners: look-ahead in seconds (0.5 to 60)")] = 6.0,
 ) -> None:
-    """Collision, success and neither rates of cautious, trusting, wary, oracle and estimate on
-    the same episodes, then voi_success (oracle - best blind) and recovered (estimate's share)."""
+    """Collision, success and neither rates of cautious, trusting, wary, oracle, estimate and
+    the look-ahead planners on the same episodes, then voi_success (oracle - best blind, the
+    blind ones: cautious, trusting, wary, planner-blind), recovered (estimate's share), and the
+    time-to-merge and courtesy differences."""
     from socialdrive.outputs import check_outputs
     from socialdrive.provenance import command_line, git_revision, provenance_header
     from socialdrive.studies.voi.value import (
@@ -66,7 +75,8 @@ def voi_cmd(
         loaded = load_model(model)
     settings = VoiSettings(episodes=episodes, backend=backend,
                            config=env_config_overrides(preset, config), seed=seed,
-                           threshold=threshold, model=loaded)
+                           threshold=threshold, model=loaded, planners=planners,
+                           planner_copies=planner_copies, planner_horizon=planner_horizon)
     header = provenance_header()  # the revision that runs, not the one there when it ends
     summary = summarise_voi(settings, run_voi(settings))
     typer.echo(header + format_voi(settings, summary))
@@ -95,6 +105,8 @@ def voi_map_cmd(
     force: Annotated[bool, typer.Option(
         "--force", help="replace the rows of the map at --out that this map would drop (other "
                         "axes or values, other settings)")] = False,
+    planners: Annotated[bool, typer.Option(
+        "--planners/--no-planners", help="also the look-ahead planners (batch only; slower)")] = True,
 ) -> None:
     """`socialdrive voi` on every cell of a grid of config knobs: a CSV, a heat map and a table.
 
@@ -121,7 +133,7 @@ def voi_map_cmd(
         loaded = load_model(model)
     base = VoiSettings(episodes=episodes, backend=backend,
                        config=env_config_overrides(preset, config), seed=seed,
-                       threshold=threshold, model=loaded)
+                       threshold=threshold, model=loaded, planners=planners)
     settings = vm.MapSettings(base, tuple(vm.parse_axis(a) for a in axis))
     header = provenance_header()  # the revision that runs, not the one there when it ends
 

@@ -197,3 +197,23 @@ def test_courtesy_tracker_against_the_frame_log():
         sim.config, np.random.default_rng(9), 2).items()})
     np.testing.assert_array_equal(sim.ended_tv_brake_max[:2], expected[:2])
     assert (sim.tv_brake_max[:2] == 0).all()
+
+
+def test_the_episode_runner_keeps_each_first_episodes_courtesy():
+    """`iter_batch_episodes`' tv_brake_max against the bare simulator stepped by hand with the
+    same scenarios and policy, read at the step each env's episode ends (no autoreset)."""
+    from socialdrive.sim.batch.episodes import iter_batch_episodes
+    from socialdrive.sim.batch.policies import make_batch_policy
+
+    n = 40
+    [part] = list(iter_batch_episodes("wary", n, STREAM, seed=2))
+    sim = BatchSimulator(n, STREAM)
+    sim.reset(np.arange(n), sample_scenarios(sim.config, np.random.default_rng(2), n))
+    policy = make_batch_policy("wary")
+    expected = np.full(n, np.nan)
+    while np.isnan(expected).any():
+        sim.step(policy(sim))
+        ended = (sim.terminated() | sim.truncated()) & np.isnan(expected)
+        expected[ended] = sim.tv_brake_max[ended]
+    assert (expected > 0).any()
+    np.testing.assert_array_equal(part.tv_brake_max, expected)

@@ -15,6 +15,7 @@ from socialdrive.sim.batch.scenario import sample_scenarios
 from socialdrive.sim.config import make_config
 from socialdrive.sim.episode_stats import EpisodeOutcome
 from socialdrive.studies.voi.value import (
+    BLIND,
     VOI_POLICIES,
     VoiSettings,
     format_voi,
@@ -46,7 +47,7 @@ def test_tiny_run_rates_add_up_and_the_voi_line_parses(tiny):
     [(g, lo, hi)] = VOI_LINE.findall(text)
     assert float(lo) <= float(g) <= float(hi)
     assert re.search(r"^recovered=\S+ \[\S+, \S+\]", text, re.M)
-    assert re.search(r"^best_blind=(cautious|trusting) ", text, re.M)
+    assert re.search(r"^best_blind=(cautious|trusting|wary|planner-blind) ", text, re.M)
 
 
 def test_all_policies_see_the_same_scenarios(tiny):
@@ -59,9 +60,11 @@ def test_all_policies_see_the_same_scenarios(tiny):
 
 
 def test_the_highway_backend_pairs_too():
-    s = VoiSettings(episodes=3, backend="highway", config={"duration": 4}, seed=5)
+    s = VoiSettings(episodes=3, backend="highway", config={"duration": 4}, seed=5, planners=False)
     results = run_voi(s)
-    seqs = {name: tuple(results[name].tv_yields) for name in VOI_POLICIES}
+    assert set(results) == set(s.policies) == set(VOI_POLICIES) - {
+        "planner-blind", "planner-informed", "planner-exact"}
+    seqs = {name: tuple(results[name].tv_yields) for name in s.policies}
     assert len(set(seqs.values())) == 1 and len(seqs["oracle"]) == 3
     assert VOI_LINE.search(format_voi(s, results))
 
@@ -74,7 +77,7 @@ def test_oracle_is_the_blind_rule_that_is_right_by_construction(intention, same_
     results = run_voi(s)
     assert results["oracle"] == results[same_as]
     v = paired_voi(results)
-    best = max(np.mean(results[k].success) for k in ("cautious", "trusting", "wary"))
+    best = max(np.mean(results[k].success) for k in BLIND)
     oracle = np.mean(results["oracle"].success)
     assert v.voi_success[0] == pytest.approx(100 * (oracle - best))
 
@@ -196,8 +199,8 @@ def test_cli_csv_holds_the_printed_numbers(tmp_path):
         got = [row[f"{name}_{k}"] for k in ("collision", "success", "neither")]
         assert got == pytest.approx([float(x) for x in printed.groups()], abs=0.006)
         assert sum(got) == pytest.approx(100.0)
-    blind = max(row[f"{k}_success"] for k in ("cautious", "trusting", "wary"))
-    assert row["voi_success"] == pytest.approx(row["oracle_success"] - blind, abs=1e-3)
+    blind = max(row[f"{k}_success"] for k in BLIND)
+    assert row["voi_success"] == pytest.approx(row["oracle_success"] - blind, abs=2e-3)  # three numbers each rounded to 3 decimals
     m = re.search(r"voi_success=([+-][\d.]+)", res.output)
     assert row["voi_success"] == pytest.approx(float(m.group(1)), abs=0.006)
 
@@ -258,14 +261,14 @@ def test_the_batch_episodes_run_a_chunk_at_a_time_with_the_numbers_of_one_lockst
     assert format_voi(s, chunked) == format_voi(s, whole)
 
 
-def test_each_policy_keeps_14_bytes_an_episode(tiny):
+def test_each_policy_keeps_18_bytes_an_episode(tiny):
     from socialdrive.studies.voi.value import EpisodeArrays
 
     _, results = tiny
     for name in VOI_POLICIES:
         a = results[name]
         assert isinstance(a, EpisodeArrays) and len(a) == 60
-        assert sum(getattr(a, k).nbytes for k in EpisodeArrays.__slots__) == 14 * 60
+        assert sum(getattr(a, k).nbytes for k in EpisodeArrays.__slots__) == 18 * 60
 
 
 def _arrays(success):
@@ -291,7 +294,7 @@ def test_the_paired_bootstrap_is_the_one_draw_of_all_resamples_in_any_blocks(mon
     results = _random_results(n)
     idx = np.random.default_rng(0).integers(0, n, size=(2000, n))
     means = {k: results[k].success.astype(float)[idx].mean(axis=1) for k in VOI_POLICIES}
-    gain = means["oracle"] - np.max([means[k] for k in ("cautious", "trusting", "wary")], axis=0)
+    gain = means["oracle"] - np.max([means[k] for k in BLIND], axis=0)
     lo, hi = np.quantile(gain, [0.025, 0.975])
     for block in (1 << 22, 7 * n, 1):
         monkeypatch.setattr(intervals, "BLOCK", block, raising=False)

@@ -63,14 +63,26 @@ def iter_batch_episodes(policy: str | Callable, episodes: int,
         yield _first_episodes(env, sim, act, n)
 
 
-def _first_episodes(env: RecordEpisodes, sim, act: Callable, n: int) -> list[EpisodeOutcome]:
+class EpisodeList(list):
+    """A list of `EpisodeOutcome`, one per env in env order, with `tv_brake_max` (float (n,)):
+    each episode's `BatchSimulator.tv_brake_max` (m/s^2, the courtesy endpoint of
+    `socialdrive voi`, which the episode recorder shared with highway-env does not keep)."""
+
+    tv_brake_max: np.ndarray
+
+
+def _first_episodes(env: RecordEpisodes, sim, act: Callable, n: int) -> EpisodeList:
     """Step the `n` envs until each has ended its first episode; those episodes, in env order."""
     outcomes: list[EpisodeOutcome | None] = [None] * n
+    brakes = np.zeros(n)
     left = n
     while left:
         env.step(act(sim))
         for i, outcome in env.finished:
             if outcomes[i] is None:
                 outcomes[i] = outcome
+                brakes[i] = sim.ended_tv_brake_max[i]  # the vector env has reset env i already
                 left -= 1
-    return outcomes  # type: ignore[return-value]
+    out = EpisodeList(outcomes)
+    out.tv_brake_max = brakes
+    return out

@@ -42,8 +42,14 @@ from socialdrive.sim.constants import TV
 from socialdrive.sim.episode_stats import OUTCOMES, EpisodeOutcome, outcome_rates
 from socialdrive.sim.policies import gap_rule_actions
 
-VOI_POLICIES = ("cautious", "trusting", "wary", "oracle", "estimate")
-BLIND = ("cautious", "trusting", "wary")
+#: the look-ahead planners (`socialdrive.sim.batch.planner`, batch only)
+PLANNERS = ("planner-blind", "planner-informed", "planner-exact")
+VOI_POLICIES = ("cautious", "trusting", "wary", "oracle", "estimate", *PLANNERS)
+#: the blind references: the best of them is the VOI's baseline (`planner-informed`,
+#: `planner-exact`, `oracle` and `estimate` read what a blind driver cannot)
+BLIND = ("cautious", "trusting", "wary", "planner-blind")
+#: the endpoints of the VOI: success (points), time to merge (s), courtesy (m/s^2)
+ENDPOINTS = ("success", "time", "courtesy")
 BACKENDS = ("batch", "highway")
 N_BOOT = 2000
 #: most episodes of a VOI (`socialdrive voi`, and each cell of `voi-map`), which a 2-core
@@ -75,6 +81,9 @@ class VoiSettings:
     seed: int = 0
     threshold: float = 0.5
     model: IntentModel | None = None  # None: the packaged "sim" model
+    planners: bool = True  # also the look-ahead planners (batch only)
+    planner_copies: int = 16  # scenario copies per env and decision (blind, informed)
+    planner_horizon: float = 6.0  # s, the planners' look-ahead
 
     def __post_init__(self) -> None:
         check_bounds({"episodes": self.episodes, "seed": self.seed, "threshold": self.threshold},
@@ -82,7 +91,22 @@ class VoiSettings:
                      what="voi:")
         if self.backend not in BACKENDS:
             raise ValueError(f"backend {self.backend!r}; allowed: {', '.join(BACKENDS)}")
+        if self.planners and self.backend != "batch":
+            raise ValueError(f"the look-ahead planners ({', '.join(PLANNERS)}) run on the batch "
+                             f"backend only; pass --no-planners with --backend {self.backend}")
+        if self.planners:
+            self.planner_settings()  # validate
         make_config(dict(self.config))  # validate before any work
+
+    @property
+    def policies(self) -> tuple[str, ...]:
+        """The policies this VOI plays, in `VOI_POLICIES`' order."""
+        return tuple(p for p in VOI_POLICIES if self.planners or p not in PLANNERS)
+
+    def planner_settings(self):
+        from socialdrive.sim.batch.planner import PlannerSettings
+
+        return PlannerSettings(self.planner_copies, self.planner_horizon)
 
 
 _CODES = {k: i for i, k in enumerate(OUTCOMES)}
@@ -90,14 +114,16 @@ _CODES = {k: i for i, k in enumerate(OUTCOMES)}
 
 class EpisodeArrays:
     """One policy's episodes as the VOI's summaries read them, in episode order: compact arrays
-    of 14 bytes an episode (a list of `EpisodeOutcome` takes about a kilobyte an episode).
+    of 18 bytes an episode (a list of `EpisodeOutcome` takes about a kilobyte an episode).
 
     `outcome` (int8): the index in OUTCOMES of the episode's outcome; `lane_change_step`
     (int32): `EpisodeOutcome.lane_change_step`, 0 without a lane change; `episode_return`
     (float64); `tv_yields` (bool): `tv_intention` is yielding (the scenario's, the same for
-    every policy: the pairing)."""
+    every policy: the pairing); `tv_brake` (float32): the courtesy measure, the strongest
+    braking of any TV since the AV's lane-change decision (m/s^2, `BatchSimulator.tv_brake_max`;
+    nan where the backend does not give it: highway-env)."""
 
-    __slots__ = ("outcome", "lane_change_step", "episode_return", "tv_yields")
+    __slots__ = ("outcome", "lane_change_step", "episode_return", "tv_yields", "tv_brake")
     __hash__ = None  # type: ignore[assignment]  (mutable arrays)
 
     def __init__(self, n: int) -> None:
@@ -105,6 +131,7 @@ class EpisodeArrays:
         self.lane_change_step = np.zeros(n, dtype=np.int32)
         self.episode_return = np.zeros(n, dtype=np.float64)
         self.tv_yields = np.zeros(n, dtype=bool)
+        self.tv_brake = np.full(n, np.nan, dtype=np.float32)
 
     @classmethod
     def of(cls, outcomes: Sequence[EpisodeOutcome]) -> EpisodeArrays:
@@ -121,6 +148,8 @@ class EpisodeArrays:
                                                 np.int32, n)
         self.episode_return[at] = np.fromiter((o.episode_return for o in outcomes), np.float64, n)
         self.tv_yields[at] = np.fromiter((o.tv_intention == YIELDING for o in outcomes), bool, n)
+        brakes = getattr(outcomes, "tv_brake_max", None)  # the batch runner's `EpisodeList`
+        self.tv_brake[at] = np.nan if brakes is None else brakes
         return start + n
 
     def __len__(self) -> int:
@@ -134,7 +163,8 @@ class EpisodeArrays:
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, EpisodeArrays):
             return NotImplemented
-        return all(np.array_equal(getattr(self, k), getattr(other, k)) for k in self.__slots__)
+        return all(np.array_equal(getattr(self, k), getattr(other, k), equal_nan=k == "tv_brake")
+               for k in self.__slots__)
 
 
 Outcomes = EpisodeArrays | Sequence[EpisodeOutcome]
@@ -154,6 +184,12 @@ def _batch_outcomes(name: str, s: VoiSettings, model: IntentModel,
         def policy(venv):
             return estimate_actions(model, s.threshold, policy_state(venv.sim),
                                     venv.interaction_state())
+    elif name in PLANNERS:
+        from socialdrive.sim.batch.planner import LookAheadPlanner
+
+        # the blind and informed copies' draws from their own stream [seed, 2, planner]
+        policy = LookAheadPlanner(name, s.planner_settings(),
+                                  seed=np.random.SeedSequence([s.seed, 2, PLANNERS.index(name)]))
     out, at = EpisodeArrays(s.episodes), 0
     for part in iter_batch_episodes(policy, s.episodes, config=s.config, seed=s.seed):
         at = out.put(at, part)
@@ -194,10 +230,10 @@ def run_voi(s: VoiSettings, progress: bool = True) -> dict[str, EpisodeArrays]:
         from socialdrive.intent import load_default_model
 
         model = load_default_model("sim")
-    bar = Progress(s.episodes * len(VOI_POLICIES), f"voi {s.backend}", enabled=progress)
+    bar = Progress(s.episodes * len(s.policies), f"voi {s.backend}", enabled=progress)
     results = {}
     try:
-        for name in VOI_POLICIES:
+        for name in s.policies:
             run = _batch_outcomes if s.backend == "batch" else _highway_outcomes
             results[name] = run(name, s, model, bar)
     finally:
@@ -213,6 +249,9 @@ class PolicySummary:
     lane_change_time: tuple[float, float, float]  # s: mean, bootstrap 95 % (episodes with one)
     lane_changes: int
     episode_return: tuple[float, float, float]
+    #: m/s^2: the TVs' strongest braking after the AV's lane-change decision, mean over the
+    #: episodes with a lane change, bootstrap 95 % (nan on highway-env)
+    courtesy: tuple[float, float, float] = (math.nan, math.nan, math.nan)
 
 
 def summarise_policy(outcomes: Outcomes, policy_frequency: float) -> PolicySummary:
@@ -223,9 +262,12 @@ def summarise_policy(outcomes: Outcomes, policy_frequency: float) -> PolicySumma
     steps = e.lane_change_step
     times = steps[steps > 0] / policy_frequency
     returns = e.episode_return
+    brakes = e.tv_brake[steps > 0].astype(np.float64)
+    brakes = brakes if np.isfinite(brakes).all() else np.zeros(0)
     mean = lambda x: float(np.mean(x)) if len(x) else math.nan  # noqa: E731
     return PolicySummary(n, counts, rates, (mean(times), *bootstrap_mean(times)), len(times),
-                         (mean(returns), *bootstrap_mean(returns)))
+                         (mean(returns), *bootstrap_mean(returns)),
+                         (mean(brakes), *bootstrap_mean(brakes)))
 
 
 @dataclass(frozen=True)
@@ -234,37 +276,90 @@ class Voi:
     voi_success: tuple[float, float, float]  # points: estimate, 95 % paired bootstrap
     recovered: tuple[float, float, float]  # fraction: estimate, 95 % over resamples with voi > 0
     recovered_defined: int  # resamples whose denominator was > 0 (of N_BOOT)
+    #: s: mean time to the lane change of oracle - of the best blind policy (each over its
+    #: episodes with a lane change), 95 % paired bootstrap; < 0: the oracle merges sooner
+    voi_time: tuple[float, float, float] = (math.nan, math.nan, math.nan)
+    #: m/s^2: mean courtesy measure (the TVs' strongest braking after the lane-change decision)
+    #: of oracle - of the best blind policy, over the episodes with a lane change; < 0: the
+    #: oracle makes the TVs brake less
+    voi_courtesy: tuple[float, float, float] = (math.nan, math.nan, math.nan)
 
 
-def paired_voi(results: Mapping[str, Outcomes], n_boot: int = N_BOOT, seed: int = 0) -> Voi:
-    """voi_success and recovered with the paired bootstrap over episodes (module docstring)."""
-    success = {k: as_arrays(v).success.view(np.uint8) for k, v in results.items()}
+def _blind_order(present) -> list[str]:
+    """The blind policies played, the preferred first on ties: trusting, then BLIND's order."""
+    blind = [k for k in BLIND if k in present]
+    return sorted(blind, key=lambda k: k != "trusting")
+
+
+def paired_voi(results: Mapping[str, Outcomes], n_boot: int = N_BOOT, seed: int = 0,
+               policy_frequency: float = 2.0) -> Voi:
+    """voi_success, recovered, voi_time and voi_courtesy with the paired bootstrap over
+    episodes (module docstring): each resample's best blind policy is the one of highest
+    success in that resample (ties: `_blind_order`), and the time and courtesy differences are
+    the oracle's minus that policy's."""
+    arrays = {k: as_arrays(v) for k, v in results.items()}
+    success = {k: a.success.view(np.uint8) for k, a in arrays.items()}
     n = len(success["oracle"])
     if any(len(v) != n for v in success.values()):
         raise ValueError("paired_voi: the policies played different numbers of episodes")
-    # a success rate: successes / n (the mean of the 0/1 successes, exactly)
-    rate = {k: np.array(int(np.count_nonzero(v)) / n) for k, v in success.items()}
-    best = max(BLIND, key=lambda k: (rate[k], k == "trusting"))
+    blind = _blind_order(success)
+    # per policy: 0/1 successes, and over the episodes with a lane change the time (steps) and
+    # the courtesy measure (0 elsewhere) with the 0/1 indicator
+    changed = {k: (a.lane_change_step > 0) for k, a in arrays.items()}
+    steps = {k: a.lane_change_step.astype(np.float64) for k, a in arrays.items()}
+    brakes = {k: np.where(changed[k], a.tv_brake.astype(np.float64), 0.0)
+              for k, a in arrays.items()}
+    used = [*blind, "oracle", "estimate"]
 
-    def stats(means: Mapping[str, np.ndarray]):
-        blind = np.max([means[k] for k in BLIND], axis=0)
-        gain = means["oracle"] - blind
+    def stats(sums: Mapping[str, Mapping[str, np.ndarray]]):
+        """From per-policy sums over (resampled) episodes: gain, ratio, time and courtesy."""
+        rates = np.stack([sums[k]["success"] for k in blind]) / n
+        pick = np.argmax(rates, axis=0)  # the first maximum: ties to `_blind_order`
+        best_rate = np.take_along_axis(rates, pick[None], 0)[0]
+        gain = sums["oracle"]["success"] / n - best_rate
         with np.errstate(divide="ignore", invalid="ignore"):
-            ratio = (means["estimate"] - blind) / gain
-        return gain, np.where(gain > 0, ratio, np.nan)
+            ratio = (sums["estimate"]["success"] / n - best_rate) / gain
+            diffs = []
+            for key in ("steps", "brake"):
+                of = lambda k: sums[k][key] / sums[k]["changed"]  # noqa: B023, E731
+                best = np.take_along_axis(np.stack([of(k) for k in blind]), pick[None], 0)[0]
+                diffs.append(of("oracle") - best)
+        return gain, np.where(gain > 0, ratio, np.nan), diffs[0], diffs[1], pick
 
-    gain, ratio = stats(rate)
+    def sums_of(idx=None):
+        out = {}
+        for k in used:
+            cols = {"success": success[k], "changed": changed[k].view(np.uint8),
+                    "steps": steps[k], "brake": brakes[k]}
+            out[k] = {c: (np.asarray(v.sum(dtype=np.float64)) if idx is None
+                          else v[idx].sum(axis=1, dtype=np.float64)) for c, v in cols.items()}
+        return out
+
+    gain, ratio, d_steps, d_brake, pick = stats(sums_of())
+    best = blind[int(pick)]
     rng = np.random.default_rng(seed)
-    boot_counts: dict[str, list[np.ndarray]] = {k: [] for k in success}
+    parts: list[tuple] = []
     for idx in resample_blocks(rng, n, n_boot):  # the same draw for every policy: paired
-        for k, v in success.items():
-            boot_counts[k].append(v[idx].sum(axis=1, dtype=np.int64))
-    b_gain, b_ratio = stats({k: np.concatenate(v) / n for k, v in boot_counts.items()})
+        parts.append(stats(sums_of(idx))[:4])
+    b_gain, b_ratio, b_steps, b_brake = (np.concatenate(p) for p in zip(*parts, strict=True))
     lo, hi = np.quantile(b_gain, [0.025, 0.975])
     ok = b_ratio[np.isfinite(b_ratio)]
     r_lo, r_hi = np.quantile(ok, [0.025, 0.975]) if ok.size else (math.nan, math.nan)
     return Voi(best, (100 * float(gain), 100 * float(lo), 100 * float(hi)),
-               (float(ratio), float(r_lo), float(r_hi)), int(ok.size))
+               (float(ratio), float(r_lo), float(r_hi)), int(ok.size),
+               _interval(d_steps, b_steps, 1.0 / policy_frequency),
+               _interval(d_brake, b_brake, 1.0))
+
+
+def _interval(point, boot, scale: float) -> tuple[float, float, float]:
+    """(point, lo, hi) * scale, the 95 % percentile interval over the finite resamples (nan if
+    the point is not finite: e.g. no lane change, or no courtesy measure on highway-env)."""
+    point = float(point)
+    ok = boot[np.isfinite(boot)]
+    if not math.isfinite(point) or ok.size == 0:
+        return (math.nan, math.nan, math.nan)
+    lo, hi = np.quantile(ok, [0.025, 0.975])
+    return (scale * point, scale * float(lo), scale * float(hi))
 
 
 @dataclass(frozen=True)
@@ -281,8 +376,9 @@ def summarise_voi(s: VoiSettings, results: Mapping[str, Outcomes] | VoiSummary) 
     if isinstance(results, VoiSummary):
         return results
     freq = float(make_config(dict(s.config))["policy_frequency"])
-    return VoiSummary({name: summarise_policy(results[name], freq) for name in VOI_POLICIES},
-                      paired_voi(results, seed=s.seed))
+    return VoiSummary({name: summarise_policy(results[name], freq) for name in s.policies},
+                      paired_voi({k: results[k] for k in s.policies}, seed=s.seed,
+                                 policy_frequency=freq))
 
 
 def voi_row(s: VoiSettings, results: Mapping[str, Outcomes] | VoiSummary) -> dict[str, Any]:
@@ -291,17 +387,23 @@ def voi_row(s: VoiSettings, results: Mapping[str, Outcomes] | VoiSummary) -> dic
     with their paired bootstrap intervals, the episodes."""
     summary = summarise_voi(s, results)
     row: dict[str, Any] = {}
-    for name in VOI_POLICIES:
+    fin = lambda x, d: round(x, d) if math.isfinite(x) else math.nan  # noqa: E731
+    for name in s.policies:
         p = summary.policies[name]
         for k in OUTCOMES:
             rate, lo, hi = p.rates[k]
             row[f"{name}_{k}"], row[f"{name}_{k}_lo"], row[f"{name}_{k}_hi"] = (
                 round(100 * rate, 3), round(100 * lo, 3), round(100 * hi, 3))
+        row[f"{name}_merge_s"] = fin(p.lane_change_time[0], 3)
+        row[f"{name}_courtesy"] = fin(p.courtesy[0], 3)
     v = summary.voi
     row["best_blind"] = v.best_blind
     row["voi_success"], row["voi_lo"], row["voi_hi"] = (round(x, 3) for x in v.voi_success)
     row["recovered"], row["recovered_lo"], row["recovered_hi"] = (
         round(x, 4) if math.isfinite(x) else math.nan for x in v.recovered)
+    row["voi_time"], row["voi_time_lo"], row["voi_time_hi"] = (fin(x, 3) for x in v.voi_time)
+    row["voi_courtesy"], row["voi_courtesy_lo"], row["voi_courtesy_hi"] = (
+        fin(x, 3) for x in v.voi_courtesy)
     row["episodes"] = s.episodes
     return row
 
@@ -324,15 +426,16 @@ def format_voi(s: VoiSettings, results: Mapping[str, Outcomes] | VoiSummary) -> 
     preset = s.config.get("preset") or "paper (default)"
     lines = [f"voi: preset={preset} backend={s.backend} episodes={s.episodes} seed={s.seed} "
              f"threshold={s.threshold} (rates %, Wilson 95 %; means, bootstrap 95 %)",
-             f"{'policy':<9} {'collision %':>22} {'success %':>22} {'neither %':>22} "
-             f"{'lane change s (n)':>28} {'return':>26}"]
+             f"{'policy':<16} {'collision %':>22} {'success %':>22} {'neither %':>22} "
+             f"{'lane change s (n)':>28} {'courtesy m/s^2':>23} {'return':>26}"]
     pct = lambda r: f"{100 * r[0]:6.2f} [{100 * r[1]:5.2f}, {100 * r[2]:6.2f}]"  # noqa: E731
     num = lambda m: f"{m[0]:7.2f} [{m[1]:7.2f}, {m[2]:7.2f}]"  # noqa: E731
-    for name in VOI_POLICIES:
+    small = lambda m: f"{m[0]:5.2f} [{m[1]:5.2f}, {m[2]:5.2f}]"  # noqa: E731
+    for name in s.policies:
         p = summary.policies[name]
-        lines.append(f"{name:<9} {pct(p.rates['collision']):>22} {pct(p.rates['success']):>22} "
+        lines.append(f"{name:<16} {pct(p.rates['collision']):>22} {pct(p.rates['success']):>22} "
                      f"{pct(p.rates['neither']):>22} {num(p.lane_change_time) + f' ({p.lane_changes})':>28} "
-                     f"{num(p.episode_return):>26}")
+                     f"{small(p.courtesy):>23} {num(p.episode_return):>26}")
     v = summary.voi
     g, r = v.voi_success, v.recovered
     lines.append(f"best_blind={v.best_blind} (voi_success: success(oracle) - best blind, points, "
@@ -343,4 +446,10 @@ def format_voi(s: VoiSettings, results: Mapping[str, Outcomes] | VoiSummary) -> 
         note = (" (voi_success's interval is not above 0: no information to recover is shown, "
                 "the fraction is not meaningful)")
     lines.append(f"recovered={r[0]:.3f} [{r[1]:.3f}, {r[2]:.3f}]{note}")
+    tm, c = v.voi_time, v.voi_courtesy
+    lines.append(f"voi_time={tm[0]:+.3f} [{tm[1]:+.3f}, {tm[2]:+.3f}] s (mean time to the lane "
+                 "change, oracle - best blind, over the episodes with one; < 0: sooner)")
+    lines.append(f"voi_courtesy={c[0]:+.3f} [{c[1]:+.3f}, {c[2]:+.3f}] m/s^2 (mean strongest TV "
+                 "braking after the lane-change decision, oracle - best blind, over the episodes "
+                 "with a lane change; < 0: gentler)")
     return "\n".join(lines)

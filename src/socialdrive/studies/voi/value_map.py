@@ -134,9 +134,13 @@ class MapSettings:
     def cell_key(self, cell: Mapping[str, Any]) -> str:
         """What a row's numbers depend on: the cell's config, episodes, seed, threshold, model."""
         model = "packaged-sim" if self.base.model is None else _model_digest(self.base.model)
-        return json.dumps({"config": dict(sorted(cell.items())), "episodes": self.base.episodes,
-                           "seed": self.base.seed, "threshold": self.base.threshold,
-                           "backend": self.base.backend, "model": model}, sort_keys=True)
+        key = {"config": dict(sorted(cell.items())), "episodes": self.base.episodes,
+               "seed": self.base.seed, "threshold": self.base.threshold,
+               "backend": self.base.backend, "model": model}
+        if self.base.planners:  # the planners' rows depend on their settings
+            key["planners"] = {"copies": self.base.planner_copies,
+                               "horizon": self.base.planner_horizon}
+        return json.dumps(key, sort_keys=True)
 
 
 def _model_digest(model) -> str:
@@ -316,14 +320,15 @@ def map_markdown(table: pd.DataFrame, settings: MapSettings, header: str) -> str
              "share of it; 'goal' marks an interval at or above "
              f"{GOAL:g} points.", ""]
     keys = [a.key for a in settings.axes]
-    lines.append("| " + " | ".join(keys) + " | " + " | ".join(VOI_POLICIES) + " | "
+    policies = [p for p in VOI_POLICIES if f"{p}_success" in table.columns]
+    lines.append("| " + " | ".join(keys) + " | " + " | ".join(policies) + " | "
                  "voi_success | recovered | goal |")
-    lines.append("|" + "---|" * (len(keys) + len(VOI_POLICIES) + 3))
+    lines.append("|" + "---|" * (len(keys) + len(policies) + 3))
     for _, r in table.iterrows():
         rec = ("n/a" if not r["voi_lo"] > 0 or not math.isfinite(r["recovered"])
                else f"{r['recovered']:.2f} [{r['recovered_lo']:.2f}, {r['recovered_hi']:.2f}]")
         lines.append("| " + " | ".join(str(r[k]) for k in keys) + " | "
-                     + " | ".join(f"{r[f'{p}_success']:.1f}" for p in VOI_POLICIES)
+                     + " | ".join(f"{r[f'{p}_success']:.1f}" for p in policies)
                      + f" | {r['voi_success']:+.2f} [{r['voi_lo']:+.2f}, {r['voi_hi']:+.2f}] | "
                      f"{rec} | {'yes' if r['voi_lo'] >= GOAL else ''} |")
     return "\n".join(lines) + "\n"
