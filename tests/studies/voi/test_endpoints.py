@@ -121,7 +121,7 @@ def test_cli_prints_and_writes_the_three_endpoints(tmp_path):
     for name in PLANNERS:
         assert re.search(rf"^{name} +[\d.]+ \[", res.output, re.M), name
         assert 0 <= row[f"{name}_success"] <= 100
-    for key in ("voi_time", "voi_courtesy"):
+    for key in ("voi_time", "voi_courtesy", "voi_planner"):
         m = re.search(rf"^{key}=([+-][\d.]+) \[([+-][\d.]+), ([+-][\d.]+)\]", res.output, re.M)
         assert m, key
         got = [row[key], row[f"{key}_lo"], row[f"{key}_hi"]]
@@ -129,3 +129,20 @@ def test_cli_prints_and_writes_the_three_endpoints(tmp_path):
         assert got[1] <= got[0] <= got[2]
     assert row["best_blind"] in BLIND
     assert row["planner-exact_courtesy"] >= 0 and row["oracle_merge_s"] > 0
+
+
+def test_voi_planner_is_the_paired_difference_of_the_two_planners():
+    """planner-informed 3/4, planner-blind 1/4 on the same episodes: +50 points; its interval
+    the quantiles of the same difference over the resamples of one (2000, n) draw."""
+    n, rng = 80, np.random.default_rng(7)
+    results = {k: _arrays(rng.random(n) < 0.5, np.ones(n), np.zeros(n)) for k in NAMES}
+    results["planner-informed"] = _arrays(rng.random(n) < 0.8, np.ones(n), np.zeros(n))
+    v = paired_voi(results)
+    blind = results["planner-blind"].success
+    informed = results["planner-informed"].success
+    assert v.voi_planner[0] == pytest.approx(100 * (informed.mean() - blind.mean()))
+    idx = np.random.default_rng(0).integers(0, n, size=(2000, n))
+    diffs = 100 * (informed[idx].mean(axis=1) - blind[idx].mean(axis=1))
+    np.testing.assert_allclose(v.voi_planner[1:], np.quantile(diffs, [0.025, 0.975]), rtol=1e-12)
+    del results["planner-informed"]
+    assert np.isnan(paired_voi(results).voi_planner).all()

@@ -1,24 +1,28 @@
 """The value of information: the scripted reference policies on the same episodes.
 
-Four policies play the same episodes (the same scenario draws: on the batch backend the
+The policies play the same episodes (the same scenario draws: on the batch backend the
 scenarios of `sample_scenarios(config, default_rng(seed), episodes)`, on highway-env the seeds
 seed .. seed + episodes - 1), so every comparison is paired episode by episode:
 
-* `cautious`, `trusting`, `wary` and `oracle` from `socialdrive.sim.policies`;
+* `cautious`, `trusting`, `wary` and `oracle` from `socialdrive.sim.policies` (the gap rules
+  with the post-merge brake);
+* the look-ahead planners `planner-blind`, `planner-informed`, `planner-exact`
+  (`socialdrive.sim.batch.planner`, batch only: `planners=False` leaves them out);
 * `estimate`, the scripted counterpart of DQN-YI: at every step P(yield) of the TV from the
   intention model (the features of `interaction_state()`, as `IntentionObservation` computes
   them), then the gap rule trusting the TV when P(yield) >= `threshold`, wary otherwise (the
   oracle's rule with the estimated intention); in a stream, P(yield) of each TV (pair by pair)
   and the trust TV by TV.
 
-`voi_success` = success(oracle) - the best blind success (the best of cautious, trusting and
-wary), in points; `recovered` = (success(estimate) - best blind) / (success(oracle) - best
+`voi_success` = success(oracle) - the best blind success (the best of `BLIND`: cautious,
+trusting, wary and planner-blind), in points; `voi_time` and `voi_courtesy` the oracle's mean
+time to the lane change and courtesy measure minus the best blind policy's; `recovered` = (success(estimate) - best blind) / (success(oracle) - best
 blind).  Both with a paired percentile bootstrap over episodes: each resample draws episodes
 (the same draw for every policy) and takes the best blind policy of that resample, so the
 choice of the better blind policy is inside the interval.
 
 Memory does not grow with the episodes beyond a few bytes each: each policy's episodes are kept
-as `EpisodeArrays` (the numbers the summaries read, 14 bytes an episode), the batch backend runs
+as `EpisodeArrays` (the numbers the summaries read, 18 bytes an episode), the batch backend runs
 them in chunks (`iter_batch_episodes`) and the bootstraps draw their resamples a block at a time
 (`intervals.resample_blocks`); the numbers are those of one lockstep run and one draw.  Episodes
 are bounded by `MAX_EPISODES`.
@@ -283,6 +287,9 @@ class Voi:
     #: of oracle - of the best blind policy, over the episodes with a lane change; < 0: the
     #: oracle makes the TVs brake less
     voi_courtesy: tuple[float, float, float] = (math.nan, math.nan, math.nan)
+    #: points: success(planner-informed) - success(planner-blind), 95 % paired bootstrap: the
+    #: value of the intention to the look-ahead planner (nan without the planners)
+    voi_planner: tuple[float, float, float] = (math.nan, math.nan, math.nan)
 
 
 def _blind_order(present) -> list[str]:
@@ -309,7 +316,8 @@ def paired_voi(results: Mapping[str, Outcomes], n_boot: int = N_BOOT, seed: int 
     steps = {k: a.lane_change_step.astype(np.float64) for k, a in arrays.items()}
     brakes = {k: np.where(changed[k], a.tv_brake.astype(np.float64), 0.0)
               for k, a in arrays.items()}
-    used = [*blind, "oracle", "estimate"]
+    planners = "planner-informed" in success and "planner-blind" in success
+    used = [*blind, "oracle", "estimate", *(["planner-informed"] if planners else [])]
 
     def stats(sums: Mapping[str, Mapping[str, np.ndarray]]):
         """From per-policy sums over (resampled) episodes: gain, ratio, time and courtesy."""
@@ -324,7 +332,9 @@ def paired_voi(results: Mapping[str, Outcomes], n_boot: int = N_BOOT, seed: int 
                 of = lambda k: sums[k][key] / sums[k]["changed"]  # noqa: B023, E731
                 best = np.take_along_axis(np.stack([of(k) for k in blind]), pick[None], 0)[0]
                 diffs.append(of("oracle") - best)
-        return gain, np.where(gain > 0, ratio, np.nan), diffs[0], diffs[1], pick
+        planner = (sums["planner-informed"]["success"] - sums["planner-blind"]["success"]) / n \
+            if planners else np.full(pick.shape, np.nan)
+        return gain, np.where(gain > 0, ratio, np.nan), diffs[0], diffs[1], planner, pick
 
     def sums_of(idx=None):
         out = {}
@@ -335,20 +345,21 @@ def paired_voi(results: Mapping[str, Outcomes], n_boot: int = N_BOOT, seed: int 
                           else v[idx].sum(axis=1, dtype=np.float64)) for c, v in cols.items()}
         return out
 
-    gain, ratio, d_steps, d_brake, pick = stats(sums_of())
+    gain, ratio, d_steps, d_brake, d_planner, pick = stats(sums_of())
     best = blind[int(pick)]
     rng = np.random.default_rng(seed)
     parts: list[tuple] = []
     for idx in resample_blocks(rng, n, n_boot):  # the same draw for every policy: paired
-        parts.append(stats(sums_of(idx))[:4])
-    b_gain, b_ratio, b_steps, b_brake = (np.concatenate(p) for p in zip(*parts, strict=True))
+        parts.append(stats(sums_of(idx))[:5])
+    b_gain, b_ratio, b_steps, b_brake, b_planner = (np.concatenate(p)
+                                                    for p in zip(*parts, strict=True))
     lo, hi = np.quantile(b_gain, [0.025, 0.975])
     ok = b_ratio[np.isfinite(b_ratio)]
     r_lo, r_hi = np.quantile(ok, [0.025, 0.975]) if ok.size else (math.nan, math.nan)
     return Voi(best, (100 * float(gain), 100 * float(lo), 100 * float(hi)),
                (float(ratio), float(r_lo), float(r_hi)), int(ok.size),
                _interval(d_steps, b_steps, 1.0 / policy_frequency),
-               _interval(d_brake, b_brake, 1.0))
+               _interval(d_brake, b_brake, 1.0), _interval(d_planner, b_planner, 100.0))
 
 
 def _interval(point, boot, scale: float) -> tuple[float, float, float]:
@@ -404,6 +415,8 @@ def voi_row(s: VoiSettings, results: Mapping[str, Outcomes] | VoiSummary) -> dic
     row["voi_time"], row["voi_time_lo"], row["voi_time_hi"] = (fin(x, 3) for x in v.voi_time)
     row["voi_courtesy"], row["voi_courtesy_lo"], row["voi_courtesy_hi"] = (
         fin(x, 3) for x in v.voi_courtesy)
+    row["voi_planner"], row["voi_planner_lo"], row["voi_planner_hi"] = (
+        fin(x, 3) for x in v.voi_planner)
     row["episodes"] = s.episodes
     return row
 
@@ -452,4 +465,9 @@ def format_voi(s: VoiSettings, results: Mapping[str, Outcomes] | VoiSummary) -> 
     lines.append(f"voi_courtesy={c[0]:+.3f} [{c[1]:+.3f}, {c[2]:+.3f}] m/s^2 (mean strongest TV "
                  "braking after the lane-change decision, oracle - best blind, over the episodes "
                  "with a lane change; < 0: gentler)")
+    if math.isfinite(v.voi_planner[0]):
+        pl = v.voi_planner
+        lines.append(f"voi_planner={pl[0]:+.2f} [{pl[1]:+.2f}, {pl[2]:+.2f}] (points: "
+                     "success(planner-informed) - success(planner-blind), paired bootstrap: the "
+                     "intention's value to the look-ahead planner)")
     return "\n".join(lines)
