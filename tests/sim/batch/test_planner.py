@@ -176,27 +176,33 @@ def test_the_planner_merges_only_where_no_copy_collides():
 
 def test_courtesy_tracker_against_the_frame_log():
     """tv_brake_max = the strongest braking of any TV at the frames from the AV's lane-change
-    decision on, read from every frame's recorded accelerations."""
+    decision on, tv_brake_loss = the sum over those frames and the TVs of the braking times
+    the frame's 0.1 s, read from every frame's recorded accelerations."""
     sim = _sim(30, steps=0)
     sim.record = True
     expected = np.zeros(30)
+    loss = np.zeros(30)
     rng = np.random.default_rng(3)
     for step in range(14):
         actions = np.where(rng.random(30) < 0.3, LANE_LEFT, 1) if step < 4 else np.ones(30, int)
         sim.step(actions)
         for rec in sim.frame_records:
             committed = sim.state.target_lane[:, AV] != sim.start_lane  # set at the step's frame 0
-            braking = np.maximum(-rec["acc"][:, 2:], 0.0).max(axis=1)
-            expected = np.where(committed, np.maximum(expected, braking), expected)
+            braking = np.maximum(-rec["acc"][:, 2:], 0.0)
+            expected = np.where(committed, np.maximum(expected, braking.max(axis=1)), expected)
+            loss = loss + np.where(committed, braking.sum(axis=1) * 0.1, 0.0)
     intact = ~sim.state.crashed[:, 2:].any(axis=1)  # a crashed TV's frames are left out
     assert (expected[intact] > 0).any() and (~intact).any()
     np.testing.assert_array_equal(sim.tv_brake_max[intact], expected[intact])
-    assert (sim.tv_brake_max <= expected).all()
-    expected = sim.tv_brake_max.copy()
+    np.testing.assert_array_equal(sim.tv_brake_loss[intact], loss[intact])
+    assert (sim.tv_brake_max <= expected).all() and (sim.tv_brake_loss <= loss).all()
+    assert (loss[intact] > expected[intact] * 0.1).any()  # a sum of several frames' braking
+    expected, loss = sim.tv_brake_max.copy(), sim.tv_brake_loss.copy()
     sim.reset(np.array([0, 1]), {k: v[:2] for k, v in sample_scenarios(
         sim.config, np.random.default_rng(9), 2).items()})
     np.testing.assert_array_equal(sim.ended_tv_brake_max[:2], expected[:2])
-    assert (sim.tv_brake_max[:2] == 0).all()
+    np.testing.assert_array_equal(sim.ended_tv_brake_loss[:2], loss[:2])
+    assert (sim.tv_brake_max[:2] == 0).all() and (sim.tv_brake_loss[:2] == 0).all()
 
 
 def test_the_episode_runner_keeps_each_first_episodes_courtesy():
@@ -210,10 +216,12 @@ def test_the_episode_runner_keeps_each_first_episodes_courtesy():
     sim = BatchSimulator(n, STREAM)
     sim.reset(np.arange(n), sample_scenarios(sim.config, np.random.default_rng(2), n))
     policy = make_batch_policy("wary")
-    expected = np.full(n, np.nan)
+    expected, loss = np.full(n, np.nan), np.full(n, np.nan)
     while np.isnan(expected).any():
         sim.step(policy(sim))
         ended = (sim.terminated() | sim.truncated()) & np.isnan(expected)
         expected[ended] = sim.tv_brake_max[ended]
+        loss[ended] = sim.tv_brake_loss[ended]
     assert (expected > 0).any()
     np.testing.assert_array_equal(part.tv_brake_max, expected)
+    np.testing.assert_array_equal(part.tv_brake_loss, loss)

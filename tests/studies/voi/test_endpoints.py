@@ -28,14 +28,14 @@ def _arrays(success, steps, brake):
     a = EpisodeArrays(len(success))
     a.outcome[:] = np.where(np.asarray(success, bool), 1, 2)  # success, or neither
     a.lane_change_step[:] = steps
-    a.tv_brake[:] = brake
+    a.courtesy[:] = brake
     return a
 
 
 def test_time_and_courtesy_hand_worked():
     """Best blind by success: planner-blind (3/4). Its lane changes at steps 2, 4, 6 (mean
     4 steps = 2 s at 2 Hz) and brakes 1, 2, 3 (mean 2); oracle's at steps 2, 2 (1 s), brakes
-    0.5, 1.5 (mean 1.0): voi_time = -1 s, voi_courtesy = -1 m/s^2. The episode without a lane
+    0.5, 1.5 (mean 1.0): voi_time = -1 s, voi_courtesy = -1 m/s. The episode without a lane
     change counts in neither mean (its brake value is ignored)."""
     none = [0, 0, 0, 0]
     results = {
@@ -83,7 +83,7 @@ def test_time_and_courtesy_intervals_are_a_loop_over_the_resamples_of_one_draw()
         def mean(k, what, r=r):
             has = results[k].lane_change_step[r] > 0
             values = (results[k].lane_change_step[r] / 2.0 if what == "time"
-                      else results[k].tv_brake[r].astype(float))
+                      else results[k].courtesy[r].astype(float))
             return values[has].mean()
 
         times.append(mean("oracle", "time") - mean(best, "time"))

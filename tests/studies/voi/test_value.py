@@ -261,14 +261,14 @@ def test_the_batch_episodes_run_a_chunk_at_a_time_with_the_numbers_of_one_lockst
     assert format_voi(s, chunked) == format_voi(s, whole)
 
 
-def test_each_policy_keeps_18_bytes_an_episode(tiny):
+def test_each_policy_keeps_22_bytes_an_episode(tiny):
     from socialdrive.studies.voi.value import EpisodeArrays
 
     _, results = tiny
     for name in VOI_POLICIES:
         a = results[name]
         assert isinstance(a, EpisodeArrays) and len(a) == 60
-        assert sum(getattr(a, k).nbytes for k in EpisodeArrays.__slots__) == 18 * 60
+        assert sum(getattr(a, k).nbytes for k in EpisodeArrays.__slots__) == 22 * 60
 
 
 def _arrays(success):

@@ -64,17 +64,19 @@ def iter_batch_episodes(policy: str | Callable, episodes: int,
 
 
 class EpisodeList(list):
-    """A list of `EpisodeOutcome`, one per env in env order, with `tv_brake_max` (float (n,)):
-    each episode's `BatchSimulator.tv_brake_max` (m/s^2, the courtesy endpoint of
-    `socialdrive voi`, which the episode recorder shared with highway-env does not keep)."""
+    """A list of `EpisodeOutcome`, one per env in env order, with `tv_brake_max` and
+    `tv_brake_loss` (float (n,)): each episode's `BatchSimulator.tv_brake_max` (m/s^2) and
+    `tv_brake_loss` (m/s), the courtesy measures of `socialdrive voi`, which the episode
+    recorder shared with highway-env does not keep."""
 
     tv_brake_max: np.ndarray
+    tv_brake_loss: np.ndarray
 
 
 def _first_episodes(env: RecordEpisodes, sim, act: Callable, n: int) -> EpisodeList:
     """Step the `n` envs until each has ended its first episode; those episodes, in env order."""
     outcomes: list[EpisodeOutcome | None] = [None] * n
-    brakes = np.zeros(n)
+    brakes, losses = np.zeros(n), np.zeros(n)
     left = n
     while left:
         env.step(act(sim))
@@ -82,7 +84,8 @@ def _first_episodes(env: RecordEpisodes, sim, act: Callable, n: int) -> EpisodeL
             if outcomes[i] is None:
                 outcomes[i] = outcome
                 brakes[i] = sim.ended_tv_brake_max[i]  # the vector env has reset env i already
+                losses[i] = sim.ended_tv_brake_loss[i]
                 left -= 1
     out = EpisodeList(outcomes)
-    out.tv_brake_max = brakes
+    out.tv_brake_max, out.tv_brake_loss = brakes, losses
     return out

@@ -77,9 +77,14 @@ class BatchSimulator:
         #: of -acceleration, crashed TVs left out, 0 if none braked) since the AV's lane-change decision (its target
         #: lane no longer the start lane), this episode: the courtesy endpoint of `socialdrive voi`
         self.tv_brake_max = np.zeros(self.n)
-        #: the same of the episode each env ended at its last reset (read once the vector env
-        #: has reset it: its SAME_STEP autoreset comes before the caller sees the step)
+        #: m/s >= 0, per env: the speed the TVs lost to braking since then, summed over the TVs
+        #: (the sum over the frames and the TVs of max(0, -acceleration) dt, crashed TVs left
+        #: out): the courtesy endpoint of `socialdrive voi`
+        self.tv_brake_loss = np.zeros(self.n)
+        #: the same two of the episode each env ended at its last reset (read once the vector
+        #: env has reset it: its SAME_STEP autoreset comes before the caller sees the step)
         self.ended_tv_brake_max = np.zeros(self.n)
+        self.ended_tv_brake_loss = np.zeros(self.n)
 
     @property
     def intention(self) -> np.ndarray:
@@ -153,7 +158,9 @@ class BatchSimulator:
         self.intentions_joined[rows] = [",".join(r) for r in sc["tv_intention"]]
         self.follower_intention[rows] = NO_FOLLOWER
         self.ended_tv_brake_max[rows] = self.tv_brake_max[rows]
+        self.ended_tv_brake_loss[rows] = self.tv_brake_loss[rows]
         self.tv_brake_max[rows] = 0.0
+        self.tv_brake_loss[rows] = 0.0
 
     # ------------------------------------------------------------------ copies
     def copy(self, rows=None, reps: int = 1) -> BatchSimulator:
@@ -181,8 +188,9 @@ class BatchSimulator:
                                 reaction_time=new.reactions)
         new.intentions_joined = take(self.intentions_joined)
         new.follower_intention = take(self.follower_intention)
-        new.tv_brake_max = take(self.tv_brake_max)
+        new.tv_brake_max, new.tv_brake_loss = take(self.tv_brake_max), take(self.tv_brake_loss)
         new.ended_tv_brake_max = take(self.ended_tv_brake_max)
+        new.ended_tv_brake_loss = take(self.ended_tv_brake_loss)
         new.noise = ObservationNoise(n=new.n)
         new.record, new.frame_records = False, []
         return new
@@ -241,9 +249,11 @@ class BatchSimulator:
         s.x, s.y, s.h, s.v = x, y, h, v
         s.cos_h, s.sin_h = np.cos(h), np.sin(h)
         committed = s.target_lane[:, AV] != self.start_lane
-        if committed.any():  # the courtesy endpoint: the TVs' strongest braking since then
-            braking = np.maximum(np.where(s.crashed[:, TV:], 0.0, -s.acc[:, TV:]).max(axis=1), 0.0)
-            np.maximum(self.tv_brake_max, np.where(committed, braking, 0.0), out=self.tv_brake_max)
+        if committed.any():  # the courtesy measures: the TVs' braking since then
+            braking = np.maximum(np.where(s.crashed[:, TV:], 0.0, -s.acc[:, TV:]), 0.0)
+            np.maximum(self.tv_brake_max, np.where(committed, braking.max(axis=1), 0.0),
+                       out=self.tv_brake_max)
+            self.tv_brake_loss += np.where(committed, braking.sum(axis=1) * dt, 0.0)
         if (x >= LANE_LENGTH - VEHICLE_LENGTH / 2).any():
             raise RuntimeError("a vehicle reached the end of the 10 km road (follow_road not modelled)")
         s.lane = closest_lane(x, y, h, self.lanes)

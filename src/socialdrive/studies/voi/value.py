@@ -118,16 +118,19 @@ _CODES = {k: i for i, k in enumerate(OUTCOMES)}
 
 class EpisodeArrays:
     """One policy's episodes as the VOI's summaries read them, in episode order: compact arrays
-    of 18 bytes an episode (a list of `EpisodeOutcome` takes about a kilobyte an episode).
+    of 22 bytes an episode (a list of `EpisodeOutcome` takes about a kilobyte an episode).
 
     `outcome` (int8): the index in OUTCOMES of the episode's outcome; `lane_change_step`
     (int32): `EpisodeOutcome.lane_change_step`, 0 without a lane change; `episode_return`
     (float64); `tv_yields` (bool): `tv_intention` is yielding (the scenario's, the same for
-    every policy: the pairing); `tv_brake` (float32): the courtesy measure, the strongest
-    braking of any TV since the AV's lane-change decision (m/s^2, `BatchSimulator.tv_brake_max`;
-    nan where the backend does not give it: highway-env)."""
+    every policy: the pairing); `courtesy` (float32): the courtesy measure, the speed the TVs
+    lost to braking since the AV's lane-change decision, summed over the TVs (m/s,
+    `BatchSimulator.tv_brake_loss`); `brake_max` (float32): the strongest braking of any TV
+    since then (m/s^2, `BatchSimulator.tv_brake_max`); both nan where the backend does not give
+    them (highway-env)."""
 
-    __slots__ = ("outcome", "lane_change_step", "episode_return", "tv_yields", "tv_brake")
+    __slots__ = ("outcome", "lane_change_step", "episode_return", "tv_yields", "courtesy",
+                 "brake_max")
     __hash__ = None  # type: ignore[assignment]  (mutable arrays)
 
     def __init__(self, n: int) -> None:
@@ -135,7 +138,8 @@ class EpisodeArrays:
         self.lane_change_step = np.zeros(n, dtype=np.int32)
         self.episode_return = np.zeros(n, dtype=np.float64)
         self.tv_yields = np.zeros(n, dtype=bool)
-        self.tv_brake = np.full(n, np.nan, dtype=np.float32)
+        self.courtesy = np.full(n, np.nan, dtype=np.float32)
+        self.brake_max = np.full(n, np.nan, dtype=np.float32)
 
     @classmethod
     def of(cls, outcomes: Sequence[EpisodeOutcome]) -> EpisodeArrays:
@@ -152,8 +156,9 @@ class EpisodeArrays:
                                                 np.int32, n)
         self.episode_return[at] = np.fromiter((o.episode_return for o in outcomes), np.float64, n)
         self.tv_yields[at] = np.fromiter((o.tv_intention == YIELDING for o in outcomes), bool, n)
-        brakes = getattr(outcomes, "tv_brake_max", None)  # the batch runner's `EpisodeList`
-        self.tv_brake[at] = np.nan if brakes is None else brakes
+        for name, key in (("courtesy", "tv_brake_loss"), ("brake_max", "tv_brake_max")):
+            values = getattr(outcomes, key, None)  # the batch runner's `EpisodeList`
+            getattr(self, name)[at] = np.nan if values is None else values
         return start + n
 
     def __len__(self) -> int:
@@ -167,7 +172,7 @@ class EpisodeArrays:
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, EpisodeArrays):
             return NotImplemented
-        return all(np.array_equal(getattr(self, k), getattr(other, k), equal_nan=k == "tv_brake")
+        return all(np.array_equal(getattr(self, k), getattr(other, k), equal_nan=k in ("courtesy", "brake_max"))
                for k in self.__slots__)
 
 
@@ -253,9 +258,11 @@ class PolicySummary:
     lane_change_time: tuple[float, float, float]  # s: mean, bootstrap 95 % (episodes with one)
     lane_changes: int
     episode_return: tuple[float, float, float]
-    #: m/s^2: the TVs' strongest braking after the AV's lane-change decision, mean over the
-    #: episodes with a lane change, bootstrap 95 % (nan on highway-env)
+    #: m/s: the speed the TVs lost to braking after the AV's lane-change decision, mean over
+    #: the episodes with a lane change, bootstrap 95 % (nan on highway-env)
     courtesy: tuple[float, float, float] = (math.nan, math.nan, math.nan)
+    #: m/s^2: the TVs' strongest braking after the decision, the same mean
+    brake_max: tuple[float, float, float] = (math.nan, math.nan, math.nan)
 
 
 def summarise_policy(outcomes: Outcomes, policy_frequency: float) -> PolicySummary:
@@ -266,12 +273,16 @@ def summarise_policy(outcomes: Outcomes, policy_frequency: float) -> PolicySumma
     steps = e.lane_change_step
     times = steps[steps > 0] / policy_frequency
     returns = e.episode_return
-    brakes = e.tv_brake[steps > 0].astype(np.float64)
-    brakes = brakes if np.isfinite(brakes).all() else np.zeros(0)
     mean = lambda x: float(np.mean(x)) if len(x) else math.nan  # noqa: E731
+
+    def changed(values):  # over the episodes with a lane change; none where the backend has none
+        x = values[steps > 0].astype(np.float64)
+        x = x if np.isfinite(x).all() else np.zeros(0)
+        return (mean(x), *bootstrap_mean(x))
+
     return PolicySummary(n, counts, rates, (mean(times), *bootstrap_mean(times)), len(times),
-                         (mean(returns), *bootstrap_mean(returns)),
-                         (mean(brakes), *bootstrap_mean(brakes)))
+                         (mean(returns), *bootstrap_mean(returns)), changed(e.courtesy),
+                         changed(e.brake_max))
 
 
 @dataclass(frozen=True)
@@ -283,9 +294,9 @@ class Voi:
     #: s: mean time to the lane change of oracle - of the best blind policy (each over its
     #: episodes with a lane change), 95 % paired bootstrap; < 0: the oracle merges sooner
     voi_time: tuple[float, float, float] = (math.nan, math.nan, math.nan)
-    #: m/s^2: mean courtesy measure (the TVs' strongest braking after the lane-change decision)
-    #: of oracle - of the best blind policy, over the episodes with a lane change; < 0: the
-    #: oracle makes the TVs brake less
+    #: m/s: mean courtesy measure (the speed the TVs lost to braking after the lane-change
+    #: decision) of oracle - of the best blind policy, over the episodes with a lane change;
+    #: < 0: the oracle makes the TVs brake less
     voi_courtesy: tuple[float, float, float] = (math.nan, math.nan, math.nan)
     #: points: success(planner-informed) - success(planner-blind), 95 % paired bootstrap: the
     #: value of the intention to the look-ahead planner (nan without the planners)
@@ -314,7 +325,7 @@ def paired_voi(results: Mapping[str, Outcomes], n_boot: int = N_BOOT, seed: int 
     # the courtesy measure (0 elsewhere) with the 0/1 indicator
     changed = {k: (a.lane_change_step > 0) for k, a in arrays.items()}
     steps = {k: a.lane_change_step.astype(np.float64) for k, a in arrays.items()}
-    brakes = {k: np.where(changed[k], a.tv_brake.astype(np.float64), 0.0)
+    brakes = {k: np.where(changed[k], a.courtesy.astype(np.float64), 0.0)
               for k, a in arrays.items()}
     planners = "planner-informed" in success and "planner-blind" in success
     used = [*blind, "oracle", "estimate", *(["planner-informed"] if planners else [])]
@@ -407,6 +418,7 @@ def voi_row(s: VoiSettings, results: Mapping[str, Outcomes] | VoiSummary) -> dic
                 round(100 * rate, 3), round(100 * lo, 3), round(100 * hi, 3))
         row[f"{name}_merge_s"] = fin(p.lane_change_time[0], 3)
         row[f"{name}_courtesy"] = fin(p.courtesy[0], 3)
+        row[f"{name}_brake_max"] = fin(p.brake_max[0], 3)
     v = summary.voi
     row["best_blind"] = v.best_blind
     row["voi_success"], row["voi_lo"], row["voi_hi"] = (round(x, 3) for x in v.voi_success)
@@ -440,7 +452,8 @@ def format_voi(s: VoiSettings, results: Mapping[str, Outcomes] | VoiSummary) -> 
     lines = [f"voi: preset={preset} backend={s.backend} episodes={s.episodes} seed={s.seed} "
              f"threshold={s.threshold} (rates %, Wilson 95 %; means, bootstrap 95 %)",
              f"{'policy':<16} {'collision %':>22} {'success %':>22} {'neither %':>22} "
-             f"{'lane change s (n)':>28} {'courtesy m/s^2':>23} {'return':>26}"]
+             f"{'lane change s (n)':>28} {'courtesy m/s':>23} {'max brake m/s^2':>23} "
+             f"{'return':>26}"]
     pct = lambda r: f"{100 * r[0]:6.2f} [{100 * r[1]:5.2f}, {100 * r[2]:6.2f}]"  # noqa: E731
     num = lambda m: f"{m[0]:7.2f} [{m[1]:7.2f}, {m[2]:7.2f}]"  # noqa: E731
     small = lambda m: f"{m[0]:5.2f} [{m[1]:5.2f}, {m[2]:5.2f}]"  # noqa: E731
@@ -448,7 +461,7 @@ def format_voi(s: VoiSettings, results: Mapping[str, Outcomes] | VoiSummary) -> 
         p = summary.policies[name]
         lines.append(f"{name:<16} {pct(p.rates['collision']):>22} {pct(p.rates['success']):>22} "
                      f"{pct(p.rates['neither']):>22} {num(p.lane_change_time) + f' ({p.lane_changes})':>28} "
-                     f"{small(p.courtesy):>23} {num(p.episode_return):>26}")
+                     f"{small(p.courtesy):>23} {small(p.brake_max):>23} {num(p.episode_return):>26}")
     v = summary.voi
     g, r = v.voi_success, v.recovered
     lines.append(f"best_blind={v.best_blind} (voi_success: success(oracle) - best blind, points, "
@@ -462,9 +475,9 @@ def format_voi(s: VoiSettings, results: Mapping[str, Outcomes] | VoiSummary) -> 
     tm, c = v.voi_time, v.voi_courtesy
     lines.append(f"voi_time={tm[0]:+.3f} [{tm[1]:+.3f}, {tm[2]:+.3f}] s (mean time to the lane "
                  "change, oracle - best blind, over the episodes with one; < 0: sooner)")
-    lines.append(f"voi_courtesy={c[0]:+.3f} [{c[1]:+.3f}, {c[2]:+.3f}] m/s^2 (mean strongest TV "
-                 "braking after the lane-change decision, oracle - best blind, over the episodes "
-                 "with a lane change; < 0: gentler)")
+    lines.append(f"voi_courtesy={c[0]:+.3f} [{c[1]:+.3f}, {c[2]:+.3f}] m/s (mean speed the TVs "
+                 "lost to braking after the lane-change decision, oracle - best blind, over the "
+                 "episodes with a lane change; < 0: gentler)")
     if math.isfinite(v.voi_planner[0]):
         pl = v.voi_planner
         lines.append(f"voi_planner={pl[0]:+.2f} [{pl[1]:+.2f}, {pl[2]:+.2f}] (points: "
