@@ -15,7 +15,8 @@ from socialdrive.cli.options import env_config_overrides
 #: `socialdrive.studies.voi.value.MAX_EPISODES` (not imported here: the CLI imports the
 #: experiments when a command runs)
 MAX_EPISODES = 10_000_000
-EPISODES_HELP = f"(1 to {MAX_EPISODES:,}; batch: about 550 a second, 70 bytes each)"
+EPISODES_HELP = (f"(1 to {MAX_EPISODES:,}; batch: about 550 a second with --no-planners, 20-30 "
+                 "with the planners; 90 bytes each)")
 
 
 def _check_episodes(command: str, episodes: int) -> None:

@@ -242,10 +242,11 @@ def test_the_bound_is_the_one_the_help_shows():
 def test_the_batch_episodes_run_a_chunk_at_a_time_with_the_numbers_of_one_lockstep(
         monkeypatch):
     """At most CHUNK envs in lockstep whatever the episodes (here 8: two chunks and four
-    episodes), and every number is that of the 20 in one lockstep."""
+    episodes), and every number is that of the 20 in one lockstep (the scripted policies; the
+    blind and informed planners' copies are drawn over a chunk's envs, as `random`'s actions)."""
     from socialdrive.sim.batch import episodes as batch_episodes
 
-    s = VoiSettings(episodes=20, seed=4, config={"duration": 3})
+    s = VoiSettings(episodes=20, seed=4, config={"duration": 3}, planners=False)
     whole = run_voi(s, progress=False)  # one chunk
     real, sizes = batch_episodes.BatchVectorEnv, []
 
@@ -256,7 +257,7 @@ def test_the_batch_episodes_run_a_chunk_at_a_time_with_the_numbers_of_one_lockst
     monkeypatch.setattr(batch_episodes, "BatchVectorEnv", recording)
     monkeypatch.setattr(batch_episodes, "CHUNK", 8, raising=False)
     chunked = run_voi(s, progress=False)
-    assert sizes == [8, 8, 4] * len(VOI_POLICIES)
+    assert sizes == [8, 8, 4] * len(s.policies)
     assert chunked == whole
     assert format_voi(s, chunked) == format_voi(s, whole)
 

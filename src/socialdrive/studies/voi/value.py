@@ -58,8 +58,10 @@ BACKENDS = ("batch", "highway")
 N_BOOT = 2000
 #: most episodes of a VOI (`socialdrive voi`, and each cell of `voi-map`), which a 2-core
 #: machine runs: measured on one core (interactive preset, batch), about 550 episodes of the
-#: five policies a second (1e7: 5 h) and the summaries' bootstraps 35 min more at 1e7; memory
-#: about 0.5 GB plus 14 bytes an episode and policy (1e7: 0.7 GB; the bootstraps' peak at 1e7
+#: five policies a second (1e7: 5 h) and the summaries' bootstraps 35 min more at 1e7 (with the
+#: look-ahead planners 17-26 episodes of the eight a second, measured on the interactive and
+#: dense presets: 1e7 would take about a week); memory about 0.5 GB plus 22 bytes an episode and
+#: policy (1e7: 0.7 GB; the bootstraps' peak at 1e7
 #: stays under 1 GB, within a 5 GB limit of address space)
 MAX_EPISODES = 10_000_000
 EPISODES = integer(1, MAX_EPISODES)
