@@ -197,6 +197,7 @@ class BatchSimulator:
         new.ended_tv_brake_max = take(self.ended_tv_brake_max)
         new.ended_tv_brake_loss = take(self.ended_tv_brake_loss)
         new.noise = ObservationNoise(n=new.n)
+        new.obs_rows = take(self.obs_rows)  # its own: `observe(rows)` writes into it
         new.record, new.frame_records = False, []
         return new
 
