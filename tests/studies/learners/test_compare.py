@@ -105,8 +105,10 @@ def test_tables_put_the_folders_numbers_beside_the_papers(tmp_path):
     # the ablation only in ablations.csv: one seed, its own row; DQN not taken twice
     assert "| DQN-history |  | 25.0 [25.0, 25.0] (1) |  |" in md
     assert md.count("| DQN | 83.10") == 1
-    assert "| interactive | 10000 | 97.86 | wary | 97.83 | +0.03 [-0.12, +0.18] | `abc1234` |" in md
-    assert "| paper | | | | | not given (--voi) | |" in md
+    # a VOI file written before the planners: voi_planner "not run"
+    assert ("| interactive | 10000 | 97.86 | wary | 97.83 | +0.03 [-0.12, +0.18] | not run | "
+            "`abc1234` |") in md
+    assert "| paper | | | | | not given (--voi) | | |" in md
     # H1 on success: mean(YI) - mean(DQN) = 0.96 - 0.92 = +4.00 points, Welch 95 % by scipy
     ci = ttest_ind(SUCCESS["DQN-YI"], SUCCESS["DQN"], equal_var=False).confidence_interval()
     assert (f"| paper | exploratory | H1: DQN-YI - DQN | 3 vs 3 | +4.00 [{100 * ci.low:+.2f}, "

@@ -40,6 +40,8 @@ from socialdrive.studies.learners.table import PAPER_TABLE_II, method_order
 #: the learners the reward-curve panels show (the hypotheses' three)
 CURVE_METHODS = (BASELINE, INFERRED, ORACLE)
 FILES = ("README.md", "seed_spread.png", "reward_curves.png")
+#: the intention's value to the look-ahead planner (planner-informed - planner-blind)
+_VOI_PLANNER = ("voi_planner", "voi_planner_lo", "voi_planner_hi")
 _VOI_NEEDS = ("preset", "oracle_success", "best_blind", "voi_success", "voi_lo", "voi_hi",
               "episodes", "revision")
 
@@ -203,6 +205,8 @@ def read_voi(path: str | Path) -> dict[str, Any]:
     for k in ("oracle_success", "voi_success", "voi_lo", "voi_hi", "episodes",
               f"{row['best_blind']}_success"):
         row[k] = _number(p, 2, k, row.get(k))
+    for k in _VOI_PLANNER:  # files written before the planners have none
+        row[k] = _number(p, 2, k, row[k]) if row.get(k) not in (None, "", "nan") else None
     return row
 
 
@@ -238,21 +242,27 @@ def render_markdown(presets: Sequence[PresetResults], header: str) -> str:
                          + " | ".join(cells) + " |")
         lines.append("")
     lines += ["## The value of information (scripted drivers, `socialdrive voi`)", "",
-              "The oracle (told every TV's intention) against the best blind gap rule on the "
+              "The oracle (the gap rule told every TV's intention) against the best blind "
+              "policy (the gap rules and, where it ran, the blind look-ahead planner) on the "
               "same episodes: voi_success = success(oracle) - success(best blind), points, "
-              "paired bootstrap 95 % over episodes. The most a learner can gain from knowing "
-              "the intention, if it drives no better than these rules.", "",
+              "paired bootstrap 95 % over episodes; voi_planner = success(planner-informed) - "
+              "success(planner-blind), the intention's value to the planner (docs/studies/"
+              "voi.md).", "",
               "| preset | episodes | oracle success % | best blind | its success % | "
-              "voi_success | revision |", "| --- | --- | --- | --- | --- | --- | --- |"]
+              "voi_success | voi_planner | revision |",
+              "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     for p in presets:
         v = p.voi
         if v is None:
-            lines.append(f"| {p.name} | | | | | not given (--voi) | |")
+            lines.append(f"| {p.name} | | | | | not given (--voi) | | |")
             continue
+        planner = ("not run" if v.get("voi_planner") is None else
+                   f"{v['voi_planner']:+.2f} [{v['voi_planner_lo']:+.2f}, "
+                   f"{v['voi_planner_hi']:+.2f}]")
         lines.append(f"| {p.name} | {v['episodes']:.0f} | {v['oracle_success']:.2f} | "
                      f"{v['best_blind']} | {v[v['best_blind'] + '_success']:.2f} | "
                      f"{v['voi_success']:+.2f} [{v['voi_lo']:+.2f}, {v['voi_hi']:+.2f}] | "
-                     f"`{v['revision']}` |")
+                     f"{planner} | `{v['revision']}` |")
     lines += ["", "## H1-H3", "",
               "H1: DQN-YI - DQN; H2: DQN-oracle - DQN (the value of information to a learner); "
               "difference of the means over seeds in points, Welch 95 % interval, Holm's "
