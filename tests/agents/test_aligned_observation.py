@@ -108,3 +108,41 @@ def test_aligned_inputs_follow_the_rows_on_both_backends(backend, n, steps):
     assert checked > 4 * n  # TVs were in view, rows were checked
     if backend == "batch":
         assert finals > 0  # episodes ended: their last observations were checked
+
+
+def test_the_lane_end_row_is_not_a_tv_by_hand():
+    """`OBSTACLE_ROW` (-2, the lane end) and empty rows (-1) get flag 0 and value 0, like the AV
+    (0) and the FV (1); TV j's rows (2 + j) get TV j's value."""
+    from socialdrive.agents.observations import align_to_rows
+    from socialdrive.sim.observation import OBSTACLE_ROW
+
+    shown = np.array([[0, OBSTACLE_ROW, 3, 1, 2, -1]])
+    values = np.array([[0.25, 0.75]])
+    assert align_to_rows(values, shown).tolist() == [[0, 0, 0, 0, 1, 0.75, 0, 0, 1, 0.25, 0, 0]]
+
+
+@pytest.mark.parametrize("backend,n", [("batch", 4), ("highway", 2)])
+def test_aligned_inputs_skip_the_lane_end_row(backend, n):
+    """`us101`: the lane end's obstacle is a row of the observation (info obs_rows -2); the
+    aligned oracle gives it flag 0 and value 0, and the TVs' rows their own intentions."""
+    from socialdrive.sim.observation import OBSTACLE_ROW
+
+    config = {"preset": "us101"}
+    env = OracleObservation(socialdrive.make_vec(n, backend=backend, config=config, seed=5),
+                            aligned=True)
+    count = env.env.single_observation_space.shape[0]
+    base = count * 4
+    obs, info = env.reset(seed=5)
+    seen = 0
+    for _ in range(14):  # the AV starts 211 m short of the lane end, beyond perception (200 m)
+        rows = np.stack([np.asarray(info["obs_rows"][i], dtype=np.int64) for i in range(n)])
+        extra = obs[:, base:].reshape(n, count, 2)
+        flags = _flags(info, range(n))
+        for i, r in zip(*np.nonzero(rows == OBSTACLE_ROW), strict=True):
+            assert extra[i, r].tolist() == [0.0, 0.0]
+            seen += 1
+        for i, r in zip(*np.nonzero(rows >= 2), strict=True):
+            assert extra[i, r].tolist() == [1.0, flags[i, rows[i, r] - 2]]
+        obs, _, term, trunc, info = env.step(np.ones(n, dtype=np.int64))  # IDLE
+        assert not (term | trunc).any()
+    assert seen > 0

@@ -92,7 +92,7 @@ def test_us101_holds_the_ngsim_numbers():
     lo, hi = c["tv_reaction_time"]
     assert (lo, (lo + hi) / 2) == pytest.approx((0.0, 1.10), abs=0.05)
     assert (c["tv_passer_max_decel"], c["tv_passer_delayed_leader"]) == (2.5, True)
-    assert c["av_target_speeds"][0] == 0.0 and c["observation"]["vehicles_count"] == 10
+    assert c["av_target_speeds"][0] == 0.0 and c["observation"]["vehicles_count"] == 11
     env = BatchVectorEnv(2000, {"preset": "us101"}, seed=3)
     env.reset()
     assert (env.sim.state.x[:, 2:] > 5.0).all()

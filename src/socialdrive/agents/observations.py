@@ -12,8 +12,8 @@
   a stream: each TV's, k numbers).
 * `aligned=True` (both): the intention inputs follow the Kinematics rows instead of the TVs'
   stream order: for each row, a flag (the row shows a TV) and that TV's P(yield) or true
-  intention (0 on the AV's, the FV's and empty rows), from `info["obs_rows"]` (the vehicle each
-  row shows, which both backends report with the observation). A stream's TV j is then wherever
+  intention (0 on the AV's, the FV's, the lane end's and empty rows), from `info["obs_rows"]`
+  (the vehicle each row shows, which both backends report with the observation). A stream's TV j is then wherever
   the distance order puts it, as the Kinematics row it belongs to.
 * `HistoryObservation` (ablation): the last `k` Kinematics observations, newest first, zeros
   before the episode's first step: does the Bayesian network add anything beyond history?
@@ -134,8 +134,8 @@ def env_tv_count(env: VectorEnv, tv_count: int | None = None) -> int:
 def observed_rows(info: dict[str, Any], n: int, count: int, where: str,
                   rows: np.ndarray | None = None) -> np.ndarray:
     """(n, count) int64: the vehicle each Kinematics row shows (`info["obs_rows"]`: 0 the AV, 1
-    the FV, 2 + j TV j, -1 an empty row); envs outside `rows` (e.g. final_info's envs that did
-    not end) are -1."""
+    the FV, 2 + j TV j, -2 the lane end's obstacle, -1 an empty row); envs outside `rows` (e.g.
+    final_info's envs that did not end) are -1."""
     if "obs_rows" not in info:
         raise ValueError(f"{where}: the env's info has no 'obs_rows' (the vehicle each "
                          "observation row shows): aligned intention inputs need the "
@@ -148,7 +148,7 @@ def observed_rows(info: dict[str, Any], n: int, count: int, where: str,
 
 def align_to_rows(values: np.ndarray, shown: np.ndarray) -> np.ndarray:
     """(n, 2 * count) float32: for each Kinematics row r, [1 if it shows a TV else 0, that TV's
-    value of `values` (n, k) (0 for the AV, the FV and empty rows)]."""
+    value of `values` (n, k) (0 for the AV, the FV, the lane end's obstacle and empty rows)]."""
     n, k = values.shape
     tv = shown - TV
     is_tv = (tv >= 0) & (tv < k)

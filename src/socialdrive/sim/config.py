@@ -140,7 +140,8 @@ US101: dict[str, Any] = {
     "tv_max_decel": 4.9,  # the new followers' strongest tenth from d v_Vel / dt (p10 -4.89)
     "tv_count": US101_TV_COUNT,
     "duration": 30.0,  # s: the lane end at ~15 s, as long again to wait there
-    "observation": {"vehicles_count": 2 + US101_TV_COUNT},
+    # the AV, the FV, the eight TVs and the lane end's obstacle (a row of the observation)
+    "observation": {"vehicles_count": 3 + US101_TV_COUNT},
 }
 
 PRESETS: dict[str, dict[str, Any]] = {

@@ -7,6 +7,13 @@ vehicles as arrays of shape (1, V), V = 2 + tv_count).  It returns exactly what 
 row 0 the AV (absolute); then the other vehicles within PERCEPTION_DISTANCE, nearest first along
 the AV's lane (stable in road order on ties: the FV, then the TVs), relative to the AV; normalised by lmap to
 [-1, 1] with highway-env's ranges, clipped, zero rows for missing vehicles; float32.
+
+A road's obstacles (the lane end's, `av_lane_end`) are rows too when given (`objects`), as in
+highway-env's `KinematicObservation` (include_obstacles=True, its default): `Road.close_objects_to`
+lists the vehicles, then the objects, and sorts the whole list by |distance along the lane|
+(stable: an obstacle after the vehicles on a tie); an object is seen within PERCEPTION_DISTANCE
+and not more than two vehicle lengths behind the AV, whatever `see_behind`; its features are
+those of an `Obstacle` (speed 0, heading 0: vx = vy = 0). Its row's code is `OBSTACLE_ROW`.
 """
 
 from __future__ import annotations
@@ -25,6 +32,9 @@ from socialdrive.sim.constants import (
 )
 
 _COLUMNS = {"presence": 0, "x": 1, "y": 2, "vx": 3, "vy": 4}
+#: `observe_rows`' code of a row that shows an obstacle (the lane end); -1 is an empty row
+OBSTACLE_ROW = -2
+EMPTY_ROW = -1
 
 
 class KinematicsObserver:
@@ -49,21 +59,35 @@ class KinematicsObserver:
     def shape(self) -> tuple[int, int]:
         return (self.count, len(self.features))
 
-    def observe(self, x, y, cos_h, sin_h, v) -> np.ndarray:
+    def observe(self, x, y, cos_h, sin_h, v, objects=None) -> np.ndarray:
         """(N, vehicles_count, features) float32 from (N, V) arrays over the AV (column 0) and
-        the other vehicles in road order (the FV, then the TVs)."""
-        return self.observe_rows(x, y, cos_h, sin_h, v)[0]
+        the other vehicles in road order (the FV, then the TVs); `objects`: None (no obstacle)
+        or the obstacles' (x, y), arrays (N, M) (or broadcastable to them)."""
+        return self.observe_rows(x, y, cos_h, sin_h, v, objects)[0]
 
-    def observe_rows(self, x, y, cos_h, sin_h, v) -> tuple[np.ndarray, np.ndarray]:
+    def observe_rows(self, x, y, cos_h, sin_h, v, objects=None) -> tuple[np.ndarray, np.ndarray]:
         """`observe`, and which vehicle each row shows: (N, vehicles_count) int64, the column of
-        the (N, V) arrays (0 the AV, 1 the FV, 2 + j TV j), -1 for an empty row. Both come from
-        the same arrays, so with observation noise the rows are the noisy observation's."""
-        n, size = x.shape
+        the (N, V) arrays (0 the AV, 1 the FV, 2 + j TV j), `OBSTACLE_ROW` (-2) for an obstacle,
+        `EMPTY_ROW` (-1) for an empty row. Both come from the same arrays, so with observation
+        noise the rows are the noisy observation's (the obstacles are never noised: `objects`
+        come as given)."""
+        n, vehicles = x.shape
+        if objects is not None:  # the objects after the vehicles, as Road.close_objects_to
+            ox, oy = (np.broadcast_to(np.asarray(a, dtype=float), (n, np.shape(a)[-1]))
+                      for a in objects)
+            still = np.zeros_like(ox)
+            x, y = np.concatenate([x, ox], axis=1), np.concatenate([y, oy], axis=1)
+            v = np.concatenate([v, still], axis=1)  # an Obstacle: speed 0, heading 0
+            cos_h = np.concatenate([cos_h, still + 1.0], axis=1)
+            sin_h = np.concatenate([sin_h, still], axis=1)
+        size = x.shape[1]
         dist = x - x[:, [AV]]
         dy = y - y[:, [AV]]
         close = np.sqrt(dist * dist + dy * dy) < PERCEPTION_DISTANCE
         if not self.see_behind:
             close &= dist > -2 * VEHICLE_LENGTH
+        elif size > vehicles:  # objects behind are never seen, whatever see_behind
+            close[:, vehicles:] &= dist[:, vehicles:] > -2 * VEHICLE_LENGTH
         close = close[:, 1:]  # the others (the AV itself is row 0)
         # highway-env's close_vehicles_to: sorted by |distance along the lane|, stable in road
         # order on ties; the vehicles out of range last
@@ -88,6 +112,7 @@ class KinematicsObserver:
                     if self.clip:
                         col = np.minimum(np.maximum(col, -1), 1)  # np.clip, faster
             out[:, :k, j] = np.where(present, col, 0.0)[:, :k]
-        rows = np.full((n, self.count), -1, dtype=np.int64)
-        rows[:, :k] = np.where(present, order, -1)[:, :k]
+        shown = np.where(order < vehicles, order, OBSTACLE_ROW)
+        rows = np.full((n, self.count), EMPTY_ROW, dtype=np.int64)
+        rows[:, :k] = np.where(present, shown, EMPTY_ROW)[:, :k]
         return out.astype(np.float32), rows

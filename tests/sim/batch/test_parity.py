@@ -28,6 +28,7 @@ from socialdrive.sim.batch.vector_env import BatchVectorEnv
 from socialdrive.sim.constants import ENV_ID
 from socialdrive.sim.highway.env import ROLES
 from socialdrive.sim.highway.policies import make_policy
+from socialdrive.sim.observation import OBSTACLE_ROW
 
 TOL = 1e-6
 EPISODES = 24  # highway-env episodes per test (its cost); the bounded-passer test needs more
@@ -53,7 +54,8 @@ def _run_lockstep(policy: str, episodes: int, config=None, seed0: int = 0):
     first = [e.frame_log()[0] for e in envs]  # each episode's frame 0
     live = np.ones(episodes, dtype=bool)
     stats = {"collisions": 0, "lane_changes": 0, "fv_lane_changes": 0, "truncated": 0, "reached": 0,
-             "frames": 0, "tv_min_acc": 0.0, "followers": set(), "leaders": set()}
+             "frames": 0, "tv_min_acc": 0.0, "followers": set(), "leaders": set(),
+             "obstacle_rows": 0}  # steps whose observation shows the obstacle
     merged: dict[int, int | None] = {}
     while live.any():
         actions = np.array([hw_policies[i](e) if live[i] else 1 for i, e in enumerate(envs)])
@@ -94,6 +96,9 @@ def _run_lockstep(policy: str, episodes: int, config=None, seed0: int = 0):
             o = info_b["final_obs"][i] if ended else obs_b[i]
             inf = info_b["final_info"] if ended else info_b
             np.testing.assert_allclose(o, obs_h, rtol=0, atol=TOL)
+            # the vehicle (or the lane end's obstacle, OBSTACLE_ROW) each row shows
+            np.testing.assert_array_equal(inf["obs_rows"][i], info_h["obs_rows"])
+            stats["obstacle_rows"] += int((info_h["obs_rows"] == OBSTACLE_ROW).any())
             assert rew_b[i] == pytest.approx(rew_h, abs=TOL)
             assert (term_b[i], trunc_b[i]) == (term_h, trunc_h)
             for key in ("crashed", "lane_change_completed", "success", "tv_intention", "tv_ahead",
@@ -362,9 +367,17 @@ def test_step_parity_lane_end_av_stops_before_it():
     the obstacle, to the episode's end (truncated, no lane change: the outcome neither)."""
     stats = _run_lockstep(_stop_before_lane_end, 6, config=LANE_END_CONFIG, seed0=1100)
     assert stats["truncated"] == 6 and stats["collisions"] == 0 and stats["lane_changes"] == 0
+    assert stats["obstacle_rows"] > 0  # the observations compared above show the lane end
     for e in stats["envs"]:
         assert e.vehicle.speed < 0.05 and e.vehicle.position[0] < AT_OBSTACLE - 5
         assert e.vehicle.lane_index[2] == e.start_lane
+        # the stopped AV sees the obstacle (hand-worked): one row, its x, y relative to the AV,
+        # its speed 0 less the AV's, on highway-env's ranges (x +-200 m, y +-12 m, v +-80 m/s)
+        obs = e.observation_type.observe()
+        (r,) = np.flatnonzero(e.observation_type.rows == OBSTACLE_ROW)
+        (x, y), (vx, vy) = e.vehicle.position, e.vehicle.velocity
+        want = [(LANE_END - x) / 200, (8.0 - y) / 12, (0.0 - vx) / 80, (0.0 - vy) / 80]
+        np.testing.assert_allclose(obs[r], want, rtol=1e-6, atol=1e-7)
 
 
 def test_step_parity_lane_end_av_hits_it():
@@ -373,6 +386,7 @@ def test_step_parity_lane_end_av_hits_it():
     box touching it (hand-worked: lane end - 1 m - 2.5 m)."""
     stats = _run_lockstep(lambda env: 1, 6, config=LANE_END_CONFIG, seed0=1100)
     assert stats["collisions"] == 6 and stats["fv_lane_changes"] == 6
+    assert stats["obstacle_rows"] > 0
     for e in stats["envs"]:
         assert e.vehicle.crashed and e.vehicle.position[0] == pytest.approx(AT_OBSTACLE, abs=1e-9)
         assert not e.fv.crashed
@@ -384,6 +398,7 @@ def test_step_parity_lane_end_av_merges_before_it():
     which had merged ahead of it, 55 m short of the obstacle."""
     stats = _run_lockstep("merge", 6, config={**LANE_END_CONFIG, "tv_count": 3}, seed0=1100)
     assert stats["lane_changes"] == 6 and stats["collisions"] == 1
+    assert stats["obstacle_rows"] > 0
     beyond = [e.vehicle.position[0] > LANE_END for e in stats["envs"]]
     assert beyond == [True] * 5 + [False]
     assert stats["envs"][5].fv.crashed and stats["envs"][5].vehicle.position[0] < LANE_END - 50
@@ -396,6 +411,7 @@ def test_step_parity_us101(policy):
     seeded episodes in lockstep; `keep` runs into the obstacle (the scripted rules know no lane
     end), `merge` changes lanes."""
     stats = _run_lockstep(policy, 3, config={"preset": "us101"}, seed0=1300)
+    assert stats["obstacle_rows"] > 0  # the lane end is a row of the observations compared
     if policy == "keep":
         assert stats["lane_changes"] == 0 and stats["collisions"] == 3
         assert all(e.vehicle.position[0] == pytest.approx(e.config["av_lane_end"] - 3.5, abs=1e-9)

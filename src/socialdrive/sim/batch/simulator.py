@@ -71,7 +71,8 @@ class BatchSimulator:
         self.intentions_joined = np.full(self.n, "", dtype=object)
         self.follower_intention = np.full(self.n, NO_FOLLOWER, dtype=object)
         self.observer = KinematicsObserver(c["observation"], self.lanes)
-        #: (n, vehicles_count): the vehicle each row of the last observation shows (-1: none)
+        #: (n, vehicles_count): the vehicle each row of the last observation shows (-1: none,
+        #: -2: the lane end)
         self.obs_rows = np.full((self.n, self.observer.count), -1, dtype=np.int64)
         self.noise = ObservationNoise.from_config(c, self.n)  # seeded by the vector env
         self.record = False  # True: keep every frame of the last step in `frame_records`
@@ -224,12 +225,15 @@ class BatchSimulator:
     def observe(self, rows: np.ndarray | None = None) -> np.ndarray:
         """Observations of all envs, or of envs `rows` only."""
         s = self.state
+        objects = (None if self.lane_end is None  # the lane end's obstacle: a row, as highway-env's
+                   else ([[self.lane_end[0]]], [[LANE_WIDTH * self.lane_end[1]]]))
         if rows is None:
             obs, self.obs_rows = self.observer.observe_rows(
-                *self.noise.apply(s.x, s.y, s.cos_h, s.sin_h, s.v))
+                *self.noise.apply(s.x, s.y, s.cos_h, s.sin_h, s.v), objects=objects)
             return obs
         obs, shown = self.observer.observe_rows(*self.noise.apply(
-            s.x[rows], s.y[rows], s.cos_h[rows], s.sin_h[rows], s.v[rows], rows=rows))
+            s.x[rows], s.y[rows], s.cos_h[rows], s.sin_h[rows], s.v[rows], rows=rows),
+            objects=objects)
         self.obs_rows[rows] = shown
         return obs
 

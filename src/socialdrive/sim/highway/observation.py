@@ -2,7 +2,10 @@
 
 `FastKinematicObservation` (observation type "FastKinematics") reads the observer and the
 other vehicles of the road (in road order) into arrays of shape (1, V) and calls
-`socialdrive.sim.observation.KinematicsObserver`, without highway-env's pandas path.
+`socialdrive.sim.observation.KinematicsObserver`, without highway-env's pandas path.  The
+road's objects (the lane end's `Obstacle`, `av_lane_end`) are given to it as rows, as highway-env's
+stock `KinematicObservation` shows them (include_obstacles=True, its default); a road without
+objects (no lane end) is observed as before.
 """
 
 from __future__ import annotations
@@ -41,7 +44,7 @@ class FastKinematicObservation(ObservationType):
                         "see_behind": see_behind}
         self._observer: KinematicsObserver | None = None  # made at the first observation
         #: the vehicle each row of the last observation shows (0 the AV, 1 the FV, 2 + j TV j;
-        #: -1 an empty row), in the env's info as `obs_rows`
+        #: -2 the lane end's obstacle, -1 an empty row), in the env's info as `obs_rows`
         self.rows = np.full(vehicles_count, -1, dtype=np.int64)
         self._noise = ObservationNoise.from_config(env.config)  # seeded by each reset(seed=s)
 
@@ -58,6 +61,9 @@ class FastKinematicObservation(ObservationType):
             lanes = len(self.env.road.network.all_side_lanes(ego.lane_index))
             self._observer = KinematicsObserver(self.options, lanes)
         arrays = self._noise.apply(*kinematics([ego, *others]), episode_of=self.env)
-        obs, rows = self._observer.observe_rows(*arrays)
-        self.rows = rows[0]  # the vehicle each row shows: 0 the AV, 1 the FV, 2 + j TV j, -1 none
+        objects = self.env.road.objects  # after the vehicles, as Road.close_objects_to
+        where = (None if not objects else (np.array([[o.position[0] for o in objects]]),
+                                           np.array([[o.position[1] for o in objects]])))
+        obs, rows = self._observer.observe_rows(*arrays, objects=where)
+        self.rows = rows[0]  # 0 the AV, 1 the FV, 2 + j TV j, -2 an obstacle, -1 none
         return obs[0]
