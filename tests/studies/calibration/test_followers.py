@@ -21,6 +21,7 @@ from socialdrive.studies.calibration.followers import (
     measure_log,
     measure_response,
     moving_average,
+    new_follower,
     plot_followers,
 )
 from tests.cli.refusal import refused
@@ -138,6 +139,64 @@ def test_simulator_log_measured_by_the_same_rule():
     assert measure_log(log, 100, 5.0) is None  # the log ends inside the response window
     ahead = log.assign(tv_x=log["av_x"] + 10)
     assert measure_log(ahead, lc, 5.0) is None
+
+
+def _stream_log(n: int = 120) -> pd.DataFrame:
+    """An AV changing from lane 2 to lane 1 at frame 30 beside a stream of three TVs in lane 1:
+    TV 0 12 m ahead of it, TV 1 8 m behind (braking from frame 40), TV 2 30 m behind; the FV
+    40 m ahead in lane 2. Speeds constant but TV 1's; centres."""
+    t = np.arange(n) * 0.1
+    acc = np.where((np.arange(n) >= 40) & (np.arange(n) < 60), -3.0, 0.0)
+    tv1_speed = 16.0 + np.r_[0.0, np.cumsum(acc[:-1]) * 0.1]
+    tv1_x = 92.0 + np.r_[0.0, np.cumsum(tv1_speed[:-1]) * 0.1] - 16.0 * 3.0
+    lane = np.where(np.arange(n) >= 30, 1, 2)
+    log = pd.DataFrame({"av_x": 100 + 14 * (t - 3), "av_speed": 14.0, "av_lane": lane,
+                        "fv_x": 140 + 14 * (t - 3), "fv_speed": 14.0, "fv_lane": 2,
+                        "tv_x": 112 + 14 * (t - 3), "tv_speed": 14.0, "tv_acc": 0.0, "tv_lane": 1,
+                        "tv1_x": tv1_x, "tv1_speed": tv1_speed, "tv1_acc": acc, "tv1_lane": 1,
+                        "tv2_x": 70 + 14 * (t - 3), "tv2_speed": 14.0, "tv2_acc": 0.0,
+                        "tv2_lane": 1})
+    return log
+
+
+def test_new_follower_in_a_stream_by_hand():
+    """The TV the AV cuts in front of: the nearest vehicle behind it in its new lane at the
+    lane-change frame (TV 1 here, 8 m behind), not TV 0 (ahead) nor TV 2 (further back)."""
+    log, lc = _stream_log(), 30
+    assert log["tv1_x"].iloc[lc] == pytest.approx(92.0)
+    assert new_follower(log, lc) == 1
+    m = measure_log(log, lc, 5.0, tv=1)  # TV 1's own columns
+    assert m["gap_m"] == pytest.approx(100.0 - 92.0 - 5.0)
+    assert m["follower_v_mps"] == pytest.approx(16.0) and m["dv_mps"] == pytest.approx(2.0)
+    assert m["a_min_mps2"] == pytest.approx(-3.0)
+    # the 5-frame mean at frame 38 holds one braking frame (-0.6 < -0.5): 0.8 s after frame 30
+    assert m["onset_delay_s"] == pytest.approx(0.8)
+    assert measure_log(log, lc, 5.0, tv=0) is None  # TV 0 is ahead: not the follower
+    assert measure_log(log, lc, 5.0, tv=2)["gap_m"] == pytest.approx(100.0 - 70.0 - 5.0)
+    # TV 1 in another lane at the lane-change frame: TV 2 is the one behind in the AV's lane
+    assert new_follower(log.assign(tv1_lane=0), lc) == 2
+    # a tie: the first in road order (TV 1 before TV 2)
+    assert new_follower(log.assign(tv2_x=log["tv1_x"]), lc) == 1
+    # the FV behind the AV in its new lane, nearer than TV 1: the new follower is no TV
+    assert new_follower(log.assign(fv_x=log["av_x"] - 3.0, fv_lane=1), lc) is None
+    # ... and further back than TV 1: TV 1 still
+    assert new_follower(log.assign(fv_x=log["av_x"] - 20.0, fv_lane=1), lc) == 1
+    # no vehicle behind in the new lane
+    assert new_follower(log.assign(tv1_lane=0, tv2_lane=0), lc) is None
+    # one TV (no tv1_*): TV 0 when it is behind
+    one = log.drop(columns=[c for c in log if c.startswith(("tv1_", "tv2_"))])
+    assert new_follower(one, lc) is None
+    assert new_follower(one.assign(tv_x=log["av_x"] - 6.0), lc) == 0
+
+
+def test_simulated_stream_followers_are_the_tvs_cut_in_front_of():
+    """`dense` (a stream of four): the measured follower is some TV of the stream, the one the
+    AV cuts in front of; its label is that TV's intention, as the env's follower_intention."""
+    from socialdrive.studies.calibration.simulated import simulated_followers
+
+    sim = simulated_followers(12, "merge", 0, {"preset": "dense"})
+    assert len(sim) >= 10  # TV 0's columns alone: 3 of these 12 episodes (TV 0 behind)
+    assert (sim["gap_m"] > 0).all() and set(sim["label"]) <= {"yielding", "passing"}
 
 
 def test_plot_refuses_a_second_sample_without_the_columns(tmp_path, braking_csv):

@@ -173,31 +173,60 @@ def measure_response(
     }
 
 
+def tv_role(j: int) -> str:
+    """The frame log's column prefix of TV j (``LaneChangeEnv.trace_names``): tv, tv1, tv2, ..."""
+    return "tv" if j == 0 else f"tv{j}"
+
+
+def new_follower(log: pd.DataFrame, lc_index: int) -> int | None:
+    """The TV j the AV cuts in front of at the lane-change frame ``lc_index`` of a simulator
+    frame log (one TV or a stream: the columns ``tv_*``, ``tv1_*``, ...): the nearest vehicle
+    behind the AV (centres, the NGSIM rule's "behind the changer's front" for equal lengths) in
+    the AV's lane at that frame, among the FV and the TVs (the first in road order on ties, as
+    the env's ``follower_intention``).  None when no vehicle is behind it there, or when that
+    vehicle is the FV (the new follower is no TV)."""
+    if not 0 <= lc_index < len(log):
+        return None
+    row = log.iloc[lc_index]
+    av_x, lane = float(row["av_x"]), row["av_lane"]
+    roles = ["fv"]
+    while f"{tv_role(len(roles) - 1)}_x" in log.columns:
+        roles.append(tv_role(len(roles) - 1))
+    behind = [(float(row[f"{r}_x"]), -i, i) for i, r in enumerate(roles)
+              if float(row[f"{r}_x"]) < av_x and row[f"{r}_lane"] == lane]
+    if not behind:
+        return None
+    nearest = max(behind)[2]  # the largest x; on ties the first in road order
+    return None if nearest == 0 else nearest - 1
+
+
 def measure_log(log: pd.DataFrame, lc_index: int, vehicle_length: float,
-                rule: FollowerRule | None = None) -> dict[str, float | bool] | None:
+                rule: FollowerRule | None = None, tv: int = 0) -> dict[str, float | bool] | None:
     """The same measurement on a simulator frame log (one row per 0.1-s frame, the columns
-    ``av_x, av_speed, tv_x, tv_speed, tv_acc`` of ``LaneChangeEnv.frame_log()``: centre
-    positions, both vehicles ``vehicle_length`` long).  None when the TV is not behind the
-    AV at the lane-change frame ``lc_index`` (it is not the new follower) or the log ends
+    ``av_x, av_speed`` and TV ``tv``'s ``_x, _speed, _acc`` of ``LaneChangeEnv.frame_log()``:
+    ``tv_*`` for TV 0, ``tv1_*`` for TV 1, ...; centre positions, both vehicles
+    ``vehicle_length`` long).  None when the TV is not behind the AV at the lane-change frame
+    ``lc_index`` (it is not the new follower; which TV is: `new_follower`) or the log ends
     before the response window does.  A lane change sooner than ``rule.before`` frames after
     the episode's start (the simulator's AV may change lane at once) takes the TV's
     acceleration before the start as that of the first frame."""
     rule = rule or FollowerRule()
     if not 0 <= lc_index < len(log) or lc_index + rule.after >= len(log):
         return None
+    role = tv_role(tv)
     pad = max(rule.before - lc_index, 0)
-    acc = log["tv_acc"].to_numpy(dtype=np.float64)
+    acc = log[f"{role}_acc"].to_numpy(dtype=np.float64)
     acc = np.r_[np.full(pad, acc[0]), acc]
-    speeds = log["tv_speed"].to_numpy(dtype=np.float64)
+    speeds = log[f"{role}_speed"].to_numpy(dtype=np.float64)
     speeds = np.r_[speeds[0] - acc[0] * FRAME_DT_S * np.arange(pad, 0, -1), speeds]
-    av_x, tv_x = float(log["av_x"].iloc[lc_index]), float(log["tv_x"].iloc[lc_index])
+    av_x, tv_x = float(log["av_x"].iloc[lc_index]), float(log[f"{role}_x"].iloc[lc_index])
     if tv_x >= av_x:
         return None
     half = vehicle_length / 2
     return measure_response(
         changer_y=av_x + half, changer_length=vehicle_length,
         changer_v=float(log["av_speed"].iloc[lc_index]), follower_y=tv_x + half,
-        follower_v=float(log["tv_speed"].iloc[lc_index]),
+        follower_v=float(log[f"{role}_speed"].iloc[lc_index]),
         follower_a=acc, lc_index=lc_index + pad, rule=rule, follower_speeds=speeds)
 
 

@@ -1,6 +1,10 @@
 """The follower measurement of :mod:`socialdrive.studies.calibration.followers` on simulated
 highway-env episodes (``socialdrive ngsim followers --sim-episodes N [--sim-config JSON]``): the
-new follower of the AV's lane change, measured on the episode's frame log as on NGSIM's."""
+new follower of the AV's lane change, measured on the episode's frame log as on NGSIM's.  With a
+stream (``tv_count`` > 1) the new follower is whichever TV the AV cuts in front of
+(`followers.new_follower`: the nearest vehicle behind the AV in its new lane at the lane-change
+frame), and ``label`` is that TV's intention; an episode whose new follower is the FV, or no
+vehicle, is not measured."""
 
 from __future__ import annotations
 
@@ -31,18 +35,20 @@ def simulated_followers(episodes: int, policy: str, seed: int, config: dict | No
     from socialdrive.sim.highway.interactions import highway_env_factory
     from socialdrive.sim.highway.policies import make_policy
     from socialdrive.sim.interactions import lane_change_frame
-    from socialdrive.studies.calibration.followers import measure_log
+    from socialdrive.studies.calibration.followers import measure_log, new_follower
 
     make_policy(policy)  # validates the name first
     env = highway_env_factory(config or {})
     rows = []
     for s in range(seed, seed + episodes):
-        outcome = run_episode(env, make_policy(policy, seed=s), seed=s)
+        run_episode(env, make_policy(policy, seed=s), seed=s)
         log = pd.DataFrame(env.unwrapped.frame_log())
         lc = lane_change_frame(log["av_lane"].to_numpy())
-        m = None if lc is None else measure_log(log, lc, VEHICLE_LENGTH)
+        j = None if lc is None else new_follower(log, lc)  # the TV the AV cuts in front of
+        m = None if j is None else measure_log(log, lc, VEHICLE_LENGTH, tv=j)
         if m is not None:
-            rows.append({"seed": s, "label": outcome.tv_intention, "lc_frame": lc, **m})
+            label = env.unwrapped.tv_intentions[j]  # the follower's, not TV 0's
+            rows.append({"seed": s, "label": label, "lc_frame": lc, **m})
     return pd.DataFrame(rows, columns=list(SIM_COLUMNS))
 
 
