@@ -13,7 +13,7 @@ from tests.sim.helpers import make_env
     ({"no_such_key": 1}, ["no_such_key", "allowed"]),
     ({"av_speed": -5}, ["av_speed", "[0", "40"]),
     ({"tv_speed": [45, 60]}, ["tv_speed", "50"]),
-    ({"tv_gap": -10}, ["tv_gap", "[0"]),  # a TV ahead of the AV
+    ({"tv_gap": -501}, ["tv_gap", "[-500", "500]"]),  # negative: TV 0 ahead of the AV, allowed
     ({"tv_gap": [20, 10]}, ["tv_gap", "low"]),
     ({"lanes_count": 0}, ["lanes_count", "[2, 10]"]),
     ({"lanes_count": 2.5}, ["lanes_count"]),

@@ -44,7 +44,7 @@ DEFAULTS: dict[str, Any] = {
     "av_target_speeds": [20.0, 25.0, 30.0],  # m/s, DiscreteMetaAction's set points
     "fv_gap": [40.0, 60.0],  # m, FV centre ahead of the AV centre
     "fv_speed": [22.0, 27.0],  # m/s
-    "tv_gap": [5.0, 25.0],  # m, TV centre behind the AV centre
+    "tv_gap": [5.0, 25.0],  # m, TV centre behind the AV centre (negative: ahead)
     "tv_speed": [36.0, 44.0],  # m/s
     # the TV's hidden intention and social value orientation
     "p_yield": 16 / 36,  # the paper's NGSIM share of yielding cases
@@ -194,7 +194,7 @@ _BOUNDS: dict[str, Bound] = {
     "av_speed": number(0, 40),
     "fv_gap": number(6, 500),
     "fv_speed": number(0, 40),
-    "tv_gap": number(0, 500),
+    "tv_gap": number(-500, 500),  # m; negative: TV 0 ahead of the AV
     "tv_speed": number(0, 50),
     "p_yield": number(0, 1),
     "tv_svo_deg": number(0, 90),

@@ -405,6 +405,29 @@ def test_step_parity_lane_end_av_merges_before_it():
 
 
 
+@pytest.mark.parametrize(("config", "episodes"), [
+    ({"tv_gap": [-20.0, -2.0]}, 6),  # one TV, ahead of the AV at the start
+    ({"preset": "us101", "tv_gap": [-75.0, 25.0]}, 3),  # the AV beside the stream's TVs 0-3
+])
+def test_step_parity_tvs_ahead_at_the_start(config, episodes):
+    """A negative `tv_gap` puts TV 0 (and with a stream the TVs nearest it) ahead of the AV at
+    the start, as in NGSIM's merges, where the merging car has target-lane traffic ahead and
+    behind: both backends agree step by step. Hand-checked start: TV 0's centre at av_x -
+    tv_gap, ahead of the AV."""
+    stats = _run_lockstep("merge", episodes, config=config, seed0=2000)
+    envs = stats["envs"]
+    ahead = [e.scenario["tv_gap"] if np.ndim(e.scenario["tv_gap"]) == 0 else e.scenario["tv_gap"][0]
+             for e in envs]
+    assert all(g < 0 for g in ahead) if "preset" not in config else any(g < 0 for g in ahead)
+    assert stats["lane_changes"] > 0
+    if "preset" in config:  # the AV merged behind TVs that started ahead of it
+        assert stats["merged_in_front_of"] - {None, 0}
+    e = envs[0]
+    e.reset(seed=2000)  # the start, by hand: TV 0's centre -tv_gap ahead of the AV's
+    assert e.tvs[0].position[0] == pytest.approx(e.vehicle.position[0] - ahead[0], abs=1e-9)
+    assert e.tvs[0].position[0] > e.vehicle.position[0]
+
+
 @pytest.mark.parametrize("policy", ["merge", "keep"])
 def test_step_parity_us101(policy):
     """The `us101` preset (a lane end 211 m ahead, eight TVs at NGSIM's speeds and headways):
