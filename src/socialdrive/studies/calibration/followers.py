@@ -473,8 +473,9 @@ def plot_followers(followers: pd.DataFrame, out: str | os.PathLike[str], *,
         for name, t, color in tables:
             x = np.sort(t[q].dropna().to_numpy(dtype=float))
             if len(x):
+                # n: the sample's lane changes (a panel may measure fewer: no braking onset)
                 ax.step(x, np.arange(1, len(x) + 1) / len(x), where="post", color=color,
-                        label=f"{name} (n={len(x)})")
+                        label=f"{name} (n={len(t)})")
                 if "label" in t.columns and name == names[0]:
                     lab = t.loc[t[q].notna(), "label"].fillna("").astype(str)
                     sel = t.loc[t[q].notna() & (t["label"].fillna("") != ""), q]
