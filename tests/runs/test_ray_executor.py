@@ -85,7 +85,9 @@ def _evaluations(runs: Path) -> dict[str, dict]:
 def test_a_tiny_protocol_through_ray_gives_the_process_executors_tables(
         tmp_path, local_ray, intent_model_path):
     def settings(out):
-        return ReproduceSettings(out=out, methods=("DQN", "DQN-YI"), seeds=1, train_episodes=3,
+        # DQN-YI (the intention model's path), SB3's check and the highway-env check: one job of
+        # each kind the protocol hands to Ray
+        return ReproduceSettings(out=out, methods=("DQN-YI",), seeds=1, train_episodes=3,
                                  eval_episodes=4, eval_num_envs=2, jobs=1, checkpoint_every=2,
                                  model=str(intent_model_path), env_config=FAST_ENV, cases=False)
 
@@ -101,9 +103,9 @@ def test_a_tiny_protocol_through_ray_gives_the_process_executors_tables(
     assert ((a / "table2.md").read_text().splitlines()[5:]
             == (b / "table2.md").read_text().splitlines()[5:])
     evals = _evaluations(a / "runs")
-    assert len(evals) == 3 + 2  # DQN, DQN-YI, SB3 DQN on batch; the highway-env check's two
+    assert len(evals) == 2 + 1  # DQN-YI, SB3 DQN on batch; the highway-env check's one
     assert evals == _evaluations(b / "runs")
-    for run in ("dqn/seed0", "dqn-yi/seed0"):
+    for run in ("dqn-yi/seed0",):
         assert _same_policy(a / "runs" / run / "policy.pt", b / "runs" / run / "policy.pt")
 
 

@@ -1,4 +1,8 @@
-"""`socialdrive voi-map`: the VOI over a grid of config knobs, its resumption and its heat map."""
+"""`socialdrive voi-map`: the VOI over a grid of config knobs, its resumption and its heat map.
+
+The map's mechanics are tested without the look-ahead planners (`planners=False`, `--no-planners`:
+a cell is one `socialdrive voi`, whose planners tests/sim/batch/test_planner.py and
+tests/studies/voi/test_endpoints.py test)."""
 
 from __future__ import annotations
 
@@ -34,13 +38,13 @@ def test_parse_axis_refuses(text, needle):
 
 def test_a_cell_out_of_range_is_refused_before_any_work():
     with pytest.raises(ValueError, match="tv_anticipation=2.*tv_anticipation"):
-        vm.MapSettings(VoiSettings(episodes=10), (vm.parse_axis("tv_anticipation=0,2"),))
+        vm.MapSettings(VoiSettings(planners=False, episodes=10), (vm.parse_axis("tv_anticipation=0,2"),))
 
 
 @pytest.fixture(scope="module")
 def small_map(tmp_path_factory):
     out = tmp_path_factory.mktemp("map") / "map.csv"
-    settings = vm.MapSettings(VoiSettings(episodes=50, seed=2, config={"duration": 8}),
+    settings = vm.MapSettings(VoiSettings(planners=False, episodes=50, seed=2, config={"duration": 8}),
                               (vm.parse_axis("tv_intention=yielding,passing"),
                                vm.parse_axis("tv_passer_max_decel=none,2")))
     return settings, out, vm.run_map(settings, out)
@@ -75,7 +79,7 @@ def test_a_rerun_reuses_the_rows_and_new_settings_recompute(small_map, tmp_path,
     again = vm.run_map(settings, copy)
     assert calls == []
     pd.testing.assert_frame_equal(again.reset_index(drop=True), pd.read_csv(out), check_dtype=False)
-    other = vm.MapSettings(VoiSettings(episodes=20, seed=2, config={"duration": 8}), settings.axes)
+    other = vm.MapSettings(VoiSettings(planners=False, episodes=20, seed=2, config={"duration": 8}), settings.axes)
     with pytest.raises(ValueError, match="holds 4 rows of an earlier map that this one would "
                                          "drop: tv_intention=yielding tv_passer_max_decel=none "
                                          "\\(with other episodes\\);.*--force"):
@@ -86,7 +90,7 @@ def test_a_rerun_reuses_the_rows_and_new_settings_recompute(small_map, tmp_path,
 
 
 def test_an_interrupted_map_keeps_its_finished_cells(tmp_path, monkeypatch):
-    settings = vm.MapSettings(VoiSettings(episodes=20, config={"duration": 5}),
+    settings = vm.MapSettings(VoiSettings(planners=False, episodes=20, config={"duration": 5}),
                               (vm.parse_axis("tv_anticipation=0,0.5,1"),))
     out = tmp_path / "map.csv"
     real, calls = vm.cell_row, []
@@ -110,7 +114,7 @@ def test_an_interrupted_map_keeps_its_finished_cells(tmp_path, monkeypatch):
 
 def test_cli_writes_csv_png_md(tmp_path):
     out = tmp_path / "m.csv"
-    res = CliRunner().invoke(app, ["voi-map", "--episodes", "20", "--config", '{"duration": 5}',
+    res = CliRunner().invoke(app, ["voi-map", "--no-planners", "--episodes", "20", "--config", '{"duration": 5}',
                                    "--axis", "tv_anticipation=0,1", "--axis",
                                    "tv_passer_max_decel=none,2", "--out", str(out)])
     assert res.exit_code == 0, res.output
@@ -147,7 +151,7 @@ def test_a_rerun_that_would_drop_rows_of_the_map_is_refused_without_force(tmp_pa
     """tv_count=1,2 then 2,3 would lose the row of 1; another axis every row: both refused
     before any cell runs, naming the rows; --force replaces them (reusing the row of 2)."""
     out = tmp_path / "m.csv"
-    base = ["voi-map", "--episodes", "4", "--config", '{"duration": 5}', "--out", str(out)]
+    base = ["voi-map", "--no-planners", "--episodes", "4", "--config", '{"duration": 5}', "--out", str(out)]
     res = CliRunner().invoke(app, [*base, "--axis", "tv_count=1,2"])
     assert res.exit_code == 0, res.output
     before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
