@@ -6,8 +6,9 @@ The names below are imported on first use (PEP 562), so that the methods' table
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from socialdrive.lazy import lazy_names
 
 #: Public name -> the submodule that defines it.
 _WHERE: dict[str, str] = {
@@ -26,14 +27,4 @@ if TYPE_CHECKING:
     from socialdrive.agents.methods import METHODS, get_method, load_agent, make_agent
 
 
-def __getattr__(name: str) -> Any:
-    module = _WHERE.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted({*globals(), *__all__})
+__getattr__, __dir__ = lazy_names(__name__, _WHERE, __all__)

@@ -22,6 +22,9 @@ from socialdrive.cli.errors import exits_2_on_bad_input
 from socialdrive.features.evidence import feature_sets_help
 from socialdrive.ngsim.streaming import DEFAULT_CHUNKSIZE
 
+#: the NGSIM file a calibration study reads
+StudyPathArg = Annotated[Path, typer.Argument(
+    help="NGSIM US-101 file (any layout ngsim cases reads)")]
 ChunkOpt = Annotated[int, typer.Option("--chunksize", min=1000,
                                        help="rows per chunk while streaming the file")]
 ProgressOpt = Annotated[bool | None, typer.Option("--progress/--no-progress",
@@ -136,7 +139,7 @@ def bench_ngsim_cmd(
 @ngsim_app.command("followers")
 @exits_2_on_bad_input
 def followers_cmd(
-    path: Annotated[Path, typer.Argument(help="NGSIM US-101 file (any layout ngsim cases reads)")],
+    path: StudyPathArg,
     out: Annotated[Path, typer.Option("--out", help="folder for followers.csv, followers.md, "
                                                     "followers.png")],
     sim_episodes: Annotated[int, typer.Option(
@@ -236,7 +239,7 @@ def sim_configs(configs: list[str], labels: list[str], episodes: int
 @ngsim_app.command("headways")
 @exits_2_on_bad_input
 def headways_cmd(
-    path: Annotated[Path, typer.Argument(help="NGSIM US-101 file (any layout ngsim cases reads)")],
+    path: StudyPathArg,
     out: Annotated[Path, typer.Option("--out", help="folder for headways.csv, headways.md, "
                                                     "headways.png, headways_lc.csv")],
     lanes: Annotated[str, typer.Option("--lanes", help="lanes measured: 1..5 or 1,2,3")
@@ -280,7 +283,7 @@ def headways_cmd(
 @ngsim_app.command("us101")
 @exits_2_on_bad_input
 def us101_cmd(
-    path: Annotated[Path, typer.Argument(help="NGSIM US-101 file (any layout ngsim cases reads)")],
+    path: StudyPathArg,
     out: Annotated[Path, typer.Option("--out", help="folder for us101_parameters.csv and "
                                                     "us101_parameters.md")],
     preset: Annotated[str, typer.Option("--preset", help="the scenario preset whose values "

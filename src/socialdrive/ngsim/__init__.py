@@ -10,8 +10,9 @@ The names below are imported on first use (PEP 562), so that importing a light s
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from socialdrive.lazy import lazy_names
 
 #: Public name -> the submodule that defines it.
 _WHERE: dict[str, str] = {
@@ -43,14 +44,4 @@ if TYPE_CHECKING:
     from socialdrive.ngsim.validate import ReadStats
 
 
-def __getattr__(name: str) -> Any:
-    module = _WHERE.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted({*globals(), *__all__})
+__getattr__, __dir__ = lazy_names(__name__, _WHERE, __all__)
