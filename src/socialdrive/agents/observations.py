@@ -90,11 +90,9 @@ def online_evidence(names: tuple[str, ...], state: Mapping[str, Any]) -> dict[st
     function: (N,) for one TV; for a stream (tv_* entries (N, k), av_* (N,)) pair by pair,
     (N, k): column j is the AV's and TV j's (the av_* entries broadcast against every TV's
     column).  ValueError naming a missing key and the feature that needs it."""
-    keys = state_keys_of(names)
-    missing = [k for k in keys if k not in state]
-    if missing:
-        step_values(names, state)  # raises, naming the keys and the features
-    arrays = {k: np.asarray(state[k], dtype=np.float64) for k in keys}
+    # a missing key is left out here: `step_values` then names it and the feature that needs it
+    arrays = {k: np.asarray(state[k], dtype=np.float64) for k in state_keys_of(names)
+              if k in state}
     ndim = max((v.ndim for k, v in arrays.items() if k.startswith("tv_")), default=0)
     if ndim == 2:  # a stream: the AV's (N,) against every TV's column (not along the last axis)
         arrays = {k: v.reshape(v.shape + (1,) * (ndim - v.ndim)) if k.startswith("av_") else v
@@ -140,10 +138,8 @@ def observed_rows(info: dict[str, Any], n: int, count: int, where: str,
         raise ValueError(f"{where}: the env's info has no 'obs_rows' (the vehicle each "
                          "observation row shows): aligned intention inputs need the "
                          "FastKinematics observation (the default) on either backend")
-    shown = np.full((n, count), -1, dtype=np.int64)
-    for i in range(n) if rows is None else np.flatnonzero(rows):
-        shown[i] = np.asarray(info["obs_rows"][i], dtype=np.int64).reshape(count)
-    return shown
+    shown = np.asarray(info["obs_rows"], dtype=np.int64).reshape(n, count)
+    return shown if rows is None else np.where(np.asarray(rows)[:, None], shown, -1)
 
 
 def align_to_rows(values: np.ndarray, shown: np.ndarray) -> np.ndarray:

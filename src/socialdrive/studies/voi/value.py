@@ -366,10 +366,9 @@ def paired_voi(results: Mapping[str, Outcomes], n_boot: int = N_BOOT, seed: int 
         parts.append(stats(sums_of(idx))[:5])
     b_gain, b_ratio, b_steps, b_brake, b_planner = (np.concatenate(p)
                                                     for p in zip(*parts, strict=True))
-    lo, hi = np.quantile(b_gain, [0.025, 0.975])
     ok = b_ratio[np.isfinite(b_ratio)]
     r_lo, r_hi = np.quantile(ok, [0.025, 0.975]) if ok.size else (math.nan, math.nan)
-    return Voi(best, (100 * float(gain), 100 * float(lo), 100 * float(hi)),
+    return Voi(best, _interval(gain, b_gain, 100.0),
                (float(ratio), float(r_lo), float(r_hi)), int(ok.size),
                _interval(d_steps, b_steps, 1.0 / policy_frequency),
                _interval(d_brake, b_brake, 1.0), _interval(d_planner, b_planner, 100.0))
