@@ -5,6 +5,7 @@ from __future__ import annotations
 import gymnasium as gym
 from highway_env.envs.common.abstract import AbstractEnv
 from highway_env.road.lane import AbstractLane
+from highway_env.vehicle.objects import RoadObject
 from highway_env.vehicle.kinematics import Vehicle
 
 import socialdrive
@@ -19,6 +20,8 @@ def test_vehicle_and_road_constants_are_highway_envs():
     assert constants.MAX_SPEED == Vehicle.MAX_SPEED == ForwardVehicle.MAX_SPEED
     assert constants.TV_MAX_SPEED == TargetVehicle.MAX_SPEED
     assert constants.PERCEPTION_DISTANCE == AbstractEnv.PERCEPTION_DISTANCE
+    assert constants.OBSTACLE_LENGTH == RoadObject.LENGTH
+    assert constants.OBSTACLE_WIDTH == RoadObject.WIDTH
 
 
 def test_env_id_is_registered_once():

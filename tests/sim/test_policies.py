@@ -282,3 +282,36 @@ def test_post_merge_brake_reads_the_nearest_tv_ahead_in_the_new_lane():
     object.__setattr__(other_lane, "target_lane", other_lane.target_lane.copy())
     other_lane.target_lane[0, 2] = 0  # TV 0 heads for lane 0: not in the AV's new lane
     assert trusting_actions(other_lane)[0] == IDLE
+
+
+def test_post_merge_brake_reads_the_fv_when_it_changed_lanes_too():
+    """The FV, 20 m ahead at 10 m/s (gap 15 m, closing 20 m/s: ttc 0.75 s), steering to the
+    AV's new lane (as MOBIL lets it at a lane end) is the vehicle ahead: SLOWER; the same FV
+    staying in the start lane does not count (the TV 300 m ahead is far: IDLE)."""
+    s = _stream([(0, 30, 1, [(300, 35)]), (0, 30, 1, [(300, 35)])])
+    object.__setattr__(s, "x", s.x.copy())
+    object.__setattr__(s, "v", s.v.copy())
+    object.__setattr__(s, "target_lane", s.target_lane.copy())
+    s.x[:, 1], s.v[:, 1] = 20.0, 10.0
+    s.target_lane[0, 1] = 1  # env 0: the FV heads for lane 1 too
+    for kernel in (trusting_actions, cautious_actions, wary_actions):
+        np.testing.assert_array_equal(kernel(s), [SLOWER, IDLE], err_msg=kernel.__name__)
+
+
+def test_the_gap_rules_wait_before_the_lane_end_by_hand():
+    """Waiting in the start lane with the lane end's obstacle at x = 100 (rear face 99 m): the
+    FV rule toward it, a stopped leader. AV front at x + 2.5: gap 99 - (x + 2.5); the TV
+    beside the AV (no gap: the rules wait)."""
+    rows = [
+        (0, 300, 0, 20, 25, 20, 2),  # gap 96.5 m at 20 m/s: ttc 4.8 s: IDLE
+        (40, 300, 40, 20, 25, 20, 2),  # gap 56.5 m at 20 m/s: ttc 2.8 s < 3: SLOWER
+        (88, 300, 88, 0.5, 25, 0.5, 2),  # gap 8.5 m < 10 (creeping): SLOWER
+        (80, 300, 80, 4, 25, 4, 2),  # gap 16.5 m at 4 m/s: ttc 4.1 s: IDLE
+    ]
+    s = _state(rows)
+    with_end = PolicyState(x=s.x, v=s.v, target_lane=s.target_lane, start_lane=2,
+                           passer=PASSER, lane_end=100.0)
+    expected = [IDLE, SLOWER, SLOWER, IDLE]
+    for kernel in (keep_actions, cautious_actions, wary_actions):
+        np.testing.assert_array_equal(kernel(with_end), expected, err_msg=kernel.__name__)
+        np.testing.assert_array_equal(kernel(s), [IDLE] * 4, err_msg=kernel.__name__)

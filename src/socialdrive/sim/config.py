@@ -14,7 +14,13 @@ from typing import Any
 import numpy as np
 
 from socialdrive.bounds import POSITIVE_INTEGER, Bound, integer, number
-from socialdrive.sim.constants import INTENTIONS, PASSING, VEHICLE_LENGTH, YIELDING
+from socialdrive.sim.constants import (
+    INTENTIONS,
+    OBSTACLE_LENGTH,
+    PASSING,
+    VEHICLE_LENGTH,
+    YIELDING,
+)
 from socialdrive.sim.tv_models.registry import DEFAULT_TV_MODEL, check_tv_model
 from socialdrive.text import shown
 
@@ -367,10 +373,6 @@ def validate_config(config: Mapping[str, Any]) -> None:
         raise ValueError("config keys 'obs_noise_position'/'obs_noise_speed' need "
                          "'observation.type' = 'FastKinematics' (highway-env's pandas "
                          "'Kinematics' observation has no noise)")
-
-
-#: highway-env's RoadObject.LENGTH: the obstacle at the lane end is 2 m long (and 2 m wide)
-OBSTACLE_LENGTH = 2.0
 
 
 def _check_lane_end(config: Mapping[str, Any]) -> None:

@@ -20,6 +20,8 @@ INTENTIONS = (YIELDING, PASSING)
 VEHICLE_LENGTH = 5.0  # m, highway_env Vehicle.LENGTH (and AbstractLane.VEHICLE_LENGTH)
 VEHICLE_WIDTH = 2.0  # m, highway_env Vehicle.WIDTH
 LANE_WIDTH = 4.0  # m, highway_env AbstractLane.DEFAULT_WIDTH
+#: m, highway_env RoadObject.LENGTH and WIDTH: the lane end's Obstacle is a 2 m x 2 m box
+OBSTACLE_LENGTH = OBSTACLE_WIDTH = 2.0
 MAX_SPEED = 40.0  # m/s, highway_env Vehicle.MAX_SPEED (the AV's and the FV's)
 TV_MAX_SPEED = 50.0  # m/s, TargetVehicle.MAX_SPEED
 PERCEPTION_DISTANCE = 5.0 * MAX_SPEED  # m, highway_env AbstractEnv.PERCEPTION_DISTANCE

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from socialdrive.sim.actions import ACTION_NAMES, FASTER, IDLE, LANE_LEFT, SLOWER
-from socialdrive.sim.constants import AV, FV, TV, VEHICLE_LENGTH
+from socialdrive.sim.constants import AV, FV, OBSTACLE_LENGTH, TV, VEHICLE_LENGTH
 from socialdrive.sim.driver_models import ACC_MAX
 
 MERGE_GAP = 4.0  # m, bumper gap the merge policy accepts
@@ -82,6 +82,9 @@ class PolicyState:
     tv_yields: np.ndarray | None = None
     #: the passers' worst case (from the config: `passer_model`), read by `wary` and `oracle`
     passer: PasserModel = PasserModel()
+    #: m, x of the obstacle's centre where the AV's start lane ends (config `av_lane_end`);
+    #: None: the lane does not end
+    lane_end: float | None = None
 
     @property
     def n(self) -> int:
@@ -104,31 +107,50 @@ def fv_too_close(s: PolicyState) -> np.ndarray:
     return too_close(s.x[:, FV] - s.x[:, AV] - VEHICLE_LENGTH, s.v[:, AV] - s.v[:, FV])
 
 
-def tv_ahead_too_close(s: PolicyState) -> np.ndarray:
-    """(N,) bool: the FV rule (`too_close`) toward the nearest TV ahead of the AV (centre ahead)
-    in the AV's target lane; False where there is none."""
-    dx = s.x[:, TV:] - s.x[:, AV:AV + 1]
-    ahead = (dx > 0) & (s.target_lane[:, TV:] == s.target_lane[:, AV:AV + 1])
+def lane_end_too_close(s: PolicyState) -> np.ndarray:
+    """(N,) bool: the FV rule (`too_close`) toward the lane end's obstacle, a stopped vehicle
+    ahead (bumper gap from the AV's front to the obstacle's rear face); False where the lane
+    does not end."""
+    if s.lane_end is None:
+        return np.zeros(s.n, dtype=bool)
+    gap = s.lane_end - OBSTACLE_LENGTH / 2 - (s.x[:, AV] + VEHICLE_LENGTH / 2)
+    return too_close(gap, s.v[:, AV])
+
+
+def wait_actions(s: PolicyState) -> np.ndarray:
+    """What the gap rules do while waiting in the start lane: SLOWER where the FV or the lane
+    end is too close by the FV rule (`fv_too_close`, `lane_end_too_close`: the AV stops before
+    the end of its lane and waits there), IDLE otherwise."""
+    return np.where(fv_too_close(s) | lane_end_too_close(s), SLOWER, IDLE)
+
+
+def ahead_too_close(s: PolicyState) -> np.ndarray:
+    """(N,) bool: the FV rule (`too_close`) toward the nearest vehicle ahead of the AV (centre
+    ahead) steering to the AV's target lane, the FV or a TV (the FV may change lanes too, as
+    MOBIL lets it at a lane end); False where there is none."""
+    dx = s.x[:, FV:] - s.x[:, AV:AV + 1]
+    ahead = (dx > 0) & (s.target_lane[:, FV:] == s.target_lane[:, AV:AV + 1])
     j = np.argmin(np.where(ahead, dx, np.inf), axis=1)
     rows = np.arange(s.n)
     gap = dx[rows, j] - VEHICLE_LENGTH
-    closing = s.v[:, AV] - s.v[rows, TV + j]
+    closing = s.v[:, AV] - s.v[rows, FV + j]
     return ahead.any(axis=1) & too_close(gap, closing)
 
 
 def hold_actions(s: PolicyState, brake: bool = True) -> np.ndarray:
     """What the gap rules do once changing lanes: hold speed, speeding up (FASTER) below
     `HOLD_SPEED_BELOW` while any TV is behind; with `brake` (the post-merge brake), SLOWER
-    first where the FV rule says the nearest TV ahead in the new lane is too close
-    (`tv_ahead_too_close`)."""
+    first where the FV rule says the nearest vehicle ahead in the new lane is too close
+    (`ahead_too_close`)."""
     any_behind = (s.x[:, TV:] < s.x[:, AV:AV + 1]).any(axis=1)
     hold = np.where((s.v[:, AV] < HOLD_SPEED_BELOW) & any_behind, FASTER, IDLE)
-    return np.where(tv_ahead_too_close(s), SLOWER, hold) if brake else hold
+    return np.where(ahead_too_close(s), SLOWER, hold) if brake else hold
 
 
 def keep_actions(s: PolicyState) -> np.ndarray:
-    """Stay in the starting lane; slow down behind the FV instead of running into it."""
-    return np.where(fv_too_close(s), SLOWER, IDLE)
+    """Stay in the starting lane; slow down behind the FV, and before the lane end, instead of
+    running into them (`wait_actions`)."""
+    return wait_actions(s)
 
 
 def tv_gaps(s: PolicyState) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -199,8 +221,10 @@ def gap_rule_actions(s: PolicyState, trust, wary: bool = False, brake: bool = Tr
     is: room in front of it if it is behind, room behind it if it is ahead.  Once changing (the
     AV's target lane is no longer the start lane) it holds (`hold_actions`): holds speed,
     speeding up below `HOLD_SPEED_BELOW` while any TV is behind, and with `brake` (the post-merge
-    brake, the reference policies' behaviour) slows down where the nearest TV ahead in the new
-    lane is too close by the FV rule; `brake=False` is the rule before the brake (`merge`).
+    brake, the reference policies' behaviour) slows down where the nearest vehicle ahead in the
+    new lane (a TV, or the FV if it changed lanes too) is too close by the FV rule;
+    `brake=False` is the rule before the brake (`merge`).  While waiting it slows down before the
+    FV and before the lane end (`wait_actions`).
     """
     rows = np.arange(s.n)
     follower, has_follower, leader, has_leader = gap_boundaries(s)
@@ -210,8 +234,7 @@ def gap_rule_actions(s: PolicyState, trust, wary: bool = False, brake: bool = Tr
                      front_ok_wary(s) if wary else front_ok_safe(s))
     ok = ((~has_follower | front[rows, follower])
           & (~has_leader | behind_ok(s)[rows, leader]))
-    wait = np.where(fv_too_close(s), SLOWER, IDLE)
-    return np.where(changing, hold, np.where(ok, LANE_LEFT, wait))
+    return np.where(changing, hold, np.where(ok, LANE_LEFT, wait_actions(s)))
 
 
 def merge_actions(s: PolicyState) -> np.ndarray:

@@ -25,10 +25,13 @@ from socialdrive.sim.batch.collisions import (
 from socialdrive.sim.batch.from_highway import scenarios_of
 from socialdrive.sim.batch.policies import make_batch_policy
 from socialdrive.sim.batch.vector_env import BatchVectorEnv
+from socialdrive.sim.actions import IDLE, SLOWER
 from socialdrive.sim.constants import ENV_ID
+from socialdrive.sim.highway.arrays import policy_state
 from socialdrive.sim.highway.env import ROLES
 from socialdrive.sim.highway.policies import make_policy
 from socialdrive.sim.observation import OBSTACLE_ROW
+from socialdrive.sim.policies import fv_too_close
 
 TOL = 1e-6
 EPISODES = 24  # highway-env episodes per test (its cost); the bounded-passer test needs more
@@ -428,16 +431,29 @@ def test_step_parity_tvs_ahead_at_the_start(config, episodes):
     assert e.tvs[0].position[0] > e.vehicle.position[0]
 
 
-@pytest.mark.parametrize("policy", ["merge", "keep"])
+def _blind_to_the_lane_end(env) -> int:
+    """A test-only policy: `keep` as it was before the rules knew the lane end (SLOWER behind a
+    too-close FV only), so that the AV runs into the obstacle."""
+    return SLOWER if fv_too_close(policy_state(env))[0] else IDLE
+
+
+@pytest.mark.parametrize("policy", ["merge", "keep", "blind"])
 def test_step_parity_us101(policy):
     """The `us101` preset (a lane end 211 m ahead, eight TVs at NGSIM's speeds and headways):
-    seeded episodes in lockstep; `keep` runs into the obstacle (the scripted rules know no lane
-    end), `merge` changes lanes."""
-    stats = _run_lockstep(policy, 3, config={"preset": "us101"}, seed0=1300)
+    seeded episodes in lockstep; `blind` (the FV rule only) runs into the obstacle, `keep`
+    stops before it (the FV rule toward the lane end), `merge` changes lanes."""
+    stats = _run_lockstep(_blind_to_the_lane_end if policy == "blind" else policy, 3,
+                          config={"preset": "us101"}, seed0=1300)
     assert stats["obstacle_rows"] > 0  # the lane end is a row of the observations compared
-    if policy == "keep":
+    if policy == "blind":
         assert stats["lane_changes"] == 0 and stats["collisions"] == 3
         assert all(e.vehicle.position[0] == pytest.approx(e.config["av_lane_end"] - 3.5, abs=1e-9)
                    for e in stats["envs"])
+    elif policy == "keep":  # stopped short of the obstacle's rear face (end - 1 m), no crash
+        assert stats["lane_changes"] == 0 and stats["collisions"] == 0
+        for e in stats["envs"]:
+            front = e.vehicle.position[0] + 2.5
+            assert e.config["av_lane_end"] - 1.0 - 15.0 < front < e.config["av_lane_end"] - 1.0
+            assert e.vehicle.speed == pytest.approx(0.0, abs=0.05)
     else:
         assert stats["lane_changes"] > 0

@@ -14,7 +14,7 @@ from functools import cache
 
 import numpy as np
 
-from socialdrive.sim.constants import VEHICLE_LENGTH, VEHICLE_WIDTH
+from socialdrive.sim.constants import OBSTACLE_LENGTH, OBSTACLE_WIDTH, VEHICLE_LENGTH, VEHICLE_WIDTH
 
 DIAGONAL = np.sqrt(VEHICLE_LENGTH**2 + VEHICLE_WIDTH**2)
 
@@ -144,8 +144,6 @@ def handle_collisions(x, y, cos_h, sin_h, speed, crashed, impact, has_impact, dt
         crashed[r[h], j] = True
 
 
-#: highway-env's RoadObject: an Obstacle is a 2 m x 2 m box (RoadObject.LENGTH, WIDTH)
-OBSTACLE_LENGTH = OBSTACLE_WIDTH = 2.0
 OBSTACLE_DIAGONAL = np.sqrt(OBSTACLE_LENGTH**2 + OBSTACLE_WIDTH**2)
 _OBSTACLE_CORNERS = np.array([[-OBSTACLE_LENGTH / 2, -OBSTACLE_WIDTH / 2],
                               [-OBSTACLE_LENGTH / 2, +OBSTACLE_WIDTH / 2],

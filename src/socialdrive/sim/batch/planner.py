@@ -5,8 +5,8 @@ M scenario copies (`BatchSimulator.copy`: one batched simulator of N * M envs), 
 "merge now (LANE_LEFT), then hold" (`hold_actions`, the gap rules' hold with the post-merge
 brake) for `horizon` seconds with the FV and the TVs driven by the simulator's own models, and
 the AV merges if no copy's AV collides before the copy's episode ends (its destination or its
-duration); otherwise it keeps its lane (SLOWER behind a too-close FV, IDLE otherwise, as the gap
-rules wait).  Once changing it holds as in the copies, so what it does after the merge is what
+duration); otherwise it keeps its lane (`wait_actions`: SLOWER behind a too-close FV or before the lane end,
+IDLE otherwise, as the gap rules wait).  Once changing it holds as in the copies, so what it does after the merge is what
 every copy assumed.  What the copies know of the hidden values:
 
 * `planner-blind`: every TV's intention, SVO, reaction time and IDM exponent, and the FV's
@@ -29,12 +29,12 @@ from typing import Any
 import numpy as np
 
 from socialdrive.bounds import check_bounds, integer, number
-from socialdrive.sim.actions import IDLE, LANE_LEFT, SLOWER
+from socialdrive.sim.actions import LANE_LEFT
 from socialdrive.sim.batch.policies import policy_state
 from socialdrive.sim.batch.scenario import hidden_draws, uniform_columns
 from socialdrive.sim.config import YIELDING
 from socialdrive.sim.constants import AV
-from socialdrive.sim.policies import fv_too_close, hold_actions
+from socialdrive.sim.policies import hold_actions, wait_actions
 
 PLANNERS = ("planner-blind", "planner-informed", "planner-exact")
 #: scenario copies per env and decision (blind, informed), and the look-ahead (s)
@@ -124,7 +124,7 @@ class LookAheadPlanner:
         if self.first_episode_only and not first_call:
             self._retired |= sim.state.steps == 0
         changing = s.target_lane[:, AV] != s.start_lane
-        wait = np.where(fv_too_close(s), SLOWER, IDLE)
+        wait = wait_actions(s)
         actions = np.where(changing, hold_actions(s), wait)
         todo = np.flatnonzero(~changing & ~self._retired)
         for start in range(0, todo.size, PLAN_BATCH):

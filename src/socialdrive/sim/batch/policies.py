@@ -13,7 +13,8 @@ def policy_state(sim) -> PolicyState:
     intentions from the simulator's `intentions` array, shape (N, k))."""
     s = sim.state
     return PolicyState(x=s.x, v=s.v, target_lane=s.target_lane, start_lane=sim.start_lane,
-                       tv_yields=sim.intentions == YIELDING, passer=passer_model(sim.config))
+                       tv_yields=sim.intentions == YIELDING, passer=passer_model(sim.config),
+                       lane_end=sim.config["av_lane_end"])
 
 
 def make_batch_policy(name: str, seed=None) -> Callable:

@@ -26,6 +26,7 @@ def policy_state(env) -> PolicyState:
         start_lane=env.unwrapped.start_lane,
         tv_yields=np.array([[i == YIELDING for i in env.unwrapped.tv_intentions]]),
         passer=passer_model(env.unwrapped.config),
+        lane_end=env.unwrapped.config["av_lane_end"],
     )
 
 
