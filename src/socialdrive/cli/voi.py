@@ -91,7 +91,8 @@ def voi_cmd(
 def voi_map_cmd(
     axis: Annotated[list[str], typer.Option(
         "--axis", help="KEY=V1,V2,... a config knob and its values (JSON; none for None); "
-                       "1 to 3 of them: rows, columns, panels of the heat map")],
+                       "1 to 4 of them: rows, columns, panels across, panels down of the "
+                       "heat map")],
     out: Annotated[Path, typer.Option("--out", help="the map's CSV; beside it <stem>.png (heat "
                                                     "map) and <stem>.md (table, provenance)")],
     episodes: Annotated[int, typer.Option(help="episodes per cell, the same for every policy "

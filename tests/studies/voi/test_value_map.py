@@ -167,3 +167,35 @@ def test_a_rerun_that_would_drop_rows_of_the_map_is_refused_without_force(tmp_pa
     assert "tv_count=2: voi_success=" in res.output and res.output.count("(reused)") == 1
     assert pd.read_csv(out)["tv_count"].tolist() == [2, 3]
     assert (tmp_path / "m.md").read_text().count("\n| ") == 3  # header + the 2 cells
+
+
+def test_four_axes_draw_a_grid_of_panels_each_cell_in_its_place():
+    """Axes a (rows), b (columns), c (panels across), d (panels down): 16 cells whose
+    voi_success is 8a + 4b + 2c + d, so each panel's grid is known by hand."""
+    import matplotlib.pyplot as plt
+
+    axes = [vm.Axis(k, (0, 1)) for k in ("tv_count", "tv_gap", "tv_speed", "fv_speed")]
+    rows = []
+    for a, b, c, d in np.ndindex(2, 2, 2, 2):
+        v = 8.0 * a + 4 * b + 2 * c + d
+        rows.append({"tv_count": str(a), "tv_gap": str(b), "tv_speed": str(c), "fv_speed": str(d),
+                     "voi_success": v, "voi_lo": v - 1, "voi_hi": v + 1})
+    fig = vm.map_figure(pd.DataFrame(rows), axes)
+    try:
+        panels = [ax for ax in fig.axes if ax.get_title()]
+        assert len(panels) == 4
+        for ax in panels:
+            title = ax.get_title()  # "tv_speed = c, fv_speed = d"
+            c, d = (int(part.split("= ")[1]) for part in title.split(", "))
+            grid = ax.get_images()[0].get_array()
+            np.testing.assert_array_equal(grid, [[2 * c + d, 4 + 2 * c + d],
+                                                 [8 + 2 * c + d, 12 + 2 * c + d]])
+    finally:
+        plt.close(fig)
+
+
+def test_more_than_four_axes_are_refused():
+    axes = tuple(vm.Axis(k, (1,)) for k in ("tv_count", "tv_gap", "tv_speed", "fv_speed", "fv_gap"))
+    with pytest.raises(ValueError, match="1 to 4 --axis"):
+        vm.MapSettings(VoiSettings(episodes=5, planners=False), axes)
+    assert vm.MAX_AXES == 4  # the CLI's help says "1 to 4"

@@ -10,8 +10,8 @@ the JSON of the cell's config, episodes, seed, threshold and model), and runs th
 rerun that would drop rows of the earlier map (a value or an axis gone, other settings) is
 refused, naming them, unless `force`; one process at a time writes a map (`map_lock`).
 
-The heat map: the first axis down, the second across (one panel per value of the third axis);
-each cell coloured by voi_success and labelled with it and its interval; a cell whose interval
+The heat map: the first axis down, the second across, one panel per value of the third axis
+(across) and of the fourth (down); each cell coloured by voi_success and labelled with it and its interval; a cell whose interval
 lies at or above `GOAL` points is framed.
 """
 
@@ -38,7 +38,7 @@ from socialdrive.sim.config import DEFAULTS, make_config
 from socialdrive.studies.voi.value import VOI_POLICIES, VoiSettings, run_voi, voi_row
 
 GOAL = 10.0  # points of success: the issue's goal for voi_success's interval
-MAX_AXES = 3
+MAX_AXES = 4
 
 
 @dataclass(frozen=True)
@@ -103,7 +103,7 @@ def _split_top_level(text: str) -> list[str]:
 
 @dataclass(frozen=True)
 class MapSettings:
-    """A map: the base `VoiSettings` (its config the base overrides) and up to three axes."""
+    """A map: the base `VoiSettings` (its config the base overrides) and 1 to `MAX_AXES` axes."""
 
     base: VoiSettings
     axes: tuple[Axis, ...]
@@ -244,8 +244,22 @@ def write_map_csv(table: pd.DataFrame, path: str | os.PathLike[str]) -> Path:
 
 
 def map_png(table: pd.DataFrame, axes: Sequence[Axis], title: str = "") -> bytes:
-    """The heat map of voi_success (points): axis 1 down, axis 2 across, a panel per axis-3 value
-    (PNG bytes)."""
+    """`map_figure` as PNG bytes."""
+    import matplotlib.pyplot as plt
+
+    fig = map_figure(table, axes, title)
+    try:
+        buf = io.BytesIO()
+        fig.savefig(buf, dpi=120, format="png")
+        return buf.getvalue()
+    finally:
+        plt.close(fig)
+
+
+def map_figure(table: pd.DataFrame, axes: Sequence[Axis], title: str = ""):
+    """The heat map of voi_success (points): axis 1 down, axis 2 across, a panel per axis-3
+    value (panels across) and per axis-4 value (panels down); a matplotlib Figure (the
+    caller closes it)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -256,17 +270,20 @@ def map_png(table: pd.DataFrame, axes: Sequence[Axis], title: str = "") -> bytes
     cols_axis = axes[1] if len(axes) > 1 else None
     panel_axis = axes[2] if len(axes) > 2 else None
     panels = list(panel_axis.values) if panel_axis else [None]
+    band_axis = axes[3] if len(axes) > 3 else None
+    bands = list(band_axis.values) if band_axis else [None]
     col_values = list(cols_axis.values) if cols_axis else [None]
     t = table.astype({a.key: str for a in axes})
     vmax = max(GOAL * 1.5, float(np.nanmax(t["voi_success"])) if len(t) else GOAL)
     vmin = min(0.0, float(np.nanmin(t["voi_success"])) if len(t) else 0.0)
     width = 1.1 + 1.25 * len(col_values)
-    fig, axs = plt.subplots(1, len(panels), figsize=(width * len(panels) + 1.2,
-                                                     0.75 * len(rows_axis.values) + 1.6),
+    fig, axs = plt.subplots(len(bands), len(panels),
+                            figsize=(width * len(panels) + 1.2,
+                                     (0.75 * len(rows_axis.values) + 0.9) * len(bands) + 0.7),
                             squeeze=False, constrained_layout=True)
     image = None
-    for p, panel in enumerate(panels):
-        ax = axs[0][p]
+    for (b, band), (p, panel) in itertools.product(enumerate(bands), enumerate(panels)):
+        ax = axs[b][p]
         grid = np.full((len(rows_axis.values), len(col_values)), np.nan)
         for i, rv in enumerate(rows_axis.values):
             for j, cv in enumerate(col_values):
@@ -275,6 +292,8 @@ def map_png(table: pd.DataFrame, axes: Sequence[Axis], title: str = "") -> bytes
                     sel &= t[cols_axis.key] == cols_axis.label(cv)
                 if panel_axis:
                     sel &= t[panel_axis.key] == panel_axis.label(panel)
+                if band_axis:
+                    sel &= t[band_axis.key] == band_axis.label(band)
                 hit = t[sel]
                 if hit.empty:
                     continue
@@ -295,18 +314,15 @@ def map_png(table: pd.DataFrame, axes: Sequence[Axis], title: str = "") -> bytes
             ax.set_xlabel(cols_axis.key)
         else:
             ax.set_xticks([])
-        if panel_axis:
-            ax.set_title(f"{panel_axis.key} = {panel_axis.label(panel)}", fontsize=9)
-    fig.colorbar(image, ax=axs[0].tolist(), shrink=0.9,
+        titles = [f"{a.key} = {a.label(v)}" for a, v in ((panel_axis, panel), (band_axis, band))
+                  if a is not None]
+        if titles:
+            ax.set_title(", ".join(titles), fontsize=9)
+    fig.colorbar(image, ax=axs.ravel().tolist(), shrink=0.9,
                  label="voi_success (points): success(oracle) - best blind")
     fig.suptitle(title or f"value of information; framed: 95 % interval >= {GOAL:g} points",
                  fontsize=10)
-    try:
-        buf = io.BytesIO()
-        fig.savefig(buf, dpi=120, format="png")
-        return buf.getvalue()
-    finally:
-        plt.close(fig)
+    return fig
 
 
 def map_markdown(table: pd.DataFrame, settings: MapSettings, header: str) -> str:
