@@ -40,3 +40,32 @@ def test_on_a_terminal_it_draws_a_bar(monkeypatch):
         p.update(1)
     p.close()
     assert p.bar is not None and "\r" in stream.getvalue() and "10/10" in stream.getvalue()
+
+
+def test_enabled_none_draws_on_a_terminal_only(capsys):
+    p = Progress(10, "reading f", enabled=None)
+    for _ in range(10):
+        p.update(1)
+    p.close()
+    assert p.bar is None and capsys.readouterr().err == ""
+
+
+def test_unit_scale_prints_megabytes(capsys):
+    p = Progress(3_000_000, "reading f.csv", unit="B", unit_scale=True)
+    p.update(1_500_000)
+    p.update(1_500_000)
+    lines = capsys.readouterr().err.splitlines()
+    assert [ln.split(", ")[0] for ln in lines] == ["reading f.csv: 1.5/3.0 MB",
+                                                   "reading f.csv: 3.0/3.0 MB"]
+
+
+def test_the_demo_rates_print_plain_lines_into_a_pipe(capsys):
+    """`run_many` (the demo's and `simulate`'s episodes) follows the convention: no carriage
+    returns when stderr is not a terminal, a line per twentieth and the last."""
+    from socialdrive.sim.highway.policies import make_policy
+    from socialdrive.sim.outcome_rates import run_many
+
+    outcomes = run_many(lambda s: make_policy("keep", seed=s), range(2), {"duration": 1})
+    err = capsys.readouterr().err
+    assert len(outcomes) == 2 and "\r" not in err
+    assert [ln.split(", ")[0] for ln in err.splitlines()] == ["episodes: 1/2 ep", "episodes: 2/2 ep"]

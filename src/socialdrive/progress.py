@@ -1,5 +1,6 @@
-"""Progress of long work: a tqdm bar when stderr is a terminal; otherwise (a log file, a pipe)
-a plain line every `1/PLAIN_LINES` of the work, never carriage returns."""
+"""Progress of long work, the one convention of every command that runs more than a few seconds:
+a tqdm bar when stderr is a terminal; otherwise (a log file, a pipe) a plain line every
+`1/PLAIN_LINES` of the work, never carriage returns."""
 
 from __future__ import annotations
 
@@ -21,18 +22,22 @@ class Progress:
     """`update(done, **postfix)` after each unit of work; `close()` at the end."""
 
     def __init__(self, total: int, desc: str, initial: int = 0, unit: str = "ep",
-                 enabled: bool = True) -> None:
-        """`enabled` False: silent (a caller that draws its own progress)."""
+                 enabled: bool | None = True, unit_scale: bool = False) -> None:
+        """`enabled` False: silent (a caller that draws its own progress); None: the bar on a
+        terminal, nothing otherwise (a library call whose caller did not ask for progress).
+        `unit_scale`: counts shown with SI prefixes (bytes: 12.3 MB)."""
         self.desc, self.total, self.unit, self.t0 = desc, total, unit, time.perf_counter()
-        self.enabled = enabled
+        terminal = is_terminal(sys.stderr)
+        self.enabled = terminal if enabled is None else enabled
+        self.unit_scale = unit_scale
         self.every = max(1, total // PLAIN_LINES)
         self.done = initial
         self.bar = None
-        if enabled and is_terminal(sys.stderr):
+        if self.enabled and terminal:
             from tqdm import tqdm
 
             self.bar = tqdm(total=total, initial=initial, desc=desc, unit=unit,
-                            dynamic_ncols=True)
+                            unit_scale=unit_scale, dynamic_ncols=True)
 
     def update(self, n: int = 1, **postfix: str) -> None:
         self.done += n
@@ -42,7 +47,9 @@ class Progress:
                 self.bar.set_postfix(**postfix)
         elif self.enabled and (self.done % self.every < n or self.done == self.total):
             extra = "".join(f", {k} {v}" for k, v in postfix.items())
-            print(f"{self.desc}: {self.done}/{self.total} {self.unit}{extra}, "
+            counts = (f"{self.done / 1e6:.1f}/{self.total / 1e6:.1f} M{self.unit}"
+                      if self.unit_scale else f"{self.done}/{self.total} {self.unit}")
+            print(f"{self.desc}: {counts}{extra}, "
                   f"{time.perf_counter() - self.t0:.0f} s", file=sys.stderr, flush=True)
 
     def close(self) -> None:

@@ -7,13 +7,16 @@ import time
 import gymnasium as gym
 import numpy as np
 
+from socialdrive.progress import Progress
 from socialdrive.sim.constants import ENV_ID
 
 STOCK_OBSERVATION = {"type": "Kinematics"}
 
 
-def steps_per_second(config: dict, steps: int, seed: int = 0) -> float:
-    """Env steps/s over `steps` steps of seeded random actions (resets included)."""
+def steps_per_second(config: dict, steps: int, seed: int = 0,
+                     progress: Progress | None = None) -> float:
+    """Env steps/s over `steps` steps of seeded random actions (resets included); `progress`
+    counts each step (a counter's increment: nothing next to an env step)."""
     env = gym.make(ENV_ID, config=config)
     rng = np.random.default_rng(seed)
     actions = rng.integers(0, 5, size=steps)
@@ -22,26 +25,31 @@ def steps_per_second(config: dict, steps: int, seed: int = 0) -> float:
     start = time.perf_counter()
     for a in actions:
         _, _, term, trunc, _ = env.step(int(a))
+        if progress is not None:
+            progress.update(1)
         if term or trunc:
             episode += 1
             env.reset(seed=seed + episode)
     return steps / (time.perf_counter() - start)
 
 
-def bench_observation(steps: int) -> dict[str, float]:
+def bench_observation(steps: int, progress: bool = True) -> dict[str, float]:
     """Both variants in one run, interleaved halves to even out machine noise."""
     half = max(steps // 2, 1)
     fast, stock = [], []
+    bar = Progress(4 * half, "bench obs", unit="step", enabled=progress)
     for s in (0, 1):  # fast, stock, fast, stock
-        fast.append(steps_per_second({}, half, seed=s))
-        stock.append(steps_per_second({"observation": STOCK_OBSERVATION}, half, seed=s))
+        fast.append(steps_per_second({}, half, seed=s, progress=bar))
+        stock.append(steps_per_second({"observation": STOCK_OBSERVATION}, half, seed=s,
+                                      progress=bar))
+    bar.close()
     fast_rate = 2 * half / sum(half / r for r in fast)
     stock_rate = 2 * half / sum(half / r for r in stock)
     return {"fast": fast_rate, "stock": stock_rate, "speedup": fast_rate / stock_rate}
 
 
 def _vector_rate(backend: str, num_envs: int, steps: int, seed: int,
-                 config: dict | None = None) -> float:
+                 config: dict | None = None, progress: Progress | None = None) -> float:
     """Env steps/s of `steps` vector steps of seeded random actions (autoresets included)."""
     from socialdrive.sim.vector import make_vec
 
@@ -50,9 +58,13 @@ def _vector_rate(backend: str, num_envs: int, steps: int, seed: int,
     rng = np.random.default_rng(seed)
     actions = rng.integers(0, 5, size=(steps, num_envs))
     env.step(actions[0])  # warm-up
+    if progress is not None:
+        progress.update(1)
     start = time.perf_counter()
     for a in actions[1:]:
         env.step(a)
+        if progress is not None:
+            progress.update(1)
     return (steps - 1) * num_envs / (time.perf_counter() - start)
 
 
@@ -76,11 +88,16 @@ def _bytes_per_env(backend: str, num_envs: int, seed: int, config: dict | None =
 
 
 def bench_backends(backends: list[str], num_envs: int, steps: dict[str, int],
-                   seed: int = 0, config: dict | None = None) -> dict[str, dict[str, float]]:
+                   seed: int = 0, config: dict | None = None,
+                   progress: bool = True) -> dict[str, dict[str, float]]:
     """Env steps/s and bytes per env of each backend on the env `config` (overrides; None: the
-    default scenario), measured in one run."""
+    default scenario), measured in one run; progress in vector steps on stderr."""
     out = {}
+    bar = Progress(sum(steps[b] for b in backends), "bench env", unit="vector step",
+                   enabled=progress)
     for backend in backends:
-        out[backend] = {"steps_per_s": _vector_rate(backend, num_envs, steps[backend], seed, config),
+        out[backend] = {"steps_per_s": _vector_rate(backend, num_envs, steps[backend], seed, config,
+                                                    progress=bar),
                         "bytes_per_env": _bytes_per_env(backend, num_envs, seed, config)}
+    bar.close()
     return out

@@ -19,6 +19,7 @@ runs on 2N slots, then the highway-env check's evaluations the same way.
 
 from __future__ import annotations
 
+import itertools
 import json
 import statistics
 import tempfile
@@ -31,6 +32,7 @@ import numpy as np
 import torch
 
 from socialdrive.agents.methods import get_method, make_agent
+from socialdrive.progress import Progress
 from socialdrive.runs.evaluate import evaluate_policy
 from socialdrive.runs.train import TrainSettings, train
 from socialdrive.runs.trainers import trainer_of
@@ -162,7 +164,8 @@ def schedule(durations: list[float], slots: int) -> float:
 def protocol_cost(runs_dir: Path, groups: tuple[Protocol, ...] = PREREGISTERED_PROTOCOLS,
                   short_episodes: int = 300, eval_episodes: int = 500,
                   highway_episodes: int = 32, machines: tuple[int, ...] = (1, 4, 16),
-                  cores_per_machine: int = 2, measure=measure_short) -> dict[str, Any]:
+                  cores_per_machine: int = 2, measure=measure_short,
+                  progress: bool = True) -> dict[str, Any]:
     for name, v in (("short_episodes", short_episodes), ("eval_episodes", eval_episodes),
                     ("highway_episodes", highway_episodes), ("cores_per_machine",
                                                              cores_per_machine)):
@@ -176,8 +179,13 @@ def protocol_cost(runs_dir: Path, groups: tuple[Protocol, ...] = PREREGISTERED_P
     presets = sorted({r.preset for r in runs} | {"paper"})
     classes = sorted({_class(r.method) for r in runs})
     measure(classes[0], "paper", 2, 2, 1)  # imports and first calls, untimed
-    short = {(c, p): measure(c, p, short_episodes, eval_episodes, highway_episodes)
-             for c in classes for p in presets}
+    bar = Progress(len(classes) * len(presets), "bench protocol", unit="short run",
+                   enabled=progress)
+    short = {}
+    for c, p in itertools.product(classes, presets):
+        short[(c, p)] = measure(c, p, short_episodes, eval_episodes, highway_episodes)
+        bar.update(1, last=f"{c} on {p}")
+    bar.close()
     per_run = []
     for r in runs:
         base = committed.get(r.method) or committed[_class(r.method)]

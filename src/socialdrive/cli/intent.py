@@ -71,8 +71,9 @@ def record_cmd(
                          "make_config({'preset': P, **config})")] = None,
     config: Annotated[str | None, typer.Option("--config", help="JSON object of config "
                                                                 "overrides")] = None,
-    progress: Annotated[bool | None, typer.Option(
-        "--progress/--no-progress", help="progress bar (default: on a terminal)")] = None,
+    progress: Annotated[bool, typer.Option(
+        "--progress/--no-progress", help="progress on stderr: a bar on a terminal, a line every "
+                                         "5 % otherwise")] = True,
     backend: Annotated[str, typer.Option("--backend", help="highway (highway-env, episode i "
                                                            "seeded SEED + i) or batch (numpy, "
                                                            "episode i from stream SEED + i)")]

@@ -24,7 +24,6 @@ from typing import Any, TypeVar
 
 import numpy as np
 import pandas as pd
-from tqdm import tqdm
 
 from socialdrive.ngsim.columns import US101_LOCATION, native_columns_for, to_si
 from socialdrive.ngsim.errors import NgsimFormatError
@@ -41,6 +40,7 @@ from socialdrive.ngsim.validate import (
     segment_within_vehicle,
     sort_by_key,
 )
+from socialdrive.progress import Progress
 
 _KEY_COLUMNS = ("recording", "vehicle_id", "frame", "line")
 
@@ -118,10 +118,10 @@ def _check_chunk(
     return si
 
 
-def _progress(path: Path, total: int, progress: bool | None) -> tqdm:
-    """A byte-based progress bar on stderr; ``None`` shows it only on a terminal."""
-    return tqdm(total=total, unit="B", unit_scale=True, desc=f"reading {path.name}",
-                disable=None if progress is None else not progress, leave=False)
+def _progress(path: Path, total: int, progress: bool | None) -> Progress:
+    """Progress over the file's bytes on stderr (`socialdrive.progress`); ``None`` shows a bar
+    on a terminal only."""
+    return Progress(total, f"reading {path.name}", unit="B", unit_scale=True, enabled=progress)
 
 
 def iter_chunks(
@@ -141,7 +141,7 @@ def iter_chunks(
             ``frame`` and ``line`` are always included.  All 18 native columns are still
             required and checked.
         chunksize: rows per chunk (bounds memory).
-        progress: show a tqdm bar over the file's bytes (None: only on a terminal).
+        progress: show the progress over the file's bytes (None: a bar on a terminal only).
         stats: filled with counts of what was read and repaired.
 
     Raises:
@@ -170,7 +170,7 @@ def iter_chunks(
                     "the row is complete", line=layout.header_lines + rows_before)
             chunk = _check_chunk(raw, first_line, layout, natives, columns, path, stats,
                                  plausibility)
-            bar.update(opened.position() - bar.n)
+            bar.update(opened.position() - bar.done)
             yield chunk
         plausibility.check(path, stats)
     finally:

@@ -6,9 +6,9 @@ from collections import Counter
 from collections.abc import Callable, Iterable
 
 import gymnasium as gym
-from tqdm import tqdm
 
 from socialdrive.intervals import wilson
+from socialdrive.progress import Progress
 from socialdrive.sim.constants import ENV_ID
 from socialdrive.sim.episode_stats import OUTCOMES, EpisodeOutcome, outcome_rates
 from socialdrive.sim.episodes import run_episode
@@ -22,8 +22,13 @@ def run_many(policy_factory: Callable[[int], Callable], seeds: Iterable[int],
     """One episode per seed (the policy made fresh from the seed), on the highway-env backend."""
     env = gym.make(ENV_ID, config=dict(config or {}))
     seeds = list(seeds)
-    it = tqdm(seeds, desc="episodes", unit="ep", disable=not progress, leave=False)
-    return [run_episode(env, policy_factory(s), seed=s) for s in it]
+    bar = Progress(len(seeds), "episodes", enabled=progress)
+    out = []
+    for s in seeds:
+        out.append(run_episode(env, policy_factory(s), seed=s))
+        bar.update(1)
+    bar.close()
+    return out
 
 
 def summarise(outcomes: list[EpisodeOutcome]) -> list[dict]:

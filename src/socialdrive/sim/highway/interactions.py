@@ -13,11 +13,11 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from tqdm import tqdm
 
 from socialdrive.bounds import POSITIVE_INTEGER, check_bounds
 from socialdrive.features.feature_sets import DEFAULT_FEATURE_SET, feature_names
 from socialdrive.features.frames import FRAME_COLUMNS_WITH_LC as FRAME_COLUMNS
+from socialdrive.progress import Progress
 from socialdrive.sim.config import make_config
 from socialdrive.sim.episode_stats import EpisodeOutcome
 from socialdrive.sim.episodes import run_episode
@@ -74,10 +74,10 @@ def record_interactions(
     is_stream = make_config(dict(config or {}))["tv_count"] > 1
     frames, cases, dropped, series = [], [], [], []
     seeds = range(seed, seed + episodes)
-    disable = None if progress is None else not progress  # None: a bar only on a terminal
-    for case_id, s in enumerate(tqdm(seeds, desc="episodes", unit="ep", disable=disable,
-                                     leave=False)):
+    bar = Progress(episodes, "intent record", enabled=progress)  # None: a bar on a terminal only
+    for case_id, s in enumerate(seeds):
         outcome = run_episode(env, make_policy(policy, seed=s), seed=s)
+        bar.update(1)
         log = pd.DataFrame(env.unwrapped.frame_log())
         stream: dict[str, Any] = {}
         label, j = outcome.tv_intention, 0
@@ -95,6 +95,7 @@ def record_interactions(
         cases.append({"case_id": case_id, "seed": s, "label": label, **facts,
                       "label_matches_outcome": label == facts["outcome_label"],
                       **_outcome_facts(outcome, env.unwrapped.scenario, j), **stream})
+    bar.close()
     env.close()
     frame_df = (pd.concat(frames, ignore_index=True) if frames
                 else pd.DataFrame({c: pd.Series(dtype="float64")
