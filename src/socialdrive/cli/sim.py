@@ -103,7 +103,8 @@ def demo(
     out: Path = typer.Option(Path("results/demo"), help="output folder"),
     episodes: int = typer.Option(200, min=2, help="episodes per policy for the outcome rates"),
 ) -> None:
-    """The README's main job: the paper's two cases as GIFs, and outcome rates per policy."""
+    """The paper's two case studies as GIFs, and the outcome rates of the demo's scripted
+    policies on highway-env."""
     import gymnasium as gym
 
     import socialdrive  # noqa: F401
