@@ -11,7 +11,9 @@ tv_x_prev, tv_x, av_v, tv_v, av_a, tv_a (the x of the last two simulation frames
 and the current speed and acceleration, as `LaneChangeEnv.frame_log()` records them); with a
 stream (`tv_count` k > 1) the tv_* ones are (num_envs, k), TV j in column j; then RES's online
 inputs tv_has_leader, tv_leader_gap, tv_leader_v, tv_v0 (`constants.RES_STATE_KEYS`), shaped like
-the other tv_* ones. Both offer `tv_count`.
+the other tv_* ones; then the belief filter's av_y, av_vy, av_lane, tv_lane, av_has_leader,
+av_leader_gap, av_leader_v (`constants.BELIEF_STATE_KEYS`, `socialdrive.sim.belief`). Both offer
+`tv_count`.
 """
 
 from __future__ import annotations

@@ -19,6 +19,7 @@ from gymnasium.vector.utils import batch_space
 from socialdrive.features.residual import lane_leader
 from socialdrive.sim.batch.scenario import EnvStreams, scenarios_from_uniforms, uniform_columns
 from socialdrive.sim.batch.simulator import BatchSimulator
+from socialdrive.sim.belief import av_lane_leader
 from socialdrive.sim.constants import AV, TV
 
 NO_ACTION = -1  # info["action"] after a reset
@@ -135,7 +136,8 @@ class BatchVectorEnv(VectorEnv):
     def interaction_state(self) -> dict[str, np.ndarray]:
         """The AV's and TV's x at the last two frames, speed and acceleration, (num_envs,) each,
         and RES's inputs (`RES_STATE_KEYS`: the TV's lane leader, gap, leader speed, first-frame
-        speed).
+        speed), then the belief filter's (`BELIEF_STATE_KEYS`: the AV's lateral position and
+        speed, the lanes, the AV's own-lane leader).
 
         With a stream (`tv_count` k > 1) the tv_* entries are (num_envs, k): TV j in column j,
         in the stream order of the state arrays; the av_* entries stay (num_envs,)."""
@@ -149,6 +151,10 @@ class BatchVectorEnv(VectorEnv):
                                        np.repeat(s.x, k, axis=0), np.repeat(s.v, k, axis=0),
                                        np.repeat(s.lane, k, axis=0))
         shape = (n,) if k == 1 else (n, k)
+        # the AV's own-lane leader among the FV, the TVs and the lane end's obstacle (belief)
+        av_has, av_gap, av_lead_v = av_lane_leader(s.x[:, AV], s.lane[:, AV], s.x[:, AV + 1:],
+                                                   s.v[:, AV + 1:], s.lane[:, AV + 1:],
+                                                   self.sim.lane_end)
         return {
             "av_x_prev": s.x_prev[:, AV].copy(), "av_x": s.x[:, AV].copy(),
             "tv_x_prev": s.x_prev[:, tv].copy(), "tv_x": s.x[:, tv].copy(),
@@ -157,4 +163,9 @@ class BatchVectorEnv(VectorEnv):
             "tv_has_leader": has.astype(np.float64).reshape(shape),
             "tv_leader_gap": gap.reshape(shape), "tv_leader_v": lead_v.reshape(shape),
             "tv_v0": s.v_start[:, tv].copy(),
+            "av_y": s.y[:, AV].copy(), "av_vy": s.v[:, AV] * s.sin_h[:, AV],
+            "av_lane": s.lane[:, AV].astype(np.float64),
+            "tv_lane": s.lane[:, tv].astype(np.float64),
+            "av_has_leader": av_has.astype(np.float64), "av_leader_gap": av_gap,
+            "av_leader_v": av_lead_v,
         }

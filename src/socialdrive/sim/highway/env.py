@@ -22,6 +22,7 @@ from highway_env.vehicle.objects import Obstacle
 from socialdrive.features.residual import lane_leader
 from socialdrive.sim import config as cfg
 from socialdrive.sim.actions import check_action
+from socialdrive.sim.belief import av_lane_leader
 from socialdrive.sim.constants import INTERACTION_STATE_KEYS, tv_roles
 from socialdrive.sim.highway.observation import FastKinematicObservation
 from socialdrive.sim.highway.vehicles import ForwardVehicle, TargetVehicle
@@ -263,13 +264,30 @@ class LaneChangeEnv(AbstractEnv):
         tv = {"tv_x_prev": [prev[c] for c in cols["x"]], "tv_x": [last[c] for c in cols["x"]],
               "tv_v": [last[c] for c in cols["speed"]], "tv_a": [last[c] for c in cols["acc"]],
               **self._res_inputs(last, cols),
-              "tv_v0": [self.trace[0][c] for c in cols["speed"]]}
+              "tv_v0": [self.trace[0][c] for c in cols["speed"]],
+              "tv_lane": [float(last[c]) for c in cols["lane"]]}
+        state.update(self._belief_inputs(last, cols))
         if len(self.tvs) == 1:
             out = {**state, **{k: v[0] for k, v in tv.items()}}
             return {k: float(out[k]) for k in INTERACTION_STATE_KEYS}
         out = {k: float(v) for k, v in state.items()}
         out.update({k: np.array(v, dtype=np.float64) for k, v in tv.items()})
         return {k: out[k] for k in INTERACTION_STATE_KEYS}
+
+    def _belief_inputs(self, row: tuple, cols: dict[str, list[int]]) -> dict[str, float]:
+        """The belief filter's AV-side inputs (`BELIEF_STATE_KEYS` but tv_lane) of a trace row:
+        the AV's y, lateral speed (vy), lane, and its own-lane leader among the FV, the TVs and
+        the lane end's obstacle (`sim.belief.av_lane_leader`, as the batch backend)."""
+        i = _TRACE_INDEX
+        xs = np.array([[row[i["fv_x"]], *(row[c] for c in cols["x"])]])
+        vs = np.array([[row[i["fv_speed"]], *(row[c] for c in cols["speed"])]])
+        lanes = np.array([[row[i["fv_lane"]], *(row[c] for c in cols["lane"])]])
+        end = self.config["av_lane_end"]
+        has, gap, lead_v = av_lane_leader([row[i["av_x"]]], [row[i["av_lane"]]], xs, vs, lanes,
+                                          None if end is None else (float(end), self.start_lane))
+        return {"av_y": row[i["av_y"]], "av_vy": row[i["av_vy"]], "av_lane": float(row[i["av_lane"]]),
+                "av_has_leader": float(has[0]), "av_leader_gap": float(gap[0]),
+                "av_leader_v": float(lead_v[0])}
 
     @staticmethod
     def _res_inputs(row: tuple, cols: dict[str, list[int]]) -> dict[str, list[float]]:
