@@ -11,6 +11,7 @@ import typer
 from socialdrive.cli.apps import app
 from socialdrive.cli.errors import exits_2_on_bad_input
 from socialdrive.cli.options import env_config_overrides
+from socialdrive.studies.voi.names import BLIND, ESTIMATES, PLANNERS, REFERENCES
 
 #: `socialdrive.studies.voi.value.MAX_EPISODES` (not imported here: the CLI imports the
 #: experiments when a command runs)
@@ -27,7 +28,20 @@ def _check_episodes(command: str, episodes: int) -> None:
     check_bounds({"--episodes": episodes}, {"--episodes": EPISODES}, what=command)
 
 
-@app.command("voi")
+def _listed(names) -> str:
+    return ", ".join(names[:-1]) + " and " + names[-1]
+
+
+#: `socialdrive voi`'s help, from the policy tuples of `socialdrive.studies.voi.names`
+VOI_HELP = (f"Collision, success and neither rates of {_listed(REFERENCES + ESTIMATES)} and the "
+            f"look-ahead planners ({', '.join(PLANNERS)}) on the same episodes, then voi_success "
+            f"(oracle - best blind, the blind ones: {', '.join(BLIND)}), recovered (estimate's "
+            "share: the intention model's network), recovered_belief (estimate-belief's share: "
+            "the belief filter), and the time-to-merge and courtesy differences.")
+THRESHOLD_HELP = f"{' and '.join(ESTIMATES)}: trust a TV when its P(yield) >= this"
+
+
+@app.command("voi", help=VOI_HELP)
 @exits_2_on_bad_input
 def voi_cmd(
     episodes: Annotated[int, typer.Option(help="episodes, the same ones for every policy "
@@ -36,7 +50,7 @@ def voi_cmd(
     config: Annotated[str | None, typer.Option(help="JSON object of env config overrides")] = None,
     backend: Annotated[str, typer.Option(help="batch (numpy, fast) or highway (highway-env, slow)")] = "batch",
     seed: Annotated[int, typer.Option(help="scenario seed (highway: the first episode's seed)")] = 0,
-    threshold: Annotated[float, typer.Option(help="estimate: trust the TV when P(yield) >= this")] = 0.5,
+    threshold: Annotated[float, typer.Option(help=THRESHOLD_HELP)] = 0.5,
     model: Annotated[Path | None, typer.Option(help="intention model JSON for estimate "
                                                     "(default: the packaged sim model)")] = None,
     csv: Annotated[Path | None, typer.Option(
@@ -50,10 +64,7 @@ def voi_cmd(
     planner_horizon: Annotated[float, typer.Option(
         help="planners: look-ahead in seconds (0.5 to 60)")] = 6.0,
 ) -> None:
-    """Collision, success and neither rates of cautious, trusting, wary, oracle, estimate and
-    the look-ahead planners on the same episodes, then voi_success (oracle - best blind, the
-    blind ones: cautious, trusting, wary, planner-blind), recovered (estimate's share), and the
-    time-to-merge and courtesy differences."""
+    # the help: VOI_HELP
     from socialdrive.outputs import check_outputs
     from socialdrive.provenance import command_line, git_revision, provenance_header
     from socialdrive.studies.voi.value import (
@@ -100,7 +111,7 @@ def voi_map_cmd(
     config: Annotated[str | None, typer.Option(help="JSON object of base env config overrides")] = None,
     backend: Annotated[str, typer.Option(help="batch (numpy, fast) or highway (slow)")] = "batch",
     seed: Annotated[int, typer.Option(help="scenario seed of every cell")] = 0,
-    threshold: Annotated[float, typer.Option(help="estimate: trust a TV when P(yield) >= this")] = 0.5,
+    threshold: Annotated[float, typer.Option(help=THRESHOLD_HELP)] = 0.5,
     model: Annotated[Path | None, typer.Option(help="intention model JSON for estimate "
                                                     "(default: the packaged sim model)")] = None,
     force: Annotated[bool, typer.Option(

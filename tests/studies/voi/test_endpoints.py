@@ -107,7 +107,7 @@ def test_the_planners_are_refused_on_highway_naming_the_option():
     with pytest.raises(ValueError, match="--no-planners"):
         VoiSettings(episodes=2, backend="highway")
     assert VoiSettings(episodes=2, backend="highway", planners=False).policies == (
-        "cautious", "trusting", "wary", "oracle", "estimate")
+        "cautious", "trusting", "wary", "oracle", "estimate", "estimate-belief")
 
 
 def test_cli_prints_and_writes_the_three_endpoints(tmp_path):

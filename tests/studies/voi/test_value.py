@@ -22,6 +22,7 @@ from socialdrive.studies.voi.value import (
     paired_voi,
     run_voi,
     summarise_policy,
+    voi_row,
 )
 from tests.cli.refusal import refused
 
@@ -47,7 +48,12 @@ def test_tiny_run_rates_add_up_and_the_voi_line_parses(tiny):
     [(g, lo, hi)] = VOI_LINE.findall(text)
     assert float(lo) <= float(g) <= float(hi)
     assert re.search(r"^recovered=\S+ \[\S+, \S+\]", text, re.M)
+    assert re.search(r"^recovered_belief=\S+ \[\S+, \S+\].*the belief filter", text, re.M)
     assert re.search(r"^best_blind=(cautious|trusting|wary|planner-blind) ", text, re.M)
+    row = voi_row(s, results)
+    assert {"estimate-belief_success", "recovered", "recovered_belief", "recovered_belief_lo",
+            "recovered_belief_hi"} <= set(row)
+    assert list(row).index("recovered_belief") > list(row).index("voi_planner_hi")  # appended
 
 
 def test_all_policies_see_the_same_scenarios(tiny):
@@ -103,6 +109,16 @@ def test_paired_voi_hand_worked():
     assert v.recovered[0] == pytest.approx(0.0)
     results["estimate"] = results["oracle"]
     assert paired_voi(results).recovered == pytest.approx((1.0, 1.0, 1.0))
+    assert np.isnan(v.recovered_belief[0])  # estimate-belief did not play
+    # estimate-belief as the oracle on 3 of the 4 (its share 1), as trusting (0): each its own
+    results["estimate-belief"] = _outcomes([1, 1, 1, 0])
+    assert paired_voi(results).recovered_belief == pytest.approx((1.0, 1.0, 1.0))
+    results["estimate-belief"] = _outcomes([1, 1, 0, 0])
+    vb = paired_voi(results)
+    assert vb.recovered_belief[0] == pytest.approx(0.0) and vb.recovered[0] == pytest.approx(1.0)
+    results["estimate-belief"] = _outcomes([0, 1, 1, 0])  # 2/4: also 0, another pattern
+    assert paired_voi(results).recovered_belief[0] == pytest.approx(0.0)
+    del results["estimate-belief"]
     # a better wary blind rule (3/4) leaves the oracle nothing: the best of the three counts
     results["wary"] = _outcomes([1, 0, 1, 1])
     v = paired_voi(results)

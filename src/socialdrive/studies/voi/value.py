@@ -12,12 +12,15 @@ seed .. seed + episodes - 1), so every comparison is paired episode by episode:
   intention model (the features of `interaction_state()`, as `IntentionObservation` computes
   them), then the gap rule trusting the TV when P(yield) >= `threshold`, wary otherwise (the
   oracle's rule with the estimated intention); in a stream, P(yield) of each TV (pair by pair)
-  and the trust TV by TV.
+  and the trust TV by TV;
+* `estimate-belief`, the same gap rule on the belief filter's P(yield) of each TV
+  (`socialdrive.sim.belief`: the log-odds of yielding from each TV's observed accelerations
+  under the svo driver model's yielding and passing predictions) instead of the network's.
 
 `voi_success` = success(oracle) - the best blind success (the best of `BLIND`: cautious,
 trusting, wary and planner-blind), in points; `voi_time` and `voi_courtesy` the oracle's mean
 time to the lane change and courtesy measure minus the best blind policy's; `recovered` = (success(estimate) - best blind) / (success(oracle) - best
-blind).  Both with a paired percentile bootstrap over episodes: each resample draws episodes
+blind), and `recovered_belief` the same of `estimate-belief`.  Both with a paired percentile bootstrap over episodes: each resample draws episodes
 (the same draw for every policy) and takes the best blind policy of that resample, so the
 choice of the better blind policy is inside the interval.
 
@@ -45,13 +48,10 @@ from socialdrive.sim.config import YIELDING, make_config
 from socialdrive.sim.constants import TV
 from socialdrive.sim.episode_stats import OUTCOMES, EpisodeOutcome, outcome_rates
 from socialdrive.sim.policies import gap_rule_actions
+from socialdrive.studies.voi.names import BLIND, ESTIMATES, PLANNERS, REFERENCES, VOI_POLICIES
 
-#: the look-ahead planners (`socialdrive.sim.batch.planner`, batch only)
-PLANNERS = ("planner-blind", "planner-informed", "planner-exact")
-VOI_POLICIES = ("cautious", "trusting", "wary", "oracle", "estimate", *PLANNERS)
-#: the blind references: the best of them is the VOI's baseline (`planner-informed`,
-#: `planner-exact`, `oracle` and `estimate` read what a blind driver cannot)
-BLIND = ("cautious", "trusting", "wary", "planner-blind")
+__all__ = ["BLIND", "ESTIMATES", "PLANNERS", "REFERENCES", "VOI_POLICIES"]  # re-exported
+
 #: the endpoints of the VOI: success (points), time to merge (s), courtesy (m/s^2)
 ENDPOINTS = ("success", "time", "courtesy")
 BACKENDS = ("batch", "highway")
@@ -77,6 +77,23 @@ def estimate_actions(model: IntentModel, threshold: float, state, interaction: M
     p = yield_probability(model, interaction_arrays(interaction, state.n, k, "estimate",
                                                     state_keys(model)))
     return gap_rule_actions(state, (p >= threshold).reshape(state.n, k), wary=True)
+
+
+class BeliefPolicy:
+    """The `estimate-belief` policy: `estimate`'s gap rule on the belief filter's P(yield) of
+    each TV (`socialdrive.sim.belief.BeliefFilter`), called once per policy step with the
+    state and `interaction_state()` of N envs; `fresh` (N,) bool marks the envs whose episode
+    has just begun (their belief back to the prior)."""
+
+    def __init__(self, config: Mapping[str, Any], num_envs: int, threshold: float) -> None:
+        from socialdrive.sim.belief import BeliefFilter
+
+        self.filter = BeliefFilter(config, num_envs)
+        self.threshold = threshold
+
+    def __call__(self, state, interaction: Mapping, fresh) -> np.ndarray:
+        p = self.filter.update(interaction, fresh)
+        return gap_rule_actions(state, p >= self.threshold, wary=True)
 
 
 @dataclass(frozen=True)
@@ -195,6 +212,15 @@ def _batch_outcomes(name: str, s: VoiSettings, model: IntentModel,
         def policy(venv):
             return estimate_actions(model, s.threshold, policy_state(venv.sim),
                                     venv.interaction_state())
+    elif name == "estimate-belief":
+        beliefs: dict[int, BeliefPolicy] = {}  # a filter per chunk's vector env
+
+        def policy(venv):
+            if id(venv) not in beliefs:
+                beliefs.clear()
+                beliefs[id(venv)] = BeliefPolicy(venv.config, venv.num_envs, s.threshold)
+            return beliefs[id(venv)](policy_state(venv.sim), venv.interaction_state(),
+                                     venv.sim.state.steps == 0)  # 0 frames: a new episode
     elif name in PLANNERS:
         from socialdrive.sim.batch.planner import LookAheadPlanner
 
@@ -222,6 +248,12 @@ def _highway_outcomes(name: str, s: VoiSettings, model: IntentModel,
         def policy(base, obs=None) -> int:
             return int(estimate_actions(model, s.threshold, policy_state(base),
                                         base.interaction_state())[0])
+    elif name == "estimate-belief":
+        belief = BeliefPolicy(s.config, 1, s.threshold)
+
+        def policy(base, obs=None) -> int:  # one frame in the trace: a new episode
+            return int(belief(policy_state(base), base.interaction_state(),
+                              len(base.trace) == 1)[0])
     else:
         policy = make_policy(name)
     env = gym.make(ENV_ID, config=dict(s.config))
@@ -303,6 +335,9 @@ class Voi:
     #: points: success(planner-informed) - success(planner-blind), 95 % paired bootstrap: the
     #: value of the intention to the look-ahead planner (nan without the planners)
     voi_planner: tuple[float, float, float] = (math.nan, math.nan, math.nan)
+    #: fraction: `recovered` of `estimate-belief` (the belief filter), the same resamples
+    #: (nan where estimate-belief did not play)
+    recovered_belief: tuple[float, float, float] = (math.nan, math.nan, math.nan)
 
 
 def _blind_order(present) -> list[str]:
@@ -330,7 +365,9 @@ def paired_voi(results: Mapping[str, Outcomes], n_boot: int = N_BOOT, seed: int 
     brakes = {k: np.where(changed[k], a.courtesy.astype(np.float64), 0.0)
               for k, a in arrays.items()}
     planners = "planner-informed" in success and "planner-blind" in success
-    used = [*blind, "oracle", "estimate", *(["planner-informed"] if planners else [])]
+    belief = "estimate-belief" in success
+    used = [*blind, "oracle", "estimate", *(["planner-informed"] if planners else []),
+            *(["estimate-belief"] if belief else [])]
 
     def stats(sums: Mapping[str, Mapping[str, np.ndarray]]):
         """From per-policy sums over (resampled) episodes: gain, ratio, time and courtesy."""
@@ -340,6 +377,8 @@ def paired_voi(results: Mapping[str, Outcomes], n_boot: int = N_BOOT, seed: int 
         gain = sums["oracle"]["success"] / n - best_rate
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = (sums["estimate"]["success"] / n - best_rate) / gain
+            ratio_b = ((sums["estimate-belief"]["success"] / n - best_rate) / gain if belief
+                       else np.full(pick.shape, np.nan))
             diffs = []
             for key in ("steps", "brake"):
                 of = lambda k: sums[k][key] / sums[k]["changed"]  # noqa: B023, E731
@@ -347,7 +386,8 @@ def paired_voi(results: Mapping[str, Outcomes], n_boot: int = N_BOOT, seed: int 
                 diffs.append(of("oracle") - best)
         planner = (sums["planner-informed"]["success"] - sums["planner-blind"]["success"]) / n \
             if planners else np.full(pick.shape, np.nan)
-        return gain, np.where(gain > 0, ratio, np.nan), diffs[0], diffs[1], planner, pick
+        return (gain, np.where(gain > 0, ratio, np.nan), diffs[0], diffs[1], planner,
+                np.where(gain > 0, ratio_b, np.nan), pick)
 
     def sums_of(idx=None):
         out = {}
@@ -358,20 +398,23 @@ def paired_voi(results: Mapping[str, Outcomes], n_boot: int = N_BOOT, seed: int 
                           else v[idx].sum(axis=1, dtype=np.float64)) for c, v in cols.items()}
         return out
 
-    gain, ratio, d_steps, d_brake, d_planner, pick = stats(sums_of())
+    gain, ratio, d_steps, d_brake, d_planner, ratio_b, pick = stats(sums_of())
     best = blind[int(pick)]
     rng = np.random.default_rng(seed)
     parts: list[tuple] = []
     for idx in resample_blocks(rng, n, n_boot):  # the same draw for every policy: paired
-        parts.append(stats(sums_of(idx))[:5])
-    b_gain, b_ratio, b_steps, b_brake, b_planner = (np.concatenate(p)
-                                                    for p in zip(*parts, strict=True))
+        parts.append(stats(sums_of(idx))[:6])
+    b_gain, b_ratio, b_steps, b_brake, b_planner, b_ratio_b = (
+        np.concatenate(p) for p in zip(*parts, strict=True))
     ok = b_ratio[np.isfinite(b_ratio)]
     r_lo, r_hi = np.quantile(ok, [0.025, 0.975]) if ok.size else (math.nan, math.nan)
+    ok_b = b_ratio_b[np.isfinite(b_ratio_b)]
+    rb_lo, rb_hi = np.quantile(ok_b, [0.025, 0.975]) if ok_b.size else (math.nan, math.nan)
     return Voi(best, _interval(gain, b_gain, 100.0),
                (float(ratio), float(r_lo), float(r_hi)), int(ok.size),
                _interval(d_steps, b_steps, 1.0 / policy_frequency),
-               _interval(d_brake, b_brake, 1.0), _interval(d_planner, b_planner, 100.0))
+               _interval(d_brake, b_brake, 1.0), _interval(d_planner, b_planner, 100.0),
+               (float(ratio_b), float(rb_lo), float(rb_hi)))
 
 
 def _interval(point, boot, scale: float) -> tuple[float, float, float]:
@@ -406,8 +449,9 @@ def summarise_voi(s: VoiSettings, results: Mapping[str, Outcomes] | VoiSummary) 
 
 def voi_row(s: VoiSettings, results: Mapping[str, Outcomes] | VoiSummary) -> dict[str, Any]:
     """The numbers of one `run_voi` as a flat row (the VOI map's CSV row without its knobs):
-    each policy's outcome rates in % with Wilson 95 %, best_blind, voi_success and recovered
-    with their paired bootstrap intervals, the episodes."""
+    each policy's outcome rates in % with Wilson 95 %, best_blind, voi_success, recovered (of
+    estimate) and recovered_belief (of estimate-belief) with their paired bootstrap intervals,
+    the episodes."""
     summary = summarise_voi(s, results)
     row: dict[str, Any] = {}
     fin = lambda x, d: round(x, d) if math.isfinite(x) else math.nan  # noqa: E731
@@ -430,6 +474,8 @@ def voi_row(s: VoiSettings, results: Mapping[str, Outcomes] | VoiSummary) -> dic
         fin(x, 3) for x in v.voi_courtesy)
     row["voi_planner"], row["voi_planner_lo"], row["voi_planner_hi"] = (
         fin(x, 3) for x in v.voi_planner)
+    row["recovered_belief"], row["recovered_belief_lo"], row["recovered_belief_hi"] = (
+        fin(x, 4) for x in v.recovered_belief)
     row["episodes"] = s.episodes
     return row
 
@@ -472,7 +518,12 @@ def format_voi(s: VoiSettings, results: Mapping[str, Outcomes] | VoiSummary) -> 
     if not g[1] > 0:
         note = (" (voi_success's interval is not above 0: no information to recover is shown, "
                 "the fraction is not meaningful)")
-    lines.append(f"recovered={r[0]:.3f} [{r[1]:.3f}, {r[2]:.3f}]{note}")
+    lines.append(f"recovered={r[0]:.3f} [{r[1]:.3f}, {r[2]:.3f}]{note} (estimate: the "
+                 "intention model's network)")
+    if "estimate-belief" in s.policies:
+        rb = v.recovered_belief
+        lines.append(f"recovered_belief={rb[0]:.3f} [{rb[1]:.3f}, {rb[2]:.3f}]{note} "
+                     "(estimate-belief: the belief filter)")
     tm, c = v.voi_time, v.voi_courtesy
     lines.append(f"voi_time={tm[0]:+.3f} [{tm[1]:+.3f}, {tm[2]:+.3f}] s (mean time to the lane "
                  "change, oracle - best blind, over the episodes with one; < 0: sooner)")

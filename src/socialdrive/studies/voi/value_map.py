@@ -1,10 +1,10 @@
 """The VOI map: `socialdrive voi` over a grid of config knobs, as a CSV and a heat map.
 
 Each cell of the grid is a config (the base overrides, then one value per axis) on which the
-four reference policies play the same episodes (`socialdrive.studies.voi.value.run_voi`); a row of
+policies of the VOI (`VOI_POLICIES`) play the same episodes (`socialdrive.studies.voi.value.run_voi`); a row of
 the CSV holds the cell's knob values, each policy's collision / success / neither rates with
-their Wilson 95 % intervals, and voi_success and recovered with their paired bootstrap
-intervals.  Cells are written as they finish (atomically), so an interrupted map resumes: a
+their Wilson 95 % intervals, and voi_success, recovered (estimate's share) and recovered_belief
+(estimate-belief's) with their paired bootstrap intervals.  Cells are written as they finish (atomically), so an interrupted map resumes: a
 rerun with the same settings and output reuses the rows whose settings match (the `cell` column,
 the JSON of the cell's config, episodes, seed, threshold and model), and runs the others. A
 rerun that would drop rows of the earlier map (a value or an axis gone, other settings) is
@@ -317,18 +317,25 @@ def map_markdown(table: pd.DataFrame, settings: MapSettings, header: str) -> str
              f"VOI map: backend={settings.base.backend} episodes={settings.base.episodes} "
              f"seed={settings.base.seed} threshold={settings.base.threshold} base config {base}",
              "Rates in %, voi_success in points (paired bootstrap 95 %), recovered = estimate's "
-             "share of it; 'goal' marks an interval at or above "
+             "share of it (the intention model's network), recovered_belief = estimate-belief's "
+             "(the belief filter); 'goal' marks an interval at or above "
              f"{GOAL:g} points.", ""]
     keys = [a.key for a in settings.axes]
     policies = [p for p in VOI_POLICIES if f"{p}_success" in table.columns]
+    shares = [c for c in ("recovered", "recovered_belief") if c in table.columns]
     lines.append("| " + " | ".join(keys) + " | " + " | ".join(policies) + " | "
-                 "voi_success | recovered | goal |")
-    lines.append("|" + "---|" * (len(keys) + len(policies) + 3))
+                 "voi_success | " + " | ".join(shares) + " | goal |")
+    lines.append("|" + "---|" * (len(keys) + len(policies) + len(shares) + 2))
+
+    def share(r, c):
+        if not r["voi_lo"] > 0 or not math.isfinite(r[c]):
+            return "n/a"
+        return f"{r[c]:.2f} [{r[f'{c}_lo']:.2f}, {r[f'{c}_hi']:.2f}]"
+
     for _, r in table.iterrows():
-        rec = ("n/a" if not r["voi_lo"] > 0 or not math.isfinite(r["recovered"])
-               else f"{r['recovered']:.2f} [{r['recovered_lo']:.2f}, {r['recovered_hi']:.2f}]")
         lines.append("| " + " | ".join(str(r[k]) for k in keys) + " | "
                      + " | ".join(f"{r[f'{p}_success']:.1f}" for p in policies)
                      + f" | {r['voi_success']:+.2f} [{r['voi_lo']:+.2f}, {r['voi_hi']:+.2f}] | "
-                     f"{rec} | {'yes' if r['voi_lo'] >= GOAL else ''} |")
+                     + " | ".join(share(r, c) for c in shares)
+                     + f" | {'yes' if r['voi_lo'] >= GOAL else ''} |")
     return "\n".join(lines) + "\n"
