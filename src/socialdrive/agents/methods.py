@@ -2,7 +2,8 @@
 
 A method is an algorithm (`dqn` or `a2c`), its flags, and the observation it sees, an explicit
 `ObservationSpec`: its kind (`ObservationKind`: KINEMATICS for the baselines, INTENTION for
-DQN-YI, the same kinematics plus P(yield); the ablations add HISTORY and ORACLE) and, for an
+DQN-YI, the same kinematics plus P(yield); the ablations add HISTORY and ORACLE, the extensions
+BELIEF, P(yield) from the belief filter) and, for an
 intention observation, the feature set of the model it needs (the network's evidence nodes,
 `socialdrive.features`) and the packaged model it uses without one.
 """
@@ -39,6 +40,7 @@ class ObservationKind(Enum):
 
     KINEMATICS = "kinematics"  # nothing (the baselines)
     INTENTION = "intention"  # P(yield) of each TV, from an intention model
+    BELIEF = "belief"  # P(yield) of each TV, from the belief filter (socialdrive.sim.belief)
     HISTORY = "history"  # the last few Kinematics observations
     ORACLE = "oracle"  # each TV's true intention
 
@@ -78,6 +80,11 @@ class ObservationSpec:
     def sees_intention(self) -> bool:
         """True when the observation carries P(yield) (it needs an intention model)."""
         return self.kind is ObservationKind.INTENTION
+
+    @property
+    def shows_p_yield(self) -> bool:
+        """True when the observation ends with P(yield) of each TV (INTENTION, BELIEF)."""
+        return self.kind in (ObservationKind.INTENTION, ObservationKind.BELIEF)
 
     @property
     def features(self) -> tuple[str, ...]:
@@ -129,6 +136,9 @@ EXTENSIONS: tuple[Method, ...] = (
         ObservationKind.INTENTION, DEFAULT_FEATURE_SET, "sim", aligned=True)),
     Method("DQN-oracle-aligned", "dqn", observation=ObservationSpec(
         ObservationKind.ORACLE, aligned=True)),
+    # P(yield) of each TV from the belief filter instead of the network, in the same place
+    # (docs/agents.md, "DQN-YI-belief")
+    Method("DQN-YI-belief", "dqn", observation=ObservationSpec(ObservationKind.BELIEF)),
 )
 METHODS: dict[str, Method] = {m.name: m for m in PAPER_METHODS + ABLATIONS + EXTENSIONS}
 

@@ -8,6 +8,10 @@
   The evidence is the model's features (`model.features`), each computed online by its
   registered ``step`` function (`socialdrive.features.evidence`; e.g. RES for a paper+res
   model, DQN-YI+RES).
+* `BeliefObservation` (DQN-YI-belief): the flat Kinematics observation plus the belief
+  filter's P(yield) of each TV (`socialdrive.sim.belief`: the log-odds of yielding from the TV's
+  observed accelerations under the svo driver model's two classes), at the same columns as
+  DQN-YI's; the filter of an env starts again at the prior when its episode resets.
 * `OracleObservation` (ablation, the upper bound): plus the TV's true intention (1 = yielding;
   a stream: each TV's, k numbers).
 * `aligned=True` (both): the intention inputs follow the Kinematics rows instead of the TVs'
@@ -38,6 +42,7 @@ from socialdrive.bounds import POSITIVE_INTEGER, check_bounds
 from socialdrive.features.evidence import state_keys_of, step_values
 from socialdrive.intent.model import IntentModel
 from socialdrive.intent.posterior import posterior_yield
+from socialdrive.sim.belief import BeliefFilter, BeliefSettings
 from socialdrive.sim.constants import INTERACTION_KEYS, INTERACTION_STATE_KEYS, TV
 
 
@@ -254,6 +259,53 @@ class IntentionObservation(_ExtendedObservation):
     def _final(self, final_obs, final_info, done):
         where = "IntentionObservation (final_info)"
         p = self._extra(self._p(final_info, where), final_info, where, rows=done)
+        return np.concatenate([final_obs, np.where(done[:, None], p, 0.0).astype(np.float32)],
+                              axis=1)
+
+
+def env_config(env: VectorEnv) -> Mapping[str, Any]:
+    """The scenario config of a vector env of either backend (the batch env's `config`, the
+    highway-env vector env's first env's)."""
+    base = env.unwrapped
+    config = getattr(base, "config", None)
+    if config is None and getattr(base, "envs", None):
+        config = base.envs[0].unwrapped.config
+    if config is None:
+        raise ValueError(f"{type(base).__name__} has no config: pass config= to the wrapper")
+    return config
+
+
+class BeliefObservation(_ExtendedObservation):
+    """DQN-YI-belief's state: the flat Kinematics observation and the belief filter's P(yield)
+    of each TV (`socialdrive.sim.belief.BeliefFilter`), TV j's at column base_dim + j (DQN-YI's
+    place for the network's).  The filter is updated once per step from `info["interaction"]`;
+    an env whose episode ended starts its next one at the prior, and its `final_obs` carries
+    the belief after its last step (`BeliefFilter.peek`, the filter of the next episode kept)."""
+
+    def __init__(self, env: VectorEnv, tv_count: int | None = None,
+                 settings: BeliefSettings | None = None,
+                 config: Mapping[str, Any] | None = None) -> None:
+        self.tv_count = env_tv_count(env, tv_count)
+        self.extra_dim = self.tv_count
+        super().__init__(env)
+        self.filter = BeliefFilter(env_config(env) if config is None else config, self.num_envs,
+                                   self.tv_count, settings or BeliefSettings())
+        self._fresh = np.ones(self.num_envs, dtype=bool)
+
+    def _on_reset(self, done: np.ndarray) -> None:
+        self._fresh |= done
+
+    def _state(self, info: dict[str, Any], where: str) -> dict[str, np.ndarray]:
+        return _interaction(info, self.num_envs, where, self.tv_count, INTERACTION_STATE_KEYS)
+
+    def _current(self, obs, infos):
+        p = self.filter.update(self._state(infos, "BeliefObservation"), self._fresh)
+        self._fresh[:] = False
+        return np.concatenate([obs, p.astype(np.float32)], axis=1)
+
+    def _final(self, final_obs, final_info, done):
+        with np.errstate(all="ignore"):  # the envs that did not end hold zeros there
+            p = self.filter.peek(self._state(final_info, "BeliefObservation (final_info)"))
         return np.concatenate([final_obs, np.where(done[:, None], p, 0.0).astype(np.float32)],
                               axis=1)
 

@@ -9,6 +9,7 @@ from gymnasium.vector import VectorEnv
 
 from socialdrive.agents.methods import Method, ObservationKind, method_of_feature_set
 from socialdrive.agents.observations import (
+    BeliefObservation,
     FlatObservation,
     HistoryObservation,
     IntentionObservation,
@@ -94,6 +95,8 @@ def wrap_observation(env: VectorEnv, method: Method, model: IntentModel | None) 
         return IntentionObservation(env, model, aligned=method.observation.aligned)
     if kind is ObservationKind.ORACLE:
         return OracleObservation(env, aligned=method.observation.aligned)
+    if kind is ObservationKind.BELIEF:
+        return BeliefObservation(env)
     if kind is ObservationKind.HISTORY:
         return HistoryObservation(env, HISTORY_K)
     raise ValueError(f"method {method.name}: unknown observation {kind!r}")

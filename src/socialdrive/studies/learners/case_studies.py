@@ -103,7 +103,7 @@ def run_case(agent: Agent, method: str, preset: str, seed: int = 0, model=None,
         actions: list[tuple[float, int]] = []
         seen: list[tuple[float, list[float]]] = []
         while True:
-            if m.observation.sees_intention:  # the observation's last k numbers
+            if m.observation.shows_p_yield:  # the observation's last k numbers
                 seen.append((float(base.time), [float(p) for p in np.asarray(obs)[0, -k:]]))
             a = agent.act(obs, deterministic=True)
             actions.append((float(base.time), int(np.asarray(a).reshape(-1)[0])))
