@@ -17,6 +17,7 @@ from socialdrive.intent.discretise import check_k
 from socialdrive.intent.model import DEFAULT_K, DEFAULT_P1, DEFAULT_P2
 from socialdrive.intent.temporal import DEFAULT_EPS, DEFAULT_FORGET, DEFAULT_TEMPER
 from socialdrive.outputs import check_outputs
+from socialdrive.studies.intention.belief import DEFAULT_PRESETS, OFFSETS
 
 FramesOpt = Annotated[Path, typer.Option("--frames", help="frames CSV: case_id, frame, label, "
                                                            f"{', '.join(FEATURES)}")]
@@ -276,6 +277,57 @@ def plot_cmd(
     m = load_model(model) if model is not None else None
     for p in plot_all(df, out, s, m, yield_case, pass_case):
         typer.echo(f"wrote {p}")
+
+
+@intent_app.command("belief")
+@exits_2_on_bad_input
+def belief_cmd(
+    out: Annotated[Path, typer.Option("--out", help="the AUC table (.md); beside it <stem>.png, "
+                                                     "the AUC against the time from the commit")],
+    preset: Annotated[list[str] | None, typer.Option(
+        "--preset", help=f"scenario preset ({PRESETS_LISTED}), repeatable: one table and panel "
+                         f"each (default: {', '.join(DEFAULT_PRESETS)})")] = None,
+    episodes: Annotated[int, typer.Option("--episodes", help="batch episodes per preset (env "
+                                                             "i from stream SEED + i)")] = 400,
+    policy: Annotated[str, typer.Option("--policy", help=f"scripted AV policy: "
+                                                         f"{POLICIES_LISTED}")] = "merge",
+    seed: Annotated[int, typer.Option("--seed", help="scenario seed")] = 0,
+    config: Annotated[str | None, typer.Option("--config", help="JSON object of config "
+                                                                "overrides, on every preset")] = None,
+    model: Annotated[Path | None, typer.Option(
+        "--model", help="intention model JSON of the network (default: the packaged sim "
+                        "model)")] = None,
+) -> None:
+    """The belief filter against the paper's network: AUC of P(yield) of the TV the AV merges in
+    front of, against its true intention, by time from the lane-change decision."""
+    from socialdrive.atomic import atomic_write_files
+    from socialdrive.cli.options import env_config_overrides
+    from socialdrive.provenance import provenance_header
+    from socialdrive.studies.intention import belief as study
+
+    if out.suffix.lower() != ".md":
+        raise ValueError(f"--out {out}: give a .md file name")
+    png = out.with_suffix(".png")
+    check_outputs({"--out": out, "--out (png)": png}, {"--model": model})
+    presets = list(preset or DEFAULT_PRESETS)
+    overrides = [env_config_overrides(p, config) for p in presets]  # all checked before any work
+    loaded = None
+    if model is not None:
+        from socialdrive.intent.model_io import load_model
+
+        loaded = load_model(model)
+    header = provenance_header()
+    results = []
+    for p, cfg in zip(presets, overrides, strict=True):
+        traces = study.compare_beliefs(episodes, cfg, policy=policy, seed=seed, model=loaded)
+        rows = study.auc_by_offset(traces, OFFSETS, seed=seed)
+        results.append((traces, rows))
+        typer.echo(f"{p}: {len(traces.commit)} episodes with a lane change")
+    text = study.auc_markdown(results, header)
+    atomic_write_files({out: text, png: study.auc_png(results, header)})
+    typer.echo(text)
+    for path in (out, png):
+        typer.echo(f"wrote {path}")
 
 
 @bench_app.command("intent")
