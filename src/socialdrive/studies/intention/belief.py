@@ -61,6 +61,21 @@ def auc(labels: Sequence[bool] | np.ndarray, scores: Sequence[float] | np.ndarra
     return float(roc_auc_score(y, s))
 
 
+def auc_rows(labels: np.ndarray, scores: np.ndarray) -> np.ndarray:
+    """`auc` of each row of (B, n) labels and scores at once (the bootstrap's resamples), by
+    the ranks (ties averaged): (sum of the positives' ranks - n_pos (n_pos + 1) / 2) / (n_pos
+    n_neg); nan in a row without both classes."""
+    from scipy.stats import rankdata
+
+    y = np.asarray(labels, dtype=bool)
+    ranks = rankdata(np.asarray(scores, dtype=float), axis=1)
+    n_pos = y.sum(axis=1)
+    n_neg = y.shape[1] - n_pos
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = (np.where(y, ranks, 0.0).sum(axis=1) - n_pos * (n_pos + 1) / 2) / (n_pos * n_neg)
+    return np.where((n_pos > 0) & (n_neg > 0), u, np.nan)
+
+
 @dataclass
 class BeliefTraces:
     """What `compare_beliefs` recorded of the episodes with a lane change (one entry each)."""
@@ -192,13 +207,10 @@ def auc_by_offset(traces: BeliefTraces, offsets: Sequence[float] = OFFSETS,
     for offset in offsets:
         labels, scores = traces.at_offset(offset)
         point = {s: auc(labels, scores[s]) for s in SOURCES}
-        boot = {s: [] for s in SOURCES}
+        b = {s: np.zeros(0) for s in SOURCES}
         if labels.size and 0 < labels.sum() < labels.size:
-            for _ in range(n_boot):
-                idx = rng.integers(0, labels.size, labels.size)
-                for s in SOURCES:
-                    boot[s].append(auc(labels[idx], scores[s][idx]))
-        b = {s: np.array(v, dtype=float) for s, v in boot.items()}
+            idx = rng.integers(0, labels.size, (n_boot, labels.size))  # the same for both
+            b = {s: auc_rows(labels[idx], scores[s][idx]) for s in SOURCES}
 
         def interval(pt, values):
             ok = values[np.isfinite(values)]
