@@ -45,8 +45,8 @@ from socialdrive.sim.driver_models import ACC_MAX, DELTA_RANGE, idm_acceleration
 
 #: m/s^2, the standard deviation of the Gaussian acceleration noise around each prediction:
 #: what the predictions cannot know (the last frame's state against the policy step's, the
-#: percept's policy-step resolution, headings), measured on `interactive` and `us101`
-#: (docs/intention-model.md, "The belief filter")
+#: percept's policy-step resolution, headings); the AUCs move little between 0.25 and 1.0 on
+#: `interactive` and `us101` (docs/intention-model.md, "The belief filter")
 BELIEF_SIGMA = 0.5
 #: the clip of the log-odds: P(yield) stays within [0.0025, 0.9975], so that a TV that changes
 #: its behaviour is re-learnt within a few steps
