@@ -67,7 +67,7 @@ def test_one_update_is_the_hand_worked_likelihood_ratio():
 def test_no_merge_pressure_no_evidence():
     """Without the AV's need (no leader ahead of it, no signal) both classes drive IDM."""
     f = BeliefFilter(CONFIG, 1, settings=BeliefSettings(draws=4))
-    free = {"av_has_leader": 0.0, "av_leader_gap": math.nan, "av_leader_v": math.nan}
+    free = {"av_has_leader": 0.0, "av_leader_gap": math.inf, "av_leader_v": 0.0}
     f.update(_state(0.0, **free), fresh=True)
     for a in (0.0, -1.0, 0.5):
         f.update(_state(a, **free))
@@ -77,7 +77,7 @@ def test_no_merge_pressure_no_evidence():
 def test_the_signal_is_merge_pressure_too():
     """The AV moving toward the TV's lane (lateral speed -0.5 m/s, lane 1 is to its left)."""
     f = BeliefFilter(CONFIG, 1, settings=BeliefSettings(sigma=0.5, bound=50.0, draws=1))
-    signal = {"av_has_leader": 0.0, "av_leader_gap": math.nan, "av_leader_v": math.nan,
+    signal = {"av_has_leader": 0.0, "av_leader_gap": math.inf, "av_leader_v": 0.0,
               "av_vy": -0.5}
     f.update(_state(0.0, **signal), fresh=True)
     f.update(_state(-1.9, **signal))

@@ -111,7 +111,9 @@ def population_draws(config: Mapping[str, Any], draws: int = BELIEF_DRAWS) -> Po
 def av_lane_leader(av_x, av_lane, others_x, others_v, others_lane,
                    lane_end: tuple[float, int] | None):
     """(has (N,) bool, gap (N,) m, speed (N,) m/s) of the AV's own-lane leader among the other
-    vehicles (N, M) and the lane end's obstacle (x, lane; speed 0), `features.residual.lane_leader`."""
+    vehicles (N, M) and the lane end's obstacle (x, lane; speed 0), `features.residual.lane_leader`;
+    without one the gap is inf and the speed 0 (not NaN: an info's values compare equal to
+    themselves, which Gymnasium's determinism check asks)."""
     others_x, others_v, others_lane = (np.asarray(a, dtype=np.float64)
                                        for a in (others_x, others_v, others_lane))
     if lane_end is not None:
@@ -119,8 +121,10 @@ def av_lane_leader(av_x, av_lane, others_x, others_v, others_lane,
         others_x = np.column_stack([others_x, np.full(n, float(lane_end[0]))])
         others_v = np.column_stack([others_v, np.zeros(n)])
         others_lane = np.column_stack([others_lane, np.full(n, float(lane_end[1]))])
-    return lane_leader(np.asarray(av_x, dtype=np.float64), np.asarray(av_lane, dtype=np.float64),
-                       others_x, others_v, others_lane)
+    has, gap, speed = lane_leader(np.asarray(av_x, dtype=np.float64),
+                                  np.asarray(av_lane, dtype=np.float64), others_x, others_v,
+                                  others_lane)
+    return has, np.where(has, gap, np.inf), np.where(has, speed, 0.0)
 
 
 def state_arrays(state: Mapping[str, Any], n: int, k: int) -> dict[str, np.ndarray]:

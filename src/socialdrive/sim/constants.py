@@ -37,7 +37,8 @@ RES_STATE_KEYS = ("tv_has_leader", "tv_leader_gap", "tv_leader_v", "tv_v0")
 #: own lateral motion and of the TVs' lanes: the AV's lateral position y (m, lane i's centre at
 #: 4 i) and lateral speed (m/s, speed times sin(heading)), the AV's and each TV's lane index (as
 #: floats), and the AV's own-lane leader (1.0 / 0.0, the gap leader x - AV x in m and the
-#: leader's speed in m/s, NaN without one) among the FV, the TVs and the lane end's obstacle
+#: leader's speed in m/s, inf and 0.0 without one) among the FV, the TVs and the lane end's
+#: obstacle
 BELIEF_STATE_KEYS = ("av_y", "av_vy", "av_lane", "tv_lane", "av_has_leader", "av_leader_gap",
                      "av_leader_v")
 #: every key of `interaction_state()` (both backends), in this order
