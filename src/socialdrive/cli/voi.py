@@ -28,12 +28,8 @@ def _check_episodes(command: str, episodes: int) -> None:
     check_bounds({"--episodes": episodes}, {"--episodes": EPISODES}, what=command)
 
 
-def _listed(names) -> str:
-    return ", ".join(names[:-1]) + " and " + names[-1]
-
-
 #: `socialdrive voi`'s help, from the policy tuples of `socialdrive.studies.voi.names`
-VOI_HELP = (f"Collision, success and neither rates of {_listed(REFERENCES + ESTIMATES)} and the "
+VOI_HELP = (f"Collision, success and neither rates of {', '.join(REFERENCES + ESTIMATES)} and the "
             f"look-ahead planners ({', '.join(PLANNERS)}) on the same episodes, then voi_success "
             f"(oracle - best blind, the blind ones: {', '.join(BLIND)}), recovered (estimate's "
             "share: the intention model's network), recovered_belief (estimate-belief's share: "
