@@ -78,10 +78,11 @@ def test_the_observation_carries_the_hand_worked_belief():
     assert np.any(np.abs(log_odds[valid] - prior) > 1.0)  # the evidence moved the belief
 
 
-def test_an_env_that_resets_starts_again_at_the_prior():
-    n = 3
+@pytest.mark.parametrize("backend", ["batch", "highway"])
+def test_an_env_that_resets_starts_again_at_the_prior(backend):
+    n = 3 if backend == "batch" else 2
     config = {**FAST_ENV, "p_yield": 0.3}
-    env = make_method_env(get_method("DQN-YI-belief"), n, "batch", config)
+    env = make_method_env(get_method("DQN-YI-belief"), n, backend, config)
     obs, _ = env.reset(seed=2)
     np.testing.assert_allclose(obs[:, -1], 0.3, rtol=1e-6)
     seen_reset = False
@@ -92,6 +93,7 @@ def test_an_env_that_resets_starts_again_at_the_prior():
             np.testing.assert_allclose(obs[done, -1], 0.3, rtol=1e-6)  # the new episode's
             assert all(info["final_obs"][i].shape == obs[i].shape for i in np.flatnonzero(done))
             seen_reset = True
+            break
     assert seen_reset
 
 
