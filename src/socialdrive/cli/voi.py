@@ -101,7 +101,9 @@ def voi_map_cmd(
                        "1 to 4 of them: rows, columns, panels across, panels down of the "
                        "heat map")],
     out: Annotated[Path, typer.Option("--out", help="the map's CSV; beside it <stem>.png (heat "
-                                                    "map) and <stem>.md (table, provenance)")],
+                                                    "map of voi_success), <stem>_planner.png "
+                                                    "(of voi_planner, with the planners) and "
+                                                    "<stem>.md (table, provenance)")],
     episodes: Annotated[int, typer.Option(help="episodes per cell, the same for every policy "
                                                 + EPISODES_HELP)] = 4000,
     preset: Annotated[str | None, typer.Option(help="base scenario preset")] = None,
@@ -133,8 +135,10 @@ def voi_map_cmd(
     if out.suffix.lower() != ".csv":
         raise ValueError(f"--out {out}: give a .csv file name")
     png, md = out.with_suffix(".png"), out.with_suffix(".md")
+    planner_png = out.with_name(f"{out.stem}_planner.png")  # with the planners: voi_planner's map
     inputs = {"--model": model} if model is not None else {}
-    check_outputs({"--out": out, "--out (png)": png, "--out (md)": md}, inputs)
+    check_outputs({"--out": out, "--out (png)": png, "--out (md)": md,
+                   **({"--out (planner png)": planner_png} if planners else {})}, inputs)
     loaded = None
     if model is not None:
         from socialdrive.intent.model_io import load_model
@@ -157,7 +161,10 @@ def voi_map_cmd(
             table = vm.run_map(settings, out, on_cell, force=force)
         finally:
             bar.close()
-        atomic_write_files({png: vm.map_png(table, settings.axes),
-                            md: vm.map_markdown(table, settings, header)})
-    for path in (out, png, md):
+        files = {png: vm.map_png(table, settings.axes),
+                 md: vm.map_markdown(table, settings, header)}
+        if planners:
+            files[planner_png] = vm.map_png(table, settings.axes, metric="voi_planner")
+        atomic_write_files(files)
+    for path in (out, *files):
         typer.echo(f"wrote {path}")

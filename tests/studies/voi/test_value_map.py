@@ -199,3 +199,22 @@ def test_more_than_four_axes_are_refused():
     with pytest.raises(ValueError, match="1 to 4 --axis"):
         vm.MapSettings(VoiSettings(episodes=5, planners=False), axes)
     assert vm.MAX_AXES == 4  # the CLI's help says "1 to 4"
+
+
+def test_the_planner_map_colours_voi_planner_and_the_table_lists_it():
+    """`metric="voi_planner"`: each cell's grid value is its voi_planner, not voi_success; the
+    markdown gives voi_planner with its interval beside voi_success."""
+    import matplotlib.pyplot as plt
+
+    axes = [vm.Axis("tv_count", (1, 2))]
+    table = pd.DataFrame([{"tv_count": str(k), "voi_success": -1.0 * k, "voi_lo": -2.0,
+                           "voi_hi": 0.0, "voi_planner": 3.0 * k, "voi_planner_lo": 1.0,
+                           "voi_planner_hi": 5.0} for k in (1, 2)])
+    fig = vm.map_figure(table, axes, metric="voi_planner")
+    try:
+        np.testing.assert_array_equal(fig.axes[0].get_images()[0].get_array(), [[3.0], [6.0]])
+    finally:
+        plt.close(fig)
+    settings = vm.MapSettings(VoiSettings(episodes=5, planners=False), tuple(axes))
+    md = vm.map_markdown(table.assign(trusting_success=99.0), settings, "command: x\n")
+    assert "| voi_success | voi_planner |" in md and "+6.00 [+1.00, +5.00]" in md

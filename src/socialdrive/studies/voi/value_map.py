@@ -37,7 +37,13 @@ from socialdrive.runs.folder import folder_lock
 from socialdrive.sim.config import DEFAULTS, make_config
 from socialdrive.studies.voi.value import VOI_POLICIES, VoiSettings, run_voi, voi_row
 
-GOAL = 10.0  # points of success: the issue's goal for voi_success's interval
+GOAL = 10.0  # points of success: the goal for voi_success's interval
+#: what a heat map can colour: the column, its interval's columns, the colour bar's label
+METRICS = {
+    "voi_success": ("voi_lo", "voi_hi", "voi_success (points): success(oracle) - best blind"),
+    "voi_planner": ("voi_planner_lo", "voi_planner_hi",
+                    "voi_planner (points): success(planner-informed) - success(planner-blind)"),
+}
 MAX_AXES = 4
 
 
@@ -243,11 +249,12 @@ def write_map_csv(table: pd.DataFrame, path: str | os.PathLike[str]) -> Path:
     return atomic_write(path, lambda tmp: table.to_csv(tmp, index=False))
 
 
-def map_png(table: pd.DataFrame, axes: Sequence[Axis], title: str = "") -> bytes:
+def map_png(table: pd.DataFrame, axes: Sequence[Axis], title: str = "",
+            metric: str = "voi_success") -> bytes:
     """`map_figure` as PNG bytes."""
     import matplotlib.pyplot as plt
 
-    fig = map_figure(table, axes, title)
+    fig = map_figure(table, axes, title, metric)
     try:
         buf = io.BytesIO()
         fig.savefig(buf, dpi=120, format="png")
@@ -256,10 +263,12 @@ def map_png(table: pd.DataFrame, axes: Sequence[Axis], title: str = "") -> bytes
         plt.close(fig)
 
 
-def map_figure(table: pd.DataFrame, axes: Sequence[Axis], title: str = ""):
-    """The heat map of voi_success (points): axis 1 down, axis 2 across, a panel per axis-3
-    value (panels across) and per axis-4 value (panels down); a matplotlib Figure (the
-    caller closes it)."""
+def map_figure(table: pd.DataFrame, axes: Sequence[Axis], title: str = "",
+               metric: str = "voi_success"):
+    """The heat map of `metric` (a key of `METRICS`, points): axis 1 down, axis 2 across, a
+    panel per axis-3 value (panels across) and per axis-4 value (panels down); a matplotlib
+    Figure (the caller closes it)."""
+    lo_col, hi_col, label = METRICS[metric]
     import matplotlib
 
     matplotlib.use("Agg")
@@ -274,8 +283,8 @@ def map_figure(table: pd.DataFrame, axes: Sequence[Axis], title: str = ""):
     bands = list(band_axis.values) if band_axis else [None]
     col_values = list(cols_axis.values) if cols_axis else [None]
     t = table.astype({a.key: str for a in axes})
-    vmax = max(GOAL * 1.5, float(np.nanmax(t["voi_success"])) if len(t) else GOAL)
-    vmin = min(0.0, float(np.nanmin(t["voi_success"])) if len(t) else 0.0)
+    vmax = max(GOAL * 1.5, float(np.nanmax(t[metric])) if len(t) else GOAL)
+    vmin = min(0.0, float(np.nanmin(t[metric])) if len(t) else 0.0)
     width = 1.1 + 1.25 * len(col_values)
     fig, axs = plt.subplots(len(bands), len(panels),
                             figsize=(width * len(panels) + 1.2,
@@ -298,11 +307,11 @@ def map_figure(table: pd.DataFrame, axes: Sequence[Axis], title: str = ""):
                 if hit.empty:
                     continue
                 r = hit.iloc[0]
-                grid[i, j] = r["voi_success"]
-                dark = r["voi_success"] < (vmin + vmax) / 2  # viridis: dark below the middle
-                ax.text(j, i, f"{r['voi_success']:+.1f}\n[{r['voi_lo']:+.1f}, {r['voi_hi']:+.1f}]",
+                grid[i, j] = r[metric]
+                dark = r[metric] < (vmin + vmax) / 2  # viridis: dark below the middle
+                ax.text(j, i, f"{r[metric]:+.1f}\n[{r[lo_col]:+.1f}, {r[hi_col]:+.1f}]",
                         ha="center", va="center", fontsize=7.5, color="white" if dark else "black")
-                if r["voi_lo"] >= GOAL:
+                if r[lo_col] >= GOAL:
                     ax.add_patch(plt.Rectangle((j - 0.45, i - 0.45), 0.9, 0.9, fill=False, lw=2.2,
                                                ec="red"))
         image = ax.imshow(grid, cmap="viridis", vmin=vmin, vmax=vmax, aspect="auto")
@@ -319,7 +328,7 @@ def map_figure(table: pd.DataFrame, axes: Sequence[Axis], title: str = ""):
         if titles:
             ax.set_title(", ".join(titles), fontsize=9)
     fig.colorbar(image, ax=axs.ravel().tolist(), shrink=0.9,
-                 label="voi_success (points): success(oracle) - best blind")
+                 label=label)
     fig.suptitle(title or f"value of information; framed: 95 % interval >= {GOAL:g} points",
                  fontsize=10)
     return fig
@@ -339,9 +348,11 @@ def map_markdown(table: pd.DataFrame, settings: MapSettings, header: str) -> str
     keys = [a.key for a in settings.axes]
     policies = [p for p in VOI_POLICIES if f"{p}_success" in table.columns]
     shares = [c for c in ("recovered", "recovered_belief") if c in table.columns]
+    planner = bool("voi_planner" in table.columns and table["voi_planner"].notna().any())
     lines.append("| " + " | ".join(keys) + " | " + " | ".join(policies) + " | "
-                 "voi_success | " + " | ".join(shares) + " | goal |")
-    lines.append("|" + "---|" * (len(keys) + len(policies) + len(shares) + 2))
+                 "voi_success | " + "voi_planner | " * planner + " | ".join(shares)
+                 + " | goal |")
+    lines.append("|" + "---|" * (len(keys) + len(policies) + len(shares) + 2 + planner))
 
     def share(r, c):
         if not r["voi_lo"] > 0 or not math.isfinite(r[c]):
@@ -352,6 +363,8 @@ def map_markdown(table: pd.DataFrame, settings: MapSettings, header: str) -> str
         lines.append("| " + " | ".join(str(r[k]) for k in keys) + " | "
                      + " | ".join(f"{r[f'{p}_success']:.1f}" for p in policies)
                      + f" | {r['voi_success']:+.2f} [{r['voi_lo']:+.2f}, {r['voi_hi']:+.2f}] | "
+                     + (f"{r['voi_planner']:+.2f} [{r['voi_planner_lo']:+.2f}, "
+                        f"{r['voi_planner_hi']:+.2f}] | " if planner else "")
                      + " | ".join(share(r, c) for c in shares)
                      + f" | {'yes' if r['voi_lo'] >= GOAL else ''} |")
     return "\n".join(lines) + "\n"
