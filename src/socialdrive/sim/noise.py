@@ -25,7 +25,7 @@ sin 0 when v' = 0), so the observer's products give vx', vy' back (to rounding).
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -35,6 +35,21 @@ from socialdrive.sim.constants import AV
 #: Mixed into every noise generator's seed: never the stream of the scenario draws.
 OBS_NOISE_SALT = 0x0B5
 NOISE_KEYS = ("obs_noise_position", "obs_noise_speed")
+
+
+def env_seeds(seed: int | Sequence[int] | None, n: int) -> list[int | None]:
+    """The seed of each of `n` envs, as Gymnasium's vector envs take `reset(seed=...)`: an int s
+    seeds env i with s + i, a sequence of n ints env i with seed[i], None leaves each to fresh
+    entropy. ValueError when a sequence does not hold n ints."""
+    if seed is None:
+        return [None] * n
+    if isinstance(seed, int | np.integer) and not isinstance(seed, bool):
+        return [int(seed) + i for i in range(n)]
+    seeds = list(seed)
+    if len(seeds) != n or not all(isinstance(s, int | np.integer) and not isinstance(s, bool)
+                                  for s in seeds):
+        raise ValueError(f"seed: give an int or a list of {n} ints (one per env), got {seed!r}")
+    return [int(s) for s in seeds]
 
 
 def noise_generator(seed: int | None) -> np.random.Generator:
@@ -60,11 +75,11 @@ class ObservationNoise:
     def active(self) -> bool:
         return self.position_std > 0 or self.speed_std > 0
 
-    def seed(self, seed: int | None) -> None:
-        """Env i's generator from ``seed + i`` (None: fresh entropy); nothing when inactive."""
+    def seed(self, seed: int | Sequence[int] | None) -> None:
+        """Env i's generator from ``seed + i``, or from ``seed[i]`` given one seed per env
+        (`env_seeds`; None: fresh entropy); nothing when inactive."""
         if self.active:
-            self.rngs = [noise_generator(None if seed is None else seed + i)
-                         for i in range(len(self.rngs))]
+            self.rngs = [noise_generator(s) for s in env_seeds(seed, len(self.rngs))]
 
     def follow_episode_seed(self, env: Any) -> None:
         """A gymnasium env of one episode at a time: reseed from the env's seed whenever its

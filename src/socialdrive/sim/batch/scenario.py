@@ -22,6 +22,7 @@ from scipy.special import ndtri
 
 from socialdrive.sim import config as cfg
 from socialdrive.sim.driver_models import DELTA_RANGE
+from socialdrive.sim.noise import env_seeds
 
 #: the keys of a scenario (LaneChangeEnv.scenario's), each an array of shape (N,) (the TV keys
 #: (N, k) for a stream of k > 1 TVs)
@@ -144,8 +145,9 @@ class EnvStreams:
 
     BLOCK = 32
 
-    def __init__(self, n: int, seed: int | None, width: int = len(UNIFORM_COLUMNS)) -> None:
-        self.rngs = [np.random.default_rng(None if seed is None else seed + i) for i in range(n)]
+    def __init__(self, n: int, seed, width: int = len(UNIFORM_COLUMNS)) -> None:
+        """`seed`: an int (env i from seed + i), one int per env, or None (`noise.env_seeds`)."""
+        self.rngs = [np.random.default_rng(s) for s in env_seeds(seed, n)]
         self.buf = np.stack([g.random((self.BLOCK, width)) for g in self.rngs])
         self.pos = np.zeros(n, dtype=np.int64)
 

@@ -21,6 +21,7 @@ from socialdrive.sim.batch.scenario import EnvStreams, scenarios_from_uniforms, 
 from socialdrive.sim.batch.simulator import BatchSimulator
 from socialdrive.sim.belief import av_lane_leader
 from socialdrive.sim.constants import AV, TV
+from socialdrive.sim.noise import env_seeds
 
 NO_ACTION = -1  # info["action"] after a reset
 
@@ -75,14 +76,18 @@ class BatchVectorEnv(VectorEnv):
         self.tv_count = int(self.config["tv_count"])
 
     # ------------------------------------------------------------------ API
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
+    def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
+        """`seed`: an int s (env i's scenarios and noise from s + i, as Gymnasium's vector envs)
+        or a list of one seed per env: N envs seeded [s, .., s + 7, t, .., t + 7] play exactly
+        what two vector envs of 8 seeded s and t play."""
         if seed is None and self._first_seed is not None:
             seed = self._first_seed
         self._first_seed = None
         if seed is not None:
-            self._streams = EnvStreams(self.num_envs, seed, self._width)
-            self.sim.noise.seed(seed)
-            self.action_space.seed(seed)
+            seeds = env_seeds(seed, self.num_envs)  # ValueError on a wrong list
+            self._streams = EnvStreams(self.num_envs, seeds, self._width)
+            self.sim.noise.seed(seeds)
+            self.action_space.seed(seeds[0])
         rows = np.arange(self.num_envs)
         if options and "scenarios" in options:
             scenarios = options["scenarios"]
