@@ -26,6 +26,7 @@ import dataclasses
 import shutil
 import time
 from collections import deque
+from contextlib import ExitStack
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -55,7 +56,7 @@ from socialdrive.sim.episode_stats import RecordEpisodes
 MAX_SEED = 899  # training env seeds stay below 1e9; evaluation seeds start at 2e9 (disjoint)
 TRAIN_SEED_STRIDE = 1_000_003
 __all__ = ["Interrupted", "TrainResult", "TrainSettings", "stop_requested", "train",
-           "train_env_seed"]
+           "train_env_seed", "train_group"]
 
 
 def train_env_seed(seed: int, episodes_done: int) -> int:
@@ -110,119 +111,240 @@ def train(settings: TrainSettings, out: str | Path, resume: bool = False, progre
     `require_run` (with `resume`; the CLI's `--resume`): the folder must hold a run to continue.
     Holds the run folder's lock throughout; SIGINT stops it cleanly (`Interrupted`).
     """
+    return train_group([settings], out, resume, progress, max_transitions, require_run)[0]
+
+
+#: the settings the seeds of one group share (everything but the seed)
+GROUP_KEYS = ("method", "episodes", "num_envs", "backend", "checkpoint_every", "env_config",
+              "hp", "model", "tensorboard")
+
+
+def train_group(group: list[TrainSettings], out: str | Path, resume: bool = False,
+                progress: bool = True, max_transitions: int | None = None,
+                require_run: bool = False) -> list[TrainResult]:
+    """Train the seeds of one (method, settings) group in lockstep on one vector env of
+    S x `num_envs` envs: seed k's envs are its block, seeded as its own run's
+    (`train_env_seed`), so each seed plays the episodes, draws the actions and learns the
+    updates it would alone (`train` is a group of one): its run folder is the one `train`
+    writes, whatever its companions. A seed stops at its own last episode; its envs then idle.
+
+    Holds every seed's run-folder lock throughout; SIGINT stops every seed cleanly
+    (`Interrupted`, after each one's checkpoint).
+    """
+    if not group:
+        raise ValueError("train_group: no settings")
+    first = group[0]
+    for s in group[1:]:
+        differ = [k for k in GROUP_KEYS if getattr(s, k) != getattr(first, k)]
+        if differ:
+            raise ValueError(f"train_group: the seeds of a group share their settings; seed "
+                             f"{s.seed} differs from seed {first.seed} in {', '.join(differ)}")
+    seeds = [s.seed for s in group]
+    if len(set(seeds)) != len(seeds):
+        raise ValueError(f"train_group: a seed is repeated ({seeds})")
+    if len(group) > 1 and first.backend != "batch":
+        raise ValueError(f"train_group: several seeds in one process need the batch backend, "
+                         f"not {first.backend!r}")
     torch.set_num_threads(1)  # 2 cores: parallel runs (--jobs) each get one
-    method = get_method(settings.method)
-    files = RunFiles(out, method.name, settings.seed)
+    method = get_method(first.method)
+    files = [RunFiles(out, method.name, s.seed) for s in group]
     if resume and require_run:
-        refuse_resume_without_run(files, out, method.name, settings.seed)
-    with files.lock(), sigint_stops_training():
+        for f, s in zip(files, group, strict=True):
+            refuse_resume_without_run(f, out, method.name, s.seed)
+    with ExitStack() as stack:
+        for f in files:
+            stack.enter_context(f.lock())
+        stack.enter_context(sigint_stops_training())
         if stop_requested():  # a job process told to stop before this run began
-            raise Interrupted(f"{files.dir}: not started")
-        if not resume:
-            refuse_overwrite(files, method.name, settings.seed)
-        run = Run(files, method.name, settings.seed)
-        if resume and finished_before(run, method, settings.to_dict(), settings.episodes):
-            return TrainResult(files, "done before", run.timing)
-        env = RecordEpisodes(make_method_env(method, settings.num_envs, settings.backend,
-                                             settings.env_config, settings.model))
-        try:
-            timing = _loop(settings, files, method, env, resume, progress, max_transitions)
-        finally:
-            env.close()
-        return TrainResult(files, "trained", timing)
+            raise Interrupted(f"{files[0].dir}: not started")
+        results: list[TrainResult | None] = [None] * len(group)
+        todo = []
+        for k, (f, s) in enumerate(zip(files, group, strict=True)):
+            if not resume:
+                refuse_overwrite(f, method.name, s.seed)
+            run = Run(f, method.name, s.seed)
+            if resume and finished_before(run, method, s.to_dict(), s.episodes):
+                results[k] = TrainResult(f, "done before", run.timing)
+            else:
+                todo.append(k)
+        if todo:
+            env = RecordEpisodes(make_method_env(method, len(todo) * first.num_envs,
+                                                 first.backend, first.env_config, first.model))
+            try:
+                timings = _loop([group[k] for k in todo], [files[k] for k in todo], method, env,
+                                resume, progress, max_transitions)
+            finally:
+                env.close()
+            for k, timing in zip(todo, timings, strict=True):
+                results[k] = TrainResult(files[k], "trained", timing)
+    return [r for r in results if r is not None]
 
 
-def _loop(settings: TrainSettings, files: RunFiles, method, env, resume: bool, progress: bool,
-          max_transitions: int | None) -> dict[str, Any]:
-    """The training loop: explore, step, observe, log each finished episode, checkpoint;
-    returns the session's timings. Resumes from the checkpoint when `resume`."""
-    agent = make_agent(method, env.single_observation_space.shape,
-                       int(env.single_action_space.n), settings.hp, seed=settings.seed)
-    rows: list[dict[str, Any]] = []
-    wall_before = 0.0
-    if resume and files.checkpoint.exists():
-        extra = agent.restore(load_payload(files.checkpoint), str(files.checkpoint))
-        done_eps = int(require(extra, "episodes", f"{files.checkpoint} (extra)"))
-        rows = files.read_episodes()[:done_eps]
-        if len(rows) != done_eps:
-            raise ValueError(f"{files.episodes}: {len(rows)} rows, the checkpoint has {done_eps}")
-        wall_before = float(extra.get("wall_s", 0.0))
-    manifest = {"settings": settings.to_dict(), "method": method.name, "revision": git_revision(),
-                "machine": machine(),
-                "command": command_line(), "status": "running"}
-    files.write_manifest(manifest)
-    writer = _tensorboard(files, len(rows)) if settings.tensorboard else None
+class _SeedRun:
+    """One seed of a group: its agent, its episode log and what the loop keeps of it."""
 
-    obs, infos = env.reset(seed=train_env_seed(settings.seed, len(rows)))
-    recent = deque((int(r["crashed"]) for r in rows[-100:]), maxlen=100)
-    returns = deque((float(r["return"]) for r in rows[-50:]), maxlen=50)
+    def __init__(self, settings: TrainSettings, files: RunFiles, method, env, resume: bool,
+                 block: slice) -> None:
+        self.settings, self.files, self.block = settings, files, block
+        self.agent = make_agent(method, env.single_observation_space.shape,
+                                int(env.single_action_space.n), settings.hp, seed=settings.seed)
+        self.rows: list[dict[str, Any]] = []
+        self.wall_before = 0.0
+        if resume and files.checkpoint.exists():
+            extra = self.agent.restore(load_payload(files.checkpoint), str(files.checkpoint))
+            done_eps = int(require(extra, "episodes", f"{files.checkpoint} (extra)"))
+            self.rows = files.read_episodes()[:done_eps]
+            if len(self.rows) != done_eps:
+                raise ValueError(f"{files.episodes}: {len(self.rows)} rows, the checkpoint has "
+                                 f"{done_eps}")
+            self.wall_before = float(extra.get("wall_s", 0.0))
+        self.manifest = {"settings": settings.to_dict(), "method": method.name,
+                         "revision": git_revision(), "machine": machine(),
+                         "command": command_line(), "status": "running"}
+        files.write_manifest(self.manifest)
+        self.writer = _tensorboard(files, len(self.rows)) if settings.tensorboard else None
+        self.recent = deque((int(r["crashed"]) for r in self.rows[-100:]), maxlen=100)
+        self.returns = deque((float(r["return"]) for r in self.rows[-50:]), maxlen=50)
+        self.last_ckpt = len(self.rows) // settings.checkpoint_every
+        self.steps0 = self.agent.transitions
+        self.t_env = self.t_agent = 0.0
+        self.active = len(self.rows) < settings.episodes
+        self.stopped_by: str | None = None
+        self.timing: dict[str, Any] = {}
+
+    def env_seeds(self) -> list[int]:
+        """The seeds its envs reset with: its own run's (`train_env_seed`), env i at + i."""
+        first = train_env_seed(self.settings.seed, len(self.rows))
+        return [first + i for i in range(self.settings.num_envs)]
+
+    def log(self, outcome, t0: float) -> dict[str, Any] | None:
+        """Append the episode `outcome` ended (None when the seed has all its episodes)."""
+        if len(self.rows) >= self.settings.episodes:
+            return None
+        o = outcome
+        row = {"return": o.episode_return, "length": o.steps, "crashed": int(o.crashed),
+               "success": int(o.success), "avg_speed": o.avg_speed,
+               "tv_intention": o.tv_intention, "episode": len(self.rows),
+               "env_steps": self.agent.transitions,
+               "wall_s": round(self.wall_before + time.perf_counter() - t0, 3)}
+        self.rows.append(row)
+        self.recent.append(row["crashed"])
+        self.returns.append(row["return"])
+        if self.writer is not None:
+            _log_episode(self.writer, row, self.recent)
+        return row
+
+    def checkpoint_if_due(self, t0: float) -> None:
+        s, n = self.settings, len(self.rows)
+        if n // s.checkpoint_every > self.last_ckpt and n < s.episodes:
+            self.last_ckpt = n // s.checkpoint_every
+            _checkpoint(self.agent, self.files, self.rows, self.wall_before + time.perf_counter() - t0)
+
+    def finish(self, t0: float) -> None:
+        """Its last writes: the policy and "done" when it has all its episodes, else a
+        checkpoint and "stopped" (`stopped_by`)."""
+        self.active = False
+        if self.writer is not None:
+            self.writer.close()
+            self.writer = None
+        wall = self.wall_before + time.perf_counter() - t0
+        self.timing = {"wall_s": round(wall, 2), "env_s": round(self.t_env, 2),
+                       "agent_s": round(self.t_agent, 2), "transitions": self.agent.transitions,
+                       "updates": self.agent.updates}
+        files, rows = self.files, self.rows
+        if len(rows) >= self.settings.episodes:
+            self.agent.save(files.policy)
+            files.write_episodes(rows)
+            _checkpoint(self.agent, files, rows, wall)
+            files.write_manifest({**self.manifest, "status": "done", "episodes": len(rows),
+                                  **self.timing})
+        else:
+            _checkpoint(self.agent, files, rows, wall)
+            files.write_manifest({**self.manifest, "status": "stopped", "episodes": len(rows),
+                                  "stopped_by": self.stopped_by or "max_transitions",
+                                  **self.timing})
+
+
+def _loop(group: list[TrainSettings], files: list[RunFiles], method, env, resume: bool,
+          progress: bool, max_transitions: int | None) -> list[dict[str, Any]]:
+    """The training loop of a group: explore, step, observe, log each finished episode,
+    checkpoint; returns each seed's session timings. Resumes from the checkpoints when
+    `resume`. Seed k's envs are columns k * num_envs ... (k + 1) * num_envs - 1."""
+    n = group[0].num_envs
+    runs = [_SeedRun(s, f, method, env, resume, slice(k * n, (k + 1) * n))
+            for k, (s, f) in enumerate(zip(group, files, strict=True))]
+    seeds: Any = [e for r in runs for e in r.env_seeds()]
+    obs, infos = env.reset(seed=seeds[0] if len(runs) == 1 else seeds)  # one run: as always
     t0 = time.perf_counter()
-    t_env = t_agent = 0.0
-    bar = Progress(settings.episodes, f"{method.name} seed {settings.seed}", len(rows)) if progress else None
-    last_ckpt = len(rows) // settings.checkpoint_every
-    steps0 = agent.transitions
+    total = sum(s.episodes for s in group)
+    done_before = sum(len(r.rows) for r in runs)
+    desc = (f"{method.name} seed {group[0].seed}" if len(runs) == 1
+            else f"{method.name} seeds {','.join(str(s.seed) for s in group)}")
+    bar = Progress(total, desc, done_before) if progress else None
+    idle = np.ones(len(runs) * n, dtype=np.int64)  # IDLE: the envs of a finished seed
     interrupted = False
     try:
-        while len(rows) < settings.episodes:
+        while any(r.active for r in runs):
             if stop_requested():
                 interrupted = True
                 break
-            if max_transitions is not None and agent.transitions - steps0 >= max_transitions:
+            for r in runs:
+                if (r.active and max_transitions is not None
+                        and r.agent.transitions - r.steps0 >= max_transitions):
+                    r.finish(t0)
+            live = [r for r in runs if r.active]
+            if not live:
                 break
-            ta = time.perf_counter()
-            actions = agent.explore(obs)
+            actions = idle.copy()
+            for r in live:
+                ta = time.perf_counter()
+                actions[r.block] = r.agent.explore(obs[r.block])
+                r.t_agent += time.perf_counter() - ta
             tb = time.perf_counter()
             next_obs, rewards, terminated, truncated, infos = env.step(actions)
-            tc = time.perf_counter()
+            t_step = time.perf_counter() - tb
             done = np.logical_or(terminated, truncated)
             real_next = np.array(next_obs, copy=True)
             for i in np.flatnonzero(done):
                 real_next[i] = infos["final_obs"][i]
-            agent.observe(obs, actions, rewards, real_next, terminated, truncated)
-            td = time.perf_counter()
-            t_env += tc - tb
-            t_agent += (tb - ta) + (td - tc)
-            for _, o in env.finished:
-                if len(rows) >= settings.episodes:
-                    break
-                row = {"return": o.episode_return, "length": o.steps, "crashed": int(o.crashed),
-                       "success": int(o.success), "avg_speed": o.avg_speed,
-                       "tv_intention": o.tv_intention, "episode": len(rows),
-                       "env_steps": agent.transitions,
-                       "wall_s": round(wall_before + time.perf_counter() - t0, 3)}
-                rows.append(row)
-                recent.append(row["crashed"])
-                returns.append(row["return"])
-                if writer is not None:
-                    _log_episode(writer, row, recent)
-                if bar is not None:
-                    bar.update(1, ret=f"{np.mean(returns):.2f}", collisions=f"{np.mean(recent):.0%}")
+            for r in live:
+                b = r.block
+                tc = time.perf_counter()
+                r.agent.observe(obs[b], actions[b], rewards[b], real_next[b], terminated[b],
+                                truncated[b])
+                r.t_agent += time.perf_counter() - tc
+                r.t_env += t_step / len(live)  # the shared env step, split over its seeds
+            for i, o in env.finished:
+                r = runs[i // n]
+                if not r.active:
+                    continue
+                row = r.log(o, t0)
+                if row is not None and bar is not None:
+                    bar.update(1, ret=f"{np.mean(r.returns):.2f}",
+                               collisions=f"{np.mean(r.recent):.0%}")
             obs = next_obs
-            if len(rows) // settings.checkpoint_every > last_ckpt and len(rows) < settings.episodes:
-                last_ckpt = len(rows) // settings.checkpoint_every
-                _checkpoint(agent, files, rows, wall_before + time.perf_counter() - t0)
+            for r in live:
+                if len(r.rows) >= r.settings.episodes:
+                    r.finish(t0)
+                else:
+                    r.checkpoint_if_due(t0)
     finally:
         if bar is not None:
             bar.close()
-        if writer is not None:
-            writer.close()
-    wall = wall_before + time.perf_counter() - t0
-    timing = {"wall_s": round(wall, 2), "env_s": round(t_env, 2), "agent_s": round(t_agent, 2),
-              "transitions": agent.transitions, "updates": agent.updates}
-    if len(rows) >= settings.episodes:
-        agent.save(files.policy)
-        files.write_episodes(rows)
-        _checkpoint(agent, files, rows, wall)
-        files.write_manifest({**manifest, "status": "done", "episodes": len(rows), **timing})
-    else:
-        _checkpoint(agent, files, rows, wall)
-        files.write_manifest({**manifest, "status": "stopped", "episodes": len(rows),
-                              "stopped_by": "SIGINT" if interrupted else "max_transitions",
-                              **timing})
+        for r in runs:
+            if r.writer is not None:
+                r.writer.close()
+                r.writer = None
+    for r in runs:
+        if r.active:  # stopped by SIGINT
+            r.stopped_by = "SIGINT"
+            r.finish(t0)
     if interrupted:
-        raise Interrupted(f"{files.dir}: stopped at episode {len(rows)} of {settings.episodes} "
-                          f"(checkpoint written)")
-    return timing
+        where = "; ".join(f"{r.files.dir}: stopped at episode {len(r.rows)} of "
+                          f"{r.settings.episodes}" for r in runs
+                          if len(r.rows) < r.settings.episodes)
+        raise Interrupted(f"{where} (checkpoint written)")
+    return [r.timing for r in runs]
 
 
 def _checkpoint(agent, files: RunFiles, rows: list[dict[str, Any]], wall: float) -> None:
