@@ -1,6 +1,7 @@
 """`bench protocol` and `bench update`: the protocol's runs counted by
 `reproduce`'s own job list, the cost model worked by hand, the update benchmark's bookkeeping
-(eager only: a compile costs seconds to minutes, docs/runs.md "What a protocol costs")."""
+(eager only: a compile costs seconds to minutes, docs/runs.md "What a protocol costs"; and
+torch against the batched JAX update, on a small network)."""
 
 import json
 
@@ -17,7 +18,14 @@ from socialdrive.bench.protocol_cost import (
     schedule,
     training_estimate,
 )
-from socialdrive.bench.update import apply_variant, bench_update, run_variants
+from socialdrive.bench.update import (
+    apply_variant,
+    bench_batched,
+    bench_update,
+    format_batched_lines,
+    parse_sizes,
+    run_variants,
+)
 from socialdrive.cli import app
 from socialdrive.runs.sb3_check import METHOD as SB3_METHOD
 from socialdrive.studies.learners.protocols import Protocol
@@ -110,3 +118,24 @@ def test_bench_update_bookkeeping_eager():
         bench_update(("jit",), obs_dim=4, n_actions=2)
     with pytest.raises(ValueError, match="unknown variant"):
         apply_variant(None, "jit")
+
+
+def test_bench_update_batched_bookkeeping():
+    from socialdrive.agents.hyperparams import TABLE_I
+
+    hp = TABLE_I.replace(hidden=(16,), buffer_size=64)
+    r = bench_batched((1, 3), updates=10, k=4, rounds=2, obs_dim=4, n_actions=2, hp=hp)
+    assert r["updates"] == 12  # rounded up to a multiple of k
+    assert r["torch_row"]["updates"] == 16  # + one untimed call's worth
+    for row in r["rows"]:
+        assert row["updates"] == 16
+        assert row["seed0_equal_to_S1"] is True  # seed 0 alone or with 2 companions
+        assert row["max_abs_diff_seed0_vs_torch"] < 1e-5 * max(1.0, r["max_abs_param"])
+    lines = format_batched_lines(r)
+    assert lines[-1].startswith("speedup_per_seed=") and "S=3" in lines[-1]  # no S=10: the largest
+    assert parse_sizes("S1, s5,10") == (1, 5, 10)
+    for bad in ("S0", "x", ","):
+        with pytest.raises(ValueError, match="--batched"):
+            parse_sizes(bad)
+    res = runner.invoke(app, ["bench", "update", "--batched", "S1,Sx"])
+    assert res.exit_code == 2 and "--batched" in res.output

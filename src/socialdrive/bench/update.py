@@ -16,6 +16,11 @@ batches; the variants differ only in how the step is computed:
 
 Rates are timed after a warm-up (the compile, reported apart), on `threads` torch threads, in
 interleaved blocks.
+
+`bench_batched` (`bench update --batched S1,S5,S10,S20`) sets `DQNAgent.update` against the
+JAX update of `socialdrive.agents.batched` over S seeds at once (docs/agents.md, "The batched
+update"): per-seed cost of an update, both sides sampling their batches from the replay memory
+inside the timed blocks, in one process and interleaved.
 """
 
 from __future__ import annotations
@@ -161,4 +166,151 @@ def format_lines(r: dict[str, Any]) -> list[str]:
                      f"max_abs_param_diff_after_warmup={row['max_abs_diff_after_warmup']:.3g} "
                      f"max_abs_param_diff={row['max_abs_diff']:.3g} "
                      f"(largest |param| {row['max_abs_param']:.3g})")
+    return lines
+
+
+# ---------------------------------------------------------------- torch against the batched JAX update
+def parse_sizes(text: str) -> tuple[int, ...]:
+    """`S1,S5,10` -> (1, 5, 10): seed counts, each with an optional leading S."""
+    sizes = []
+    for item in (t.strip() for t in text.split(",")):
+        if not item:
+            continue
+        digits = item[1:] if item[:1] in ("S", "s") else item
+        if not digits.isdigit() or int(digits) < 1:
+            raise ValueError(f"--batched: {item!r} is not a seed count (e.g. S1,S5,S10,S20)")
+        sizes.append(int(digits))
+    if not sizes:
+        raise ValueError("--batched: no seed counts (e.g. S1,S5,S10,S20)")
+    return tuple(sizes)
+
+
+def bench_batched(sizes: tuple[int, ...] = (1, 5, 10, 20), updates: int = 400, k: int = 8,
+                  rounds: int = 5, threads: int = 1, seed: int = 0, obs_dim: int | None = None,
+                  n_actions: int | None = None, method: str = "DQN",
+                  hp: Hyperparams = TABLE_I,
+                  clock: Callable[[], float] = time.perf_counter) -> dict[str, Any]:
+    """Per-seed cost of a DQN update: torch's `DQNAgent.update` (one agent) against the JAX
+    update of S agents at once (`batched.update_many`: `k` updates per call, as one vector step
+    of `k` envs would ask for), for every S in `sizes`.
+
+    Every side does `updates` per-seed updates (rounded up to a multiple of `k`) after one
+    untimed call of `k` (the compile), in `rounds` interleaved blocks. Seed i of every side is
+    `filled_agent(seed + i)`, so seed 0 sees the same batches on every side: its parameters
+    are compared, torch against JAX (float32 rounding), and JAX alone against JAX batched
+    (bitwise)."""
+    from socialdrive.agents import batched
+
+    for name, v in (("updates", updates), ("k", k), ("rounds", rounds), ("threads", threads)):
+        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+            raise ValueError(f"{name} must be a positive integer, got {v!r}")
+    if not sizes or any(isinstance(n, bool) or not isinstance(n, int) or n < 1 for n in sizes):
+        raise ValueError(f"sizes must be positive seed counts, got {sizes!r}")
+    if obs_dim is None or n_actions is None:
+        obs_dim, n_actions = _method_spaces(method)
+    torch.set_num_threads(threads)
+    calls = -(-updates // k)
+    updates = calls * k
+    blocks = [calls // rounds + (1 if r < calls % rounds else 0) for r in range(rounds)]
+
+    torch_agent = filled_agent(obs_dim, n_actions, hp, seed, method)
+    t0 = clock()
+    for _ in range(k):
+        torch_agent.update()
+    torch_warmup = clock() - t0
+
+    sides = []
+    for n in sizes:
+        agents = [filled_agent(obs_dim, n_actions, hp, seed + i, method) for i in range(n)]
+        state, cfg = batched.state_from_agents(agents), batched.config_of(agents[0])
+        side = {"S": n, "agents": agents, "state": state, "cfg": cfg}
+        t0 = clock()
+        _batched_call(batched, side, k)
+        side["warmup_s"] = clock() - t0
+        side["timed_s"] = side["cpu_s"] = 0.0
+        sides.append(side)
+
+    torch_s = torch_cpu = 0.0
+    for block in blocks:
+        t0, c0 = clock(), time.process_time()
+        for _ in range(block * k):
+            torch_agent.update()
+        torch_s += clock() - t0
+        torch_cpu += time.process_time() - c0
+        for side in sides:
+            t0, c0 = clock(), time.process_time()
+            for _ in range(block):
+                _batched_call(batched, side, k)
+            side["timed_s"] += clock() - t0
+            side["cpu_s"] += time.process_time() - c0
+
+    torch_params = {n: v.detach().numpy() for n, v in torch_agent.q.state_dict().items()}
+    scale = max(float(np.abs(v).max()) for v in torch_params.values())
+    alone = None
+    rows = []
+    for side in sides:
+        seed0 = {n: np.asarray(v[0]) for n, v in side["state"].params.items()}
+        if alone is None and side["S"] == 1:
+            alone = seed0
+        per_seed = side["timed_s"] / (updates * side["S"])
+        rows.append({"S": side["S"], "warmup_s": side["warmup_s"], "timed_s": side["timed_s"],
+                     "cpu_s": side["cpu_s"], "us_per_seed_update": 1e6 * per_seed,
+                     "cpu_us_per_seed_update": 1e6 * side["cpu_s"] / (updates * side["S"]),
+                     "max_abs_diff_seed0_vs_torch": max(
+                         float(np.abs(seed0[n] - torch_params[n]).max()) for n in seed0),
+                     "seed0_equal_to_S1": (None if alone is None else all(
+                         np.array_equal(seed0[n], alone[n]) for n in seed0)),
+                     "updates": int(side["state"].updates[0])})
+    torch_row = {"us_per_update": 1e6 * torch_s / updates,
+                 "cpu_us_per_update": 1e6 * torch_cpu / updates, "warmup_s": torch_warmup,
+                 "updates": torch_agent.updates}
+    for row in rows:
+        row["speedup_per_seed"] = torch_row["us_per_update"] / row["us_per_seed_update"]
+        row["cpu_speedup_per_seed"] = (torch_row["cpu_us_per_update"]
+                                       / row["cpu_us_per_seed_update"])
+    import jax
+
+    return {"obs_dim": obs_dim, "n_actions": n_actions, "updates": updates, "k": k,
+            "rounds": rounds, "threads": threads, "torch": torch.__version__,
+            "jax": jax.__version__, "xla_flags": " ".join(batched.XLA_CPU_FLAGS),
+            "hidden": list(hp.hidden), "batch_size": hp.batch_size, "method": method,
+            "max_abs_param": scale, "torch_row": torch_row, "rows": rows}
+
+
+def _batched_call(batched: Any, side: dict[str, Any], k: int) -> None:
+    """`k` updates of every seed of `side`: sample (each agent's generator, as
+    `ReplayBuffer.sample` does), gather, update, wait for the result."""
+    agents = side["agents"]
+    draws = [batched.gather([a.buffer for a in agents],
+                            [batched.sample_indices(a.rng, len(a.buffer), a.hp.batch_size)
+                             for a in agents]) for _ in range(k)]
+    stacked = batched.Batch(*(np.stack(x) for x in zip(*draws, strict=True)))
+    side["state"], losses = batched.update_many(side["state"], stacked, side["cfg"])
+    losses.block_until_ready()
+
+
+def format_batched_lines(r: dict[str, Any]) -> list[str]:
+    t = r["torch_row"]
+    lines = [f"DQN update, torch against JAX over S seeds: MLP {'x'.join(map(str, r['hidden']))}, "
+             f"batch {r['batch_size']}, obs_dim={r['obs_dim']} n_actions={r['n_actions']}, "
+             f"method {r['method']}; torch {r['torch']} threads={r['threads']}, jax {r['jax']} "
+             f"XLA_FLAGS {r['xla_flags']}; {r['updates']} timed updates per seed and side "
+             f"({r['k']} per JAX call, {r['rounds']} interleaved blocks), batches sampled inside "
+             f"the timing",
+             f"torch: us_per_update={t['us_per_update']:.0f} "
+             f"cpu_us_per_update={t['cpu_us_per_update']:.0f}"]
+    for row in r["rows"]:
+        equal = row["seed0_equal_to_S1"]
+        lines.append(f"jax S={row['S']}: us_per_seed_update={row['us_per_seed_update']:.0f} "
+                     f"cpu_us_per_seed_update={row['cpu_us_per_seed_update']:.0f} "
+                     f"speedup_per_seed={row['speedup_per_seed']:.2f} "
+                     f"cpu_speedup_per_seed={row['cpu_speedup_per_seed']:.2f} "
+                     f"warmup_s={row['warmup_s']:.1f} "
+                     f"seed0_max_abs_diff_vs_torch={row['max_abs_diff_seed0_vs_torch']:.3g} "
+                     f"(largest |param| {r['max_abs_param']:.3g})"
+                     + ("" if equal is None else f" seed0_bitwise_equal_to_S1={equal}"))
+    ref = next((row for row in r["rows"] if row["S"] == 10), r["rows"][-1])
+    lines.append(f"speedup_per_seed={ref['speedup_per_seed']:.2f} "
+                 f"(S={ref['S']} against torch, wall clock; per CPU second "
+                 f"{ref['cpu_speedup_per_seed']:.2f})")
     return lines

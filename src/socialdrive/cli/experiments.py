@@ -397,11 +397,25 @@ def bench_update_cmd(
                         ] = "eager,compile-loss,compile-loss+adam,compile-net",
     seed: Annotated[int, typer.Option(help="the agents' seed (weights, memory, batches)")] = 0,
     rounds: Annotated[int, typer.Option(help="interleaved timed blocks per variant")] = 10,
+    batched: Annotated[str | None, typer.Option(
+        "--batched", help="instead of the torch.compile variants: torch's update against the "
+                          "JAX update over S seeds at once, e.g. S1,S5,S10,S20 (--updates per "
+                          "seed, --warmup ignored)")] = None,
+    k: Annotated[int, typer.Option(
+        "--k", help="with --batched: updates per JAX call (one vector step of k envs)")] = 8,
 ) -> None:
     """The DQN update with and without torch.compile, in one run: updates/s, ratios, warm-up,
-    and the parameters' largest difference from the eager update after the same batches."""
+    and the parameters' largest difference from the eager update after the same batches.
+    With --batched: the per-seed cost of torch's update and of the JAX update over S seeds."""
     from socialdrive.bench.update import bench_update, format_lines
 
+    if batched is not None:
+        from socialdrive.bench.update import bench_batched, format_batched_lines, parse_sizes
+
+        for line in format_batched_lines(bench_batched(parse_sizes(batched), updates, k,
+                                                       rounds, threads, seed)):
+            typer.echo(line)
+        return
     names = tuple(v.strip() for v in variants.split(",") if v.strip())
     for line in format_lines(bench_update(names, updates, warmup, threads, seed,
                                           rounds=rounds)):
