@@ -126,40 +126,61 @@ def _seed0_after(n_seeds: int, updates: int, double: bool, dueling: bool,
                         [B.sample_indices(r, len(a.buffer), hp.batch_size)
                          for a, r in zip(agents, rngs, strict=True)])
                for _ in range(updates)]
-    if scan:
-        state, _ = B.update_many(state, B.Batch(*(np.stack(x) for x in zip(*batches, strict=True))), cfg)
+    if scan:  # calls of 8 updates, batches (S, 8, B, ...)
+        for i in range(0, updates, 8):
+            chunk = batches[i:i + 8]
+            per_seed = B.Batch(*(np.stack(x, axis=1) for x in zip(*chunk, strict=True)))
+            state, _ = B.update_many(state, per_seed, cfg)
     else:
         for batch in batches:
             state, _ = B.update(state, batch, cfg)
     return host(state)._asdict()
 
 
+@pytest.mark.parametrize("scan", [False, True], ids=["update", "update_many"])
 @pytest.mark.parametrize("double,dueling", [(False, False), (True, True)], ids=["dqn", "d3qn"])
-def test_a_seed_is_bit_identical_alone_or_with_companions(double, dueling):
-    alone = _seed0_after(1, 30, double, dueling)
-    batched = _seed0_after(5, 30, double, dueling)
-    again = _seed0_after(5, 30, double, dueling)
+def test_a_seed_is_bit_identical_alone_or_with_companions(double, dueling, scan):
+    updates = 32 if scan else 30  # update_many: 4 calls of 8
+    alone = _seed0_after(1, updates, double, dueling, scan)
+    batched = _seed0_after(5, updates, double, dueling, scan)
+    again = _seed0_after(5, updates, double, dueling, scan)
     for a, b, c in zip(jax.tree_util.tree_leaves(alone), jax.tree_util.tree_leaves(batched),
                        jax.tree_util.tree_leaves(again), strict=True):
         assert np.array_equal(a, b)  # the companions (other inits, other batches) do not matter
         assert np.array_equal(b, c)  # run to run
 
 
-def test_scan_of_updates_is_bit_identical_to_the_loop():
+def test_update_many_equals_the_loop_of_updates_to_float32_rounding():
+    """K updates in one call (`update_many`) against K calls of `update`: another compiled
+    program, so not bitwise (measured: 3e-8 after 8), but the same to float32 rounding."""
     loop = _seed0_after(3, 8, False, True)
     scan = _seed0_after(3, 8, False, True, scan=True)
     for a, b in zip(jax.tree_util.tree_leaves(loop), jax.tree_util.tree_leaves(scan),
                     strict=True):
-        assert np.array_equal(a, b)
+        np.testing.assert_allclose(b, a, rtol=1e-6, atol=1e-7)
 
 
-def test_the_compiled_update_uses_no_ynnpack_or_xnnpack_fusion():
-    agents = [filled(s, TABLE_I.replace(buffer_size=64), dueling=True) for s in range(2)]
+def test_vmap_over_seeds_equals_the_map_to_float32_rounding():
+    """`over_seeds="vmap"` (batched products: rounding that may depend on S) against the
+    default `lax.map` over the seeds."""
+    hp = TABLE_I.replace(target_update=3, max_grad_norm=0.5, loss="huber")
+    agents = [filled(s, hp, double=True, dueling=True) for s in range(3)]
     state, cfg = B.state_from_agents(agents), B.config_of(agents[0])
-    batch = B.gather([a.buffer for a in agents], [np.arange(32)] * 2)
-    text = B.update.lower(state, batch, cfg=cfg).compile().as_text()
-    assert "dot" in text or "convolution" in text or "custom" in text
-    assert "ynn_fusion" not in text and "xnn_fusion" not in text
+    rngs = [np.random.default_rng([s, 1]) for s in range(3)]
+    batches = B.gather([a.buffer for a in agents],
+                       [np.stack([B.sample_indices(r, len(a.buffer), hp.batch_size)
+                                  for _ in range(8)]) for a, r in zip(agents, rngs, strict=True)])
+    assert batches.obs.shape == (3, 8, hp.batch_size, OBS_DIM)
+    by_map, loss_map = B.update_many(state, batches, cfg)
+    by_vmap, loss_vmap = B.update_many(state, batches, cfg, over_seeds="vmap")
+    assert loss_map.shape == (3, 8)
+    np.testing.assert_allclose(loss_vmap, loss_map, rtol=1e-5)
+    for a, b in zip(jax.tree_util.tree_leaves(by_map), jax.tree_util.tree_leaves(by_vmap),
+                    strict=True):
+        np.testing.assert_allclose(b, a, rtol=1e-5, atol=3e-6)
+    with pytest.raises(ValueError, match="over_seeds"):
+        B.update(state, B.gather([a.buffer for a in agents], [np.arange(32)] * 3), cfg,
+                 over_seeds="pmap")
 
 
 def test_config_of_refuses_an_adam_it_does_not_implement():

@@ -7,16 +7,18 @@ Pure functions over a `BatchedState` whose every array has a leading seed axis S
 loss (squared error or Huber = torch's ``smooth_l1_loss`` with beta 1), the gradient clip of
 ``torch.nn.utils.clip_grad_norm_``, the step of ``torch.optim.Adam`` with `DQNAgent`'s settings,
 and the target copy every ``target_update`` updates. One seed's update is written once
-(`update_one`) and vectorised over the seeds with ``jax.vmap``; `update` is one update of every
-seed, `update_many` K updates in a row (``lax.scan``), both jitted.
+(`update_one`); `update` is one update of every seed, `update_many` K updates of every seed in
+a row (``lax.scan``), both jitted. Over the seeds they run ``lax.map`` (``over_seeds="map"``,
+the default: one compiled loop body, the same for every S, so that a seed's numbers cannot
+depend on its companions) or ``jax.vmap`` (``over_seeds="vmap"``: batched matrix products,
+whose rounding may depend on S; no faster here, docs/agents.md, "The batched update").
 
 `state_from_agents` / `state_to_agents` convert between S torch `DQNAgent`s (networks, target
 network, Adam's state, update counter) and the stacked state, so that checkpoints and
 ``policy.pt`` keep the torch layout.
 
-Importing this module sets XLA's CPU flags for single-threaded matrix products
-(`XLA_CPU_FLAGS`), which XLA reads once, when JAX's CPU backend starts: import it before
-anything else starts JAX.
+Importing this module sets XLA's CPU flags (`XLA_CPU_FLAGS`), which XLA reads once, when
+JAX's CPU backend starts: import it before anything else starts JAX.
 """
 
 from __future__ import annotations
@@ -29,14 +31,15 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
-#: XLA's CPU flags for a seed's result that does not depend on its companions or the threads:
-#: * no YNNPACK fusions (an empty list of fusion types): jaxlib 0.10.2 hands the matrix products
-#:   to YNNPACK by default, whose kernels for a batch of S products round seed 0's differently
-#:   for S = 1 and S = 5 (measured: ~5e-6 apart after 30 updates); XLA's own (Eigen) dot is the
-#:   same per seed whatever S;
-#: * Eigen's products on the calling thread only (a multi-threaded Eigen contraction may split
-#:   its work by the pool's size).
-XLA_CPU_FLAGS = ("--xla_cpu_experimental_ynn_fusion_type=", "--xla_cpu_multi_thread_eigen=false")
+#: XLA's CPU flags: Eigen's matrix products (those XLA does not hand to YNNPACK) on the calling
+#: thread only, so that their sums are not split by the size of a thread pool. (The often quoted
+#: ``intra_op_parallelism_threads=1`` is not an XLA flag: a token without ``--`` is ignored.)
+#: YNNPACK, jaxlib 0.10.2's default for the matrix products, stays on: with
+#: ``over_seeds="map"`` every seed runs the same compiled products whatever S. Under
+#: ``over_seeds="vmap"`` its batched products round seed 0 differently for S = 1 and S = 5
+#: (~5e-6 apart after 30 updates); ``--xla_cpu_experimental_ynn_fusion_type=`` (empty: no
+#: YNNPACK) makes vmap seed-independent too, at ~1.6x the cost (measured under load).
+XLA_CPU_FLAGS = ("--xla_cpu_multi_thread_eigen=false",)
 
 
 def _set_xla_flags() -> None:
@@ -77,7 +80,7 @@ class BatchedState(NamedTuple):
 
 
 class Batch(NamedTuple):
-    """Transitions, (S, B, ...) for `update`, (K, S, B, ...) for `update_many`."""
+    """Transitions, (S, B, ...) for `update`, (S, K, B, ...) for `update_many`."""
 
     obs: jax.Array
     actions: jax.Array
@@ -131,7 +134,7 @@ def config_of(agent: DQNAgent) -> UpdateConfig:
                         n_hidden=len(hp.hidden))
 
 
-# ---------------------------------------------------------------- one seed (vmapped below)
+# ---------------------------------------------------------------- one seed (mapped below)
 def _linear(p: Mapping[str, jax.Array], name: str, x: jax.Array) -> jax.Array:
     return x @ p[f"{name}.weight"].T + p[f"{name}.bias"]
 
@@ -143,10 +146,10 @@ def q_values(p: Mapping[str, jax.Array], obs: jax.Array, cfg: UpdateConfig) -> j
         z = jax.nn.relu(_linear(p, f"trunk.{2 * i}", z))
     if not cfg.dueling:
         return _linear(p, "head", z)
-    # V and A as one product with the stacked weights [value; advantage] (the same numbers as
-    # two): the backward pass is then one (B, 1 + n) x (1 + n, hidden) product, where two
-    # would give a (B, 1) x (1, hidden) outer product that XLA fuses into the bias gradient's
-    # sum, rounded differently for S = 1 and S > 1 (3e-9 in trunk.2.bias, measured)
+    # V and A as one product with the stacked weights [value; advantage]: the backward pass is
+    # then one (B, 1 + n) x (1 + n, hidden) product, where two would give a (B, 1) x (1, hidden)
+    # outer product that XLA fuses into the bias gradient's sum, under vmap rounded differently
+    # for S = 1 and S > 1 (3e-9 in trunk.2.bias, measured)
     w = jnp.concatenate([p["value.weight"], p["advantage.weight"]])
     b = jnp.concatenate([p["value.bias"], p["advantage.bias"]])
     va = z @ w.T + b
@@ -227,18 +230,33 @@ def update_one(state: BatchedState, batch: Batch,
     return BatchedState(params, target, m, v, step, updates), loss
 
 
-def _update(state: BatchedState, batch: Batch, cfg: UpdateConfig):
-    return jax.vmap(update_one, in_axes=(0, 0, None))(state, batch, cfg)
+OVER_SEEDS = ("map", "vmap")
 
 
-def _update_many(state: BatchedState, batches: Batch, cfg: UpdateConfig):
-    return lax.scan(lambda s, b: _update(s, b, cfg), state, batches)
+def _over_seeds(fn, over_seeds: str):
+    """`fn` over a leading seed axis of all its arguments: lax.map or jax.vmap."""
+    if over_seeds == "vmap":
+        return jax.vmap(fn)
+    if over_seeds != "map":
+        raise ValueError(f"over_seeds={over_seeds!r}: must be one of {OVER_SEEDS}")
+    return lambda *args: lax.map(lambda a: fn(*a), args)
+
+
+def _update(state: BatchedState, batch: Batch, cfg: UpdateConfig, over_seeds: str = "map"):
+    return _over_seeds(lambda s, b: update_one(s, b, cfg), over_seeds)(state, batch)
+
+
+def _update_many(state: BatchedState, batches: Batch, cfg: UpdateConfig,
+                 over_seeds: str = "map"):
+    def seed(s: BatchedState, bs: Batch):
+        return lax.scan(lambda c, b: update_one(c, b, cfg), s, bs)
+    return _over_seeds(seed, over_seeds)(state, batches)
 
 
 #: One update of every seed: (state, batch (S, B, ...), cfg) -> (state, losses (S,)).
-update = jax.jit(_update, static_argnames="cfg")
-#: K updates of every seed: (state, batches (K, S, B, ...), cfg) -> (state, losses (K, S)).
-update_many = jax.jit(_update_many, static_argnames="cfg")
+update = jax.jit(_update, static_argnames=("cfg", "over_seeds"))
+#: K updates of every seed: (state, batches (S, K, B, ...), cfg) -> (state, losses (S, K)).
+update_many = jax.jit(_update_many, static_argnames=("cfg", "over_seeds"))
 
 
 # ---------------------------------------------------------------- batches
@@ -249,7 +267,8 @@ def sample_indices(rng: np.random.Generator, size: int, batch_size: int) -> np.n
 
 def gather(buffers: Sequence[Any], indices: Sequence[np.ndarray]) -> Batch:
     """Seed s's transitions at `indices[s]` from `buffers[s]` (`ReplayBuffer`s), stacked
-    (S, B, ...) as numpy arrays in the dtypes of `ReplayBuffer.sample` (actions as int32)."""
+    (S, B, ...) as numpy arrays in the dtypes of `ReplayBuffer.sample` (actions as int32);
+    with `indices[s]` of shape (K, B): (S, K, B, ...), `update_many`'s batches."""
     def stack(name: str, dtype=None) -> np.ndarray:
         return np.stack([getattr(b, name)[i] for b, i in zip(buffers, indices, strict=True)]
                         ).astype(dtype or np.float32, copy=False)
