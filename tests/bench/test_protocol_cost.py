@@ -127,12 +127,15 @@ def test_bench_update_batched_bookkeeping():
     r = bench_batched((1, 3), updates=10, k=4, rounds=2, obs_dim=4, n_actions=2, hp=hp)
     assert r["updates"] == 12  # rounded up to a multiple of k
     assert r["torch_row"]["updates"] == 16  # + one untimed call's worth
+    assert [(row["over_seeds"], row["S"]) for row in r["rows"]] == [
+        ("map", 1), ("map", 3), ("vmap", 1), ("vmap", 3)]
     for row in r["rows"]:
         assert row["updates"] == 16
-        assert row["seed0_equal_to_S1"] is True  # seed 0 alone or with 2 companions
+        if row["over_seeds"] == "map":
+            assert row["seed0_equal_to_S1"] is True  # seed 0 alone or with 2 companions
         assert row["max_abs_diff_seed0_vs_torch"] < 1e-5 * max(1.0, r["max_abs_param"])
     lines = format_batched_lines(r)
-    assert lines[-1].startswith("speedup_per_seed=") and "S=3" in lines[-1]  # no S=10: the largest
+    assert lines[-1].startswith("speedup_per_seed=") and "map S=3" in lines[-1]  # no S=10
     assert parse_sizes("S1, s5,10") == (1, 5, 10)
     for bad in ("S0", "x", ","):
         with pytest.raises(ValueError, match="--batched"):

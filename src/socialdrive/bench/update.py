@@ -188,17 +188,18 @@ def parse_sizes(text: str) -> tuple[int, ...]:
 def bench_batched(sizes: tuple[int, ...] = (1, 5, 10, 20), updates: int = 400, k: int = 8,
                   rounds: int = 5, threads: int = 1, seed: int = 0, obs_dim: int | None = None,
                   n_actions: int | None = None, method: str = "DQN",
-                  hp: Hyperparams = TABLE_I,
+                  hp: Hyperparams = TABLE_I, over_seeds: tuple[str, ...] = ("map", "vmap"),
                   clock: Callable[[], float] = time.perf_counter) -> dict[str, Any]:
     """Per-seed cost of a DQN update: torch's `DQNAgent.update` (one agent) against the JAX
     update of S agents at once (`batched.update_many`: `k` updates per call, as one vector step
-    of `k` envs would ask for), for every S in `sizes`.
+    of `k` envs would ask for), for every S in `sizes` and every way `over_seeds` of running
+    over the seeds (`batched.OVER_SEEDS`).
 
     Every side does `updates` per-seed updates (rounded up to a multiple of `k`) after one
     untimed call of `k` (the compile), in `rounds` interleaved blocks. Seed i of every side is
     `filled_agent(seed + i)`, so seed 0 sees the same batches on every side: its parameters
     are compared, torch against JAX (float32 rounding), and JAX alone against JAX batched
-    (bitwise)."""
+    (bitwise, within one `over_seeds`)."""
     from socialdrive.agents import batched
 
     for name, v in (("updates", updates), ("k", k), ("rounds", rounds), ("threads", threads)):
@@ -206,6 +207,8 @@ def bench_batched(sizes: tuple[int, ...] = (1, 5, 10, 20), updates: int = 400, k
             raise ValueError(f"{name} must be a positive integer, got {v!r}")
     if not sizes or any(isinstance(n, bool) or not isinstance(n, int) or n < 1 for n in sizes):
         raise ValueError(f"sizes must be positive seed counts, got {sizes!r}")
+    if not over_seeds or any(o not in batched.OVER_SEEDS for o in over_seeds):
+        raise ValueError(f"over_seeds must be among {batched.OVER_SEEDS}, got {over_seeds!r}")
     if obs_dim is None or n_actions is None:
         obs_dim, n_actions = _method_spaces(method)
     torch.set_num_threads(threads)
@@ -220,10 +223,10 @@ def bench_batched(sizes: tuple[int, ...] = (1, 5, 10, 20), updates: int = 400, k
     torch_warmup = clock() - t0
 
     sides = []
-    for n in sizes:
+    for mode, n in ((o, n) for o in over_seeds for n in sizes):
         agents = [filled_agent(obs_dim, n_actions, hp, seed + i, method) for i in range(n)]
         state, cfg = batched.state_from_agents(agents), batched.config_of(agents[0])
-        side = {"S": n, "agents": agents, "state": state, "cfg": cfg}
+        side = {"S": n, "over_seeds": mode, "agents": agents, "state": state, "cfg": cfg}
         t0 = clock()
         _batched_call(batched, side, k)
         side["warmup_s"] = clock() - t0
@@ -246,20 +249,21 @@ def bench_batched(sizes: tuple[int, ...] = (1, 5, 10, 20), updates: int = 400, k
 
     torch_params = {n: v.detach().numpy() for n, v in torch_agent.q.state_dict().items()}
     scale = max(float(np.abs(v).max()) for v in torch_params.values())
-    alone = None
+    alone: dict[str, Any] = {}
     rows = []
     for side in sides:
         seed0 = {n: np.asarray(v[0]) for n, v in side["state"].params.items()}
-        if alone is None and side["S"] == 1:
-            alone = seed0
+        if side["S"] == 1:
+            alone.setdefault(side["over_seeds"], seed0)
+        ref = alone.get(side["over_seeds"])
         per_seed = side["timed_s"] / (updates * side["S"])
-        rows.append({"S": side["S"], "warmup_s": side["warmup_s"], "timed_s": side["timed_s"],
+        rows.append({"S": side["S"], "over_seeds": side["over_seeds"], "warmup_s": side["warmup_s"], "timed_s": side["timed_s"],
                      "cpu_s": side["cpu_s"], "us_per_seed_update": 1e6 * per_seed,
                      "cpu_us_per_seed_update": 1e6 * side["cpu_s"] / (updates * side["S"]),
                      "max_abs_diff_seed0_vs_torch": max(
                          float(np.abs(seed0[n] - torch_params[n]).max()) for n in seed0),
-                     "seed0_equal_to_S1": (None if alone is None else all(
-                         np.array_equal(seed0[n], alone[n]) for n in seed0)),
+                     "seed0_equal_to_S1": (None if ref is None else all(
+                         np.array_equal(seed0[n], ref[n]) for n in seed0)),
                      "updates": int(side["state"].updates[0])})
     torch_row = {"us_per_update": 1e6 * torch_s / updates,
                  "cpu_us_per_update": 1e6 * torch_cpu / updates, "warmup_s": torch_warmup,
@@ -284,8 +288,9 @@ def _batched_call(batched: Any, side: dict[str, Any], k: int) -> None:
     draws = [batched.gather([a.buffer for a in agents],
                             [batched.sample_indices(a.rng, len(a.buffer), a.hp.batch_size)
                              for a in agents]) for _ in range(k)]
-    stacked = batched.Batch(*(np.stack(x) for x in zip(*draws, strict=True)))
-    side["state"], losses = batched.update_many(side["state"], stacked, side["cfg"])
+    stacked = batched.Batch(*(np.stack(x, axis=1) for x in zip(*draws, strict=True)))
+    side["state"], losses = batched.update_many(side["state"], stacked, side["cfg"],
+                                                over_seeds=side["over_seeds"])
     losses.block_until_ready()
 
 
@@ -301,7 +306,7 @@ def format_batched_lines(r: dict[str, Any]) -> list[str]:
              f"cpu_us_per_update={t['cpu_us_per_update']:.0f}"]
     for row in r["rows"]:
         equal = row["seed0_equal_to_S1"]
-        lines.append(f"jax S={row['S']}: us_per_seed_update={row['us_per_seed_update']:.0f} "
+        lines.append(f"jax {row['over_seeds']} S={row['S']}: us_per_seed_update={row['us_per_seed_update']:.0f} "
                      f"cpu_us_per_seed_update={row['cpu_us_per_seed_update']:.0f} "
                      f"speedup_per_seed={row['speedup_per_seed']:.2f} "
                      f"cpu_speedup_per_seed={row['cpu_speedup_per_seed']:.2f} "
@@ -309,8 +314,9 @@ def format_batched_lines(r: dict[str, Any]) -> list[str]:
                      f"seed0_max_abs_diff_vs_torch={row['max_abs_diff_seed0_vs_torch']:.3g} "
                      f"(largest |param| {r['max_abs_param']:.3g})"
                      + ("" if equal is None else f" seed0_bitwise_equal_to_S1={equal}"))
-    ref = next((row for row in r["rows"] if row["S"] == 10), r["rows"][-1])
+    first = [row for row in r["rows"] if row["over_seeds"] == r["rows"][0]["over_seeds"]]
+    ref = next((row for row in first if row["S"] == 10), first[-1])
     lines.append(f"speedup_per_seed={ref['speedup_per_seed']:.2f} "
-                 f"(S={ref['S']} against torch, wall clock; per CPU second "
+                 f"(jax {ref['over_seeds']} S={ref['S']} against torch, wall clock; per CPU second "
                  f"{ref['cpu_speedup_per_seed']:.2f})")
     return lines
