@@ -11,7 +11,8 @@ and the target copy every ``target_update`` updates. One seed's update is writte
 a row (``lax.scan``), both jitted. Over the seeds they run ``lax.map`` (``over_seeds="map"``,
 the default: one compiled loop body, the same for every S, so that a seed's numbers cannot
 depend on its companions) or ``jax.vmap`` (``over_seeds="vmap"``: batched matrix products,
-whose rounding may depend on S; no faster here, docs/agents.md, "The batched update").
+somewhat cheaper at S = 5-10, but a seed's rounding depends on S; docs/agents.md, "The batched
+update").
 
 `state_from_agents` / `state_to_agents` convert between S torch `DQNAgent`s (networks, target
 network, Adam's state, update counter) and the stacked state, so that checkpoints and
@@ -38,7 +39,8 @@ import numpy as np
 #: ``over_seeds="map"`` every seed runs the same compiled products whatever S. Under
 #: ``over_seeds="vmap"`` its batched products round seed 0 differently for S = 1 and S = 5
 #: (~5e-6 apart after 30 updates); ``--xla_cpu_experimental_ynn_fusion_type=`` (empty: no
-#: YNNPACK) makes vmap seed-independent too, at ~1.6x the cost (measured under load).
+#: YNNPACK) makes vmap seed-independent too, but slower: `bench update`'s speedup over torch at
+#: S = 10 fell from 2.3 to 1.4 (each a ratio within its own run, on a loaded machine).
 XLA_CPU_FLAGS = ("--xla_cpu_multi_thread_eigen=false",)
 
 
