@@ -5,8 +5,8 @@ from __future__ import annotations
 import gymnasium as gym
 from highway_env.envs.common.abstract import AbstractEnv
 from highway_env.road.lane import AbstractLane
-from highway_env.vehicle.objects import RoadObject
 from highway_env.vehicle.kinematics import Vehicle
+from highway_env.vehicle.objects import RoadObject
 
 import socialdrive
 from socialdrive.sim import constants

@@ -7,8 +7,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from socialdrive.runs.envs import make_method_env
 from socialdrive.agents.methods import get_method
+from socialdrive.runs.envs import make_method_env
 from socialdrive.sim.batch.vector_env import BatchVectorEnv
 from socialdrive.sim.noise import env_seeds
 

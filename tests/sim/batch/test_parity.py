@@ -16,6 +16,7 @@ from highway_env.vehicle.kinematics import Vehicle
 
 import socialdrive  # noqa: F401
 from socialdrive.features.residual import lane_leader
+from socialdrive.sim.actions import IDLE, SLOWER
 from socialdrive.sim.batch.collisions import (
     clearly_separated,
     corners,
@@ -25,7 +26,6 @@ from socialdrive.sim.batch.collisions import (
 from socialdrive.sim.batch.from_highway import scenarios_of
 from socialdrive.sim.batch.policies import make_batch_policy
 from socialdrive.sim.batch.vector_env import BatchVectorEnv
-from socialdrive.sim.actions import IDLE, SLOWER
 from socialdrive.sim.constants import ENV_ID
 from socialdrive.sim.highway.arrays import policy_state
 from socialdrive.sim.highway.env import ROLES
