@@ -64,6 +64,8 @@ def train_env_seed(seed: int, episodes_done: int) -> int:
     return seed * TRAIN_SEED_STRIDE + episodes_done
 
 
+#: the gradient updates a run may use (`TrainSettings.update`)
+UPDATES = ("torch", "jax")
 #: TrainSettings' declared bounds (`socialdrive.bounds`)
 TRAIN_BOUNDS = {"seed": integer(0, MAX_SEED), "episodes": POSITIVE_INTEGER,
                 "num_envs": POSITIVE_INTEGER, "checkpoint_every": POSITIVE_INTEGER}
@@ -81,14 +83,26 @@ class TrainSettings:
     hp: Hyperparams = TABLE_I
     model: str | None = None  # intention model file (DQN-YI); None: the packaged default
     tensorboard: bool = True
+    #: the gradient update: "torch" (`DQNAgent.update`) or "jax" (the DQN family only:
+    #: `agents.jax_group`, the seeds of a group in one call; the same algorithm, other numbers)
+    update: str = "torch"
 
     def __post_init__(self) -> None:
-        get_method(self.method)
+        method = get_method(self.method)
         check_bounds(self, TRAIN_BOUNDS)
+        if self.update not in UPDATES:
+            raise ValueError(f"update {self.update!r}; allowed: {', '.join(UPDATES)}")
+        if self.update == "jax" and method.algo != "dqn":
+            raise ValueError(f"update 'jax' trains the DQN family; {method.name} is "
+                             f"{method.algo!r}")
 
     def to_dict(self) -> dict[str, Any]:
+        """The settings as run.json records them; `update` only when it is not "torch" (the
+        run.json files written before it existed are torch runs)."""
         d = dataclasses.asdict(self)
         d["hp"] = self.hp.to_dict()
+        if d["update"] == "torch":
+            del d["update"]
         return d
 
 
@@ -116,7 +130,7 @@ def train(settings: TrainSettings, out: str | Path, resume: bool = False, progre
 
 #: the settings the seeds of one group share (everything but the seed)
 GROUP_KEYS = ("method", "episodes", "num_envs", "backend", "checkpoint_every", "env_config",
-              "hp", "model", "tensorboard")
+              "hp", "model", "tensorboard", "update")
 
 
 def train_group(group: list[TrainSettings], out: str | Path, resume: bool = False,
@@ -211,6 +225,8 @@ class _SeedRun:
         self.active = len(self.rows) < settings.episodes
         self.stopped_by: str | None = None
         self.timing: dict[str, Any] = {}
+        #: writes the learner's state into `agent` before it is saved (the JAX group's)
+        self.sync = lambda: None
 
     def env_seeds(self) -> list[int]:
         """The seeds its envs reset with: its own run's (`train_env_seed`), env i at + i."""
@@ -238,12 +254,14 @@ class _SeedRun:
         s, n = self.settings, len(self.rows)
         if n // s.checkpoint_every > self.last_ckpt and n < s.episodes:
             self.last_ckpt = n // s.checkpoint_every
+            self.sync()
             _checkpoint(self.agent, self.files, self.rows, self.wall_before + time.perf_counter() - t0)
 
     def finish(self, t0: float) -> None:
         """Its last writes: the policy and "done" when it has all its episodes, else a
         checkpoint and "stopped" (`stopped_by`)."""
         self.active = False
+        self.sync()
         if self.writer is not None:
             self.writer.close()
             self.writer = None
@@ -282,6 +300,13 @@ def _loop(group: list[TrainSettings], files: list[RunFiles], method, env, resume
             else f"{method.name} seeds {','.join(str(s.seed) for s in group)}")
     bar = Progress(total, desc, done_before) if progress else None
     idle = np.ones(len(runs) * n, dtype=np.int64)  # IDLE: the envs of a finished seed
+    group_learner = None
+    if group[0].update == "jax":
+        from socialdrive.agents.jax_group import JaxGroup
+
+        group_learner = JaxGroup([r.agent for r in runs])
+        for k, r in enumerate(runs):
+            r.sync = lambda k=k: group_learner.sync(k)
     interrupted = False
     try:
         while any(r.active for r in runs):
@@ -296,10 +321,19 @@ def _loop(group: list[TrainSettings], files: list[RunFiles], method, env, resume
             if not live:
                 break
             actions = idle.copy()
-            for r in live:
+            if group_learner is not None:
                 ta = time.perf_counter()
-                actions[r.block] = r.agent.explore(obs[r.block])
-                r.t_agent += time.perf_counter() - ta
+                live_k = [runs.index(r) for r in live]
+                for r, a in zip(live, group_learner.explore(
+                        obs.reshape(len(runs), n, -1), live_k), strict=True):
+                    actions[r.block] = a
+                for r in live:
+                    r.t_agent += (time.perf_counter() - ta) / len(live)
+            else:
+                for r in live:
+                    ta = time.perf_counter()
+                    actions[r.block] = r.agent.explore(obs[r.block])
+                    r.t_agent += time.perf_counter() - ta
             tb = time.perf_counter()
             next_obs, rewards, terminated, truncated, infos = env.step(actions)
             t_step = time.perf_counter() - tb
@@ -307,12 +341,20 @@ def _loop(group: list[TrainSettings], files: list[RunFiles], method, env, resume
             real_next = np.array(next_obs, copy=True)
             for i in np.flatnonzero(done):
                 real_next[i] = infos["final_obs"][i]
-            for r in live:
-                b = r.block
+            if group_learner is not None:
                 tc = time.perf_counter()
-                r.agent.observe(obs[b], actions[b], rewards[b], real_next[b], terminated[b],
-                                truncated[b])
-                r.t_agent += time.perf_counter() - tc
+                group_learner.observe(live_k, *([x[r.block] for r in live] for x in (
+                    obs, actions, rewards, real_next, terminated)))
+                for r in live:
+                    r.t_agent += (time.perf_counter() - tc) / len(live)
+            else:
+                for r in live:
+                    b = r.block
+                    tc = time.perf_counter()
+                    r.agent.observe(obs[b], actions[b], rewards[b], real_next[b],
+                                    terminated[b], truncated[b])
+                    r.t_agent += time.perf_counter() - tc
+            for r in live:
                 r.t_env += t_step / len(live)  # the shared env step, split over its seeds
             for i, o in env.finished:
                 r = runs[i // n]

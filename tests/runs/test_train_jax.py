@@ -1,0 +1,76 @@
+"""`train_group` with the JAX update (`TrainSettings.update="jax"`, `agents.jax_group`): the same
+algorithm as the torch update to float32 rounding, and a seed's run independent of its
+companions, bit for bit."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from socialdrive.agents.hyperparams import TABLE_I
+from socialdrive.agents.persistence import load_payload
+from socialdrive.runs.folder import RunFiles
+from socialdrive.runs.train import TrainSettings, train_group
+from tests.envs import FAST_ENV
+
+SMALL = {"episodes": 60, "num_envs": 2, "checkpoint_every": 20, "env_config": FAST_ENV,
+         "tensorboard": False}
+
+
+def _episodes(files: RunFiles):
+    return [{k: v for k, v in r.items() if k != "wall_s"} for r in files.read_episodes()]
+
+
+def _weights(files: RunFiles):
+    return load_payload(files.policy)["policy"]["q"]
+
+
+@pytest.mark.parametrize("method", ["DQN", "D3QN"])
+def test_the_jax_update_learns_what_the_torch_update_learns(tmp_path, method):
+    """With every action random (epsilon 1: the greedy actions never matter, the generator's
+    draws are the same) both updates see the same transitions and batches; after every update of
+    the run (about 150, no target copy) the weights agree to float32 rounding."""
+    hp = TABLE_I.replace(epsilon=1.0)
+    group = {u: [TrainSettings(method, seed=k, hp=hp, update=u, **SMALL) for k in (0, 5)]
+             for u in ("torch", "jax")}
+    for u, settings in group.items():
+        train_group(settings, tmp_path / u, progress=False)
+    for k in (0, 5):
+        t, j = RunFiles(tmp_path / "torch", method, k), RunFiles(tmp_path / "jax", method, k)
+        assert _episodes(t) == _episodes(j)
+        assert t.read_manifest()["updates"] == j.read_manifest()["updates"] > 100
+        assert j.read_manifest()["settings"]["update"] == "jax"
+        assert "update" not in t.read_manifest()["settings"]  # as run.json files before it
+        wt, wj = _weights(t), _weights(j)
+        for name in wt:
+            scale = float(wt[name].abs().max())
+            assert torch.allclose(wt[name], wj[name], rtol=0, atol=1e-4 * scale), name
+            assert not torch.equal(wt[name], wj[name]) or name.endswith("bias")  # two updates
+
+
+def test_a_seed_of_a_jax_group_is_the_same_alone_or_with_companions(tmp_path):
+    """Greedy actions and updates of seed 3 (epsilon 0.1: the greedy actions matter) with 0 and
+    7 beside it, or alone: the same episodes and weights, bit for bit; and a stop and resume of
+    the group is each seed's stop and resume alone."""
+    together = [TrainSettings("DQN", seed=k, update="jax", **SMALL) for k in (0, 3, 7)]
+    train_group(together, tmp_path / "group", progress=False)
+    train_group([together[1]], tmp_path / "alone", progress=False)
+    a, b = RunFiles(tmp_path / "group", "DQN", 3), RunFiles(tmp_path / "alone", "DQN", 3)
+    assert _episodes(a) == _episodes(b)
+    assert a.read_manifest()["updates"] == b.read_manifest()["updates"] > 100
+    wa, wb = _weights(a), _weights(b)
+    assert all(torch.equal(wa[n], wb[n]) for n in wa)
+    for out, seeds in (("g2", together[:2]), ("a2", together[1:2])):
+        train_group(seeds, tmp_path / out, progress=False, max_transitions=250)
+        train_group(seeds, tmp_path / out, resume=True, progress=False)
+    a, b = RunFiles(tmp_path / "g2", "DQN", 3), RunFiles(tmp_path / "a2", "DQN", 3)
+    assert _episodes(a) == _episodes(b)
+    assert all(torch.equal(x, y) for x, y in zip(_weights(a).values(), _weights(b).values(),
+                                                 strict=True))
+
+
+def test_the_jax_update_is_for_the_dqn_family():
+    with pytest.raises(ValueError, match="DQN family"):
+        TrainSettings("A2C", update="jax")
+    with pytest.raises(ValueError, match="allowed: torch, jax"):
+        TrainSettings("DQN", update="tf")
