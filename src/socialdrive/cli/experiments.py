@@ -377,10 +377,24 @@ def bench_train_cmd(
     num_envs: Annotated[int, typer.Option("--num-envs")] = 1,
     backend: BackendOpt = "batch",
     model: ModelOpt = None,
+    groups: Annotated[str | None, typer.Option(
+        "--groups", help="e.g. 1,5,10,20: instead, the per-seed CPU cost of S seeds trained as "
+                         "one group with the JAX update against today's trainer (one seed, "
+                         "torch), each S in one run; --num-envs per seed (default there 8)")] = None,
 ) -> None:
-    """A short training run: env steps/s and gradient updates/s, measured in one run."""
-    from socialdrive.bench.train import bench_train
+    """A short training run: env steps/s and gradient updates/s, measured in one run; with
+    --groups the per-seed cost of training seeds as one group (last line speedup_per_seed)."""
+    from socialdrive.bench.train import bench_groups, bench_train
 
+    if groups is not None:
+        try:
+            sizes = tuple(int(x) for x in groups.split(",") if x.strip())
+        except ValueError:
+            raise ValueError(f"--groups {groups!r}: give group sizes, e.g. 1,5,10,20") from None
+        for line in bench_groups(method, transitions, sizes,
+                                 num_envs if num_envs != 1 else 8):
+            typer.echo(line)
+        return
     for line in bench_train(method, transitions, num_envs, backend,
                             str(model) if model else None):
         typer.echo(line)
