@@ -74,3 +74,22 @@ def test_the_jax_update_is_for_the_dqn_family():
         TrainSettings("A2C", update="jax")
     with pytest.raises(ValueError, match="allowed: torch, jax"):
         TrainSettings("DQN", update="tf")
+
+
+def test_the_cli_trains_a_group(tmp_path):
+    import json
+
+    from typer.testing import CliRunner
+
+    from socialdrive.cli import app
+    from tests.cli.refusal import refused
+
+    res = CliRunner().invoke(app, ["train", "--method", "DQN", "--seeds", "2,4", "--update", "jax",
+                                   "--episodes", "3", "--num-envs", "2", "--config",
+                                   json.dumps(FAST_ENV), "--out", str(tmp_path)])
+    assert res.exit_code == 0, res.output
+    for k in (2, 4):
+        manifest = RunFiles(tmp_path, "DQN", k).read_manifest()
+        assert manifest["status"] == "done" and manifest["settings"]["update"] == "jax"
+    refused(["train", "--method", "DQN", "--seeds", "1-x", "--out", str(tmp_path / "b")],
+            "--seeds '1-x'", absent="wrote")

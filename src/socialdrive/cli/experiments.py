@@ -93,22 +93,47 @@ def train_cmd(
     model: ModelOpt = None,
     hp: HpOpt = None,
     config: Annotated[str | None, typer.Option(help="JSON object of env config overrides")] = None,
+    seeds: Annotated[str | None, typer.Option(
+        "--seeds", help="several seeds trained as one group in one process, e.g. 0,1,2 or 0-9 "
+                        "(batch backend; each seed's run folder as --seed writes it)")] = None,
+    update: Annotated[str, typer.Option(
+        "--update", help="the gradient update: torch, or jax (the DQN family; the seeds of a "
+                         "group in one call)")] = "torch",
 ) -> None:
-    """Train one method with one seed; checkpoints, episode CSV, TensorBoard scalars."""
-    from socialdrive.runs.train import TrainSettings, train
+    """Train one method with one seed (or several as one group); checkpoints, episode CSV,
+    TensorBoard scalars."""
+    from socialdrive.runs.train import TrainSettings, train_group
 
-    settings = TrainSettings(method, seed=seed, episodes=episodes, num_envs=num_envs,
-                             backend=backend, checkpoint_every=checkpoint_every,
-                             env_config=env_config_overrides(None, config), hp=_hp(hp),
-                             model=str(model) if model else None)
+    chosen = [seed] if seeds is None else _seed_list(seeds)
+    group = [TrainSettings(method, seed=k, episodes=episodes, num_envs=num_envs,
+                           backend=backend, checkpoint_every=checkpoint_every,
+                           env_config=env_config_overrides(None, config), hp=_hp(hp),
+                           model=str(model) if model else None, update=update)
+             for k in chosen]
     with _exits_130_on_ctrl_c("rerun the same command with --resume to continue"):
-        result = train(settings, out, resume=resume, require_run=resume)
-    files = result.files
-    if result.status == "done before":
-        typer.echo(f"{files.dir}: already trained ({episodes} episodes); policy {files.policy}")
-    else:
-        typer.echo(f"wrote {files.policy}")
-    typer.echo(f"episode log {files.episodes}")
+        results = train_group(group, out, resume=resume, require_run=resume)
+    for result in results:
+        files = result.files
+        if result.status == "done before":
+            typer.echo(f"{files.dir}: already trained ({episodes} episodes); policy "
+                       f"{files.policy}")
+        else:
+            typer.echo(f"wrote {files.policy}")
+        typer.echo(f"episode log {files.episodes}")
+
+
+def _seed_list(text: str) -> list[int]:
+    """--seeds "0,1,2" or "0-9" (both ends included): the seeds, in order."""
+    out: list[int] = []
+    try:
+        for part in (p.strip() for p in text.split(",") if p.strip()):
+            lo, sep, hi = part.partition("-")
+            out += list(range(int(lo), int(hi) + 1)) if sep else [int(lo)]
+    except ValueError:
+        raise ValueError(f"--seeds {text!r}: give seeds as 0,1,2 or 0-9") from None
+    if not out:
+        raise ValueError(f"--seeds {text!r}: no seed given")
+    return out
 
 
 @app.command("evaluate")
