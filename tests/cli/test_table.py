@@ -65,6 +65,16 @@ def test_evaluate_writes_into_the_run_folder_and_table_reads_it(tmp_path):
     assert r.exit_code == 0, r.output
     written = json.loads(files.eval_file("batch").read_text())
     assert written["settings"]["policy_sha256"] == file_sha256(files.policy)
+    # in the world the run was trained in, under the key reproduce's evaluation has
+    from socialdrive.runs.evaluate import EvalSettings
+    from socialdrive.runs.run import eval_key
+
+    assert written["settings"]["env_config"] == FAST_ENV
+    assert written["settings"] == eval_key(EvalSettings(4, 2, "batch", env_config=FAST_ENV),
+                                           None, file_sha256(files.policy))
+    r = runner.invoke(app, ["evaluate", "--run", str(files.dir), "--config", '{"duration": 9}']
+                      + args)
+    assert r.exit_code == 2 and "the world it was trained" in r.output
     assert json.loads((tmp_path / "extra.json").read_text()) == written["summary"]
     stamp = files.eval_file("batch").stat().st_mtime_ns
     r = runner.invoke(app, ["evaluate", "--policy", str(files.policy)] + args)  # cached

@@ -150,12 +150,16 @@ def evaluate_cmd(
     backend: BackendOpt = "batch",
     model: ModelOpt = None,
     out: Annotated[Path | None, typer.Option(help="also write the summary as JSON")] = None,
+    config: Annotated[str | None, typer.Option(
+        help="JSON object of env config overrides (--policy only: a run folder's policy is "
+             "evaluated in the world it was trained in)")] = None,
 ) -> None:
     """Evaluate a saved policy on the evaluation seeds; print the metrics with 95 % intervals.
 
-    The policy of a run folder is evaluated through the same path as `reproduce`: its
-    evaluation is written into the run folder (eval_<backend>.json), cached by the policy
-    file's sha256 and the settings, so `socialdrive table` reads it."""
+    The policy of a run folder is evaluated through the same path as `reproduce`, in the
+    world it was trained in (its run.json's env config and intention model): its evaluation is
+    written into the run folder (eval_<backend>.json), cached by the policy file's sha256 and
+    the settings, so `socialdrive table` reads it."""
     from socialdrive.agents.methods import check_policy_method, get_method, load_agent
     from socialdrive.atomic import atomic_write_text
     from socialdrive.outputs import check_outputs
@@ -179,20 +183,29 @@ def evaluate_cmd(
     agent = load_agent(policy)
     check_policy_method(agent, meth, policy)
     model_path = str(model) if model else None
-    probe = make_method_env(meth, 1, backend, None, model_path)
+    env_config = env_config_overrides(None, config)
+    if in_run:  # the world and the model the run was trained in
+        if config is not None:
+            raise ValueError(f"--config: {files.dir} is evaluated in the world it was trained "
+                             f"in (its run.json); evaluate --policy {files.policy} for another")
+        trained = Run(files, meth.name).settings
+        env_config = dict(trained.get("env_config") or {})
+        model_path = model_path or trained.get("model")
+    probe = make_method_env(meth, 1, backend, env_config, model_path)
     try:  # the observation this method gives: a policy of another observation is refused
         check_policy_method(agent, meth, policy, probe.single_observation_space.shape)
     finally:
         probe.close()
     with _exits_130_on_ctrl_c("nothing was written"):
         if in_run:
-            result = evaluate_run(Run(files, meth.name), EvalSettings(episodes, num_envs,
-                                                                       backend),
+            result = evaluate_run(Run(files, meth.name),
+                                  EvalSettings(episodes, num_envs, backend,
+                                               env_config=env_config),
                                   model_path, progress=True, load=lambda: agent)
             summary = result["summary"]
         else:
-            summary = summarise(evaluate_policy(agent, method, episodes, num_envs, backend, None,
-                                                model_path, progress=True))
+            summary = summarise(evaluate_policy(agent, method, episodes, num_envs, backend,
+                                                env_config, model_path, progress=True))
     for m in ("collision_rate", "success_rate", "neither_rate"):
         typer.echo(f"{m}={summary[m]:.4f} [{summary[m + '_lo']:.4f}, {summary[m + '_hi']:.4f}]")
     for m in ("avg_reward", "avg_speed"):
