@@ -502,3 +502,31 @@ def bench_protocol_cmd(
                                            eval_episodes=eval_episodes,
                                            highway_episodes=highway_episodes, machines=ns)):
         typer.echo(line)
+
+
+@app.command("compare-arms")
+@exits_2_on_bad_input
+def compare_arms_cmd(
+    reference: Annotated[Path, typer.Option("--reference", help="the reference results folder "
+                                                                "(its runs/)")],
+    runs: Annotated[Path, typer.Option("--runs", help="the other arm's results folder")],
+    method: MethodOpt,
+    out: Annotated[Path, typer.Option("--out", help="the comparison (markdown)")],
+    backend: BackendOpt = "batch",
+) -> None:
+    """Two arms of one method (e.g. two trainers): each arm's mean success and collision rate
+    over its seeds (95 % t), their Welch difference, and whether the second arm's mean lies
+    inside the reference's interval."""
+    from socialdrive.atomic import atomic_write_text
+    from socialdrive.outputs import check_outputs
+    from socialdrive.provenance import provenance_header
+    from socialdrive.studies.learners.arms import arms_markdown, compare_arms
+
+    if out.suffix.lower() != ".md":
+        raise ValueError(f"--out {out}: give a .md file name")
+    check_outputs({"--out": out}, {})
+    rows, seeds_a, seeds_b = compare_arms(reference, runs, method, backend)
+    text = arms_markdown(rows, reference, runs, method, (seeds_a, seeds_b), provenance_header())
+    atomic_write_text(out, text)
+    typer.echo(text)
+    typer.echo(f"wrote {out}")
