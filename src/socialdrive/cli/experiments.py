@@ -228,6 +228,13 @@ def reproduce_cmd(
                                                         "(and 1 seed, unless --protocol)")] = False,
     seeds: Annotated[int | None, typer.Option(help="training seeds per method")] = None,
     jobs: Annotated[int, typer.Option(help="runs in parallel processes")] = 2,
+    group: Annotated[int, typer.Option(
+        "--group", help="seeds of one method trained together in one process (our training "
+                        "loop; batch backend): each seed's run as alone, the env's cost "
+                        "shared")] = 1,
+    update: Annotated[str, typer.Option(
+        "--update", help="the DQN family's gradient update: torch, or jax (the seeds of a "
+                         "--group in one call; other numbers than torch's)")] = "torch",
     out: Annotated[Path, typer.Option(help="results folder")] = Path("results"),
     methods: Annotated[str | None, typer.Option(
         help=f"comma-separated subset of the methods: {METHODS_HELP}")] = None,
@@ -295,7 +302,8 @@ def reproduce_cmd(
         if v is not None:
             kw[name] = v
     common = dict(out=out, jobs=jobs, backend=backend, num_envs=num_envs,
-                  model=str(model) if model else None, highway_check=highway_check)
+                  model=str(model) if model else None, highway_check=highway_check,
+                  group=group, update=update)
     if protocol is not None:
         from socialdrive.studies.learners.protocols import get_protocol
 

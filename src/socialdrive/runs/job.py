@@ -23,10 +23,11 @@ from socialdrive.provenance import git_revision, machine
 from socialdrive.runs.evaluate import EVAL_BOUNDS, EvalSettings, evaluate_policy, summarise
 from socialdrive.runs.folder import file_sha256
 from socialdrive.runs.run import Run, eval_key
-from socialdrive.runs.train import Interrupted, TrainSettings, stop_requested, train
+from socialdrive.runs.train import Interrupted, TrainSettings, stop_requested, train, train_group
 from socialdrive.runs.trainer import RunSpec, Trainer
 
-__all__ = ["EVAL_BOUNDS", "EvalSettings", "LoopTrainer", "evaluate_run", "run_job"]
+__all__ = ["EVAL_BOUNDS", "EvalSettings", "LoopTrainer", "evaluate_run", "run_group_job",
+           "run_job"]
 
 
 def evaluate_run(run: Run, ev: EvalSettings, model: str | None = None, progress: bool = False,
@@ -73,11 +74,32 @@ def run_job(settings: TrainSettings, out: str, ev: EvalSettings | None,
         files = train(settings, out, resume=True, progress=progress).files
         if stop_requested():  # SIGINT during the run's last writes: do not start evaluating
             raise Interrupted(f"{files.dir}: trained, not evaluated")
-        result = {"method": settings.method, "seed": settings.seed, "run_dir": str(files.dir)}
-        if ev is not None:
-            result["eval"] = evaluate_run(run, ev, settings.model, progress)
-            result["retrain"] = run.retrain_comparison(ev.backend)
+        return _evaluated(run, settings, ev, progress)
+
+
+def _evaluated(run: Run, settings: TrainSettings, ev: EvalSettings | None,
+               progress: bool) -> dict[str, Any]:
+    result = {"method": settings.method, "seed": settings.seed, "run_dir": str(run.dir)}
+    if ev is not None:
+        result["eval"] = evaluate_run(run, ev, settings.model, progress)
+        result["retrain"] = run.retrain_comparison(ev.backend)
     return result
+
+
+def run_group_job(group: list[TrainSettings], out: str, ev: EvalSettings | None,
+                  progress: bool = False) -> dict[str, Any]:
+    """`run_job` for the seeds of one group: train (or resume) them together
+    (`train.train_group`: each seed's run folder as alone), then evaluate each;
+    {"runs": [each seed's `run_job` result]}."""
+    runs = [LoopTrainer(s.method).run(out, s.seed) for s in group]
+    train_group(group, out, resume=True, progress=progress)
+    if stop_requested():
+        raise Interrupted(f"{runs[0].dir} and its group: trained, not evaluated")
+    out_runs = []
+    for run, s in zip(runs, group, strict=True):
+        with run.files.lock():
+            out_runs.append(_evaluated(run, s, ev, progress))
+    return {"runs": out_runs}
 
 
 class LoopTrainer(Trainer):
@@ -86,11 +108,14 @@ class LoopTrainer(Trainer):
     def __init__(self, method: str) -> None:
         self.method = get_method(method).name
 
+    groups = True
+
     def train_settings(self, spec: RunSpec) -> TrainSettings:
         return TrainSettings(spec.method, seed=spec.seed, episodes=spec.episodes,
                              num_envs=spec.num_envs, backend=spec.backend,
                              checkpoint_every=spec.checkpoint_every,
-                             env_config=dict(spec.env_config), hp=spec.hp, model=spec.model)
+                             env_config=dict(spec.env_config), hp=spec.hp, model=spec.model,
+                             update=spec.update)
 
     def load_policy(self, path: Path) -> Any:
         return load_agent(path)
@@ -102,3 +127,8 @@ class LoopTrainer(Trainer):
     def job(self, spec: RunSpec, runs_dir: str, ev: EvalSettings,
             progress: bool = False) -> Callable[[], dict[str, Any]]:
         return partial(run_job, self.train_settings(spec), runs_dir, ev, progress)
+
+    def group_job(self, specs: list[RunSpec], runs_dir: str, ev: EvalSettings,
+                  progress: bool = False) -> Callable[[], dict[str, Any]]:
+        return partial(run_group_job, [self.train_settings(s) for s in specs], runs_dir, ev,
+                       progress)

@@ -40,6 +40,7 @@ class RunSpec:
     env_config: dict[str, Any] = field(default_factory=dict)
     hp: Hyperparams = TABLE_I
     model: str | None = None
+    update: str = "torch"  # the gradient update of our DQN family (`TrainSettings.update`)
 
 
 class Trainer(ABC):
@@ -78,6 +79,16 @@ class Trainer(ABC):
             progress: bool = False) -> Callable[[], dict[str, Any]]:
         """The job that trains (or resumes) then evaluates `spec`'s run under `runs_dir`: a
         picklable zero-argument callable returning {"method", "seed", "run_dir", "eval"}."""
+
+    #: whether `group_job` trains several seeds in one process (our training loop)
+    groups: bool = False
+
+    def group_job(self, specs: list[RunSpec], runs_dir: str, ev: EvalSettings,
+                  progress: bool = False) -> Callable[[], dict[str, Any]]:
+        """The job that trains the seeds of `specs` (one method, settings that differ by the
+        seed only) as one group, then evaluates each: {"runs": [each run's `job` result]}.
+        Trainers without groups (`groups` False) do not have it."""
+        raise NotImplementedError(f"{self.method}: its trainer trains one seed per job")
 
     def table_note(self, run: Run) -> str | None:
         """What the tables say about this method's rows (`run`: its first seed), or None."""

@@ -87,3 +87,47 @@ def test_reproduce_refuses_an_out_that_is_a_file_before_any_run_starts(tmp_path,
              "--executor", executor, "--out", str(out)], f"--out {out}", "is a file",
             absent="to run now")
     assert blocker.read_text() == "x"
+
+
+def test_job_groups_by_hand(monkeypatch):
+    """Seed-major todo; groups of 2 for our methods, the SB3 check one seed per job."""
+    from socialdrive.studies.learners.reproduce import job_groups
+
+    todo = [("DQN", 0), ("SB3 DQN", 0), ("DQN", 1), ("DQN-YI", 1), ("DQN", 2), ("SB3 DQN", 1)]
+    assert job_groups(todo, 2) == [("DQN", [0, 1]), ("SB3 DQN", [0]), ("DQN-YI", [1]),
+                                   ("DQN", [2]), ("SB3 DQN", [1])]
+    assert job_groups(todo, 1) == [(m, [k]) for m, k in todo]
+
+
+def test_a_grouped_reproduce_writes_the_runs_a_plain_one_writes(tmp_path, monkeypatch):
+    """--group 2: each seed's episodes, policy and evaluation as one seed per job (train_group
+    writes each seed's run as alone); the tables the same."""
+    import torch
+
+    from socialdrive.agents.persistence import load_payload
+    s = ReproduceSettings(out=tmp_path / "plain", methods=("DQN",), seeds=3, train_episodes=3,
+                          eval_episodes=4, eval_num_envs=2, jobs=1, checkpoint_every=2,
+                          env_config=FAST_ENV, sb3=False, cases=False, highway_check=False)
+    reproduce(s, log=lambda *_: None)
+    from socialdrive.runs import job as job_module
+
+    groups, real = [], job_module.train_group
+    monkeypatch.setattr(job_module, "train_group",
+                        lambda g, *a, **k: groups.append([x.seed for x in g]) or real(g, *a, **k))
+    lines: list[str] = []
+    reproduce(dataclasses.replace(s, out=tmp_path / "grouped", group=2), log=lines.append)
+    assert groups == [[0, 1]]  # seed 2, alone in its group, is a plain job
+    assert sum("DQN seed" in ln for ln in lines) == 3
+    for k in range(3):
+        a, b = (tmp_path / d / "runs" / "dqn" / f"seed{k}" for d in ("plain", "grouped"))
+        pa, pb = (load_payload(d / "policy.pt")["policy"]["q"] for d in (a, b))
+        assert all(torch.equal(pa[n], pb[n]) for n in pa)
+        ea, eb = (json.loads((d / "eval_batch.json").read_text()) for d in (a, b))
+        assert ea["summary"] == eb["summary"]
+        drop = lambda d: {k: v for k, v in d.items() if k != "policy_sha256"}  # noqa: E731
+        assert drop(ea["settings"]) == drop(eb["settings"])  # (the file's bytes differ: its
+        # zip records are named after the atomic write's temporary file)
+    assert ((tmp_path / "plain" / "table2.csv").read_bytes()
+            == (tmp_path / "grouped" / "table2.csv").read_bytes())
+    assert "group" in json.loads((tmp_path / "grouped" / "protocol.json").read_text())["settings"]
+    assert "group" not in json.loads((tmp_path / "plain" / "protocol.json").read_text())["settings"]

@@ -74,13 +74,22 @@ class ReproduceSettings:
     env_config: dict[str, Any] = field(default_factory=dict)  # `--preset` is its "preset" key
     seeds_for: dict[str, int] = field(default_factory=dict)  # per-method seed counts
     protocol: str | None = None  # the name of the `protocols.PROTOCOLS` entry it came from
+    #: seeds of one method trained together in one process (`train.train_group`; our training
+    #: loop only): how the runs are executed, not what they compute
+    group: int = 1
+    update: str = "torch"  # the DQN family's gradient update (`TrainSettings.update`)
 
     def __post_init__(self) -> None:
         for name in self.methods:
             get_method(name)
         check_bounds(self, {name: POSITIVE_INTEGER for name in (
             "seeds", "train_episodes", "eval_episodes", "num_envs", "eval_num_envs", "jobs",
-            "checkpoint_every")})
+            "checkpoint_every", "group")})
+        if self.update not in ("torch", "jax"):
+            raise ValueError(f"--update {self.update!r}; allowed: torch, jax")
+        if self.group > 1 and self.backend != "batch":
+            raise ValueError(f"--group {self.group}: several seeds in one process need the "
+                             f"batch backend, not {self.backend!r}")
         self.out = Path(self.out)
         self.seeds_for = dict(self.seeds_for)
         runs = self.all_methods() + self.checks()
@@ -109,6 +118,10 @@ class ReproduceSettings:
         d = dataclasses.asdict(self)
         d["out"], d["hp"], d["methods"] = str(self.out), self.hp.to_dict(), list(self.methods)
         d["seeds_per_method"] = self.seed_counts()
+        if d["update"] == "torch":  # as protocol.json files written before it existed
+            del d["update"]
+        if d["group"] == 1:
+            del d["group"]
         return d
 
 
@@ -258,15 +271,37 @@ def run_planned(plan: Plan, settings: ReproduceSettings, runs_dir: Path, executo
     """The plan's jobs (each its method's trainer's: `Trainer.job`), `settings.jobs` at a
     time; one line per finished run."""
     progress = settings.jobs == 1 and executor == "process"
-    jobs = [_job(settings, runs_dir, m, k, progress) for m, k in plan.todo]
+    jobs = [_job(settings, runs_dir, m, group[0], progress) if len(group) == 1 else
+            trainer_of(m).group_job([_spec(settings, m, s) for s in group], str(runs_dir),
+                                    _eval_settings(settings), progress)
+            for m, group in job_groups(plan.todo, settings.group)]
 
     def done(r: dict[str, Any]) -> None:
-        e = r["eval"]["summary"]
-        log(f"  {r['method']} seed {r['seed']}: collision {e['collision_rate']:.1%}, success "
-            f"{e['success_rate']:.1%}, avg reward {e['avg_reward']:.2f}")
+        for one in r.get("runs", [r]):
+            e = one["eval"]["summary"]
+            log(f"  {one['method']} seed {one['seed']}: collision {e['collision_rate']:.1%}, "
+                f"success {e['success_rate']:.1%}, avg reward {e['avg_reward']:.2f}")
 
     if jobs:
         run(jobs, settings.jobs, on_done=done)
+
+
+def job_groups(todo: list[tuple[str, int]], size: int) -> list[tuple[str, list[int]]]:
+    """The runs to do as jobs: (method, seeds), up to `size` seeds of one method per job for
+    the methods whose trainer trains groups (`Trainer.groups`), one seed per job otherwise; in
+    the order of each job's first run in `todo`."""
+    jobs: list[tuple[str, list[int]]] = []
+    open_group: dict[str, list[int]] = {}
+    for method, seed in todo:
+        if size > 1 and trainer_of(method).groups:
+            group = open_group.get(method)
+            if group is None or len(group) >= size:
+                group = open_group[method] = []
+                jobs.append((method, group))
+            group.append(seed)
+        else:
+            jobs.append((method, [seed]))
+    return jobs
 
 
 @dataclass
@@ -393,9 +428,12 @@ def _job(settings: ReproduceSettings, runs_dir: Path, method: str, seed: int, pr
 
 
 def _spec(settings: ReproduceSettings, method: str, seed: int) -> RunSpec:
+    ours_dqn = not trainer_of(method).check and get_method(method).algo == "dqn"
+    update = settings.update if ours_dqn else "torch"  # A2C and the checks: as they are
     return RunSpec(method, seed, episodes=settings.train_episodes, num_envs=settings.num_envs,
                    backend=settings.backend, checkpoint_every=settings.checkpoint_every,
-                   env_config=dict(settings.env_config), hp=settings.hp, model=settings.model)
+                   env_config=dict(settings.env_config), hp=settings.hp, model=settings.model,
+                   update=update)
 
 
 def _eval_settings(settings: ReproduceSettings) -> EvalSettings:
