@@ -194,3 +194,43 @@ def test_evaluate_splits_by_group_and_time(frames_csv: Path, tmp_path: Path) -> 
     assert per_bin["frames"].sum() == len(df)  # every frame in one bin
     assert "label_matches_outcome" not in md.read_text() and "Per `odd`" in md.read_text()
     assert "revision: " in md.read_text() and "command: " in md.read_text()
+
+
+def test_fit_warns_when_a_class_has_too_few_cases():
+    """24 yielding cases and 1 passing (the NGSIM sample's counts): a warning naming the class
+    and its count; 10 of each: none."""
+    import pandas as pd
+
+    from socialdrive.cli.intent import MIN_CLASS_CASES, few_cases_warnings
+
+    def frames(n_yield, n_pass):
+        labels = ["yielding"] * n_yield + ["passing"] * n_pass
+        return pd.DataFrame({"case_id": [i for i in range(len(labels)) for _ in range(3)],
+                             "label": [lab for lab in labels for _ in range(3)]})
+
+    lines = few_cases_warnings(frames(24, 1), "f.csv")
+    assert len(lines) == 1 and lines[0].startswith("f.csv: only 1 passing case (of 25)")
+    assert few_cases_warnings(frames(MIN_CLASS_CASES, MIN_CLASS_CASES), "f.csv") == []
+    both = few_cases_warnings(frames(3, 2), "f.csv")
+    assert [ln.split(": only ")[1].split(" (")[0] for ln in both] == ["3 yielding cases",
+                                                                      "2 passing cases"]
+
+
+def test_model_takes_a_packaged_models_name():
+    """`--model ngsim` is the packaged ngsim model's file: the same posterior as its path; an
+    unknown name is a path that does not exist (exit 2, named)."""
+    from typer.testing import CliRunner
+
+    from socialdrive.cli import app
+    from socialdrive.intent.default_models import default_model_path
+    from tests.cli.refusal import refused
+
+    query = ["--svo", "40", "--ra", "-1", "--rv", "0", "--rd", "10"]
+    by_name = CliRunner().invoke(app, ["intent", "posterior", "--model", "ngsim", *query])
+    by_path = CliRunner().invoke(app, ["intent", "posterior", "--model",
+                                       str(default_model_path("ngsim")), *query])
+    assert by_name.exit_code == 0, by_name.output
+    assert by_name.output == by_path.output
+    sim = CliRunner().invoke(app, ["intent", "posterior", "--model", "sim", *query])
+    assert sim.output != by_name.output
+    refused(["intent", "posterior", "--model", "ngsimm", *query], "ngsimm", absent="bins")

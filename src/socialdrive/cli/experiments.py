@@ -13,7 +13,12 @@ import typer
 from socialdrive.agents.methods import ABLATIONS, EXTENSIONS, PAPER_METHODS
 from socialdrive.cli.apps import app, bench_app
 from socialdrive.cli.errors import exits_2_on_bad_input
-from socialdrive.cli.options import PRESETS_LISTED, env_config_overrides
+from socialdrive.cli.options import (
+    MODEL_HELP,
+    PRESETS_LISTED,
+    env_config_overrides,
+    packaged_or_path,
+)
 
 
 def _names(methods) -> str:
@@ -26,10 +31,10 @@ METHODS_HELP = (f"{_names(PAPER_METHODS)} (ablations: {_names(ABLATIONS)}; exten
 MethodOpt = Annotated[str, typer.Option("--method", help=METHODS_HELP)]
 BackendOpt = Annotated[str, typer.Option("--backend", help="simulator backend: batch (numpy, "
                                                          "fast) or highway (highway-env)")]
-ModelOpt = Annotated[Path | None, typer.Option("--model", help="intention model JSON of a DQN-YI "
-                                                               "method (default: its packaged "
-                                                               "one; of the method's feature "
-                                                               "set, paper+res for DQN-YI+RES)")]
+ModelOpt = Annotated[Path | None, typer.Option(
+    "--model", callback=packaged_or_path,
+    help=f"intention model of a DQN-YI method: {MODEL_HELP} (default: the method's packaged "
+         f"one, of its feature set: paper+res for DQN-YI+RES)")]
 HpOpt = Annotated[str | None, typer.Option("--hp", help="JSON object of hyperparameter "
                                                         "overrides (Table I is the default)")]
 ForceOpt = Annotated[bool, typer.Option(

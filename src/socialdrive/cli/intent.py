@@ -10,7 +10,7 @@ import typer
 from socialdrive.atomic import atomic_write_text
 from socialdrive.cli.apps import bench_app, intent_app
 from socialdrive.cli.errors import exits_2_on_bad_input
-from socialdrive.cli.options import POLICIES_LISTED, PRESETS_LISTED
+from socialdrive.cli.options import MODEL_HELP, POLICIES_LISTED, PRESETS_LISTED, packaged_or_path
 from socialdrive.features.evidence import extra_features, feature_sets_help, get_feature
 from socialdrive.features.interaction import FEATURES
 from socialdrive.intent.discretise import check_k
@@ -26,6 +26,26 @@ FeaturesOpt = Annotated[str, typer.Option(
 KOpt = Annotated[int, typer.Option("--k", help="bins per evidence variable (1..1000)")]
 P1Opt = Annotated[float, typer.Option("--p1", help="lower support percentile (eq. 7)")]
 P2Opt = Annotated[float, typer.Option("--p2", help="upper support percentile (eq. 7)")]
+
+
+#: fewer cases of a class than this, and its Gaussians rest on too little to trust its posteriors
+MIN_CLASS_CASES = 10
+
+
+def few_cases_warnings(df, where: str) -> list[str]:
+    """One line per class (yielding, passing) with fewer than `MIN_CLASS_CASES` cases in the
+    frames table `df` (cases by `case_id`)."""
+    import pandas as pd
+
+    from socialdrive.intent.labels import parse_labels
+
+    per_case = pd.Series(parse_labels(df["label"], where), index=df["case_id"]).groupby(
+        level=0).first()
+    counts = {"yielding": int((per_case == 1).sum()), "passing": int((per_case == 0).sum())}
+    return [f"{where}: only {n} {c} case{'s' * (n != 1)} (of {len(per_case)}): its class's "
+            f"Gaussians rest on too few cases, and the posteriors of this model lean on them "
+            f"(at least {MIN_CLASS_CASES} of each class are advised)"
+            for c, n in counts.items() if n < MIN_CLASS_CASES]
 
 
 @intent_app.command("fit")
@@ -47,6 +67,8 @@ def fit_cmd(frames: FramesOpt, out: Annotated[Path, typer.Option("--out")] = Pat
     model = fit_model(df, df["label"], k=k, p1=p1, p2=p2, feature_set=features)
     json_path, bif = save_model(model, out)
     typer.echo(f"prior P(yielding)={model.prior[1]:.4f} from {len(df)} frames")
+    for warning in few_cases_warnings(df, str(frames)):
+        typer.echo(f"warning: {warning}", err=True)
     typer.echo(f"wrote {json_path}")
     typer.echo(f"wrote {bif}")
 
@@ -119,7 +141,8 @@ def record_cmd(
 @intent_app.command("posterior")
 @exits_2_on_bad_input
 def posterior_cmd(
-    model: Annotated[Path, typer.Option("--model", help="model JSON from `intent fit`")],
+    model: Annotated[Path, typer.Option("--model", callback=packaged_or_path,
+                                        help=f"{MODEL_HELP} (`intent fit` writes one)")],
     svo: Annotated[float, typer.Option("--svo", help="SVO angle (deg)")],
     ra: Annotated[float, typer.Option("--ra", help="relative acceleration AV-TV (m/s^2)")],
     rv: Annotated[float, typer.Option("--rv", help="relative speed AV-TV (m/s)")],
@@ -248,7 +271,8 @@ def plot_cmd(
     ] = None,
     cases: Annotated[Path | None, typer.Option(
         "--cases", help="cases CSV of `socialdrive ngsim cases` (with --ngsim)")] = None,
-    model: Annotated[Path | None, typer.Option("--model", help="model JSON (else fit)")] = None,
+    model: Annotated[Path | None, typer.Option("--model", callback=packaged_or_path,
+                                               help=f"{MODEL_HELP} (else fit)")] = None,
     yield_case: Annotated[str | None, typer.Option(help="yielding case to draw")] = None,
     pass_case: Annotated[str | None, typer.Option(help="passing case to draw")] = None,
 ) -> None:
@@ -296,8 +320,8 @@ def belief_cmd(
     config: Annotated[str | None, typer.Option("--config", help="JSON object of config "
                                                                 "overrides, on every preset")] = None,
     model: Annotated[Path | None, typer.Option(
-        "--model", help="intention model JSON of the network (default: the packaged sim "
-                        "model)")] = None,
+        "--model", callback=packaged_or_path,
+        help=f"the network's intention model: {MODEL_HELP} (default: sim)")] = None,
 ) -> None:
     """The belief filter against the paper's network: AUC of P(yield) of the TV the AV merges in
     front of, against its true intention, by time from the lane-change decision."""

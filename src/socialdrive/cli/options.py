@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
+from socialdrive.intent.default_models import DEFAULT_MODELS
 from socialdrive.sim.config import PRESETS
 from socialdrive.sim.policies import SCRIPTED_POLICIES
 from socialdrive.sim.tv_models import tv_model_names
@@ -12,6 +14,24 @@ from socialdrive.sim.tv_models import tv_model_names
 #: scripted policies of `sim.policies`, the registered TV driver models of `sim.tv_models`)
 PRESETS_LISTED = ", ".join(PRESETS)
 POLICIES_LISTED = ", ".join(SCRIPTED_POLICIES)
+#: what every --model option takes: a packaged model's name (`intent.default_models`) or a path
+MODEL_NAMES = ", ".join(DEFAULT_MODELS)
+MODEL_HELP = f"a packaged model ({MODEL_NAMES}) or a model JSON file"
+
+
+def packaged_or_path(value: Path | None) -> Path | None:
+    """A --model value: a packaged model's name (and no such file here) gives its packaged JSON
+    file (`intent.default_models.default_model_path`); anything else is a path, as given."""
+    if value is None:
+        return None
+    name = str(value)
+    if name in DEFAULT_MODELS and not Path(name).exists():
+        from socialdrive.intent.default_models import default_model_path
+
+        return default_model_path(name)
+    return value
+
+
 CONFIG_HELP = ("JSON object of config overrides, e.g. '{\"tv_speed\": [38, 42]}'; the TV "
                f"driver model: '{{\"tv_model\": NAME}}', NAME one of {', '.join(tv_model_names())}")
 

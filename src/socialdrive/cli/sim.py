@@ -11,9 +11,11 @@ from socialdrive.cli.apps import app, bench_app
 from socialdrive.cli.errors import exits_2_on_bad_input
 from socialdrive.cli.options import (
     CONFIG_HELP,
+    MODEL_HELP,
     POLICIES_LISTED,
     PRESETS_LISTED,
     env_config_overrides,
+    packaged_or_path,
 )
 from socialdrive.outputs import check_outputs
 
@@ -255,7 +257,9 @@ def cases(
         "recorded in the policy file, else DQN-YI)"),
     label: list[str] = typer.Option(
         None, help="title of each --policy's plots, in order (default: 'METHOD (seed K)')"),
-    model: Path = typer.Option(None, help="intention model JSON for DQN-YI (default: packaged)"),
+    model: Path = typer.Option(None, callback=packaged_or_path,
+                               help=f"intention model for DQN-YI: {MODEL_HELP} (default: "
+                                    "its packaged one)"),
     preset: str = typer.Option(
         None, help="absent or paper: Fig. 13 and 14 (paper-case-1/-2, case1/case2 files); "
         "another preset (interactive, dense): its yielding and passing scenes by the rule of "

@@ -10,7 +10,7 @@ import typer
 
 from socialdrive.cli.apps import app
 from socialdrive.cli.errors import exits_2_on_bad_input
-from socialdrive.cli.options import env_config_overrides
+from socialdrive.cli.options import MODEL_HELP, env_config_overrides, packaged_or_path
 from socialdrive.studies.voi.names import BLIND, ESTIMATES, PLANNERS, REFERENCES
 
 #: `socialdrive.studies.voi.value.MAX_EPISODES` (not imported here: the CLI imports the
@@ -47,8 +47,9 @@ def voi_cmd(
     backend: Annotated[str, typer.Option(help="batch (numpy, fast) or highway (highway-env, slow)")] = "batch",
     seed: Annotated[int, typer.Option(help="scenario seed (highway: the first episode's seed)")] = 0,
     threshold: Annotated[float, typer.Option(help=THRESHOLD_HELP)] = 0.5,
-    model: Annotated[Path | None, typer.Option(help="intention model JSON for estimate "
-                                                    "(default: the packaged sim model)")] = None,
+    model: Annotated[Path | None, typer.Option(callback=packaged_or_path,
+                                               help=f"intention model for estimate: {MODEL_HELP} "
+                                                    "(default: sim)")] = None,
     csv: Annotated[Path | None, typer.Option(
         "--csv", help="also write the numbers as a one-row CSV (the VOI map's columns, plus "
                       "preset, command and revision)")] = None,
@@ -111,8 +112,9 @@ def voi_map_cmd(
     backend: Annotated[str, typer.Option(help="batch (numpy, fast) or highway (slow)")] = "batch",
     seed: Annotated[int, typer.Option(help="scenario seed of every cell")] = 0,
     threshold: Annotated[float, typer.Option(help=THRESHOLD_HELP)] = 0.5,
-    model: Annotated[Path | None, typer.Option(help="intention model JSON for estimate "
-                                                    "(default: the packaged sim model)")] = None,
+    model: Annotated[Path | None, typer.Option(callback=packaged_or_path,
+                                               help=f"intention model for estimate: {MODEL_HELP} "
+                                                    "(default: sim)")] = None,
     force: Annotated[bool, typer.Option(
         "--force", help="replace the rows of the map at --out that this map would drop (other "
                         "axes or values, other settings)")] = False,
