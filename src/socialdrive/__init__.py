@@ -1,7 +1,10 @@
 """socialdrive: socially-aware lane changes (SVO + Bayesian network intention inference, DQN-YI).
 
 Importing the package registers the Gymnasium environment ``socialdrive/LaneChange-v0``
-(cheaply: highway-env is imported only when the environment is made).
+(cheaply: highway-env is imported only when the environment is made): ``gym.make`` gives the
+highway-env env; ``gym.make_vec(ENV_ID, num_envs=N)`` the numpy batch backend (its vector entry
+point, `socialdrive.sim.batch.vector_env.vector_entry_point`), ``vectorization_mode="sync"`` or
+``"async"`` N highway-env envs.
 """
 
 __version__ = "0.1.0"
@@ -13,7 +16,8 @@ def _register_envs() -> None:
     from gymnasium.envs.registration import register, registry
 
     if ENV_ID not in registry:
-        register(id=ENV_ID, entry_point="socialdrive.sim.highway.env:LaneChangeEnv")
+        register(id=ENV_ID, entry_point="socialdrive.sim.highway.env:LaneChangeEnv",
+                 vector_entry_point="socialdrive.sim.batch.vector_env:vector_entry_point")
 
 
 _register_envs()

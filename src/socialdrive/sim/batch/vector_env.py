@@ -174,3 +174,17 @@ class BatchVectorEnv(VectorEnv):
             "av_has_leader": av_has.astype(np.float64), "av_leader_gap": av_gap,
             "av_leader_v": av_lead_v,
         }
+
+
+def vector_entry_point(num_envs: int = 1, config: Mapping[str, Any] | None = None,
+                       seed: int | None = None, **kwargs: Any) -> BatchVectorEnv:
+    """`gym.make_vec("socialdrive/LaneChange-v0", num_envs=N, config=...)`'s vector env: the
+    batch backend (its `vector_entry_point`). Keyword arguments beyond `config` and `seed` are
+    refused, naming them (`render_mode`: the batch backend does not draw; use
+    ``vectorization_mode="sync"`` for N highway-env envs)."""
+    kwargs.pop("max_episode_steps", None)  # Gymnasium passes the spec's (None here)
+    if kwargs:
+        raise ValueError(f"gym.make_vec(socialdrive/LaneChange-v0): the batch backend takes "
+                         f"num_envs, config and seed, not {sorted(kwargs)}; "
+                         f"vectorization_mode='sync' makes highway-env envs")
+    return BatchVectorEnv(num_envs, config, seed=seed)
