@@ -29,3 +29,12 @@ def make_vec(num_envs: int, backend: str = "batch", config: dict | None = None,
     from socialdrive.sim.vector import make_vec as _make_vec
 
     return _make_vec(num_envs, backend=backend, config=config, seed=seed)
+
+
+def score(policy, preset: str | None = None, episodes: int = 5000, **kwargs):
+    """Any policy (an agent, an SB3 model, or a callable obs -> actions) on the project's
+    evaluation episodes, with Table II's endpoints and intervals
+    (`socialdrive.runs.external.score`)."""
+    from socialdrive.runs.external import score as _score
+
+    return _score(policy, preset, episodes, **kwargs)

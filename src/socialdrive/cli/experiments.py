@@ -147,7 +147,9 @@ def evaluate_cmd(
     method: MethodOpt,
     policy: Annotated[Path | None, typer.Option(
         "--policy", help="policy.pt (of a run folder: the evaluation is written beside it) or "
-                         "checkpoint.pt")] = None,
+                         "checkpoint.pt; or a policy of your own: module:attribute (a callable "
+                         "obs -> actions, an SB3 model or an agent; attribute() for a factory) "
+                         "or an SB3 model's .zip, seeing --method's observation")] = None,
     run: Annotated[Path | None, typer.Option(
         "--run", help="a run folder: evaluate its policy.pt and write its evaluation")] = None,
     episodes: Annotated[int, typer.Option(help="greedy evaluation episodes")] = 5000,
@@ -176,6 +178,9 @@ def evaluate_cmd(
 
     if (policy is None) == (run is None):
         raise ValueError("give one of --policy (a policy file) and --run (a run folder)")
+    if policy is not None and _is_external(policy):
+        _evaluate_external(str(policy), method, episodes, num_envs, backend, model, out, config)
+        return
     files = RunFiles.at(run if run is not None else policy.parent)  # type: ignore[union-attr]
     if run is not None:
         policy = files.policy
@@ -221,6 +226,37 @@ def evaluate_cmd(
     else:
         typer.echo(f"{policy} is not a run folder's policy file: nothing written into a run "
                    f"folder")
+    if out:
+        atomic_write_text(out, json.dumps(summary, indent=1) + "\n")
+        typer.echo(f"wrote {out}")
+
+
+def _is_external(policy: Path) -> bool:
+    """A --policy of the user's own: an SB3 .zip, or module:attribute (not a file here)."""
+    text = str(policy)
+    return text.endswith(".zip") or (":" in text and not policy.exists())
+
+
+def _evaluate_external(spec: str, method: str, episodes: int, num_envs: int, backend: str,
+                       model: Path | None, out: Path | None, config: str | None) -> None:
+    """`evaluate --policy module:attribute|model.zip`: the project's evaluation episodes,
+    printed as a run's are; nothing is written into a run folder."""
+    from socialdrive.atomic import atomic_write_text
+    from socialdrive.outputs import check_outputs
+    from socialdrive.runs.external import load_policy_spec, score
+
+    check_outputs({"--out": out}, {"--model": model})
+    policy = load_policy_spec(spec)
+    with _exits_130_on_ctrl_c("nothing was written"):
+        summary = score(policy, None, episodes, num_envs, backend,
+                        env_config_overrides(None, config), method,
+                        str(model) if model else None, progress=True)
+    for m in ("collision_rate", "success_rate", "neither_rate"):
+        typer.echo(f"{m}={summary[m]:.4f} [{summary[m + '_lo']:.4f}, {summary[m + '_hi']:.4f}]")
+    for m in ("avg_reward", "avg_speed"):
+        typer.echo(f"{m}={summary[m]:.3f} [{summary[m + '_lo']:.3f}, {summary[m + '_hi']:.3f}]")
+    typer.echo(f"{spec}: a policy of your own, seeing {method}'s observation; nothing written "
+               f"into a run folder")
     if out:
         atomic_write_text(out, json.dumps(summary, indent=1) + "\n")
         typer.echo(f"wrote {out}")
