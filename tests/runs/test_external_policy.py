@@ -94,3 +94,21 @@ def test_an_sb3_model_zip_is_scored_as_the_projects_sb3_check_scores_it(tmp_path
                                    "--out", str(tmp_path / "s.json")])
     assert res.exit_code == 0, res.output
     assert json.loads((tmp_path / "s.json").read_text()) == pytest.approx(reference)
+
+
+def test_voi_plays_a_policy_of_your_own_beside_the_references(user_module):
+    """`voi --policy my_policies:idle`: its row on the same episodes; IDLE forever never merges
+    (0 % success), and the VOI's lines are those of the run without it."""
+    args = ["voi", "--no-planners", "--episodes", "30", "--config", json.dumps(FAST_ENV)]
+    res = CliRunner().invoke(app, [*args, "--policy", f"{user_module}:idle"])
+    assert res.exit_code == 0, res.output
+    row = next(ln for ln in res.output.splitlines() if ln.startswith(f"{user_module}:idle"))
+    import re
+
+    collision, success, neither = re.findall(r"(\d+\.\d+) \[", row)[:3]
+    assert success == "0.00" and float(collision) + float(neither) == pytest.approx(100.0)
+    plain = CliRunner().invoke(app, args)
+    voi = lambda out: [ln for ln in out.splitlines() if ln.startswith("voi_success=")]  # noqa: E731
+    assert voi(res.output) == voi(plain.output) != []
+    refused([*args, "--backend", "highway", "--policy", f"{user_module}:idle"],
+            "batch backend only", absent="voi_success=")

@@ -60,6 +60,11 @@ def voi_cmd(
         help="planners: scenario copies per env and decision (2 to 1024)")] = 16,
     planner_horizon: Annotated[float, typer.Option(
         help="planners: look-ahead in seconds (0.5 to 60)")] = 6.0,
+    policy: Annotated[list[str] | None, typer.Option(
+        "--policy", help="a policy of your own played beside the references on the same "
+                         "episodes (repeatable; batch): module:attribute (a callable obs -> "
+                         "actions, an SB3 model or an agent) or an SB3 model's .zip, seeing the "
+                         "Kinematics observation")] = None,
 ) -> None:
     # the help: VOI_HELP
     from socialdrive.outputs import check_outputs
@@ -82,10 +87,16 @@ def voi_cmd(
         from socialdrive.intent.model_io import load_model
 
         loaded = load_model(model)
+    extra = ()
+    if policy:
+        from socialdrive.runs.external import load_policy_spec
+
+        extra = tuple((spec, load_policy_spec(spec)) for spec in policy)
     settings = VoiSettings(episodes=episodes, backend=backend,
                            config=env_config_overrides(preset, config), seed=seed,
                            threshold=threshold, model=loaded, planners=planners,
-                           planner_copies=planner_copies, planner_horizon=planner_horizon)
+                           planner_copies=planner_copies, planner_horizon=planner_horizon,
+                           extra=extra)
     header = provenance_header()  # the revision that runs, not the one there when it ends
     summary = summarise_voi(settings, run_voi(settings))
     typer.echo(header + format_voi(settings, summary))

@@ -74,6 +74,8 @@ class BatchVectorEnv(VectorEnv):
         self.sim.noise.seed(seed)  # env i's observation noise from [seed + i, salt]
         self._actions = np.full(self.num_envs, NO_ACTION, dtype=np.int64)
         self.tv_count = int(self.config["tv_count"])
+        #: the observations the last reset or step returned (None before the first reset)
+        self.last_obs: np.ndarray | None = None
 
     # ------------------------------------------------------------------ API
     def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
@@ -95,7 +97,7 @@ class BatchVectorEnv(VectorEnv):
             scenarios = self._sample(rows)
         self.sim.reset(rows, scenarios)
         self._actions[:] = NO_ACTION
-        obs = self.sim.observe()
+        obs = self.last_obs = self.sim.observe()
         return obs, vector_info(self._info(), np.ones(self.num_envs, dtype=bool))
 
     def step(self, actions):
@@ -125,6 +127,7 @@ class BatchVectorEnv(VectorEnv):
                    "final_info": final_info, "_final_info": done.copy(), **out}
         else:
             out = vector_info(info, all_envs)
+        self.last_obs = obs  # what a policy called with the env sees (`socialdrive voi --policy`)
         return obs, reward, terminated, truncated, out
 
     def _sample(self, rows: np.ndarray) -> dict[str, Any]:

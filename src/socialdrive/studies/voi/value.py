@@ -107,6 +107,10 @@ class VoiSettings:
     planners: bool = True  # also the look-ahead planners (batch only)
     planner_copies: int = 16  # scenario copies per env and decision (blind, informed)
     planner_horizon: float = 6.0  # s, the planners' look-ahead
+    #: policies of your own played beside the references: (name, policy) pairs, each policy
+    #: anything `runs.external.as_policy` takes, seeing the env's Kinematics observation
+    #: (batch backend only); rows of the report, not part of the VOI
+    extra: tuple[tuple[str, Any], ...] = ()
 
     def __post_init__(self) -> None:
         check_bounds({"episodes": self.episodes, "seed": self.seed, "threshold": self.threshold},
@@ -119,12 +123,19 @@ class VoiSettings:
                              f"backend only; pass --no-planners with --backend {self.backend}")
         if self.planners:
             self.planner_settings()  # validate
+        if self.extra and self.backend != "batch":
+            raise ValueError("policies of your own (--policy) play on the batch backend only")
+        names = [n for n, _ in self.extra]
+        if len(set(names)) != len(names) or set(names) & set(VOI_POLICIES):
+            raise ValueError(f"--policy: each policy once, and not named as a reference "
+                             f"policy ({names})")
         make_config(dict(self.config))  # validate before any work
 
     @property
     def policies(self) -> tuple[str, ...]:
-        """The policies this VOI plays, in `VOI_POLICIES`' order."""
-        return tuple(p for p in VOI_POLICIES if self.planners or p not in PLANNERS)
+        """The policies this VOI plays, in `VOI_POLICIES`' order, then the `extra` ones."""
+        return (*(p for p in VOI_POLICIES if self.planners or p not in PLANNERS),
+                *(n for n, _ in self.extra))
 
     def planner_settings(self):
         from socialdrive.sim.batch.planner import PlannerSettings
@@ -221,6 +232,13 @@ def _batch_outcomes(name: str, s: VoiSettings, model: IntentModel,
                 beliefs[id(venv)] = BeliefPolicy(venv.config, venv.num_envs, s.threshold)
             return beliefs[id(venv)](policy_state(venv.sim), venv.interaction_state(),
                                      venv.sim.state.steps == 0)  # 0 frames: a new episode
+    elif name in dict(s.extra):
+        from socialdrive.runs.external import as_policy
+
+        own = as_policy(dict(s.extra)[name])
+
+        def policy(venv):
+            return own.act(venv.last_obs, deterministic=True)
     elif name in PLANNERS:
         from socialdrive.sim.batch.planner import LookAheadPlanner
 
