@@ -25,7 +25,7 @@ def _weights(files: RunFiles):
     return load_payload(files.policy)["policy"]["q"]
 
 
-@pytest.mark.parametrize("method", ["DQN", "D3QN"])
+@pytest.mark.parametrize("method", ["DQN"])  # D3QN's update: tests/agents/test_batched_update.py
 def test_the_jax_update_learns_what_the_torch_update_learns(tmp_path, method):
     """With every action random (epsilon 1: the greedy actions never matter, the generator's
     draws are the same) both updates see the same transitions and batches; after every update of
@@ -50,8 +50,7 @@ def test_the_jax_update_learns_what_the_torch_update_learns(tmp_path, method):
 
 def test_a_seed_of_a_jax_group_is_the_same_alone_or_with_companions(tmp_path):
     """Greedy actions and updates of seed 3 (epsilon 0.1: the greedy actions matter) with 0 and
-    7 beside it, or alone: the same episodes and weights, bit for bit; and a stop and resume of
-    the group is each seed's stop and resume alone."""
+    7 beside it, or alone: the same episodes and weights, bit for bit."""
     together = [TrainSettings("DQN", seed=k, update="jax", **SMALL) for k in (0, 3, 7)]
     train_group(together, tmp_path / "group", progress=False)
     train_group([together[1]], tmp_path / "alone", progress=False)
@@ -60,10 +59,19 @@ def test_a_seed_of_a_jax_group_is_the_same_alone_or_with_companions(tmp_path):
     assert a.read_manifest()["updates"] == b.read_manifest()["updates"] > 100
     wa, wb = _weights(a), _weights(b)
     assert all(torch.equal(wa[n], wb[n]) for n in wa)
-    for out, seeds in (("g2", together[:2]), ("a2", together[1:2])):
+
+
+def test_a_jax_group_stopped_and_resumed_is_each_seed_stopped_and_resumed(tmp_path):
+    """Stopped after 250 transitions and resumed (each seed's state written into its torch
+    agent's checkpoint and read back): seed 3 with seed 0 beside it as seed 3 alone."""
+    pair = [TrainSettings("DQN", seed=k, update="jax", **{**SMALL, "episodes": 45})
+            for k in (0, 3)]
+    for out, seeds in (("g2", pair), ("a2", pair[1:])):
         train_group(seeds, tmp_path / out, progress=False, max_transitions=250)
+        assert RunFiles(tmp_path / out, "DQN", 3).read_manifest()["status"] == "stopped"
         train_group(seeds, tmp_path / out, resume=True, progress=False)
     a, b = RunFiles(tmp_path / "g2", "DQN", 3), RunFiles(tmp_path / "a2", "DQN", 3)
+    assert a.read_manifest()["updates"] > 0
     assert _episodes(a) == _episodes(b)
     assert all(torch.equal(x, y) for x, y in zip(_weights(a).values(), _weights(b).values(),
                                                  strict=True))
