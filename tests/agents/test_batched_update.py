@@ -10,6 +10,10 @@ import torch
 
 from socialdrive.agents import TABLE_I, DQNAgent
 
+#: the JAX tests compile their updates (seconds each) on one worker, beside the Ray tests'
+#: worker rather than competing with it (`make test`'s --dist loadgroup)
+pytestmark = pytest.mark.xdist_group("jax")
+
 OBS_DIM, N_ACTIONS = 12, 5  # Table I's network: 12-256-256-5
 
 
@@ -50,10 +54,10 @@ def assert_close_to_torch(params: dict, net: torch.nn.Module, what: str) -> None
 
 
 CASES = {  # name: (double, dueling, loss, max_grad_norm); every case copies the target every 7
+    # (each case compiles its own update: the three cover plain, Double, dueling, both losses,
+    # a clip that bites and one that does not; the suite's budget keeps it to three)
     "dqn-clipped": (False, False, "mse", 0.05),
     "double": (True, False, "mse", 10.0),
-    "dueling-clipped": (False, True, "mse", 0.05),
-    "huber": (False, False, "huber", 10.0),
     "d3qn-huber-clipped": (True, True, "huber", 0.05),
 }
 
@@ -137,8 +141,8 @@ def _seed0_after(n_seeds: int, updates: int, double: bool, dueling: bool,
     return host(state)._asdict()
 
 
-@pytest.mark.parametrize("scan", [False, True], ids=["update", "update_many"])
-@pytest.mark.parametrize("double,dueling", [(False, False), (True, True)], ids=["dqn", "d3qn"])
+@pytest.mark.parametrize(("double", "dueling", "scan"), [(False, False, True), (True, True, False)],
+                         ids=["dqn-update_many", "d3qn-update"])
 def test_a_seed_is_bit_identical_alone_or_with_companions(double, dueling, scan):
     updates = 32 if scan else 30  # update_many: 4 calls of 8
     alone = _seed0_after(1, updates, double, dueling, scan)

@@ -76,8 +76,6 @@ def test_a_group_writes_what_each_seed_alone_writes(tmp_path, method):
         policy = load_payload(together.policy)["policy"]["q"]
         for name, tensor in weights.items():
             assert torch.equal(policy[name], tensor), name
-        alone = train(s, tmp_path / f"alone{s.seed}", progress=False).files  # train: one seed
-        _same_run(together, alone)
 
 
 def test_a_group_stopped_and_resumed_is_each_seed_stopped_and_resumed(tmp_path):

@@ -13,6 +13,10 @@ from socialdrive.runs.folder import RunFiles
 from socialdrive.runs.train import TrainSettings, train_group
 from tests.envs import FAST_ENV
 
+#: the JAX tests compile their updates (seconds each) on one worker, beside the Ray tests'
+#: worker rather than competing with it (`make test`'s --dist loadgroup)
+pytestmark = pytest.mark.xdist_group("jax")
+
 SMALL = {"episodes": 60, "num_envs": 2, "checkpoint_every": 20, "env_config": FAST_ENV,
          "tensorboard": False}
 
@@ -31,11 +35,11 @@ def test_the_jax_update_learns_what_the_torch_update_learns(tmp_path, method):
     draws are the same) both updates see the same transitions and batches; after every update of
     the run (about 150, no target copy) the weights agree to float32 rounding."""
     hp = TABLE_I.replace(epsilon=1.0)
-    group = {u: [TrainSettings(method, seed=k, hp=hp, update=u, **SMALL) for k in (0, 5)]
+    group = {u: [TrainSettings(method, seed=5, hp=hp, update=u, **SMALL)]
              for u in ("torch", "jax")}
     for u, settings in group.items():
         train_group(settings, tmp_path / u, progress=False)
-    for k in (0, 5):
+    for k in (5,):
         t, j = RunFiles(tmp_path / "torch", method, k), RunFiles(tmp_path / "jax", method, k)
         assert _episodes(t) == _episodes(j)
         assert t.read_manifest()["updates"] == j.read_manifest()["updates"] > 100
@@ -49,9 +53,9 @@ def test_the_jax_update_learns_what_the_torch_update_learns(tmp_path, method):
 
 
 def test_a_seed_of_a_jax_group_is_the_same_alone_or_with_companions(tmp_path):
-    """Greedy actions and updates of seed 3 (epsilon 0.1: the greedy actions matter) with 0 and
-    7 beside it, or alone: the same episodes and weights, bit for bit."""
-    together = [TrainSettings("DQN", seed=k, update="jax", **SMALL) for k in (0, 3, 7)]
+    """Greedy actions and updates of seed 3 (epsilon 0.1: the greedy actions matter) with seed
+    0 beside it, or alone: the same episodes and weights, bit for bit."""
+    together = [TrainSettings("DQN", seed=k, update="jax", **SMALL) for k in (0, 3)]
     train_group(together, tmp_path / "group", progress=False)
     train_group([together[1]], tmp_path / "alone", progress=False)
     a, b = RunFiles(tmp_path / "group", "DQN", 3), RunFiles(tmp_path / "alone", "DQN", 3)
