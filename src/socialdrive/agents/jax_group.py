@@ -59,9 +59,10 @@ class JaxGroup:
         return len(self.agents)
 
     def explore(self, obs: np.ndarray, live: Sequence[int]) -> list[np.ndarray]:
-        """The actions of the seeds `live` on their observations `obs` (S, n, d): seed k's as
+        """The actions of the seeds `live` on their observations `obs` (S, n, ...): seed k's as
         `agents[k].explore(obs[k])` draws them (the greedy ones from the JAX networks)."""
         agents = self.agents
+        obs = np.asarray(obs).reshape(obs.shape[0], obs.shape[1], -1)
         need = [k for k in live if not agents[k].exploring_uniformly]
         g = np.asarray(greedy(self.state.params, jnp.asarray(obs, jnp.float32), self.cfg)) \
             if need else None
@@ -75,9 +76,12 @@ class JaxGroup:
                 out.append(a._epsilon_greedy(g[k], a.hp.epsilon))
         return out
 
-    def observe(self, live: Sequence[int], obs, actions, rewards, next_obs, terminated) -> None:
+    def observe(self, live: Sequence[int], obs, actions, rewards, next_obs, terminated,
+                truncated=None) -> None:
         """Seed `live[i]`'s transitions (obs[i], actions[i], ...: one vector step of its envs)
-        into its replay memory; then every due update of every seed, in one call per count."""
+        into its replay memory; then every due update of every seed, in one call per count.
+        (`truncated`, as `DQNAgent.observe` takes it, changes nothing: a truncation is stored as
+        not terminated.)"""
         due: dict[int, list[int]] = {}
         for i, k in enumerate(live):
             a = self.agents[k]

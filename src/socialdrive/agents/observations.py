@@ -223,7 +223,29 @@ class FlatObservation(_ExtendedObservation):
         return final_obs
 
 
-class IntentionObservation(_ExtendedObservation):
+class _PerTVObservation(_ExtendedObservation):
+    """Base of the observations that add a value per TV: in the TVs' stream order (TV j's at
+    column base_dim + j), or with `aligned` a (flag, value) pair per Kinematics row
+    (`align_to_rows`)."""
+
+    def __init__(self, env: VectorEnv, tv_count: int | None = None, aligned: bool = False
+                 ) -> None:
+        self.tv_count = env_tv_count(env, tv_count)
+        self.aligned = aligned
+        self.rows_count = int(env.single_observation_space.shape[0])
+        self.extra_dim = 2 * self.rows_count if aligned else self.tv_count
+        super().__init__(env)
+
+    def _extra(self, values: np.ndarray, info: dict[str, Any], where: str,
+               rows: np.ndarray | None = None) -> np.ndarray:
+        """`values` (N, k) as this observation's extra columns."""
+        if not self.aligned:
+            return values
+        return align_to_rows(values, observed_rows(info, self.num_envs, self.rows_count, where,
+                                                   rows))
+
+
+class IntentionObservation(_PerTVObservation):
     """DQN-YI's state: the flat Kinematics observation and P(yield) of the TV, in [0, 1]; with a
     stream of k TVs, P(yield) of each, TV j's (pair AV-TV j) at column base_dim + j. With
     `aligned`, a (flag, P(yield)) pair per Kinematics row instead (`align_to_rows`)."""
@@ -233,18 +255,7 @@ class IntentionObservation(_ExtendedObservation):
         if not isinstance(model, IntentModel):
             raise ValueError(f"IntentionObservation needs an IntentModel, got {type(model).__name__}")
         self.model = model
-        self.tv_count = env_tv_count(env, tv_count)
-        self.aligned = aligned
-        self.rows_count = int(env.single_observation_space.shape[0])
-        self.extra_dim = 2 * self.rows_count if aligned else self.tv_count
-        super().__init__(env)
-
-    def _extra(self, values: np.ndarray, info: dict[str, Any], where: str,
-               rows: np.ndarray | None = None) -> np.ndarray:
-        if not self.aligned:
-            return values.astype(np.float32)
-        return align_to_rows(values, observed_rows(info, self.num_envs, self.rows_count, where,
-                                                   rows))
+        super().__init__(env, tv_count, aligned)
 
     def _p(self, info: dict[str, Any], where: str) -> np.ndarray:
         """(num_envs, tv_count)"""
@@ -253,7 +264,7 @@ class IntentionObservation(_ExtendedObservation):
         return p.reshape(self.num_envs, self.tv_count)
 
     def _current(self, obs, infos):
-        p = self._p(infos, "IntentionObservation")
+        p = self._p(infos, "IntentionObservation").astype(np.float32)
         return np.concatenate([obs, self._extra(p, infos, "IntentionObservation")], axis=1)
 
     def _final(self, final_obs, final_info, done):
@@ -333,25 +344,10 @@ def _intention_flag(info: dict[str, Any], n: int, where: str, tv_count: int = 1,
     return out
 
 
-class OracleObservation(_ExtendedObservation):
+class OracleObservation(_PerTVObservation):
     """Ablation: the flat Kinematics observation and the TV's true intention (1 = yielding); with
     a stream of k TVs, each TV's, TV j's at column base_dim + j. With `aligned`, a (flag,
     intention) pair per Kinematics row instead (`align_to_rows`)."""
-
-    def __init__(self, env: VectorEnv, tv_count: int | None = None, aligned: bool = False
-                 ) -> None:
-        self.tv_count = env_tv_count(env, tv_count)
-        self.aligned = aligned
-        self.rows_count = int(env.single_observation_space.shape[0])
-        self.extra_dim = 2 * self.rows_count if aligned else self.tv_count
-        super().__init__(env)
-
-    def _extra(self, flag: np.ndarray, info: dict[str, Any], where: str,
-               rows: np.ndarray | None = None) -> np.ndarray:
-        if not self.aligned:
-            return flag
-        return align_to_rows(flag, observed_rows(info, self.num_envs, self.rows_count, where,
-                                                 rows))
 
     def _current(self, obs, infos):
         flag = _intention_flag(infos, self.num_envs, "Oracle", self.tv_count)

@@ -225,8 +225,8 @@ class _SeedRun:
         self.active = len(self.rows) < settings.episodes
         self.stopped_by: str | None = None
         self.timing: dict[str, Any] = {}
-        #: writes the learner's state into `agent` before it is saved (the JAX group's)
-        self.sync = lambda: None
+        #: writes the learner's state into `agent` before it is saved (the loop sets it)
+        self.sync: Any = lambda: None
 
     def env_seeds(self) -> list[int]:
         """The seeds its envs reset with: its own run's (`train_env_seed`), env i at + i."""
@@ -283,6 +283,28 @@ class _SeedRun:
                                   **self.timing})
 
 
+class _EachAgent:
+    """The seeds' agents learning each on its own (`Agent.explore`, `Agent.observe`: the torch
+    update); the interface `agents.jax_group.JaxGroup` has for the JAX update."""
+
+    def __init__(self, agents: list) -> None:
+        self.agents = agents
+
+    def explore(self, obs: np.ndarray, live: list[int]) -> list[np.ndarray]:
+        """Seed k's actions on its envs' observations obs[k], for each k of `live`."""
+        return [self.agents[k].explore(obs[k]) for k in live]
+
+    def observe(self, live: list[int], obs, actions, rewards, next_obs, terminated,
+                truncated) -> None:
+        """Seed live[i]'s transitions (obs[i], actions[i], ...) into its agent."""
+        for i, k in enumerate(live):
+            self.agents[k].observe(obs[i], actions[i], rewards[i], next_obs[i], terminated[i],
+                                   truncated[i])
+
+    def sync(self, k: int) -> None:
+        """Nothing: the agents hold their own state."""
+
+
 def _loop(group: list[TrainSettings], files: list[RunFiles], method, env, resume: bool,
           progress: bool, max_transitions: int | None) -> list[dict[str, Any]]:
     """The training loop of a group: explore, step, observe, log each finished episode,
@@ -300,13 +322,19 @@ def _loop(group: list[TrainSettings], files: list[RunFiles], method, env, resume
             else f"{method.name} seeds {','.join(str(s.seed) for s in group)}")
     bar = Progress(total, desc, done_before) if progress else None
     idle = np.ones(len(runs) * n, dtype=np.int64)  # IDLE: the envs of a finished seed
-    group_learner = None
+    agents = [r.agent for r in runs]
     if group[0].update == "jax":
         from socialdrive.agents.jax_group import JaxGroup
 
-        group_learner = JaxGroup([r.agent for r in runs])
-        for k, r in enumerate(runs):
-            r.sync = lambda k=k: group_learner.sync(k)
+        learners: Any = JaxGroup(agents)
+    else:
+        learners = _EachAgent(agents)
+    for k, r in enumerate(runs):
+        r.sync = lambda k=k: learners.sync(k)
+
+    def blocks(x: np.ndarray) -> np.ndarray:  # (S * n, ...) -> (S, n, ...): seed k's envs
+        return x.reshape(len(runs), n, *x.shape[1:])
+
     interrupted = False
     try:
         while any(r.active for r in runs):
@@ -317,23 +345,14 @@ def _loop(group: list[TrainSettings], files: list[RunFiles], method, env, resume
                 if (r.active and max_transitions is not None
                         and r.agent.transitions - r.steps0 >= max_transitions):
                     r.finish(t0)
-            live = [r for r in runs if r.active]
-            if not live:
+            live_k = [k for k, r in enumerate(runs) if r.active]
+            if not live_k:
                 break
+            live = [runs[k] for k in live_k]
             actions = idle.copy()
-            if group_learner is not None:
-                ta = time.perf_counter()
-                live_k = [runs.index(r) for r in live]
-                for r, a in zip(live, group_learner.explore(
-                        obs.reshape(len(runs), n, -1), live_k), strict=True):
-                    actions[r.block] = a
-                for r in live:
-                    r.t_agent += (time.perf_counter() - ta) / len(live)
-            else:
-                for r in live:
-                    ta = time.perf_counter()
-                    actions[r.block] = r.agent.explore(obs[r.block])
-                    r.t_agent += time.perf_counter() - ta
+            ta = time.perf_counter()
+            for r, a in zip(live, learners.explore(blocks(obs), live_k), strict=True):
+                actions[r.block] = a
             tb = time.perf_counter()
             next_obs, rewards, terminated, truncated, infos = env.step(actions)
             t_step = time.perf_counter() - tb
@@ -341,21 +360,13 @@ def _loop(group: list[TrainSettings], files: list[RunFiles], method, env, resume
             real_next = np.array(next_obs, copy=True)
             for i in np.flatnonzero(done):
                 real_next[i] = infos["final_obs"][i]
-            if group_learner is not None:
-                tc = time.perf_counter()
-                group_learner.observe(live_k, *([x[r.block] for r in live] for x in (
-                    obs, actions, rewards, real_next, terminated)))
-                for r in live:
-                    r.t_agent += (time.perf_counter() - tc) / len(live)
-            else:
-                for r in live:
-                    b = r.block
-                    tc = time.perf_counter()
-                    r.agent.observe(obs[b], actions[b], rewards[b], real_next[b],
-                                    terminated[b], truncated[b])
-                    r.t_agent += time.perf_counter() - tc
-            for r in live:
-                r.t_env += t_step / len(live)  # the shared env step, split over its seeds
+            tc = time.perf_counter()
+            learners.observe(live_k, *(blocks(x)[live_k] for x in (
+                obs, actions, rewards, real_next, terminated, truncated)))
+            t_agent = (tb - ta) + (time.perf_counter() - tc)
+            for r in live:  # the shared calls' time, split over the seeds they served
+                r.t_agent += t_agent / len(live)
+                r.t_env += t_step / len(live)
             for i, o in env.finished:
                 r = runs[i // n]
                 if not r.active:

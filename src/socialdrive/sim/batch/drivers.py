@@ -86,7 +86,7 @@ def fv_target_lane(s, lanes_count: int, own_front, search=None):
     """(target_lane, timer) of the FV after IDMVehicle.change_lane_policy.
 
     `own_front`: the FV's leader in its current lane (-1 if none); `search`: the arrays MOBIL's
-    neighbour searches and IDM read (a `WithLaneEnd`; None: the state's).  Without one MOBIL cannot
+    neighbour searches and IDM read (the state, or a `WithLaneEnd`; None: the state).  Without one MOBIL cannot
     recommend a change (its own gain is IDM with the new leader minus free-road IDM, never
     positive), so it is evaluated only where the FV has a leader; the decisions are the same.
     """
@@ -118,7 +118,7 @@ def fv_target_lane(s, lanes_count: int, own_front, search=None):
             valid = ((candidate >= 0) & (candidate < lanes_count)
                      & reachable(s.x[rows, i], s.y[rows, i], candidate) & ~(np.abs(s.v[rows, i]) < 1))
             if valid.any():
-                go = valid & _mobil(s if search is None else search, rows, sub_lane,
+                go = valid & _mobil(search or s, rows, sub_lane,
                                     np.clip(candidate, 0, lanes_count - 1))
                 sub_target = np.where(go, candidate, sub_target)
         new_target = new_target.copy()
@@ -136,7 +136,7 @@ def perceived_now(s, p: tv_model.TVParams, av_front, search=None):
     lateral_speed = (s.v[:, AV] * s.sin_h[:, AV])[:, None]
     has_leader = av_front >= 0
     f = np.maximum(av_front, 0)
-    lead = s if search is None else search
+    lead = search or s
     gap = np.where(has_leader, lead.x[s.rows, f] - s.x[:, AV], np.inf)
     leader_speed = np.where(has_leader, lead.v[s.rows, f], 0.0)
     constrained = tv_model.is_constrained(gap, s.v[:, AV], leader_speed, has_leader, p)
@@ -208,14 +208,11 @@ def fv_tv_act(s, p: tv_model.TVParams, model: TVDriverModel, lanes_count: int,
     n = s.v.shape[0]
     size = s.x.shape[1]
     k = size - TV
-    search = None if lane_end is None else WithLaneEnd.of(s, *lane_end)
-    if search is None:
-        own_fronts = own_lane_fronts(s.x, s.y, s.lane)
-    else:
-        own_fronts = own_lane_fronts(search.x, search.y, search.lane)[:, :size]
+    # what the neighbour searches and the IDM of a leader read: the vehicles (and the obstacle)
+    near = s if lane_end is None else WithLaneEnd.of(s, *lane_end)
+    own_fronts = own_lane_fronts(near.x, near.y, near.lane)[:, :size]
     fv_front = own_fronts[:, FV]
-    fv_target, fv_timer = fv_target_lane(s, lanes_count, fv_front, search)
-    near = s if search is None else search  # what the IDM of a leader reads
+    fv_target, fv_timer = fv_target_lane(s, lanes_count, fv_front, near)
     # IDM of the FV in its lane (and its target lane), of each TV in its lane
     changing = s.lane[:, FV] != fv_target
     target = bool(changing.any())  # the FV's IDM toward its target lane's leader too
@@ -226,7 +223,7 @@ def fv_tv_act(s, p: tv_model.TVParams, model: TVDriverModel, lanes_count: int,
     m = egos.size // n
     a = idm(near, _tiled_rows(n, m), s.delta[:, egos[::n]].T.ravel(), egos, fronts).reshape(m, n)
     a_fv = np.where(changing, np.minimum(a[0], a[-1]), a[0]) if target else a[0]
-    need_now, dx, dv = perceived_now(s, p, own_fronts[:, AV], search)
+    need_now, dx, dv = perceived_now(s, p, own_fronts[:, AV], near)
     alive_tv = ~s.crashed[:, TV:]
     av_leads = own_fronts[:, TV:] == AV
     need, dx, dv, av_led = delayed_percept(s, alive_tv, need_now, dx, dv, av_leads)

@@ -393,10 +393,13 @@ def paired_voi(results: Mapping[str, Outcomes], n_boot: int = N_BOOT, seed: int 
         pick = np.argmax(rates, axis=0)  # the first maximum: ties to `_blind_order`
         best_rate = np.take_along_axis(rates, pick[None], 0)[0]
         gain = sums["oracle"]["success"] / n - best_rate
+        def share(name: str) -> np.ndarray:  # of the VOI an estimate recovers; nan if it has none
+            if name not in sums:
+                return np.full(pick.shape, np.nan)
+            return np.where(gain > 0, (sums[name]["success"] / n - best_rate) / gain, np.nan)
+
         with np.errstate(divide="ignore", invalid="ignore"):
-            ratio = (sums["estimate"]["success"] / n - best_rate) / gain
-            ratio_b = ((sums["estimate-belief"]["success"] / n - best_rate) / gain if belief
-                       else np.full(pick.shape, np.nan))
+            ratio, ratio_b = share("estimate"), share("estimate-belief")
             diffs = []
             for key in ("steps", "brake"):
                 of = lambda k: sums[k][key] / sums[k]["changed"]  # noqa: B023, E731
@@ -404,8 +407,7 @@ def paired_voi(results: Mapping[str, Outcomes], n_boot: int = N_BOOT, seed: int 
                 diffs.append(of("oracle") - best)
         planner = (sums["planner-informed"]["success"] - sums["planner-blind"]["success"]) / n \
             if planners else np.full(pick.shape, np.nan)
-        return (gain, np.where(gain > 0, ratio, np.nan), diffs[0], diffs[1], planner,
-                np.where(gain > 0, ratio_b, np.nan), pick)
+        return gain, ratio, diffs[0], diffs[1], planner, ratio_b, pick
 
     def sums_of(idx=None):
         out = {}
@@ -424,15 +426,19 @@ def paired_voi(results: Mapping[str, Outcomes], n_boot: int = N_BOOT, seed: int 
         parts.append(stats(sums_of(idx))[:6])
     b_gain, b_ratio, b_steps, b_brake, b_planner, b_ratio_b = (
         np.concatenate(p) for p in zip(*parts, strict=True))
-    ok = b_ratio[np.isfinite(b_ratio)]
-    r_lo, r_hi = np.quantile(ok, [0.025, 0.975]) if ok.size else (math.nan, math.nan)
-    ok_b = b_ratio_b[np.isfinite(b_ratio_b)]
-    rb_lo, rb_hi = np.quantile(ok_b, [0.025, 0.975]) if ok_b.size else (math.nan, math.nan)
-    return Voi(best, _interval(gain, b_gain, 100.0),
-               (float(ratio), float(r_lo), float(r_hi)), int(ok.size),
+
+    def share_interval(point, boot) -> tuple[float, float, float]:
+        """(point, lo, hi): the 95 % interval over the resamples where the share is defined
+        (their VOI > 0), even where the point's is not (the report says so)."""
+        ok = boot[np.isfinite(boot)]
+        lo, hi = np.quantile(ok, [0.025, 0.975]) if ok.size else (math.nan, math.nan)
+        return float(point), float(lo), float(hi)
+
+    return Voi(best, _interval(gain, b_gain, 100.0), share_interval(ratio, b_ratio),
+               int(np.isfinite(b_ratio).sum()),
                _interval(d_steps, b_steps, 1.0 / policy_frequency),
                _interval(d_brake, b_brake, 1.0), _interval(d_planner, b_planner, 100.0),
-               (float(ratio_b), float(rb_lo), float(rb_hi)))
+               share_interval(ratio_b, b_ratio_b))
 
 
 def _interval(point, boot, scale: float) -> tuple[float, float, float]:
