@@ -93,3 +93,23 @@ def test_the_bootstraps_memory_does_not_grow_with_the_sample():
     x = np.random.default_rng(0).normal(size=100_000)
     peak = peak_bytes(lambda: bootstrap_mean(x, n_boot=200))
     assert peak < 3 * 8 * (1 << 22), peak
+
+
+def test_episodes_to_detect_a_value_worked_by_hand_and_its_power_by_simulation():
+    """p = 0.95 on 5000 episodes, a 2-point difference: (1.96 + 0.8416)^2 = 7.8489;
+    0.02^2 / 7.8489 = 5.0963e-5; minus 0.95 * 0.05 / 5000 = 9.5e-6 -> 4.1463e-5; the larger
+    variance of 0.93 and 0.97 is 0.93 * 0.07 = 0.0651 -> 0.0651 / 4.1463e-5 = 1570.1. Then
+    two binomial samples of those sizes, 2 points apart, tested at 5 %: rejected 80 % of the
+    time."""
+    from socialdrive.intervals import episodes_to_detect
+
+    n = episodes_to_detect(0.95, 5000, 0.02)
+    assert n == pytest.approx(1570.1, abs=0.5)
+    rng = np.random.default_rng(0)
+    m, n2 = 40_000, int(np.ceil(n))
+    a, b = rng.binomial(5000, 0.95, m) / 5000, rng.binomial(n2, 0.93, m) / n2
+    z = (a - b) / np.sqrt(a * (1 - a) / 5000 + b * (1 - b) / n2)
+    assert np.mean(np.abs(z) > 1.959964) == pytest.approx(0.80, abs=0.015)
+    assert episodes_to_detect(0.5, 1000, 0.02) == float("inf")  # the reference alone is too wide
+    with pytest.raises(ValueError, match="delta"):
+        episodes_to_detect(0.5, 1000, 0.0)

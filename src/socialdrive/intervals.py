@@ -46,3 +46,26 @@ def resample_blocks(rng: np.random.Generator, n: int, n_boot: int) -> Iterator[n
     rows = max(1, BLOCK // max(n, 1))
     for start in range(0, n_boot, rows):
         yield rng.integers(0, n, size=(min(rows, n_boot - start), n))
+
+
+#: the power the highway-env check is sized for (`episodes_to_detect`)
+POWER = 0.8
+
+
+def episodes_to_detect(p_ref: float, n_ref: int, delta: float, z_alpha: float = Z95,
+                       power: float = POWER) -> float:
+    """The episodes a second evaluation needs to see a rate `delta` away from a reference rate
+    `p_ref` measured on `n_ref` episodes: a two-sided test of two independent rates at 5 %
+    (`z_alpha`) with probability `power`, unpooled normal approximation,
+    (z_a + z_b)^2 (p q / n_ref + p' q' / n) <= delta^2, with p' = p_ref -+ delta, whichever
+    has the larger variance. `inf` when even infinitely many cannot (the reference's own
+    variance is too large)."""
+    from scipy.stats import norm
+
+    if not 0.0 <= p_ref <= 1.0 or n_ref < 1 or not 0.0 < delta < 1.0:
+        raise ValueError(f"p_ref {p_ref!r} in [0, 1], n_ref {n_ref!r} >= 1, delta {delta!r} in "
+                         f"(0, 1) wanted")
+    z = z_alpha + float(norm.ppf(power))
+    room = (delta / z) ** 2 - p_ref * (1 - p_ref) / n_ref
+    other = max(p * (1 - p) for p in (min(1.0, p_ref + delta), max(0.0, p_ref - delta)))
+    return math.inf if room <= 0 else other / room

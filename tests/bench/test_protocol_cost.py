@@ -84,14 +84,31 @@ def test_protocol_cost_with_measured_numbers_given(tmp_path):
         return {"train_s": 1.0, "train_episodes": 100, "transitions": 1000, "env_s": 4.0,
                 "updates": 800, "eval_s_per_episode": 0.01, "highway_s_per_episode": 0.1}
 
-    r = protocol_cost(runs, (Protocol("p", "paper", {"DQN": 2}),), machines=(1, 4),
-                      measure=measure)
+    def measure_jax(method, preset, episodes, group):
+        return {"train_s_per_seed": 0.25, "group": group, "train_episodes": episodes}
+
+    protocol = (Protocol("p", "paper", {"DQN": 2}),)
+    r = protocol_cost(runs, protocol, machines=(1, 4), measure=measure, trainer="torch")
     # 2 runs of 201 s (the median) + 50 s of evaluation; 2 highway-env checks of 500 s
     assert [p["train_s"] for p in r["runs"]] == [pytest.approx(201)] * 2
     assert r["cpu_s_train"] == pytest.approx(402) and r["cpu_s_eval"] == pytest.approx(100)
     assert r["cpu_s_checks"] == pytest.approx(1000)
     assert r["wall_s"] == {1: pytest.approx(251 + 500), 4: pytest.approx(251 + 500)}
     assert r["committed"]["DQN"]["runs"] == 3
+    # the batched trainer: a seed of the short group costs 1/4 of the torch run's 1.0 s, so a
+    # run 201 / 4 = 50.25 s; the two seeds are one job of 2 x (50.25 + 50) = 200.5 s; the
+    # check is sized for 95 % success: 1571 episodes (tests/test_intervals.py) x 0.1 s each
+    r = protocol_cost(runs, protocol, machines=(1, 4), measure=measure, trainer="jax",
+                      measure_jax=measure_jax)
+    assert [p["train_s"] for p in r["runs"]] == [pytest.approx(50.25)] * 2
+    assert r["jobs"] == 1 and r["check_episodes"] == 1571
+    assert r["cpu_s_checks"] == pytest.approx(2 * 157.1)
+    assert r["wall_s"] == {1: pytest.approx(200.5 + 157.1), 4: pytest.approx(200.5 + 157.1)}
+    assert r["wall_s_by_protocol"] == {"p": pytest.approx(200.5 + 157.1)}
+    assert protocol_cost(runs, protocol, machines=(1,), measure=measure, trainer="jax",
+                         measure_jax=measure_jax, group=1)["jobs"] == 2
+    with pytest.raises(ValueError, match="--trainer 'tf'"):
+        protocol_cost(runs, protocol, measure=measure, trainer="tf")
 
 
 def test_committed_training_needs_finished_runs(tmp_path):

@@ -125,7 +125,7 @@ def test_ctrl_c_twice_stops_reproduce_within_seconds_and_a_rerun_continues(tmp_p
     # step after the release up to 8 more, so a stopped run cannot reach its end
     cmd = CLI + ["reproduce", "--quick", "--train-episodes", "64", "--checkpoint-every", "40",
                  "--eval-episodes", "10", "--methods", "DQN,Double DQN,Dueling DQN", "--no-sb3",
-                 "--no-highway-check",
+                 "--no-highway-check", "--update", "torch",  # (no JAX compile in 3 processes)
                  "--jobs", "2", "--out", str(tmp_path), "--config", json.dumps(FAST_ENV)]
     first, second, queued = (RunFiles(runs, m, 0) for m in ("DQN", "Double DQN", "Dueling DQN"))
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
@@ -196,7 +196,7 @@ def test_a_second_writer_of_a_run_folder_is_refused_and_the_first_keeps_its_file
     files = RunFiles(tmp_path, "DQN", 0)
     cmd = CLI + ["train", "--method", "DQN", "--episodes", "3000", "--num-envs", "2",
                  "--checkpoint-every", "1000", "--out", str(tmp_path), "--config",
-                 json.dumps(FAST_ENV)]
+                 json.dumps(FAST_ENV), "--update", "torch"]  # as `s`
     hook = tmp_path / "hook"
     hook.mkdir()
     (hook / "sitecustomize.py").write_text(SLOW_UPDATES)

@@ -51,15 +51,19 @@ HP = TABLE_I.replace(learning_starts=10, batch_size=8)
 def local_ray():
     """A local Ray of 2 CPUs, started by the executor's own code; its workers can import this
     module (the jobs below are its functions), so the repository root is on their path."""
-    before = os.environ.get("PYTHONPATH")
-    os.environ["PYTHONPATH"] = os.pathsep.join(p for p in (str(ROOT), before) if p)
+    saved = {k: os.environ.get(k) for k in ("PYTHONPATH", "RAY_worker_niceness")}
+    os.environ["PYTHONPATH"] = os.pathsep.join(p for p in (str(ROOT), saved["PYTHONPATH"]) if p)
+    # Ray starts its workers at niceness 15; beside the other pytest workers (niceness 0) on 2
+    # cores they would get a sliver of the CPU, and this module took 8x its time alone
+    os.environ["RAY_worker_niceness"] = "0"
     try:
         assert executors._start_ray(ray, None, 2)
     finally:
-        if before is None:
-            del os.environ["PYTHONPATH"]
-        else:
-            os.environ["PYTHONPATH"] = before
+        for k, v in saved.items():
+            if v is None:
+                del os.environ[k]
+            else:
+                os.environ[k] = v
     yield ray
     ray.shutdown()
 

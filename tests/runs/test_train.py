@@ -65,7 +65,8 @@ def test_sigkill_loses_at_most_one_checkpoint_interval(tmp_path, monkeypatch):
     # FAST_ENV, and the kill follows within a poll (0.05 s, a few episodes); 400 cost 12 s more
     n = 100
     cmd = [sys.executable, "-m", "socialdrive.cli", "train", "--method", "DQN", "--episodes",
-           str(n), "--checkpoint-every", "4", "--out", str(out), "--config", json.dumps(FAST_ENV)]
+           str(n), "--checkpoint-every", "4", "--out", str(out), "--config", json.dumps(FAST_ENV),
+           "--update", "torch"]  # as the resume below
     files = RunFiles(out, "DQN", 0)
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             env={**os.environ, "PYTHONUNBUFFERED": "1"})

@@ -105,3 +105,29 @@ def test_the_cli_trains_a_group(tmp_path):
         assert manifest["status"] == "done" and manifest["settings"]["update"] == "jax"
     refused(["train", "--method", "DQN", "--seeds", "1-x", "--out", str(tmp_path / "b")],
             "--seeds '1-x'", absent="wrote")
+
+
+def test_the_train_commands_default_is_jax_for_the_dqn_family_and_a_resume_keeps_its_own(
+        tmp_path):
+    """`socialdrive train` without --update: the JAX update for the DQN family (run.json says
+    so), torch for A2C; --resume continues a run with the update it started with (a torch run
+    from before the default changed is not refused as another experiment)."""
+    import json
+
+    from typer.testing import CliRunner
+
+    from socialdrive.cli import app
+
+    def train(method, out, *extra):
+        r = CliRunner().invoke(app, ["train", "--method", method, "--episodes", "2",
+                                     "--num-envs", "2", "--out", str(out), "--config",
+                                     json.dumps(FAST_ENV), *extra])
+        assert r.exit_code == 0, r.output
+        return RunFiles(out, method, 0).read_manifest()
+
+    assert train("DQN", tmp_path / "a")["settings"]["update"] == "jax"
+    assert "update" not in train("A2C", tmp_path / "b")["settings"]  # torch
+    torch_run = train("DQN", tmp_path / "c", "--update", "torch")
+    assert "update" not in torch_run["settings"]
+    again = train("DQN", tmp_path / "c", "--resume", "--episodes", "4")
+    assert "update" not in again["settings"] and again["episodes"] == 4

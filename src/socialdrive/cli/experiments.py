@@ -102,14 +102,18 @@ def train_cmd(
         "--seeds", help="several seeds trained as one group in one process, e.g. 0,1,2 or 0-9 "
                         "(batch backend; each seed's run folder as --seed writes it)")] = None,
     update: Annotated[str, typer.Option(
-        "--update", help="the gradient update: torch, or jax (the DQN family; the seeds of a "
-                         "group in one call)")] = "torch",
+        "--update", help="the gradient update: jax (the DQN family's batched trainer: the "
+                         "seeds of a group in one call), torch (DQNAgent.update), or auto: jax "
+                         "for the DQN family, torch for A2C; with --resume, the run's own")
+                     ] = "auto",
 ) -> None:
     """Train one method with one seed (or several as one group); checkpoints, episode CSV,
     TensorBoard scalars."""
-    from socialdrive.runs.train import TrainSettings, train_group
+    from socialdrive.runs.train import TrainSettings, default_update, train_group
 
     chosen = [seed] if seeds is None else _seed_list(seeds)
+    if update == "auto":
+        update = default_update(method, out, chosen[0] if resume else None)
     group = [TrainSettings(method, seed=k, episodes=episodes, num_envs=num_envs,
                            backend=backend, checkpoint_every=checkpoint_every,
                            env_config=env_config_overrides(None, config), hp=_hp(hp),
@@ -269,13 +273,15 @@ def reproduce_cmd(
                                                         "(and 1 seed, unless --protocol)")] = False,
     seeds: Annotated[int | None, typer.Option(help="training seeds per method")] = None,
     jobs: Annotated[int, typer.Option(help="runs in parallel processes")] = 2,
-    group: Annotated[int, typer.Option(
+    group: Annotated[int | None, typer.Option(
         "--group", help="seeds of one method trained together in one process (our training "
                         "loop; batch backend): each seed's run as alone, the env's cost "
-                        "shared")] = 1,
+                        "shared (default: 10 with the JAX update, else 1)")] = None,
     update: Annotated[str, typer.Option(
-        "--update", help="the DQN family's gradient update: torch, or jax (the seeds of a "
-                         "--group in one call; other numbers than torch's)")] = "torch",
+        "--update", help="the DQN family's gradient update: jax (the batched trainer: the "
+                         "seeds of a --group in one call), torch (DQNAgent.update; other "
+                         "numbers than jax's), or auto: the one --out's protocol.json records, "
+                         "jax for a new folder")] = "auto",
     out: Annotated[Path, typer.Option(help="results folder")] = Path("results"),
     methods: Annotated[str | None, typer.Option(
         help=f"comma-separated subset of the methods: {METHODS_HELP}")] = None,
@@ -536,10 +542,16 @@ def bench_protocol_cmd(
     highway_episodes: Annotated[int, typer.Option(
         "--highway-episodes", help="episodes of the short highway-env evaluations")] = 32,
     machines: Annotated[str, typer.Option(help="comma-separated machine counts")] = "1,4,16",
+    trainer: Annotated[str, typer.Option(
+        "--trainer", help="jax (reproduce's default: the batched trainer, --group seeds per "
+                          "job, the highway-env check sized by power) or torch (one run per "
+                          "job, the check as long as the evaluation)")] = "jax",
+    group: Annotated[int, typer.Option(
+        "--group", help="with --trainer jax: seeds of a method per job")] = 10,
 ) -> None:
     """The pre-registered protocols: their runs (counted by reproduce's own job list), the time of a run
-    (committed logs, scaled by short runs measured here), CPU-hours and the wall clock on N
-    machines of 2 cores."""
+    (committed logs, scaled by short runs measured here; with the batched trainer, by a short
+    group of seeds), CPU-hours and the wall clock on N machines of 2 cores."""
     from socialdrive.bench.protocol_cost import format_lines, protocol_cost
 
     try:
@@ -549,7 +561,8 @@ def bench_protocol_cmd(
                          ) from None
     for line in format_lines(protocol_cost(runs, short_episodes=short_episodes,
                                            eval_episodes=eval_episodes,
-                                           highway_episodes=highway_episodes, machines=ns)):
+                                           highway_episodes=highway_episodes, machines=ns,
+                                           trainer=trainer, group=group)):
         typer.echo(line)
 
 

@@ -26,7 +26,7 @@ from typing import Any
 from socialdrive.agents.methods import Method, check_policy_method, load_agent
 from socialdrive.atomic import atomic_write_text
 from socialdrive.runs.folder import RunFiles
-from socialdrive.runs.run import Run, methods_of_seed
+from socialdrive.runs.run import Run, methods_of_seed, setting
 
 
 class Interrupted(KeyboardInterrupt):
@@ -97,7 +97,8 @@ def check_same_run(run: Run, now: dict[str, Any]) -> None:
     differ = run.settings_differ(now)
     if differ:
         before = run.settings
-        detail = ", ".join(f"{k}: {before.get(k)!r} on disk, {now.get(k)!r} now" for k in differ)
+        detail = ", ".join(f"{k}: {setting(before, k)!r} on disk, {setting(now, k)!r} now"
+                           for k in differ)
         raise ValueError(f"{run.files.manifest}: cannot resume with different settings "
                          f"({detail}); use another --out to start a new run")
 

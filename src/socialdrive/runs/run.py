@@ -46,11 +46,20 @@ def read_evaluation(path: Path) -> dict[str, Any] | None:
                          f"re-evaluate") from exc
 
 
+#: the value a setting has where run.json leaves it out (`TrainSettings.to_dict`)
+IMPLIED_SETTINGS = {"update": "torch"}
+
+
+def setting(settings: dict[str, Any], key: str) -> Any:
+    """`settings[key]`, or the value its absence means (`IMPLIED_SETTINGS`), or None."""
+    return settings.get(key, IMPLIED_SETTINGS.get(key))
+
+
 def settings_differ(before: dict[str, Any], now: dict[str, Any]) -> list[str]:
     """The settings (`TrainSettings.to_dict()` keys) in which the run on disk (`before`) is
     another experiment than `now`: those a resumed run may not change."""
     return sorted(k for k in set(before) | set(now)
-                  if k not in RESUMABLE_CHANGES and before.get(k) != now.get(k))
+                  if k not in RESUMABLE_CHANGES and setting(before, k) != setting(now, k))
 
 
 class Run:

@@ -71,6 +71,19 @@ TRAIN_BOUNDS = {"seed": integer(0, MAX_SEED), "episodes": POSITIVE_INTEGER,
                 "num_envs": POSITIVE_INTEGER, "checkpoint_every": POSITIVE_INTEGER}
 
 
+def default_update(method: str, out: str | Path, resumed_seed: int | None = None) -> str:
+    """The `train` command's update when none is given: "jax" (the batched trainer) for the
+    DQN family, "torch" for the others; for a resumed run (`resumed_seed`), the one its
+    run.json records (a run continues with the trainer it started with)."""
+    m = get_method(method)
+    files = None if resumed_seed is None else RunFiles(out, m.name, resumed_seed)
+    if files is not None and files.manifest.is_file():
+        recorded = files.read_manifest().get("settings")
+        if isinstance(recorded, dict):
+            return str(recorded.get("update", "torch"))
+    return "jax" if m.algo == "dqn" else "torch"
+
+
 @dataclass
 class TrainSettings:
     method: str
@@ -83,8 +96,10 @@ class TrainSettings:
     hp: Hyperparams = TABLE_I
     model: str | None = None  # intention model file (DQN-YI); None: the packaged default
     tensorboard: bool = True
-    #: the gradient update: "torch" (`DQNAgent.update`) or "jax" (the DQN family only:
-    #: `agents.jax_group`, the seeds of a group in one call; the same algorithm, other numbers)
+    #: the gradient update: "torch" (`DQNAgent.update`, the reference the JAX update is tested
+    #: against) or "jax" (the DQN family only: `agents.jax_group`, the seeds of a group in one
+    #: call; the same algorithm, other numbers). The commands' default is "jax" for the DQN
+    #: family (`default_update`, `ReproduceSettings.update`)
     update: str = "torch"
 
     def __post_init__(self) -> None:

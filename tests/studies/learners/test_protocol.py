@@ -20,20 +20,32 @@ INTERACTIVE = {"DQN": 20, "DQN-YI": 20, "DQN-oracle": 20, "DQN-history": 10, "DQ
 DENSE = {"DQN": 10, "DQN-YI": 10, "DQN-oracle": 10}
 
 
-def _job_id(job):
-    """(method, seed) of a job of `reproduce` (a partial of run_job or of sb3_job)."""
+def _job_ids(job):
+    """The (method, seed) runs of a job of `reproduce` (a partial of run_job or of sb3_job: one
+    run; of run_group_job: the seeds of a group)."""
     if job.func.__name__ == "sb3_job":
-        return ("SB3 DQN", job.args[1])
-    return (job.args[0].method, job.args[0].seed)
+        return [("SB3 DQN", job.args[1])]
+    if job.func.__name__ == "run_group_job":
+        return [(s.method, s.seed) for s in job.args[0]]
+    return [(job.args[0].method, job.args[0].seed)]
+
+
+class Submitted(list):
+    """The runs submitted, in order; `jobs`: each job's runs."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.jobs: list[list[tuple[str, int]]] = []
 
 
 @pytest.fixture
 def submitted(monkeypatch):
     """The jobs `reproduce` hands to its executor, in order (none is run)."""
-    got = []
+    got = Submitted()
 
     def fake_run_jobs(jobs, n_procs, on_done=None, **kw):
-        got.extend(_job_id(j) for j in jobs)
+        got.jobs.extend(_job_ids(j) for j in jobs)
+        got.extend(run for j in jobs for run in _job_ids(j))
         return []
 
     monkeypatch.setattr(reproduce_mod, "run_jobs", fake_run_jobs)
@@ -43,7 +55,8 @@ def submitted(monkeypatch):
 @pytest.mark.parametrize("name,want,preset", [("interactive", INTERACTIVE, "interactive"),
                                               ("dense", DENSE, "dense")])
 def test_each_protocols_job_list(tmp_path, submitted, name, want, preset):
-    r = runner.invoke(app, ["reproduce", "--protocol", name, "--out", str(tmp_path)])
+    r = runner.invoke(app, ["reproduce", "--protocol", name, "--group", "1", "--out",
+                            str(tmp_path)])
     assert r.exit_code == 0, r.output
     assert Counter(m for m, _ in submitted) == want
     assert len(submitted) == len(set(submitted)) == sum(want.values())
@@ -59,6 +72,7 @@ def test_each_protocols_job_list(tmp_path, submitted, name, want, preset):
 
 def test_seeds_for_only_seeds_and_max_runs_pick_the_pieces(tmp_path, submitted):
     out = ["--out", str(tmp_path)]
+    out += ["--group", "1"]  # one job per run: the jobs are the runs, in the plan's order
     r = runner.invoke(app, ["reproduce", "--protocol", "interactive", "--max-runs", "12"] + out)
     assert r.exit_code == 0, r.output
     assert submitted == [(m, 0) for m in INTERACTIVE] + [("DQN", 1), ("DQN-YI", 1)]
@@ -80,6 +94,33 @@ def test_seeds_for_only_seeds_and_max_runs_pick_the_pieces(tmp_path, submitted):
     assert protocol_settings("dense", {"DQN": 2}).seed_counts() == {**DENSE, "DQN": 2}
     assert seed_major({"a": 1, "b": 3, "c": 2}) == [("a", 0), ("b", 0), ("c", 0), ("b", 1),
                                                     ("c", 1), ("b", 2)]
+
+
+def test_a_new_folder_trains_the_dqn_family_with_jax_in_groups_of_10(tmp_path, submitted):
+    """The default: the JAX update, up to 10 seeds of a method of our loop per job (A2C's
+    with torch; in the order of each group's first run), one seed per job for SB3's check;
+    protocol.json says so. A folder whose protocol.json predates the setting (torch) keeps the torch trainer."""
+    r = runner.invoke(app, ["reproduce", "--protocol", "interactive", "--out", str(tmp_path)])
+    assert r.exit_code == 0, r.output
+    assert Counter(m for m, _ in submitted) == INTERACTIVE
+    groups = [(job[0][0], [k for _, k in job]) for job in submitted.jobs]
+    assert groups[:len(INTERACTIVE)] == [(m, list(range(min(n, 10)))) if m != "SB3 DQN"
+                                         else (m, [0]) for m, n in INTERACTIVE.items()]
+    assert ("DQN", list(range(10, 20))) in groups and ("SB3 DQN", [2]) in groups
+    assert all(len({m for m, _ in job}) == 1 for job in submitted.jobs)
+    settings = json.loads((tmp_path / "protocol.json").read_text())["settings"]
+    assert settings["update"] == "jax" and settings["group"] == 10
+    # the same folder as protocol.json files written before the setting: torch, one per job
+    for key in ("update", "group"):
+        del settings[key]
+    doc = json.loads((tmp_path / "protocol.json").read_text())
+    (tmp_path / "protocol.json").write_text(json.dumps({**doc, "settings": settings}))
+    submitted.clear()
+    submitted.jobs.clear()
+    r = runner.invoke(app, ["reproduce", "--protocol", "interactive", "--out", str(tmp_path)])
+    assert r.exit_code == 0, r.output
+    assert all(len(job) == 1 for job in submitted.jobs) and len(submitted) == 103
+    assert "update" not in json.loads((tmp_path / "protocol.json").read_text())["settings"]
 
 
 @pytest.mark.parametrize("args,needle", [

@@ -107,7 +107,8 @@ def test_a_grouped_reproduce_writes_the_runs_a_plain_one_writes(tmp_path, monkey
     from socialdrive.agents.persistence import load_payload
     s = ReproduceSettings(out=tmp_path / "plain", methods=("DQN",), seeds=3, train_episodes=3,
                           eval_episodes=4, eval_num_envs=2, jobs=1, checkpoint_every=2,
-                          env_config=FAST_ENV, sb3=False, cases=False, highway_check=False)
+                          env_config=FAST_ENV, sb3=False, cases=False, highway_check=False,
+                          group=1)  # (the default, JAX update)
     reproduce(s, log=lambda *_: None)
     from socialdrive.runs import job as job_module
 
@@ -131,3 +132,30 @@ def test_a_grouped_reproduce_writes_the_runs_a_plain_one_writes(tmp_path, monkey
             == (tmp_path / "grouped" / "table2.csv").read_bytes())
     assert "group" in json.loads((tmp_path / "grouped" / "protocol.json").read_text())["settings"]
     assert "group" not in json.loads((tmp_path / "plain" / "protocol.json").read_text())["settings"]
+
+
+def test_the_highway_check_is_sized_by_power_in_a_new_folder_and_as_before_in_an_old_one(
+        tmp_path):
+    """A new folder: each check's episodes see a 2-point difference in success or collisions
+    (1571 at 95 % / 5 % over 5000 batch episodes, worked by hand in tests/test_intervals.py),
+    at least 500 and at most the batch evaluation's; a folder whose protocol.json predates the
+    setting keeps the batch evaluation's count."""
+    from socialdrive.studies.learners.reproduce import check_episodes
+
+    new = ReproduceSettings(out=tmp_path / "new")
+    assert new.highway_sizing == "power" and new.eval_episodes == 5000
+    rates = lambda s, c: {"success_rate": s, "collision_rate": c}  # noqa: E731
+    assert check_episodes(new, rates(0.95, 0.05)) == 1571
+    assert check_episodes(new, rates(0.95, 0.01)) == 1571  # the larger of the two
+    assert check_episodes(new, rates(0.999, 0.001)) == 500  # (405 needed)
+    assert check_episodes(new, rates(0.85, 0.15)) == 5000  # (5542 needed)
+    old = tmp_path / "old"
+    old.mkdir()
+    (old / "protocol.json").write_text(json.dumps({"settings": {"eval_episodes": 5000}}))
+    before = ReproduceSettings(out=old)
+    assert before.highway_sizing == "full" and before.update == "torch" and before.group == 1
+    assert check_episodes(before, rates(0.95, 0.05)) == 5000
+    assert "highway_sizing" in new.to_dict() and "highway_sizing" not in before.to_dict()
+    (old / "protocol.json").write_text(json.dumps({"settings": {"highway_sizing": "half"}}))
+    with pytest.raises(ValueError, match="settings.highway_sizing is 'half'"):
+        ReproduceSettings(out=old)

@@ -63,9 +63,10 @@ def fake_jobs(monkeypatch):
 
     def run_jobs(jobs, n_procs, on_done=None, **kw):
         for job in jobs:
-            settings, runs_dir, ev = job.args[:3]
-            _fake_run(runs_dir, settings.method, settings.seed, settings, ev)
-            ran.append((settings.method, settings.seed))
+            first, runs_dir, ev = job.args[:3]
+            for settings in first if isinstance(first, list) else [first]:  # a group's seeds
+                _fake_run(runs_dir, settings.method, settings.seed, settings, ev)
+                ran.append((settings.method, settings.seed))
         return []
 
     monkeypatch.setattr(reproduce_mod, "run_jobs", run_jobs)

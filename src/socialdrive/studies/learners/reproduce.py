@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import time
 from dataclasses import dataclass, field
 from functools import partial
@@ -28,6 +29,7 @@ from socialdrive.agents.hyperparams import TABLE_I, Hyperparams
 from socialdrive.agents.methods import ABLATIONS, PAPER_METHODS, get_method, load_agent
 from socialdrive.atomic import atomic_write_files
 from socialdrive.bounds import POSITIVE_INTEGER, check_bounds
+from socialdrive.intervals import episodes_to_detect
 from socialdrive.provenance import command_line, git_revision
 from socialdrive.runs.evaluate import EvalSettings
 from socialdrive.runs.executors import check_executor, run_jobs
@@ -75,22 +77,40 @@ class ReproduceSettings:
     seeds_for: dict[str, int] = field(default_factory=dict)  # per-method seed counts
     protocol: str | None = None  # the name of the `protocols.PROTOCOLS` entry it came from
     #: seeds of one method trained together in one process (`train.train_group`; our training
-    #: loop only): how the runs are executed, not what they compute
-    group: int = 1
-    update: str = "torch"  # the DQN family's gradient update (`TrainSettings.update`)
+    #: loop only): how the runs are executed, not what they compute. None: `DEFAULT_GROUP`
+    #: with the JAX update on the batch backend, else 1
+    group: int | None = None
+    #: the DQN family's gradient update (`TrainSettings.update`): "jax" (the batched trainer),
+    #: "torch", or "auto": the one the folder's protocol.json records (a folder's runs all come
+    #: from one trainer; files written before the setting existed are torch), "jax" for a new one
+    update: str = "auto"
+    #: the highway-env check's episodes per evaluation (`CHECK_SIZING`): "power", "full", or
+    #: "auto": the folder's protocol.json's ("full" when it predates the setting), "power" for
+    #: a new folder
+    highway_sizing: str = "auto"
 
     def __post_init__(self) -> None:
         for name in self.methods:
             get_method(name)
         check_bounds(self, {name: POSITIVE_INTEGER for name in (
             "seeds", "train_episodes", "eval_episodes", "num_envs", "eval_num_envs", "jobs",
-            "checkpoint_every", "group")})
-        if self.update not in ("torch", "jax"):
-            raise ValueError(f"--update {self.update!r}; allowed: torch, jax")
+            "checkpoint_every") + (() if self.group is None else ("group",))})
+        if self.update not in ("auto", "torch", "jax"):
+            raise ValueError(f"--update {self.update!r}; allowed: auto, torch, jax")
+        self.out = Path(self.out)
+        if self.highway_sizing not in ("auto", *CHECK_SIZING):
+            raise ValueError(f"highway_sizing {self.highway_sizing!r}; allowed: auto, "
+                             f"{', '.join(CHECK_SIZING)}")
+        if self.update == "auto":
+            self.update = recorded_update(self.out / "protocol.json")
+        if self.highway_sizing == "auto":
+            self.highway_sizing = recorded_setting(self.out / "protocol.json", "highway_sizing",
+                                                   "full", "power", tuple(CHECK_SIZING))
+        if self.group is None:
+            self.group = DEFAULT_GROUP if self.update == "jax" and self.backend == "batch" else 1
         if self.group > 1 and self.backend != "batch":
             raise ValueError(f"--group {self.group}: several seeds in one process need the "
                              f"batch backend, not {self.backend!r}")
-        self.out = Path(self.out)
         self.seeds_for = dict(self.seeds_for)
         runs = self.all_methods() + self.checks()
         for name, n in self.seeds_for.items():
@@ -122,7 +142,39 @@ class ReproduceSettings:
             del d["update"]
         if d["group"] == 1:
             del d["group"]
+        if d["highway_sizing"] == "full":  # as protocol.json files written before it existed
+            del d["highway_sizing"]
         return d
+
+
+#: seeds of one method per training process with the JAX update (`ReproduceSettings.group`):
+#: 3.6x less CPU per seed than the torch trainer at 10 (results/bench/), where the gain levels
+#: off; 20 seeds make two groups, two processes on 2 cores
+DEFAULT_GROUP = 10
+
+
+def recorded_update(protocol_json: Path) -> str:
+    """The DQN family's update the results folder's runs were trained with: protocol.json's
+    `settings.update` ("torch" when the file predates the setting), "jax" for a new folder."""
+    return recorded_setting(protocol_json, "update", "torch", "jax", ("torch", "jax"))
+
+
+def recorded_setting(protocol_json: Path, key: str, before: str, new: str,
+                     allowed: tuple[str, ...]) -> str:
+    """protocol.json's `settings[key]` (`before` when the file predates the key), `new` when
+    there is no protocol.json yet: a folder keeps the settings its runs were made with."""
+    if not protocol_json.is_file():
+        return new
+    try:
+        settings = json.loads(protocol_json.read_text()).get("settings", {})
+    except (OSError, ValueError, AttributeError) as exc:
+        raise ValueError(f"{protocol_json}: not a protocol.json this project writes ({exc})"
+                         ) from exc
+    value = settings.get(key, before) if isinstance(settings, dict) else None
+    if value not in allowed:
+        raise ValueError(f"{protocol_json}: settings.{key} is {value!r}; want one of "
+                         f"{', '.join(allowed)}")
+    return value
 
 
 def protocol_settings(name: str, seeds_for: dict[str, int] | None = None,
@@ -448,27 +500,56 @@ def _highway_check(settings: ReproduceSettings, runs_dir: Path, log, run=run_job
     evaluation is cached beside its run); `table.render_tables` notes them. At most `budget`
     evaluations not on disk yet run (None: all). Returns how many there are and how many are
     on disk now: {"evaluations": n, "finished": k}."""
-    ev = EvalSettings(settings.eval_episodes, HIGHWAY_CHECK_ENVS, HIGHWAY,
-                      env_config=dict(settings.env_config))
     counts = settings.seed_counts()
     per_run = {m: {k: open_run(runs_dir, m, k).current_evaluation(settings.backend)["summary"]
                    for k in range(counts[m])} for m in settings.methods}
     picks = highway_picks(per_run)
+    ev = {(m, k): EvalSettings(check_episodes(settings, per_run[m][k]), HIGHWAY_CHECK_ENVS,
+                               HIGHWAY, env_config=dict(settings.env_config)) for m, k in picks}
 
     def on_disk(method: str, seed: int) -> bool:
-        return open_run(runs_dir, method, seed).evaluation(ev, settings.model) is not None
+        return (open_run(runs_dir, method, seed).evaluation(ev[method, seed], settings.model)
+                is not None)
 
     todo = [pick for pick in picks if not on_disk(*pick)]
     later = max(0, len(todo) - budget) if budget is not None else 0
     todo = todo[:len(todo) - later]
-    log(f"highway-env check: {len(picks)} evaluations of {settings.eval_episodes} episodes; "
-        f"{len(picks) - len(todo) - later} on disk before, {len(todo)} to run now"
+    sizes = sorted({e.episodes for e in ev.values()})
+    log(f"highway-env check: {len(picks)} evaluations of "
+        f"{'-'.join(str(n) for n in sizes[::max(1, len(sizes) - 1)])} episodes "
+        f"({CHECK_SIZING[settings.highway_sizing]}); {len(picks) - len(todo) - later} on disk "
+        f"before, {len(todo)} to run now"
         + (f", {later} left for later (--max-runs); rerun the same command to continue"
            if later else ""))
     if todo:
-        run([partial(_evaluate_job, str(runs_dir), method, seed, ev, settings.model)
-             for method, seed in todo], settings.jobs)
+        run([partial(_evaluate_job, str(runs_dir), method, seed, ev[method, seed],
+                     settings.model) for method, seed in todo], settings.jobs)
     return {"evaluations": len(picks), "finished": sum(on_disk(*pick) for pick in picks)}
+
+
+#: what each `ReproduceSettings.highway_sizing` means (the log line says it)
+CHECK_SIZING = {
+    "power": "sized to see a 2-point disagreement with 80 % power at 5 %, at least "
+             "HIGHWAY_CHECK_MIN, at most the batch evaluation's",
+    "full": "as many as the batch evaluation",
+}
+#: the disagreement (a rate's difference, either way) the check is sized to see
+CHECK_DELTA = 0.02
+#: the fewest episodes a power-sized check evaluates
+HIGHWAY_CHECK_MIN = 500
+
+
+def check_episodes(settings: ReproduceSettings, batch: dict[str, Any]) -> int:
+    """The highway-env check's episodes for a run whose batch evaluation is `batch` (its
+    summary, over `settings.eval_episodes`): "full" that many; "power" the episodes that see
+    a `CHECK_DELTA` difference in its success or collision rate (`intervals.episodes_to_detect`,
+    the larger), between `HIGHWAY_CHECK_MIN` and the batch evaluation's."""
+    n = settings.eval_episodes
+    if settings.highway_sizing == "full":
+        return n
+    need = max(episodes_to_detect(float(batch[m]), n, CHECK_DELTA)
+               for m in ("success_rate", "collision_rate"))
+    return int(min(n, max(HIGHWAY_CHECK_MIN, math.ceil(need) if math.isfinite(need) else n)))
 
 
 def _evaluate_job(runs_dir: str, method: str, seed: int, ev: EvalSettings,

@@ -358,7 +358,12 @@ def _highway_notes(runs_dir: Path, per_run, backend: str) -> list[str]:
             continue
         r, b = ev["summary"], per_run[method][seed]
         agree = all(_overlap(b, r, m) for m in ("collision_rate", "success_rate"))
-        notes.append(f"highway-env check, {method} seed {seed}: collision "
+        n = ev.get("settings", {}).get("episodes")
+        m = open_run(runs_dir, method, seed).current_evaluation(backend)
+        n_batch = (m or {}).get("settings", {}).get("episodes")
+        # (the count when the check is sized apart from the evaluation: `reproduce.check_episodes`)
+        notes.append(f"highway-env check, {method} seed {seed}"
+                     + (f" ({n} episodes)" if n and n != n_batch else "") + ": collision "
                      f"{r['collision_rate']:.2%} vs {b['collision_rate']:.2%} ({backend}), "
                      f"success {r['success_rate']:.2%} vs {b['success_rate']:.2%}: "
                      f"{'intervals overlap' if agree else 'INTERVALS DO NOT OVERLAP'}")
