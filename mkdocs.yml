@@ -58,6 +58,7 @@ nav:
       - Table II: studies/table2.md
       - Value of information: studies/voi.md
       - The pre-registered experiment: studies/preregistered.md
+      - The experiment on US-101: studies/us101.md
       - NGSIM calibration: studies/calibration.md
       - The intention model: studies/intention.md
   - Reference:

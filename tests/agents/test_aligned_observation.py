@@ -8,7 +8,11 @@ import numpy as np
 import pytest
 
 import socialdrive
-from socialdrive.agents.observations import IntentionObservation, OracleObservation
+from socialdrive.agents.observations import (
+    BeliefObservation,
+    IntentionObservation,
+    OracleObservation,
+)
 from socialdrive.intent import load_default_model
 from socialdrive.sim.config import make_config
 from socialdrive.sim.constants import MAX_SPEED
@@ -76,12 +80,19 @@ def test_aligned_inputs_follow_the_rows_on_both_backends(backend, n, steps):
                                aligned=True)
     plain = IntentionObservation(socialdrive.make_vec(n, backend=backend, config=config, seed=3),
                                  model)
+    # the belief filter's P(yield), aligned, against the same filter in the TVs' order
+    belief = BeliefObservation(socialdrive.make_vec(n, backend=backend, config=config, seed=3),
+                               aligned=True)
+    b_plain = BeliefObservation(socialdrive.make_vec(n, backend=backend, config=config, seed=3))
     count = env.single_observation_space.shape[0]
     base = count * 4
     assert aligned.single_observation_space.shape == (base + 2 * count,)
     obs, info = aligned.reset(seed=3)
     o_obs, _ = oracle.reset(seed=3)
     p_obs, _ = plain.reset(seed=3)
+    b_obs, _ = belief.reset(seed=3)
+    bp_obs, _ = b_plain.reset(seed=3)
+    assert belief.single_observation_space.shape == (base + 2 * count,)
     rng = np.random.default_rng(0)
     checked = finals = 0
     for _ in range(steps):
@@ -90,10 +101,13 @@ def test_aligned_inputs_follow_the_rows_on_both_backends(backend, n, steps):
         tv_x = np.stack([np.asarray(v, dtype=float) for v in inter["tv_x"]]).reshape(n, k)
         checked += _check(obs, base, p_obs[:, base:], av_x, tv_x, count)  # P(yield) of TV j
         checked += _check(o_obs, base, _flags(info, range(n)), av_x, tv_x, count)
+        checked += _check(b_obs, base, bp_obs[:, base:], av_x, tv_x, count)
         actions = rng.integers(0, 5, size=n)
         obs, _, term, trunc, info = aligned.step(actions)
         o_obs, _, _, _, o_info = oracle.step(actions)
         p_obs, _, _, _, p_info = plain.step(actions)
+        b_obs, _, _, _, b_info = belief.step(actions)
+        bp_obs, _, _, _, bp_info = b_plain.step(actions)
         done = np.flatnonzero(term | trunc)
         if done.size:  # the last observation of an episode, against its last info
             fin = info["final_info"]["interaction"]
@@ -105,6 +119,9 @@ def test_aligned_inputs_follow_the_rows_on_both_backends(backend, n, steps):
             o_last = np.stack([o_info["final_obs"][i] for i in done])
             flags = _flags(o_info["final_info"], done)
             finals += _check(o_last, base, flags, f_av, f_tv, count)
+            b_last = np.stack([b_info["final_obs"][i] for i in done])
+            bp_last = np.stack([bp_info["final_obs"][i] for i in done])[:, base:]
+            finals += _check(b_last, base, bp_last, f_av, f_tv, count)
     assert checked > 4 * n  # TVs were in view, rows were checked
     if backend == "batch":
         assert finals > 0  # episodes ended: their last observations were checked

@@ -35,10 +35,12 @@ runner = CliRunner()
 
 def test_the_preregistered_protocols_have_their_runs():
     runs = protocol_runs(PREREGISTERED_PROTOCOLS)
-    # by hand: interactive 3 x 20 + 10 + 10 + 4 x 5 + 3 = 103; dense 3 x 10 = 30
-    assert len(runs) == 133
+    # by hand: interactive 3 x 20 + 10 + 10 + 4 x 5 + 3 = 103; dense 3 x 10 = 30 and its
+    # aligned follow-up 10; us101 4 x 20 + 2 x 10 + 3 + 3 = 106
+    assert len(runs) == 103 + 30 + 10 + 106
     assert sum(r.preset == "interactive" for r in runs) == 103
-    assert sum(r.preset == "dense" for r in runs) == 30
+    assert sum(r.preset == "dense" for r in runs) == 40
+    assert sum(r.preset == "us101" for r in runs) == 106
     count = {}
     for r in runs:
         count[(r.preset, r.label)] = count.get((r.preset, r.label), 0) + 1
@@ -46,8 +48,9 @@ def test_the_preregistered_protocols_have_their_runs():
     assert count[("interactive", "DQN-YI+RES")] == 10 and count[("interactive", "DQN-YI")] == 20
     assert count[("interactive", SB3_METHOD)] == 3 and count[("interactive", "A2C")] == 5
     # the highway-env check: best and worst seed of each method of each group (3 + 1 + 1 + 4
-    # methods on interactive, SB3's row not checked, 3 on dense)
-    assert len(highway_checks(PREREGISTERED_PROTOCOLS)) == 2 * 12
+    # methods on interactive, SB3's row not checked, 3 on dense, 1 in its follow-up, 4 + 2 + 1
+    # on us101)
+    assert len(highway_checks(PREREGISTERED_PROTOCOLS)) == 2 * (12 + 1 + 7)
 
 
 def test_schedule_is_longest_first_on_the_first_free_slot():

@@ -55,14 +55,14 @@ class ObservationSpec:
             the intention model must have; its features are computed online.
         default_model: INTENTION only: the packaged model (`socialdrive.intent.default_models`)
             used when none is given.
-        aligned: INTENTION and ORACLE only: the intention inputs per Kinematics row.
+        aligned: INTENTION, BELIEF and ORACLE only: the intention inputs per Kinematics row.
     """
 
     kind: ObservationKind = ObservationKind.KINEMATICS
     feature_set: str | None = None
     default_model: str | None = None
-    #: INTENTION and ORACLE: the intention inputs follow the Kinematics rows (a flag and the
-    #: value per row) instead of the TVs' stream order (`observations.align_to_rows`)
+    #: INTENTION, BELIEF and ORACLE: the intention inputs follow the Kinematics rows (a flag
+    #: and the value per row) instead of the TVs' stream order (`observations.align_to_rows`)
     aligned: bool = False
 
     def __post_init__(self) -> None:
@@ -73,7 +73,8 @@ class ObservationSpec:
             raise ValueError(f"a {self.kind.value} observation has no feature_set or model")
         if intention:
             feature_names(self.feature_set, "ObservationSpec feature_set")
-        if self.aligned and self.kind not in (ObservationKind.INTENTION, ObservationKind.ORACLE):
+        if self.aligned and self.kind not in (ObservationKind.INTENTION, ObservationKind.BELIEF,
+                                              ObservationKind.ORACLE):
             raise ValueError(f"a {self.kind.value} observation has no intention inputs to align")
 
     @property
@@ -139,6 +140,8 @@ EXTENSIONS: tuple[Method, ...] = (
     # P(yield) of each TV from the belief filter instead of the network, in the same place
     # (docs/agents.md, "DQN-YI-belief")
     Method("DQN-YI-belief", "dqn", observation=ObservationSpec(ObservationKind.BELIEF)),
+    Method("DQN-YI-belief-aligned", "dqn", observation=ObservationSpec(
+        ObservationKind.BELIEF, aligned=True)),
 )
 METHODS: dict[str, Method] = {m.name: m for m in PAPER_METHODS + ABLATIONS + EXTENSIONS}
 

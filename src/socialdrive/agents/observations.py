@@ -286,19 +286,18 @@ def env_config(env: VectorEnv) -> Mapping[str, Any]:
     return config
 
 
-class BeliefObservation(_ExtendedObservation):
+class BeliefObservation(_PerTVObservation):
     """DQN-YI-belief's state: the flat Kinematics observation and the belief filter's P(yield)
     of each TV (`socialdrive.sim.belief.BeliefFilter`), TV j's at column base_dim + j (DQN-YI's
-    place for the network's).  The filter is updated once per step from `info["interaction"]`;
+    place for the network's); with `aligned`, a (flag, P(yield)) pair per Kinematics row, as
+    DQN-YI-aligned's. The filter is updated once per step from `info["interaction"]`;
     an env whose episode ended starts its next one at the prior, and its `final_obs` carries
     the belief after its last step (`BeliefFilter.peek`, the filter of the next episode kept)."""
 
     def __init__(self, env: VectorEnv, tv_count: int | None = None,
                  settings: BeliefSettings | None = None,
-                 config: Mapping[str, Any] | None = None) -> None:
-        self.tv_count = env_tv_count(env, tv_count)
-        self.extra_dim = self.tv_count
-        super().__init__(env)
+                 config: Mapping[str, Any] | None = None, aligned: bool = False) -> None:
+        super().__init__(env, tv_count, aligned)
         self.filter = BeliefFilter(env_config(env) if config is None else config, self.num_envs,
                                    self.tv_count, settings or BeliefSettings())
         self._fresh = np.ones(self.num_envs, dtype=bool)
@@ -312,11 +311,14 @@ class BeliefObservation(_ExtendedObservation):
     def _current(self, obs, infos):
         p = self.filter.update(self._state(infos, "BeliefObservation"), self._fresh)
         self._fresh[:] = False
-        return np.concatenate([obs, p.astype(np.float32)], axis=1)
+        return np.concatenate([obs, self._extra(p, infos, "BeliefObservation")
+                               .astype(np.float32)], axis=1)
 
     def _final(self, final_obs, final_info, done):
+        where = "BeliefObservation (final_info)"
         with np.errstate(all="ignore"):  # the envs that did not end hold zeros there
-            p = self.filter.peek(self._state(final_info, "BeliefObservation (final_info)"))
+            p = self.filter.peek(self._state(final_info, where))
+        p = self._extra(np.where(done[:, None], p, 0.0), final_info, where, rows=done)
         return np.concatenate([final_obs, np.where(done[:, None], p, 0.0).astype(np.float32)],
                               axis=1)
 

@@ -306,7 +306,8 @@ def reproduce_cmd(
     config: Annotated[str | None, typer.Option(
         help="JSON object of env config overrides, for training and evaluation")] = None,
     protocol: Annotated[str | None, typer.Option(
-        "--protocol", help="the pre-registered protocol (interactive, dense): sets the preset, the "
+        "--protocol", help="a pre-registered protocol (studies.learners.protocols; a name it "
+                           "does not know is refused with the list): sets the preset, the "
                            "methods and each method's seeds")] = None,
     seeds_for: Annotated[list[str] | None, typer.Option(
         "--seeds-for", help="METHOD=N: N seeds for METHOD (repeatable; 'SB3 DQN=N' for the "

@@ -262,7 +262,7 @@ def cases(
                                     "its packaged one)"),
     preset: str = typer.Option(
         None, help="absent or paper: Fig. 13 and 14 (paper-case-1/-2, case1/case2 files); "
-        "another preset (interactive, dense): its yielding and passing scenes by the rule of "
+        "another preset (e.g. interactive, us101): its yielding and passing scenes by the rule of "
         "docs/case-studies.md, <scene>_<method>.gif/.png and cases.json"),
 ) -> None:
     """Case studies from saved policies: Fig. 13 and 14 again (as `reproduce` writes them), or

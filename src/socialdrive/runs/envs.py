@@ -96,7 +96,7 @@ def wrap_observation(env: VectorEnv, method: Method, model: IntentModel | None) 
     if kind is ObservationKind.ORACLE:
         return OracleObservation(env, aligned=method.observation.aligned)
     if kind is ObservationKind.BELIEF:
-        return BeliefObservation(env)
+        return BeliefObservation(env, aligned=method.observation.aligned)
     if kind is ObservationKind.HISTORY:
         return HistoryObservation(env, HISTORY_K)
     raise ValueError(f"method {method.name}: unknown observation {kind!r}")

@@ -18,6 +18,10 @@ runner = CliRunner()
 INTERACTIVE = {"DQN": 20, "DQN-YI": 20, "DQN-oracle": 20, "DQN-history": 10, "DQN-YI+RES": 10,
                "Double DQN": 5, "Dueling DQN": 5, "D3QN": 5, "A2C": 5, "SB3 DQN": 3}
 DENSE = {"DQN": 10, "DQN-YI": 10, "DQN-oracle": 10}
+#: docs/studies/us101.md's protocols
+US101 = {"DQN": 20, "DQN-YI-aligned": 20, "DQN-YI-belief-aligned": 20, "DQN-oracle-aligned": 20,
+         "Double DQN": 10, "D3QN": 10, "A2C": 3, "SB3 DQN": 3}
+DENSE_ALIGNED = {"DQN-oracle-aligned": 10}
 
 
 def _job_ids(job):
@@ -53,7 +57,9 @@ def submitted(monkeypatch):
 
 
 @pytest.mark.parametrize("name,want,preset", [("interactive", INTERACTIVE, "interactive"),
-                                              ("dense", DENSE, "dense")])
+                                              ("dense", DENSE, "dense"),
+                                              ("us101", US101, "us101"),
+                                              ("dense-aligned", DENSE_ALIGNED, "dense")])
 def test_each_protocols_job_list(tmp_path, submitted, name, want, preset):
     r = runner.invoke(app, ["reproduce", "--protocol", name, "--group", "1", "--out",
                             str(tmp_path)])
@@ -94,6 +100,17 @@ def test_seeds_for_only_seeds_and_max_runs_pick_the_pieces(tmp_path, submitted):
     assert protocol_settings("dense", {"DQN": 2}).seed_counts() == {**DENSE, "DQN": 2}
     assert seed_major({"a": 1, "b": 3, "c": 2}) == [("a", 0), ("b", 0), ("c", 0), ("b", 1),
                                                     ("c", 1), ("b", 2)]
+
+
+def test_the_dense_follow_up_trains_with_its_reference_arms_trainer(tmp_path, submitted):
+    """dense-aligned is compared with results/dense's DQN arm (torch): torch, whatever the
+    default; another --update is refused."""
+    assert protocol_settings("dense-aligned", out=tmp_path / "a").update == "torch"
+    assert protocol_settings("us101", out=tmp_path / "b").update == "jax"
+    r = runner.invoke(app, ["reproduce", "--protocol", "dense-aligned", "--update", "jax",
+                            "--out", str(tmp_path / "c")])
+    assert r.exit_code == 2 and "trains with the torch update" in r.output, r.output
+    assert not submitted
 
 
 def test_a_new_folder_trains_the_dqn_family_with_jax_in_groups_of_10(tmp_path, submitted):

@@ -29,6 +29,9 @@ class Protocol:
     #: its hypotheses, endpoints, seeds and analysis were committed before any of its runs
     #: (docs/studies/preregistered.md): `compare` labels its tests pre-registered
     preregistered: bool = False
+    #: the DQN family's update its runs must use (`ReproduceSettings.update`), or None: the
+    #: default (a follow-up compared with an arm of record takes that arm's trainer)
+    update: str | None = None
 
     def __post_init__(self) -> None:
         for method in self.seeds:
@@ -51,6 +54,15 @@ PROTOCOLS: Mapping[str, Protocol] = MappingProxyType({p.name: p for p in (
         "Double DQN": 5, "Dueling DQN": 5, "D3QN": 5, "A2C": 5, SB3_METHOD: 3}), preregistered=True),
     Protocol("dense", "dense", MappingProxyType({"DQN": 10, "DQN-YI": 10, "DQN-oracle": 10}),
              preregistered=True),
+    # US-101's merge (docs/studies/us101.md): the intention inputs aligned with the rows, the
+    # paper's network and the belief filter side by side; the batched trainer
+    Protocol("us101", "us101", MappingProxyType({
+        "DQN": 20, "DQN-YI-aligned": 20, "DQN-YI-belief-aligned": 20, "DQN-oracle-aligned": 20,
+        "Double DQN": 10, "D3QN": 10, "A2C": 3, SB3_METHOD: 3}), preregistered=True),
+    # the dense follow-up (docs/studies/us101.md): the oracle aligned with the rows, against
+    # the dense protocol's DQN arm (results/dense/), with that arm's trainer (torch)
+    Protocol("dense-aligned", "dense", MappingProxyType({"DQN-oracle-aligned": 10}),
+             preregistered=True, update="torch"),
 )})
 
 

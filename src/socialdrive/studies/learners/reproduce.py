@@ -198,6 +198,11 @@ def protocol_settings(name: str, seeds_for: dict[str, int] | None = None,
         raise ValueError(f"--protocol {name} is on preset {p.preset}, not "
                          f"{env_config['preset']!r} (--preset/--config)")
     env_config["preset"] = p.preset
+    if p.update is not None:
+        if kw.get("update", "auto") not in ("auto", p.update):
+            raise ValueError(f"--protocol {name} trains with the {p.update} update (the arm "
+                             f"it is compared with); drop --update {kw['update']}")
+        kw["update"] = p.update
     return ReproduceSettings(methods=p.methods, seeds_for=counts, sb3=bool(p.checks),
                              protocol=name, env_config=env_config, **kw)
 
