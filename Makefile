@@ -9,14 +9,15 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint docs install clean
+.PHONY: demo test lint docs install clean wheel-check
 
 # (an older .venv may hold pygame over pygame-ce in one `pygame/` folder: pygame-ce only is kept)
-$(STAMP): pyproject.toml
+# (the exact versions of requirements-lock.txt as constraints; pyproject.toml's ranges otherwise)
+$(STAMP): pyproject.toml requirements-lock.txt
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet torch==2.13.0
-	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	$(BIN)/python -m pip install --quiet -c requirements-lock.txt -e '.[dev]'
 	if $(BIN)/python -m pip show -q pygame 2>/dev/null; then $(BIN)/python -m pip uninstall -y -q pygame && $(BIN)/python -m pip install -q --force-reinstall --no-deps pygame-ce; fi
 	touch $(STAMP)
 
@@ -39,3 +40,15 @@ docs: $(STAMP)
 
 clean:
 	rm -rf $(VENV) build site *.egg-info src/*.egg-info
+
+# The built wheel installed into a new venv with pyproject.toml's ranges (not the lock), then
+# run: what `pip install socialdrive` gives a user (CI runs it after the tests)
+wheel-check:
+	rm -rf build/wheel-check && mkdir -p build/wheel-check
+	$(PY) -m venv build/wheel-check/venv
+	build/wheel-check/venv/bin/python -m pip install --quiet torch==2.13.0
+	build/wheel-check/venv/bin/python -m pip wheel --quiet --no-deps -w build/wheel-check .
+	build/wheel-check/venv/bin/python -m pip install --quiet build/wheel-check/socialdrive-*.whl
+	cd build/wheel-check && venv/bin/socialdrive --version
+	cd build/wheel-check && venv/bin/python -c "import socialdrive, gymnasium as gym; env = gym.make(socialdrive.ENV_ID); env.reset(seed=0); print('wheel-check: gym.make and reset work')"
+	cd build/wheel-check && venv/bin/socialdrive voi --preset us101 --episodes 20 --no-planners > /dev/null && echo "wheel-check: voi ran"

@@ -51,3 +51,38 @@ def test_the_package_is_typed():
     assert (Path(socialdrive.__file__).parent / "py.typed").is_file()
     data = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
     assert "py.typed" in data["package-data"]["socialdrive"]
+
+
+def _lock() -> dict[str, str]:
+    from packaging.utils import canonicalize_name
+
+    pins = {}
+    for line in (ROOT / "requirements-lock.txt").read_text().splitlines():
+        line = line.split("#", 1)[0].strip()
+        if line:
+            name, sep, ver = line.partition("==")
+            assert sep, f"requirements-lock.txt: {line!r} is not an exact pin"
+            pins[canonicalize_name(name)] = ver
+    return pins
+
+
+def test_the_lock_pins_every_dependency_within_its_range_and_python_is_not_capped():
+    """requirements-lock.txt (the set-up's constraints) pins each dependency of pyproject.toml
+    (the package's and the dev extra's) exactly, at a version its range admits; the ranges are
+    ranges, and requires-python has no upper cap."""
+    from packaging.requirements import Requirement
+    from packaging.utils import canonicalize_name
+    from packaging.version import Version
+
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    assert "<" not in project["requires-python"]
+    pins = _lock()
+    deps = [Requirement(d) for d in project["dependencies"]
+            + project["optional-dependencies"]["dev"]]
+    for req in deps:
+        name = canonicalize_name(req.name)
+        assert name in pins, f"{req.name}: not in requirements-lock.txt"
+        assert req.specifier.contains(Version(pins[name]), prereleases=True), \
+            f"{req.name}: the lock's {pins[name]} is outside pyproject.toml's {req.specifier}"
+    exact = [str(r) for r in deps if any(s.operator == "==" for s in r.specifier)]
+    assert not exact, f"exact pins belong in the lock, not pyproject.toml: {exact}"
