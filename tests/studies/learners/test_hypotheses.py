@@ -145,3 +145,47 @@ def test_table_writes_h1_h3_from_the_run_folders(tmp_path):
     r = CliRunner().invoke(app, ["table", "--runs", str(_fake), "--out", str(_fake)])
     assert r.exit_code == 0, r.output
     assert not (_fake / "hypotheses.md").exists()
+
+
+def test_the_us101_design_tests_h1_h2_h5_in_one_holm_family_of_six():
+    """With the aligned arms and the belief filter (docs/studies/us101.md): H1 DQN-YI-aligned -
+    DQN, H2 DQN-oracle-aligned - DQN, H5 DQN-YI-belief-aligned - DQN-YI-aligned, each on success
+    and collisions: six Welch tests (scipy's), Holm over the six (worked on them by hand); the
+    belief's share of the oracle's value beside DQN-YI's."""
+    base = [0.80, 0.82, 0.84, 0.86, 0.88]
+    col = [0.12, 0.10, 0.09, 0.08, 0.05]
+    arms = {"DQN": (base, col), "DQN-YI-aligned": ([s + 0.02 for s in base], col),
+            "DQN-oracle-aligned": ([s + 0.10 for s in base], [c - 0.05 for c in col]),
+            "DQN-YI-belief-aligned": ([s + 0.06 for s in base], col)}
+    per_run = _per_run({m: s for m, (s, _) in arms.items()}, {m: c for m, (_, c) in arms.items()})
+    per_run["DQN-YI"] = per_run["DQN"]  # a paper-design arm beside: the us101 design is chosen
+    r = analyse(per_run)
+    assert r["design"].belief == "DQN-YI-belief-aligned"
+    got = [(t["hypothesis"], t["method"], t["reference"], t["endpoint"]) for t in r["tests"]]
+    assert got == [(h, m, ref, e) for h, m, ref in (
+        ("H1", "DQN-YI-aligned", "DQN"), ("H2", "DQN-oracle-aligned", "DQN"),
+        ("H5", "DQN-YI-belief-aligned", "DQN-YI-aligned")) for e in ("success_rate",
+                                                              "collision_rate")]
+    for t in r["tests"]:
+        if t["endpoint"] == "success_rate":
+            a, b = arms[t["method"]][0], arms[t["reference"]][0]
+            assert t["p"] == pytest.approx(ttest_ind(a, b, equal_var=False).pvalue)
+    ps = [t["p"] for t in r["tests"]]
+    m, order = len(ps), sorted(range(len(ps)), key=lambda i: ps[i])
+    by_hand, running = [0.0] * m, 0.0
+    for rank, i in enumerate(order):  # Holm: the k-th smallest times (6 - k), never decreasing
+        running = max(running, min(1.0, (m - rank) * ps[i]))
+        by_hand[i] = running
+    assert [t["p_holm"] for t in r["tests"]] == pytest.approx(by_hand)
+    assert set(r["verdicts"]) == {"H1", "H2", "H5"}
+    # success: (YI - DQN) / (oracle - DQN) = 0.02 / 0.10; the belief's 0.06 / 0.10
+    assert r["shares"]["DQN-YI-aligned"]["success_rate"]["estimate"] == pytest.approx(0.2)
+    assert r["shares"]["DQN-YI-belief-aligned"]["success_rate"]["estimate"] == pytest.approx(0.6)
+    from socialdrive.studies.learners.hypotheses import csv_rows, render_markdown
+
+    md = render_markdown(r)
+    assert md.startswith("# H1-H5 (the pre-registration, docs/studies/us101.md)")
+    assert "over these six tests" in md and "(DQN-YI-belief-aligned - DQN) / " in md
+    assert sum(row["hypothesis"] == "H3" for row in csv_rows(r)) == 4
+    del per_run["DQN-YI-belief-aligned"]  # without the belief arm: the first experiment's
+    assert analyse(per_run) is None  # design, whose DQN-oracle is missing

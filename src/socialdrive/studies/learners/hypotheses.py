@@ -23,6 +23,7 @@ import csv
 import io
 import math
 from collections.abc import Collection, Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -32,6 +33,49 @@ from socialdrive.studies.learners.comparisons import welch_difference
 BASELINE, INFERRED, ORACLE = "DQN", "DQN-YI", "DQN-oracle"
 #: (hypothesis, method compared with DQN)
 COMPARISONS = (("H1", INFERRED), ("H2", ORACLE))
+
+
+@dataclass(frozen=True)
+class Design:
+    """The arms of a pre-registration's hypotheses: H1 `inferred` - `baseline`, H2 `oracle` -
+    `baseline`, H3 the share of H2 that `inferred` recovers; with `belief`, H5 `belief` -
+    `inferred` (one Holm family with H1 and H2) and the belief's share beside H3's."""
+
+    baseline: str = BASELINE
+    inferred: str = INFERRED
+    oracle: str = ORACLE
+    belief: str | None = None
+    page: str = "docs/studies/preregistered.md"
+
+    @property
+    def methods(self) -> tuple[str, ...]:
+        return tuple(m for m in (self.baseline, self.inferred, self.oracle, self.belief) if m)
+
+    @property
+    def comparisons(self) -> tuple[tuple[str, str, str], ...]:
+        """(hypothesis, method, the method it is compared with)."""
+        out = (("H1", self.inferred, self.baseline), ("H2", self.oracle, self.baseline))
+        return out + ((("H5", self.belief, self.inferred),) if self.belief else ())
+
+    @property
+    def title(self) -> str:
+        return "H1-H5" if self.belief else "H1-H3"
+
+
+#: the designs, in the order they are tried (`design_for`): the experiment on `us101` (the
+#: intention inputs aligned with the rows, the belief filter beside the network), then the
+#: first pre-registered experiment's
+DESIGNS = (
+    Design("DQN", "DQN-YI-aligned", "DQN-oracle-aligned", "DQN-YI-belief-aligned",
+           "docs/studies/us101.md"),
+    Design(),
+)
+
+
+def design_for(methods: Collection[str]) -> Design:
+    """The first of `DESIGNS` whose arms are all among `methods`, else the first pre-registered
+    experiment's (which `analysable` then finds wanting)."""
+    return next((d for d in DESIGNS if all(m in methods for m in d.methods)), DESIGNS[-1])
 #: (endpoint, the direction that supports the hypothesis: +1 more is better, -1 less)
 ENDPOINTS = (("success_rate", +1), ("collision_rate", -1))
 ALPHA = 0.05
@@ -93,16 +137,21 @@ def recovered_share(dqn: Sequence[float], inferred: Sequence[float], oracle: Seq
 MIN_SEEDS = 2  # per method of the three, for a Welch test
 
 
-def analysable(seeds: Mapping[str, Collection[Any]]) -> bool:
-    """Whether `analyse` has what it needs: DQN, DQN-YI and DQN-oracle with `MIN_SEEDS` seeds
-    or more each (`seeds[method]`: its seeds, or its per-seed summaries)."""
-    return all(len(seeds.get(m, ())) >= MIN_SEEDS for m in (BASELINE, INFERRED, ORACLE))
+def analysable(seeds: Mapping[str, Collection[Any]], design: Design | None = None) -> bool:
+    """Whether `analyse` has what it needs: the design's arms (`design_for` the methods when
+    None) with `MIN_SEEDS` seeds or more each (`seeds[method]`: its seeds, or its per-seed
+    summaries)."""
+    design = design_for(seeds) if design is None else design
+    return all(len(seeds.get(m, ())) >= MIN_SEEDS for m in design.methods)
 
 
-def analyse(per_run: Mapping[str, Mapping[int, Mapping[str, float]]]) -> dict[str, Any] | None:
-    """H1-H3 from the per-seed summaries (`per_run[method][seed]`), or None unless DQN, DQN-YI
-    and DQN-oracle each have two seeds or more."""
-    if not analysable(per_run):
+def analyse(per_run: Mapping[str, Mapping[int, Mapping[str, float]]],
+            design: Design | None = None) -> dict[str, Any] | None:
+    """The design's hypotheses (`design_for` the methods when None: H1-H3, or H1-H5 without
+    H4, which needs the planner's row) from the per-seed summaries (`per_run[method][seed]`),
+    or None unless every arm has two seeds or more."""
+    design = design_for(per_run) if design is None else design
+    if not analysable(per_run, design):
         return None
 
     def values(method: str, endpoint: str) -> list[float]:
@@ -110,35 +159,41 @@ def analyse(per_run: Mapping[str, Mapping[int, Mapping[str, float]]]) -> dict[st
         return [float(seeds[k][endpoint]) for k in sorted(seeds)]
 
     tests = []
-    for hyp, method in COMPARISONS:
+    for hyp, method, reference in design.comparisons:
         for endpoint, sign in ENDPOINTS:
-            t = welch_test(values(method, endpoint), values(BASELINE, endpoint))
-            tests.append({"hypothesis": hyp, "comparison": f"{method} - {BASELINE}",
-                          "method": method, "endpoint": endpoint, "sign": sign,
-                          "n_seeds": len(per_run[method]),
-                          "n_seeds_dqn": len(per_run[BASELINE]), **t})
+            t = welch_test(values(method, endpoint), values(reference, endpoint))
+            tests.append({"hypothesis": hyp, "comparison": f"{method} - {reference}",
+                          "method": method, "reference": reference, "endpoint": endpoint,
+                          "sign": sign, "n_seeds": len(per_run[method]),
+                          "n_seeds_dqn": len(per_run[reference]), **t})
     for t, p_adj in zip(tests, holm([t["p"] for t in tests]), strict=True):
         t["p_holm"] = p_adj
     verdicts = {}
-    for hyp, _ in COMPARISONS:
+    for hyp, _, _ in design.comparisons:
         succ, coll = (next(t for t in tests if t["hypothesis"] == hyp and t["endpoint"] == e)
                       for e, _ in ENDPOINTS)
         supported = (succ["difference"] > 0 and succ["p_holm"] < ALPHA and coll["lo"] <= 0)
         both = supported and coll["difference"] < 0 and coll["p_holm"] < ALPHA
         verdicts[hyp] = ("supported on both endpoints" if both
                          else "supported" if supported else "not supported")
-    h3 = {endpoint: recovered_share(values(BASELINE, endpoint), values(INFERRED, endpoint),
-                                    values(ORACLE, endpoint), sign)
-          for endpoint, sign in ENDPOINTS}
-    return {"tests": tests, "verdicts": verdicts, "h3": h3}
+    shares = {design.inferred: {}, **({design.belief: {}} if design.belief else {})}
+    for estimate, out in shares.items():
+        for endpoint, sign in ENDPOINTS:
+            out[endpoint] = recovered_share(values(design.baseline, endpoint),
+                                            values(estimate, endpoint),
+                                            values(design.oracle, endpoint), sign)
+    return {"tests": tests, "verdicts": verdicts, "h3": shares[design.inferred],
+            "shares": shares, "design": design}
 
 
 def render_markdown(result: Mapping[str, Any], header: str = "") -> str:
-    lines = ["# H1-H3 (the pre-registration, docs/studies/preregistered.md)", ""]
+    design: Design = result.get("design", Design())
+    lines = [f"# {design.title} (the pre-registration, {design.page})", ""]
     if header:
         lines += [header, ""]
+    count = {4: "four", 6: "six"}.get(len(result["tests"]), str(len(result["tests"])))
     lines += ["Difference of the means over seeds (points), Welch 95 % interval, Welch's "
-              "two-sided p, Holm's adjustment over these four tests (alpha 0.05).", "",
+              f"two-sided p, Holm's adjustment over these {count} tests (alpha 0.05).", "",
               "| hypothesis | comparison | endpoint | seeds | difference | Welch 95 % | p | "
               "Holm p |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     for t in result["tests"]:
@@ -149,20 +204,27 @@ def render_markdown(result: Mapping[str, Any], header: str = "") -> str:
     lines += ["", "Pre-registered rule: supported when the success difference is > 0 with Holm "
               "p < 0.05 and the collision interval is not above 0; on both endpoints when the "
               "collision difference is also < 0 with Holm p < 0.05.", ""]
-    lines += [f"- **{hyp}** ({method} vs {BASELINE}): {result['verdicts'][hyp]}"
-              for hyp, method in COMPARISONS]
-    lines += ["", f"H3, the share of the oracle's value DQN-YI recovers (means over seeds; "
+    lines += [f"- **{hyp}** ({method} vs {reference}): {result['verdicts'][hyp]}"
+              for hyp, method, reference in design.comparisons]
+    base, oracle = design.baseline, design.oracle
+    names = " and ".join(result.get("shares", {design.inferred: None}))
+    lines += ["", f"H3, the share of the oracle's value {names} recover"
+              f"{'s' if ' and ' not in names else ''} (means over seeds; "
               f"percentile bootstrap 95 % over seeds, {H3_RESAMPLES} resamples, seed {H3_SEED}, "
               f"over the resamples whose denominator is > 0). Interpreted only where H2 is "
               f"supported (H2 here: {result['verdicts']['H2']}).", "",
               "| endpoint | share | bootstrap 95 % | resamples with denominator > 0 |",
               "| --- | --- | --- | --- |"]
-    for endpoint, formula in (("collision_rate", "(DQN - DQN-YI) / (DQN - DQN-oracle)"),
-                              ("success_rate", "(DQN-YI - DQN) / (DQN-oracle - DQN)")):
-        r = result["h3"][endpoint]
-        est = "undefined (denominator <= 0)" if r["estimate"] is None else f"{r['estimate']:.2f}"
-        ci = "-" if r["lo"] is None else f"[{r['lo']:.2f}, {r['hi']:.2f}]"
-        lines.append(f"| {_endpoint(endpoint)}: {formula} | {est} | {ci} | {r['kept']:.1%} |")
+    for estimate, shares in result.get("shares", {design.inferred: result["h3"]}).items():
+        for endpoint, formula in (
+                ("collision_rate", f"({base} - {estimate}) / ({base} - {oracle})"),
+                ("success_rate", f"({estimate} - {base}) / ({oracle} - {base})")):
+            r = shares[endpoint]
+            est = ("undefined (denominator <= 0)" if r["estimate"] is None
+                   else f"{r['estimate']:.2f}")
+            ci = "-" if r["lo"] is None else f"[{r['lo']:.2f}, {r['hi']:.2f}]"
+            lines.append(f"| {_endpoint(endpoint)}: {formula} | {est} | {ci} | "
+                         f"{r['kept']:.1%} |")
     return "\n".join(lines) + "\n"
 
 
@@ -172,11 +234,16 @@ def csv_rows(result: Mapping[str, Any]) -> list[dict[str, Any]]:
              "estimate": t["difference"], "lo": t["lo"], "hi": t["hi"], "p_welch": t["p"],
              "p_holm": t["p_holm"], "supported": result["verdicts"][t["hypothesis"]],
              "bootstrap_kept": ""} for t in result["tests"]]
-    for endpoint, r in result["h3"].items():
-        rows.append({"hypothesis": "H3", "comparison": "recovered share", "endpoint": endpoint,
-                     "n_seeds": "", "n_seeds_dqn": "",
-                     **{k: "" if r[k] is None else r[k] for k in ("estimate", "lo", "hi")},
-                     "p_welch": "", "p_holm": "", "supported": "", "bootstrap_kept": r["kept"]})
+    design: Design = result.get("design", Design())
+    for estimate, shares in result.get("shares", {design.inferred: result["h3"]}).items():
+        label = ("recovered share" if estimate == design.inferred
+                 else f"recovered share ({estimate})")
+        for endpoint, r in shares.items():
+            rows.append({"hypothesis": "H3", "comparison": label, "endpoint": endpoint,
+                         "n_seeds": "", "n_seeds_dqn": "",
+                         **{k: "" if r[k] is None else r[k] for k in ("estimate", "lo", "hi")},
+                         "p_welch": "", "p_holm": "", "supported": "",
+                         "bootstrap_kept": r["kept"]})
     return rows
 
 

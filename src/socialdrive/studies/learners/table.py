@@ -33,15 +33,11 @@ from socialdrive.runs.run import find_runs
 from socialdrive.runs.trainers import check_methods, is_check, open_run, trainer_of
 from socialdrive.studies.learners.comparisons import render_by_intention, render_differences
 from socialdrive.studies.learners.hypotheses import (
-    BASELINE,
-    INFERRED,
     MIN_SEEDS,
-    ORACLE,
     analysable,
+    design_for,
     hypotheses_texts,
 )
-
-H_METHODS = (BASELINE, INFERRED, ORACLE)  # the methods H1-H3 compare
 
 #: the paper's Table II (5000 test episodes, one run, no intervals): collision %, success %,
 #: average reward, average speed (m/s)
@@ -294,8 +290,9 @@ def check_rerun(results_dir: str | Path, rows: Mapping[str, Iterable[int]], forc
             dropped.append(f"{path.name} rows {_seed_list(gone)}")
     if (out.hypotheses_csv.is_file() or out.hypotheses_md.is_file()) and not analysable(
             {m: list(seeds) for m, seeds in rows.items()}):
-        dropped.append(f"{out.hypotheses_md.name}/.csv (H1-H3 need {', '.join(H_METHODS)} with "
-                       f"{MIN_SEEDS} seeds or more each)")
+        design = design_for(rows)
+        dropped.append(f"{out.hypotheses_md.name}/.csv ({design.title} need "
+                       f"{', '.join(design.methods)} with {MIN_SEEDS} seeds or more each)")
     before = _declared(out) if declared is not None else None
     if before is not None and declared is not None:
         gone = [(m, k) for m, n in before.items() for k in range(n) if k >= declared.get(m, 0)]
