@@ -407,6 +407,34 @@ def table_cmd(
                   if files.ablations_csv.is_file() else ""))
 
 
+@app.command("endpoints")
+@exits_2_on_bad_input
+def endpoints_cmd(
+    results: Annotated[Path, typer.Option("--results", help="a results folder of reproduce "
+                                                            "(its runs/ and protocol.json)")],
+    scripted: Annotated[bool, typer.Option(
+        "--scripted/--no-scripted", help="also the scripted reference policies (the VOI "
+                                         "study's, the look-ahead planners included)")] = True,
+) -> None:
+    """Every evaluated run's endpoints on its folder's evaluation set, the time to merge and
+    the courtesy beside the rates, and the scripted policies on the same episodes; H4 (the
+    blind planner's success - the best learner's). Writes endpoints.md/.csv into --results."""
+    from socialdrive.provenance import provenance_header
+    from socialdrive.runs.folder import ResultsFiles
+    from socialdrive.studies.learners.endpoints import folder_settings, write_endpoints
+    from socialdrive.studies.voi.value import SCRIPTED_ROWS, scripted_endpoints
+
+    ev, model, runs = folder_settings(results)
+    with ResultsFiles(results).lock(), \
+            _exits_130_on_ctrl_c("rerun the same command: finished parts are cached"):
+        done = {}
+        for name in SCRIPTED_ROWS if scripted else ():
+            done[name] = scripted_endpoints(name, ev, results, model)
+            typer.echo(f"  {name}: success {done[name]['success_rate']:.2%}")
+        paths = write_endpoints(results, runs, ev, model, done, provenance_header(), typer.echo)
+    typer.echo(f"wrote {', '.join(str(p) for p in paths)}")
+
+
 def _named_paths(option: str, items: list[str]) -> dict[str, Path]:
     out: dict[str, Path] = {}
     for item in items:

@@ -216,6 +216,22 @@ def as_arrays(outcomes: Outcomes) -> EpisodeArrays:
 def _batch_outcomes(name: str, s: VoiSettings, model: IntentModel,
                     progress: Progress) -> EpisodeArrays:
     from socialdrive.sim.batch.episodes import iter_batch_episodes
+
+    policy = batch_policy(name, s, model)
+    out, at = EpisodeArrays(s.episodes), 0
+    for part in iter_batch_episodes(policy, s.episodes, config=s.config, seed=s.seed):
+        at = out.put(at, part)
+        progress.update(len(part), policy=name)
+    return out
+
+
+def batch_policy(name: str, s: VoiSettings, model: IntentModel,
+                 every_episode: bool = False) -> Any:
+    """The policy `name` of the VOI's set (`s.policies`) on the batch backend: a gap rule's
+    name (`iter_batch_episodes` makes its kernel) or a callable of the batch vector env
+    (`estimate`, `estimate-belief`, a policy of your own, the planners, their copies drawn
+    from the stream [s.seed, 2, planner]). `every_episode`: the planners plan every episode of
+    an env (the VOI's runners count each env's first only, and the planners skip the rest)."""
     from socialdrive.sim.batch.policies import policy_state
 
     policy: Any = name
@@ -244,12 +260,9 @@ def _batch_outcomes(name: str, s: VoiSettings, model: IntentModel,
 
         # the blind and informed copies' draws from their own stream [seed, 2, planner]
         policy = LookAheadPlanner(name, s.planner_settings(),
-                                  seed=np.random.SeedSequence([s.seed, 2, PLANNERS.index(name)]))
-    out, at = EpisodeArrays(s.episodes), 0
-    for part in iter_batch_episodes(policy, s.episodes, config=s.config, seed=s.seed):
-        at = out.put(at, part)
-        progress.update(len(part), policy=name)
-    return out
+                                  seed=np.random.SeedSequence([s.seed, 2, PLANNERS.index(name)]),
+                                  first_episode_only=not every_episode)
+    return policy
 
 
 def _highway_outcomes(name: str, s: VoiSettings, model: IntentModel,
@@ -560,3 +573,49 @@ def format_voi(s: VoiSettings, results: Mapping[str, Outcomes] | VoiSummary) -> 
                      "success(planner-informed) - success(planner-blind), paired bootstrap: the "
                      "intention's value to the look-ahead planner)")
     return "\n".join(lines)
+
+
+#: the policies `scripted_endpoints` plays as rows beside the learners' (the VOI's own)
+SCRIPTED_ROWS = VOI_POLICIES
+
+
+def scripted_endpoints(name: str, ev, folder, model: str | None = None,
+                       progress: bool = False) -> dict[str, float]:
+    """The policy `name`'s `evaluate.endpoint_summary` on a learner's evaluation set `ev`
+    (`EvalSettings`, batch backend: the episodes `evaluate_policy` plays, every episode of each
+    env planned), cached in `folder/scripted/<name>.json` (keyed by the settings)."""
+    import json
+    from pathlib import Path
+
+    from socialdrive.atomic import atomic_write_text
+    from socialdrive.intent import load_default_model
+    from socialdrive.intent.model_io import load_model
+    from socialdrive.provenance import git_revision
+    from socialdrive.runs.evaluate import endpoint_summary, evaluate_policy
+    from socialdrive.runs.run import eval_key
+    from socialdrive.sim.batch.policies import make_batch_policy
+
+    if ev.backend != "batch":
+        raise ValueError(f"the scripted policies play on the batch backend, not {ev.backend!r}")
+    s = VoiSettings(episodes=ev.episodes, config=dict(ev.env_config), seed=ev.seed)
+    key = {**eval_key(ev, model, ""), "policy": name,
+           "planner": [s.planner_copies, s.planner_horizon]}
+    key.pop("policy_sha256")
+    path = Path(folder) / "scripted" / f"{name}.json"
+    if path.is_file():
+        cached = json.loads(path.read_text())
+        if cached.get("settings") == key:
+            return cached["summary"]
+    intent = load_default_model("sim") if model is None else load_model(model)
+    policy = batch_policy(name, s, intent, every_episode=True)
+    if isinstance(policy, str):  # a gap rule: its kernel, as `iter_batch_episodes` makes it
+        kernel = make_batch_policy(policy, seed=np.random.SeedSequence([ev.seed, 1]))
+        policy = lambda venv: kernel(venv.sim)  # noqa: E731
+    rows = evaluate_policy(None, "DQN", ev.episodes, ev.num_envs, "batch", ev.env_config,
+                           None, ev.seed, progress, state_policy=policy, label=name)
+    summary = endpoint_summary(rows)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(path, json.dumps({"policy": name, "settings": key, "summary": summary,
+                                        "revision": git_revision()},
+                                       indent=1, sort_keys=True) + "\n")
+    return summary

@@ -1,0 +1,185 @@
+"""The endpoints beyond Table II's, for every learner's seed and every scripted policy on the
+evaluation set, and H4 (docs/studies/us101.md).
+
+Each run's policy is played again on its folder's evaluation set (`evaluate.evaluate_policy`:
+the same episodes as its eval_batch.json, whose success and collision rates it must give again
+exactly, else it is refused), now with each episode's time to the lane change and courtesy
+measure (the VOI study's definitions); the scripted reference policies of the VOI study
+(`voi.value.batch_policy`: the gap rules, the estimates, the look-ahead planners) are played on
+the same episodes. Per learner: the mean over seeds with a Student-t 95 % interval
+(`evaluate.pool_seeds`); per scripted policy: Wilson intervals for the rates, bootstrap for
+the means (`evaluate.summarise`). Cached: `endpoints_batch.json` beside each run (keyed as its
+evaluation: the policy file's sha256 and the settings), `scripted/<policy>.json` in the
+results folder (keyed by the settings and the planners' settings).
+
+H4: the gap `planner-blind`'s success - the best learner's mean success (the method with the
+highest mean over its seeds), in points, with a normal 95 % interval from the learner's
+standard error over seeds and the planner's binomial one over its episodes, in quadrature.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from socialdrive.atomic import atomic_write_text
+from socialdrive.intervals import Z95
+from socialdrive.provenance import git_revision
+from socialdrive.runs.evaluate import (
+    ENDPOINT_MEANS,
+    EVAL_SEED,
+    EvalSettings,
+    endpoint_summary,
+    evaluate_policy,
+    pool_seeds,
+)
+from socialdrive.runs.folder import file_sha256
+from socialdrive.runs.run import Run, eval_key
+
+#: the blind planner H4 measures the learners against
+PLANNER = "planner-blind"
+#: the rates of the table, in its order
+RATES = ("success_rate", "collision_rate", "neither_rate")
+
+
+def run_endpoints(run: Run, ev: EvalSettings, model: str | None = None,
+                  progress: bool = False) -> dict[str, float]:
+    """The run's `endpoint_summary` on the evaluation set `ev` (cached beside the run). Its
+    rates must equal its evaluation's (eval_<backend>.json): ValueError naming the run if not."""
+    from socialdrive.agents.methods import load_agent
+
+    path = run.dir / f"endpoints_{ev.backend}.json"
+    key = eval_key(ev, model, file_sha256(run.policy))
+    if path.is_file():
+        cached = json.loads(path.read_text())
+        if cached.get("settings") == key:
+            return cached["summary"]
+    evaluation = run.evaluation(ev, model)
+    if evaluation is None:
+        raise ValueError(f"{run.dir}: no evaluation with these settings to check the endpoints "
+                         f"against; run reproduce (or evaluate --run) first")
+    rows = evaluate_policy(load_agent(run.policy), run.method, ev.episodes, ev.num_envs,
+                           ev.backend, ev.env_config, model, ev.seed, progress)
+    summary = endpoint_summary(rows)
+    for rate in RATES:
+        if summary[rate] != evaluation["summary"][rate]:
+            raise ValueError(f"{run.dir}: the endpoints' {rate} {summary[rate]} is not its "
+                             f"evaluation's {evaluation['summary'][rate]}: not the same episodes")
+    atomic_write_text(path, json.dumps({"method": run.method, "settings": key,
+                                        "summary": summary, "revision": git_revision()},
+                                       indent=1, sort_keys=True) + "\n")
+    return summary
+
+
+def h4_gap(planner: Mapping[str, float], learners: Mapping[str, Sequence[float]]
+           ) -> dict[str, Any]:
+    """H4: `planner`'s success rate (its summary) minus the best learner's mean (learners:
+    method -> per-seed success rates), with the normal interval of the two standard errors in
+    quadrature (the learner's over seeds, the planner's binomial over its episodes)."""
+    best = max(learners, key=lambda m: float(np.mean(learners[m])))
+    x = np.asarray(learners[best], dtype=float)
+    se_l = float(x.std(ddof=1) / math.sqrt(x.size)) if x.size > 1 else 0.0
+    p, n = float(planner["success_rate"]), int(planner["episodes"])
+    se_p = math.sqrt(p * (1 - p) / n)
+    gap = p - float(x.mean())
+    half = Z95 * math.hypot(se_l, se_p)
+    return {"best": best, "seeds": int(x.size), "gap": gap, "lo": gap - half, "hi": gap + half,
+            "planner": p, "learner": float(x.mean()), "closed": gap - half <= 0}
+
+
+def endpoints_table(per_method: Mapping[str, Sequence[Mapping[str, float]]],
+                    scripted: Mapping[str, Mapping[str, float]], header: str = ""
+                    ) -> tuple[str, str]:
+    """endpoints.md and endpoints.csv: a row per learner (the mean over its seeds, Student-t
+    95 %) and per scripted policy (its episodes), then H4."""
+    keys = [*RATES, *(k for k, _, _ in ENDPOINT_MEANS)]
+    rows = [(m, len(seeds), pool_seeds(list(seeds), keys)) for m, seeds in per_method.items()]
+    rows += [(name, 0, s) for name, s in scripted.items()]
+    labels = ["success %", "collision %", "missed merge %", *(lab for _, _, lab in ENDPOINT_MEANS)]
+    md = ["# The endpoints on the evaluation set (docs/studies/us101.md)", ""]
+    if header:
+        md += [header, ""]
+    md += ["Learners: the mean over seeds (Student-t 95 % over seeds); scripted policies: their "
+           "episodes (Wilson 95 % for rates, bootstrap for means). Time to merge and courtesy "
+           "over the episodes with a lane change.", "",
+           "| policy | seeds | " + " | ".join(labels) + " |",
+           "| --- | --- | " + " | ".join("---" for _ in labels) + " |"]
+    csv_lines = ["policy,seeds," + ",".join(f"{k},{k}_lo,{k}_hi" for k in keys)]
+    for name, n_seeds, s in rows:
+        cells = []
+        for k in keys:
+            scale = 100.0 if k in RATES else 1.0
+            cells.append(f"{scale * s[k]:.2f} [{scale * s[f'{k}_lo']:.2f}, "
+                         f"{scale * s[f'{k}_hi']:.2f}]")
+        md.append(f"| {name} | {n_seeds or 'scripted'} | " + " | ".join(cells) + " |")
+        csv_lines.append(f"{name},{n_seeds}," + ",".join(
+            f"{s[k]!r},{s[f'{k}_lo']!r},{s[f'{k}_hi']!r}" for k in keys))
+    if PLANNER in scripted and per_method:
+        h = h4_gap(scripted[PLANNER], {m: [float(x["success_rate"]) for x in seeds]
+                                       for m, seeds in per_method.items()})
+        md += ["", f"**H4** (the gap to close): {PLANNER} {100 * h['planner']:.2f} % success - "
+               f"the best learner, {h['best']} ({h['seeds']} seeds), {100 * h['learner']:.2f} % "
+               f"= {100 * h['gap']:+.2f} [{100 * h['lo']:+.2f}, {100 * h['hi']:+.2f}] points "
+               f"(normal 95 %: the seeds' and the planner's standard errors in quadrature): "
+               f"{'closed' if h['closed'] else 'open'}."]
+        csv_lines.append(f"H4 {h['best']},{h['seeds']},{h['gap']!r},{h['lo']!r},{h['hi']!r}"
+                         + "," * (3 * len(keys) - 3))
+    return "\n".join(md) + "\n", "\n".join(csv_lines) + "\n"
+
+
+def write_endpoints(results_dir: str | Path, runs: Mapping[str, Sequence[int]],
+                    ev: EvalSettings, model: str | None = None,
+                    scripted: Mapping[str, Mapping[str, float]] | None = None,
+                    header: str = "", log=print) -> list[Path]:
+    """Every run's endpoints (`run_endpoints`) and the scripted policies' (their summaries,
+    `scripted`: the VOI study plays them, `voi.value.scripted_endpoints`) into
+    `results_dir/endpoints.md` and `.csv`."""
+    from socialdrive.runs.trainers import open_run
+
+    folder = Path(results_dir)
+    per_method: dict[str, list[dict[str, float]]] = {}
+    for method, seeds in runs.items():
+        for k in seeds:
+            per_method.setdefault(method, []).append(
+                run_endpoints(open_run(folder / "runs", method, k), ev, model))
+        log(f"  {method}: {len(seeds)} seeds")
+    md, csv = endpoints_table(per_method, dict(scripted or {}), header)
+    out = [folder / "endpoints.md", folder / "endpoints.csv"]
+    atomic_write_text(out[0], md)
+    atomic_write_text(out[1], csv)
+    return out
+
+
+def folder_settings(results_dir: str | Path) -> tuple[EvalSettings, str | None,
+                                                      dict[str, list[int]]]:
+    """A results folder of `reproduce`: its evaluation settings and model (protocol.json) and
+    its runs evaluated with them (method -> seeds)."""
+    from socialdrive.runs.folder import ResultsFiles
+    from socialdrive.runs.run import find_runs
+    from socialdrive.runs.trainers import open_run
+
+    files = ResultsFiles(results_dir)
+    if not files.protocol.is_file():
+        raise ValueError(f"{files.dir}: no protocol.json (a folder `reproduce --out` wrote)")
+    settings = json.loads(files.protocol.read_text()).get("settings") or {}
+    try:
+        ev = EvalSettings(int(settings["eval_episodes"]), int(settings["eval_num_envs"]),
+                          "batch", env_config=dict(settings.get("env_config") or {}))
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ValueError(f"{files.protocol}: no evaluation settings ({exc})") from None
+    model = settings.get("model")
+    runs = {m: sorted(k for k in seeds if open_run(files.runs, m, k).evaluation(ev, model))
+            for m, seeds in find_runs(files.runs).items()}
+    runs = {m: k for m, k in runs.items() if k}
+    if not runs:
+        raise ValueError(f"{files.runs}: no run evaluated with the folder's settings yet")
+    return ev, model, runs
+
+
+__all__ = ["EVAL_SEED", "endpoints_table", "folder_settings", "h4_gap", "run_endpoints",
+           "write_endpoints"]
