@@ -42,7 +42,7 @@ from socialdrive.bounds import POSITIVE_INTEGER, check_bounds
 from socialdrive.features.evidence import state_keys_of, step_values
 from socialdrive.intent.model import IntentModel
 from socialdrive.intent.posterior import posterior_yield
-from socialdrive.sim.belief import BeliefFilter, BeliefSettings
+from socialdrive.sim.belief import BeliefSettings
 from socialdrive.sim.constants import INTERACTION_KEYS, INTERACTION_STATE_KEYS, TV
 
 
@@ -245,33 +245,74 @@ class _PerTVObservation(_ExtendedObservation):
                                                    rows))
 
 
-class IntentionObservation(_PerTVObservation):
+class EstimateObservation(_PerTVObservation):
+    """DQN-YI's state with any intention estimator (`agents.estimators`): the flat Kinematics
+    observation and the estimator's P(yield) of each TV, TV j's at column base_dim + j; with
+    `aligned`, a (flag, P(yield)) pair per Kinematics row (`align_to_rows`). The estimator is
+    reset for these envs and the scenario (`config`, by default the env's), asked once per step
+    with `info["interaction"]`'s keys it reads (the envs whose episode has just begun marked
+    fresh), and an ended episode's `final_obs` carries its `peek` (the estimate after the last
+    step, the next episode's state kept)."""
+
+    def __init__(self, env: VectorEnv, estimator: Any, tv_count: int | None = None,
+                 aligned: bool = False, config: Mapping[str, Any] | None = None) -> None:
+        from socialdrive.agents.estimators import _is_estimator
+
+        if not _is_estimator(estimator):
+            raise ValueError(f"{type(self).__name__} needs an estimator (keys, reset, "
+                             f"estimate: socialdrive.agents.estimators), got "
+                             f"{type(estimator).__name__}")
+        super().__init__(env, tv_count, aligned)
+        self.estimator = estimator
+        self.keys = tuple(estimator.keys)
+        estimator.reset(self.num_envs, self.tv_count, env_config(env) if config is None else config)
+        self._fresh = np.ones(self.num_envs, dtype=bool)
+        self.where = type(self).__name__
+
+    def _on_reset(self, done: np.ndarray) -> None:
+        self._fresh |= done
+
+    def _state(self, info: dict[str, Any], where: str) -> dict[str, np.ndarray]:
+        return _interaction(info, self.num_envs, where, self.tv_count, self.keys)
+
+    def _current(self, obs, infos):
+        from socialdrive.agents.estimators import checked
+
+        state = self._state(infos, self.where)
+        p = checked(self.estimator.estimate(state, self._fresh.copy()),
+                    (self.num_envs, self.tv_count), self.estimator)
+        self._fresh[:] = False
+        return np.concatenate([obs, self._extra(p, infos, self.where).astype(np.float32)],
+                              axis=1)
+
+    def _final(self, final_obs, final_info, done):
+        from socialdrive.agents.estimators import checked, peek
+
+        where = f"{self.where} (final_info)"
+        with np.errstate(all="ignore"):  # the envs that did not end hold zeros there
+            p = np.asarray(peek(self.estimator, self._state(final_info, where), self.num_envs),
+                           dtype=np.float64).reshape(self.num_envs, self.tv_count)
+        p = np.where(done[:, None], p, 0.0)
+        checked(p[done], (int(done.sum()), self.tv_count), self.estimator)
+        p = self._extra(p, final_info, where, rows=done)
+        return np.concatenate([final_obs, np.where(done[:, None], p, 0.0).astype(np.float32)],
+                              axis=1)
+
+
+class IntentionObservation(EstimateObservation):
     """DQN-YI's state: the flat Kinematics observation and P(yield) of the TV, in [0, 1]; with a
     stream of k TVs, P(yield) of each, TV j's (pair AV-TV j) at column base_dim + j. With
-    `aligned`, a (flag, P(yield)) pair per Kinematics row instead (`align_to_rows`)."""
+    `aligned`, a (flag, P(yield)) pair per Kinematics row instead (`align_to_rows`). The
+    estimator is the intention model's network (`estimators.NetworkEstimator`)."""
 
     def __init__(self, env: VectorEnv, model: IntentModel, tv_count: int | None = None,
                  aligned: bool = False) -> None:
+        from socialdrive.agents.estimators import NetworkEstimator
+
         if not isinstance(model, IntentModel):
             raise ValueError(f"IntentionObservation needs an IntentModel, got {type(model).__name__}")
         self.model = model
-        super().__init__(env, tv_count, aligned)
-
-    def _p(self, info: dict[str, Any], where: str) -> np.ndarray:
-        """(num_envs, tv_count)"""
-        p = yield_probability(self.model, _interaction(info, self.num_envs, where, self.tv_count,
-                                                       state_keys(self.model)))
-        return p.reshape(self.num_envs, self.tv_count)
-
-    def _current(self, obs, infos):
-        p = self._p(infos, "IntentionObservation").astype(np.float32)
-        return np.concatenate([obs, self._extra(p, infos, "IntentionObservation")], axis=1)
-
-    def _final(self, final_obs, final_info, done):
-        where = "IntentionObservation (final_info)"
-        p = self._extra(self._p(final_info, where), final_info, where, rows=done)
-        return np.concatenate([final_obs, np.where(done[:, None], p, 0.0).astype(np.float32)],
-                              axis=1)
+        super().__init__(env, NetworkEstimator(model), tv_count, aligned)
 
 
 def env_config(env: VectorEnv) -> Mapping[str, Any]:
@@ -286,41 +327,22 @@ def env_config(env: VectorEnv) -> Mapping[str, Any]:
     return config
 
 
-class BeliefObservation(_PerTVObservation):
+class BeliefObservation(EstimateObservation):
     """DQN-YI-belief's state: the flat Kinematics observation and the belief filter's P(yield)
-    of each TV (`socialdrive.sim.belief.BeliefFilter`), TV j's at column base_dim + j (DQN-YI's
-    place for the network's); with `aligned`, a (flag, P(yield)) pair per Kinematics row, as
-    DQN-YI-aligned's. The filter is updated once per step from `info["interaction"]`;
-    an env whose episode ended starts its next one at the prior, and its `final_obs` carries
-    the belief after its last step (`BeliefFilter.peek`, the filter of the next episode kept)."""
+    of each TV (`socialdrive.sim.belief.BeliefFilter`, `estimators.BeliefEstimator`), TV j's at
+    column base_dim + j (DQN-YI's place for the network's); with `aligned`, a (flag, P(yield))
+    pair per Kinematics row, as DQN-YI-aligned's. The filter is updated once per step from
+    `info["interaction"]`; an env whose episode ended starts its next one at the prior, and its
+    `final_obs` carries the belief after its last step (`BeliefFilter.peek`, the filter of the
+    next episode kept)."""
 
     def __init__(self, env: VectorEnv, tv_count: int | None = None,
                  settings: BeliefSettings | None = None,
                  config: Mapping[str, Any] | None = None, aligned: bool = False) -> None:
-        super().__init__(env, tv_count, aligned)
-        self.filter = BeliefFilter(env_config(env) if config is None else config, self.num_envs,
-                                   self.tv_count, settings or BeliefSettings())
-        self._fresh = np.ones(self.num_envs, dtype=bool)
+        from socialdrive.agents.estimators import BeliefEstimator
 
-    def _on_reset(self, done: np.ndarray) -> None:
-        self._fresh |= done
-
-    def _state(self, info: dict[str, Any], where: str) -> dict[str, np.ndarray]:
-        return _interaction(info, self.num_envs, where, self.tv_count, INTERACTION_STATE_KEYS)
-
-    def _current(self, obs, infos):
-        p = self.filter.update(self._state(infos, "BeliefObservation"), self._fresh)
-        self._fresh[:] = False
-        return np.concatenate([obs, self._extra(p, infos, "BeliefObservation")
-                               .astype(np.float32)], axis=1)
-
-    def _final(self, final_obs, final_info, done):
-        where = "BeliefObservation (final_info)"
-        with np.errstate(all="ignore"):  # the envs that did not end hold zeros there
-            p = self.filter.peek(self._state(final_info, where))
-        p = self._extra(np.where(done[:, None], p, 0.0), final_info, where, rows=done)
-        return np.concatenate([final_obs, np.where(done[:, None], p, 0.0).astype(np.float32)],
-                              axis=1)
+        super().__init__(env, BeliefEstimator(settings), tv_count, aligned, config)
+        self.filter = self.estimator.filter
 
 
 def _intention_flag(info: dict[str, Any], n: int, where: str, tv_count: int = 1,
@@ -386,3 +408,44 @@ class HistoryObservation(_ExtendedObservation):
         h = np.roll(self._hist, 1, axis=1)
         h[:, 0] = final_obs
         return h.reshape(self.num_envs, -1)
+
+
+class EstimateWrapper(gym.Wrapper):
+    """`EstimateObservation` for one env (`gym.make(socialdrive.ENV_ID)`): the flat Kinematics
+    observation and the estimator's P(yield) of each TV (with `aligned`, a (flag, P(yield))
+    pair per row), the very numbers the vector wrapper gives env by env. The estimator sees one
+    env (`reset(1, tv_count, config)`); a reset marks it fresh."""
+
+    def __init__(self, env: gym.Env, estimator: Any, aligned: bool = False) -> None:
+        from socialdrive.agents.estimators import _is_estimator
+
+        super().__init__(env)
+        if not _is_estimator(estimator):
+            raise ValueError(f"EstimateWrapper needs an estimator, got {type(estimator).__name__}")
+        config = env.unwrapped.config
+        self.tv_count = int(config["tv_count"])
+        self.rows_count, self.aligned = int(np.prod(env.observation_space.shape[:1])), aligned
+        self.base_dim = int(np.prod(env.observation_space.shape))
+        self.estimator, self.keys = estimator, tuple(estimator.keys)
+        estimator.reset(1, self.tv_count, config)
+        dim = self.base_dim + (2 * self.rows_count if aligned else self.tv_count)
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (dim,), np.float32)
+
+    def _observe(self, obs, info, fresh: bool) -> np.ndarray:
+        from socialdrive.agents.estimators import checked
+
+        state = _interaction(info, 1, "EstimateWrapper", self.tv_count, self.keys)
+        p = checked(self.estimator.estimate(state, np.array([fresh])), (1, self.tv_count),
+                    self.estimator)
+        if self.aligned:
+            p = align_to_rows(p, observed_rows(info, 1, self.rows_count, "EstimateWrapper"))
+        flat = np.asarray(obs, dtype=np.float32).reshape(-1)
+        return np.concatenate([flat, np.asarray(p, dtype=np.float32).reshape(-1)])
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        return self._observe(obs, info, True), info
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        return self._observe(obs, info, False), reward, terminated, truncated, info

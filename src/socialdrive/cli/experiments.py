@@ -14,6 +14,7 @@ from socialdrive.agents.methods import ABLATIONS, EXTENSIONS, PAPER_METHODS
 from socialdrive.cli.apps import app, bench_app
 from socialdrive.cli.errors import exits_2_on_bad_input
 from socialdrive.cli.options import (
+    ESTIMATOR_HELP,
     MODEL_HELP,
     PRESETS_LISTED,
     env_config_overrides,
@@ -164,6 +165,10 @@ def evaluate_cmd(
     config: Annotated[str | None, typer.Option(
         help="JSON object of env config overrides (--policy only: a run folder's policy is "
              "evaluated in the world it was trained in)")] = None,
+    estimator: Annotated[str | None, typer.Option(
+        "--estimator", help=f"with --policy and a DQN-YI method: the intention estimator whose "
+                            f"P(yield) the policy sees ({ESTIMATOR_HELP}); nothing is written "
+                            f"into a run folder")] = None,
 ) -> None:
     """Evaluate a saved policy on the evaluation seeds; print the metrics with 95 % intervals.
 
@@ -182,14 +187,24 @@ def evaluate_cmd(
 
     if (policy is None) == (run is None):
         raise ValueError("give one of --policy (a policy file) and --run (a run folder)")
+    if estimator is not None and run is not None:
+        raise ValueError("--estimator: a run folder is evaluated with its own P(yield); give "
+                         "--policy FILE --estimator SPEC (nothing is written into the run)")
+    own = None
+    if estimator is not None:
+        from socialdrive.agents.estimators import load_estimator
+
+        own = load_estimator(estimator)
     if policy is not None and _is_external(policy):
-        _evaluate_external(str(policy), method, episodes, num_envs, backend, model, out, config)
+        _evaluate_external(str(policy), method, episodes, num_envs, backend, model, out, config,
+                           own)
         return
     files = RunFiles.at(run if run is not None else policy.parent)  # type: ignore[union-attr]
     if run is not None:
         policy = files.policy
     assert policy is not None
-    in_run = files.is_run() and policy.resolve() == files.policy.resolve()
+    in_run = (files.is_run() and policy.resolve() == files.policy.resolve()
+              and own is None)
     if run is not None and not in_run:
         raise ValueError(f"--run {run}: not a run folder (no {files.manifest.name})")
     check_outputs({"--out": out}, {"--policy": policy, "--model": model})
@@ -205,7 +220,7 @@ def evaluate_cmd(
         trained = Run(files, meth.name).settings
         env_config = dict(trained.get("env_config") or {})
         model_path = model_path or trained.get("model")
-    probe = make_method_env(meth, 1, backend, env_config, model_path)
+    probe = make_method_env(meth, 1, backend, env_config, model_path, estimator=own)
     try:  # the observation this method gives: a policy of another observation is refused
         check_policy_method(agent, meth, policy, probe.single_observation_space.shape)
     finally:
@@ -218,8 +233,11 @@ def evaluate_cmd(
                                   model_path, progress=True, load=lambda: agent)
             summary = result["summary"]
         else:
+            if own is not None:  # (the probe reset it for one env; the evaluation's own)
+                own = load_estimator(estimator)
             summary = summarise(evaluate_policy(agent, method, episodes, num_envs, backend,
-                                                env_config, model_path, progress=True))
+                                                env_config, model_path, progress=True,
+                                                estimator=own))
     for m in ("collision_rate", "success_rate", "neither_rate"):
         typer.echo(f"{m}={summary[m]:.4f} [{summary[m + '_lo']:.4f}, {summary[m + '_hi']:.4f}]")
     for m in ("avg_reward", "avg_speed"):
@@ -242,7 +260,8 @@ def _is_external(policy: Path) -> bool:
 
 
 def _evaluate_external(spec: str, method: str, episodes: int, num_envs: int, backend: str,
-                       model: Path | None, out: Path | None, config: str | None) -> None:
+                       model: Path | None, out: Path | None, config: str | None,
+                       estimator=None) -> None:
     """`evaluate --policy module:attribute|model.zip`: the project's evaluation episodes,
     printed as a run's are; nothing is written into a run folder."""
     from socialdrive.atomic import atomic_write_text
@@ -254,7 +273,7 @@ def _evaluate_external(spec: str, method: str, episodes: int, num_envs: int, bac
     with _exits_130_on_ctrl_c("nothing was written"):
         summary = score(policy, None, episodes, num_envs, backend,
                         env_config_overrides(None, config), method,
-                        str(model) if model else None, progress=True)
+                        str(model) if model else None, progress=True, estimator=estimator)
     for m in ("collision_rate", "success_rate", "neither_rate"):
         typer.echo(f"{m}={summary[m]:.4f} [{summary[m + '_lo']:.4f}, {summary[m + '_hi']:.4f}]")
     for m in ("avg_reward", "avg_speed"):

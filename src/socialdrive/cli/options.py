@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from socialdrive.agents.estimators import ESTIMATORS
 from socialdrive.intent.default_models import DEFAULT_MODELS
 from socialdrive.sim.config import PRESETS
 from socialdrive.sim.policies import SCRIPTED_POLICIES
@@ -17,6 +18,9 @@ POLICIES_LISTED = ", ".join(SCRIPTED_POLICIES)
 #: what every --model option takes: a packaged model's name (`intent.default_models`) or a path
 MODEL_NAMES = ", ".join(DEFAULT_MODELS)
 MODEL_HELP = f"a packaged model ({MODEL_NAMES}) or a model JSON file"
+#: what every --estimator option takes (`agents.estimators.load_estimator`)
+ESTIMATOR_HELP = (f"{', '.join(ESTIMATORS)}, a packaged model's network ({MODEL_NAMES}), a model "
+                  f"JSON file, or module:attribute for your own")
 
 
 def packaged_or_path(value: Path | None) -> Path | None:

@@ -10,7 +10,12 @@ import typer
 
 from socialdrive.cli.apps import app
 from socialdrive.cli.errors import exits_2_on_bad_input
-from socialdrive.cli.options import MODEL_HELP, env_config_overrides, packaged_or_path
+from socialdrive.cli.options import (
+    ESTIMATOR_HELP,
+    MODEL_HELP,
+    env_config_overrides,
+    packaged_or_path,
+)
 from socialdrive.studies.voi.names import BLIND, ESTIMATES, PLANNERS, REFERENCES
 
 #: `socialdrive.studies.voi.value.MAX_EPISODES` (not imported here: the CLI imports the
@@ -65,6 +70,10 @@ def voi_cmd(
                          "episodes (repeatable; batch): module:attribute (a callable obs -> "
                          "actions, an SB3 model or an agent) or an SB3 model's .zip, seeing the "
                          "Kinematics observation")] = None,
+    estimator: Annotated[list[str] | None, typer.Option(
+        "--estimator", help=f"an intention estimator played as estimate's gap rule on its "
+                            f"P(yield), a row estimate[SPEC] beside the references (repeatable; "
+                            f"batch): {ESTIMATOR_HELP}")] = None,
 ) -> None:
     # the help: VOI_HELP
     from socialdrive.outputs import check_outputs
@@ -92,11 +101,16 @@ def voi_cmd(
         from socialdrive.runs.external import load_policy_spec
 
         extra = tuple((spec, load_policy_spec(spec)) for spec in policy)
+    estimators = ()
+    if estimator:
+        from socialdrive.agents.estimators import load_estimator
+
+        estimators = tuple((spec, load_estimator(spec)) for spec in estimator)
     settings = VoiSettings(episodes=episodes, backend=backend,
                            config=env_config_overrides(preset, config), seed=seed,
                            threshold=threshold, model=loaded, planners=planners,
                            planner_copies=planner_copies, planner_horizon=planner_horizon,
-                           extra=extra)
+                           extra=extra, estimators=estimators)
     header = provenance_header()  # the revision that runs, not the one there when it ends
     summary = summarise_voi(settings, run_voi(settings))
     typer.echo(header + format_voi(settings, summary))

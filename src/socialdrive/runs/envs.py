@@ -10,6 +10,7 @@ from gymnasium.vector import VectorEnv
 from socialdrive.agents.methods import Method, ObservationKind, method_of_feature_set
 from socialdrive.agents.observations import (
     BeliefObservation,
+    EstimateObservation,
     FlatObservation,
     HistoryObservation,
     IntentionObservation,
@@ -85,8 +86,17 @@ def resolve_model(method: Method, model: str | os.PathLike[str] | IntentModel | 
                      + (f": that is method {other.name}" if other is not None else ""))
 
 
-def wrap_observation(env: VectorEnv, method: Method, model: IntentModel | None) -> VectorEnv:
+def wrap_observation(env: VectorEnv, method: Method, model: IntentModel | None,
+                     estimator: Any = None) -> VectorEnv:
+    """`env` with `method`'s observation; `estimator` (`agents.estimators`): for a method that
+    shows P(yield) (DQN-YI, DQN-YI-belief and their aligned forms), the estimator whose P(yield)
+    it sees in place of its own."""
     kind = method.observation.kind
+    if estimator is not None:
+        if not method.observation.shows_p_yield:
+            raise ValueError(f"--estimator: method {method.name} sees no P(yield) (give a "
+                             f"DQN-YI method)")
+        return EstimateObservation(env, estimator, aligned=method.observation.aligned)
     if kind is ObservationKind.KINEMATICS:
         return FlatObservation(env)
     if kind is ObservationKind.INTENTION:
@@ -105,6 +115,7 @@ def wrap_observation(env: VectorEnv, method: Method, model: IntentModel | None) 
 def make_method_env(method: Method, num_envs: int, backend: str = "batch",
                     config: dict[str, Any] | None = None,
                     model: str | os.PathLike[str] | IntentModel | None = None,
-                    render_mode: str | None = None) -> VectorEnv:
+                    render_mode: str | None = None, estimator: Any = None) -> VectorEnv:
     return wrap_observation(make_vector_env(num_envs, backend, config, render_mode), method,
-                            resolve_model(method, model))
+                            None if estimator is not None else resolve_model(method, model),
+                            estimator)

@@ -65,13 +65,14 @@ def evaluate_policy(agent: Agent | None, method: str | Method, episodes: int = 5
                     env_config: dict[str, Any] | None = None, model=None,
                     seed: int = EVAL_SEED, progress: bool = False,
                     state_policy: Callable[[Any], np.ndarray] | None = None,
-                    label: str | None = None) -> list[dict[str, Any]]:
+                    label: str | None = None, estimator: Any = None) -> list[dict[str, Any]]:
     """Run `episodes` greedy episodes; one dict per episode (keys `EPISODE_KEYS`).
 
     `agent` is a policy on `method`'s observations; or, with `agent` None, `state_policy` is
     a scripted policy of the simulator's state (batch backend: called with the batch vector
     env, as `sim.batch.episodes.iter_batch_episodes` calls one), played on the same episodes
-    (`label` names it in the progress line). Each row also has the time to
+    (`label` names it in the progress line). `estimator` (`agents.estimators`): the P(yield) a
+    DQN-YI method sees, in place of its own network's or filter's. Each row also has the time to
     the lane change (`lane_change_s`, s; nan without one) and, on the batch backend, the
     courtesy measure (`courtesy`, m/s: the speed the TVs lost to braking from the AV's
     lane-change decision on, `BatchSimulator.tv_brake_loss`; nan without a lane change and on
@@ -81,7 +82,8 @@ def evaluate_policy(agent: Agent | None, method: str | Method, episodes: int = 5
     torch.set_num_threads(1)  # small networks: one thread is fastest (see train.py)
     m = get_method(method) if isinstance(method, str) else method
     num_envs = min(num_envs, episodes)
-    env = RecordEpisodes(make_method_env(m, num_envs, backend, env_config, model))
+    env = RecordEpisodes(make_method_env(m, num_envs, backend, env_config, model,
+                                         estimator=estimator))
     sim = getattr(env.unwrapped, "sim", None)  # the batch backend's simulator
     if (agent is None) == (state_policy is None):
         raise ValueError("evaluate_policy: give an agent or a state_policy, one of them")

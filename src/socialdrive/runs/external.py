@@ -106,19 +106,24 @@ def _load_sb3(path: Path) -> Any:
 def score(policy: Any, preset: str | None = None, episodes: int = 5000, num_envs: int = 100,
           backend: str = "batch", config: dict[str, Any] | None = None,
           observation: str = "DQN", model: str | None = None,
-          progress: bool = False) -> dict[str, float]:
+          progress: bool = False, estimator: Any = None) -> dict[str, float]:
     """Evaluate any policy (`as_policy`) on the project's evaluation episodes: the same
     episodes, endpoints and intervals as a Table II row (collision, success and neither rates
     with Wilson 95 %, mean reward and speed with bootstrap 95 %). `observation` names the
     method whose observation the policy sees (DQN: the Kinematics rows; DQN-YI: plus P(yield);
-    `model` its intention model)."""
+    `model` its intention model, or `estimator` any intention estimator: an object or a spec of
+    `agents.estimators.load_estimator`)."""
     from socialdrive.runs.evaluate import evaluate_policy, summarise
 
     env_config = dict(config or {})
     if preset is not None:
         env_config = {"preset": preset, **env_config}
+    if isinstance(estimator, str):
+        from socialdrive.agents.estimators import load_estimator
+
+        estimator = load_estimator(estimator)
     rows = evaluate_policy(as_policy(policy), observation, episodes, num_envs, backend,
-                           env_config, model, progress=progress)
+                           env_config, model, progress=progress, estimator=estimator)
     return summarise(rows)
 
 

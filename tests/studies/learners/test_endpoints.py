@@ -96,7 +96,7 @@ def test_the_command_writes_the_endpoints_of_a_folder_and_checks_its_episodes(tm
     reproduce(ReproduceSettings(out=out, methods=("DQN",), seeds=2, train_episodes=3,
                                 eval_episodes=6, eval_num_envs=3, jobs=1, checkpoint_every=2,
                                 env_config=FAST_ENV, sb3=False, cases=False,
-                                highway_check=False), log=lambda *_: None)
+                                highway_check=False, update="torch"), log=lambda *_: None)
     r = CliRunner().invoke(app, ["endpoints", "--results", str(out), "--no-scripted"])
     assert r.exit_code == 0, r.output
     md = (out / "endpoints.md").read_text()

@@ -108,7 +108,7 @@ def test_a_grouped_reproduce_writes_the_runs_a_plain_one_writes(tmp_path, monkey
     s = ReproduceSettings(out=tmp_path / "plain", methods=("DQN",), seeds=3, train_episodes=3,
                           eval_episodes=4, eval_num_envs=2, jobs=1, checkpoint_every=2,
                           env_config=FAST_ENV, sb3=False, cases=False, highway_check=False,
-                          group=1)  # (the default, JAX update)
+                          group=1, update="torch")  # (JAX's groups: tests/runs/test_train_jax.py)
     reproduce(s, log=lambda *_: None)
     from socialdrive.runs import job as job_module
 

@@ -111,6 +111,9 @@ class VoiSettings:
     #: anything `runs.external.as_policy` takes, seeing the env's Kinematics observation
     #: (batch backend only); rows of the report, not part of the VOI
     extra: tuple[tuple[str, Any], ...] = ()
+    #: intention estimators of your own (`agents.estimators`): (name, estimator) pairs, each
+    #: played as `estimate`'s gap rule on its P(yield) (rows `estimate[name]`; batch only)
+    estimators: tuple[tuple[str, Any], ...] = ()
 
     def __post_init__(self) -> None:
         check_bounds({"episodes": self.episodes, "seed": self.seed, "threshold": self.threshold},
@@ -125,7 +128,10 @@ class VoiSettings:
             self.planner_settings()  # validate
         if self.extra and self.backend != "batch":
             raise ValueError("policies of your own (--policy) play on the batch backend only")
-        names = [n for n, _ in self.extra]
+        if self.estimators and self.backend != "batch":
+            raise ValueError("estimators of your own (--estimator) play on the batch backend "
+                             "only")
+        names = [n for n, _ in self.extra] + [f"estimate[{n}]" for n, _ in self.estimators]
         if len(set(names)) != len(names) or set(names) & set(VOI_POLICIES):
             raise ValueError(f"--policy: each policy once, and not named as a reference "
                              f"policy ({names})")
@@ -135,7 +141,7 @@ class VoiSettings:
     def policies(self) -> tuple[str, ...]:
         """The policies this VOI plays, in `VOI_POLICIES`' order, then the `extra` ones."""
         return (*(p for p in VOI_POLICIES if self.planners or p not in PLANNERS),
-                *(n for n, _ in self.extra))
+                *(n for n, _ in self.extra), *(f"estimate[{n}]" for n, _ in self.estimators))
 
     def planner_settings(self):
         from socialdrive.sim.batch.planner import PlannerSettings
@@ -248,6 +254,24 @@ def batch_policy(name: str, s: VoiSettings, model: IntentModel,
                 beliefs[id(venv)] = BeliefPolicy(venv.config, venv.num_envs, s.threshold)
             return beliefs[id(venv)](policy_state(venv.sim), venv.interaction_state(),
                                      venv.sim.state.steps == 0)  # 0 frames: a new episode
+    elif name.startswith("estimate[") and name[9:-1] in dict(s.estimators):
+        estimator = dict(s.estimators)[name[9:-1]]
+        seen: dict[int, int] = {}  # the estimator is reset for each chunk's vector env
+
+        def policy(venv):
+            from socialdrive.agents.estimators import checked
+            from socialdrive.agents.observations import interaction_arrays
+
+            k = venv.tv_count
+            if id(venv) not in seen:
+                seen.clear()
+                seen[id(venv)] = 1
+                estimator.reset(venv.num_envs, k, venv.config)
+            state = interaction_arrays(venv.interaction_state(), venv.num_envs, k, name,
+                                       tuple(estimator.keys))
+            p = checked(estimator.estimate(state, venv.sim.state.steps == 0),
+                        (venv.num_envs, k), estimator)
+            return gap_rule_actions(policy_state(venv.sim), p >= s.threshold, wary=True)
     elif name in dict(s.extra):
         from socialdrive.runs.external import as_policy
 
@@ -533,9 +557,10 @@ def format_voi(s: VoiSettings, results: Mapping[str, Outcomes] | VoiSummary) -> 
     """The report `socialdrive voi` prints: a table per policy, then the voi and recovered lines."""
     summary = summarise_voi(s, results)
     preset = s.config.get("preset") or "paper (default)"
+    width = max(16, *(len(n) for n in s.policies))  # (a name of your own may be longer)
     lines = [f"voi: preset={preset} backend={s.backend} episodes={s.episodes} seed={s.seed} "
              f"threshold={s.threshold} (rates %, Wilson 95 %; means, bootstrap 95 %)",
-             f"{'policy':<16} {'collision %':>22} {'success %':>22} {'neither %':>22} "
+             f"{'policy':<{width}} {'collision %':>22} {'success %':>22} {'neither %':>22} "
              f"{'lane change s (n)':>28} {'courtesy m/s':>23} {'max brake m/s^2':>23} "
              f"{'return':>26}"]
     pct = lambda r: f"{100 * r[0]:6.2f} [{100 * r[1]:5.2f}, {100 * r[2]:6.2f}]"  # noqa: E731
@@ -543,7 +568,7 @@ def format_voi(s: VoiSettings, results: Mapping[str, Outcomes] | VoiSummary) -> 
     small = lambda m: f"{m[0]:5.2f} [{m[1]:5.2f}, {m[2]:5.2f}]"  # noqa: E731
     for name in s.policies:
         p = summary.policies[name]
-        lines.append(f"{name:<16} {pct(p.rates['collision']):>22} {pct(p.rates['success']):>22} "
+        lines.append(f"{name:<{width}} {pct(p.rates['collision']):>22} {pct(p.rates['success']):>22} "
                      f"{pct(p.rates['neither']):>22} {num(p.lane_change_time) + f' ({p.lane_changes})':>28} "
                      f"{small(p.courtesy):>23} {small(p.brake_max):>23} {num(p.episode_return):>26}")
     v = summary.voi
