@@ -1,9 +1,9 @@
 # The two commands of the README: `make demo` and `make test`.  Each creates .venv when missing.
 # `make docs` builds the documentation site strictly (a warning fails it) into site/; `make
 # test` builds it too, so that CI checks the docs.
-# (`-n 3` on 2 cores: many tests wait on subprocesses, docs/tests.md. `--dist loadgroup`: the
-# tests of one `xdist_group`, e.g. the Ray executor's, which share one local Ray, run in one
-# pytest worker; every other test is spread as with the default.)
+# (`-n 2` on 2 cores: a third worker costs more in contention than it saves, docs/tests.md.
+# `--dist loadgroup`: the tests of one `xdist_group`, e.g. the Ray executor's, which share one
+# local Ray, run in one pytest worker; every other test is spread as with the default.)
 PY ?= python3.11
 VENV := .venv
 BIN := $(VENV)/bin
@@ -30,7 +30,7 @@ test: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/lint-imports
 	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --quiet --site-dir site
-	$(BIN)/python -m pytest -q -n 3 --dist loadgroup
+	$(BIN)/python -m pytest -q -n 2 --dist loadgroup
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
