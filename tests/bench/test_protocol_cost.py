@@ -110,6 +110,15 @@ def test_protocol_cost_with_measured_numbers_given(tmp_path):
     assert r["wall_s_by_protocol"] == {"p": pytest.approx(200.5 + 157.1)}
     assert protocol_cost(runs, protocol, machines=(1,), measure=measure, trainer="jax",
                          measure_jax=measure_jax, group=1)["jobs"] == 2
+    # two protocols on one preset, the second trained with torch (`Protocol.update`): each
+    # its own jobs and wall clock; the torch one's run at the committed 201 + 50 s
+    two = protocol + (Protocol("q", "paper", {"DQN": 1}, update="torch"),)
+    r = protocol_cost(runs, two, machines=(1,), measure=measure, trainer="jax",
+                      measure_jax=measure_jax)
+    assert [p["train_s"] for p in r["runs"]] == [pytest.approx(50.25)] * 2 + [pytest.approx(201)]
+    assert r["jobs"] == 2
+    assert r["wall_s_by_protocol"] == {"p": pytest.approx(200.5 + 157.1),
+                                       "q": pytest.approx(251 + 157.1)}
     with pytest.raises(ValueError, match="--trainer 'tf'"):
         protocol_cost(runs, protocol, measure=measure, trainer="tf")
 

@@ -75,11 +75,12 @@ class Run:
     method: str  # the method trained (SB3's check: `sb3_check.METHOD`)
     seed: int
     label: str  # the row it is reported under (the method, or the group's label)
+    protocol: str = ""  # the protocol it belongs to
 
 
 def protocol_runs(protocols: tuple[Protocol, ...] = PREREGISTERED_PROTOCOLS) -> list[Run]:
     """Every training run of the protocols, in `reproduce`'s job order."""
-    return [Run(p.preset, method, seed, method) for p in protocols
+    return [Run(p.preset, method, seed, method, p.name) for p in protocols
             for method, seed in seed_major(p.seeds)]
 
 
@@ -90,7 +91,7 @@ def highway_checks(protocols: tuple[Protocol, ...] = PREREGISTERED_PROTOCOLS) ->
     for p in protocols:
         per_run = {m: {k: {"success_rate": float(k)} for k in range(p.seeds[m])}
                    for m in p.methods}
-        out += [Run(p.preset, m, k, m) for m, k in highway_picks(per_run)]
+        out += [Run(p.preset, m, k, m, p.name) for m, k in highway_picks(per_run)]
     return out
 
 
@@ -247,7 +248,8 @@ def protocol_cost(runs_dir: Path, groups: tuple[Protocol, ...] = PREREGISTERED_P
         key = (_class(r.method), r.preset)
         train_s, scale = training_estimate(base, short[key], short[(key[0], "paper")])
         speedup = 1.0
-        if jax and is_batched(r.method):
+        own = next((p.update for p in groups if p.name == r.protocol), None)
+        if jax and is_batched(r.method) and own != "torch":  # (a protocol of torch: as it is)
             speedup = short[key]["train_s"] / short_jax[key]["train_s_per_seed"]
         eval_s = short[key]["eval_s_per_episode"] * EVAL_EPISODES
         per_run.append({"run": r, "train_s": train_s / speedup, "eval_s": eval_s,
@@ -258,13 +260,14 @@ def protocol_cost(runs_dir: Path, groups: tuple[Protocol, ...] = PREREGISTERED_P
                if jax else EVAL_EPISODES)
     check_s = [short[(_class(r.method), r.preset)]["highway_s_per_episode"] * check_n
                for r in checks]
-    jobs = protocol_jobs(per_run, group if jax else 1)
+    sizes = {p.name: group if jax and p.update != "torch" else 1 for p in groups}
+    jobs = protocol_jobs(per_run, sizes)
     wall = {n: schedule([j["s"] for j in jobs], n * cores_per_machine)
             + schedule(check_s, n * cores_per_machine) for n in machines}
     by_protocol = {}
     for p in groups:
-        mine = [j for j in jobs if j["preset"] == p.preset]
-        mine_checks = [s for r, s in zip(checks, check_s, strict=True) if r.preset == p.preset]
+        mine = [j for j in jobs if j["protocol"] == p.name]
+        mine_checks = [s for r, s in zip(checks, check_s, strict=True) if r.protocol == p.name]
         by_protocol[p.name] = (schedule([j["s"] for j in mine], cores_per_machine)
                                + schedule(mine_checks, cores_per_machine))
     return {"runs": per_run, "checks": len(checks), "check_s": check_s, "short": short,
@@ -278,16 +281,21 @@ def protocol_cost(runs_dir: Path, groups: tuple[Protocol, ...] = PREREGISTERED_P
                                "highway_episodes": highway_episodes}}
 
 
-def protocol_jobs(per_run: list[dict[str, Any]], group: int) -> list[dict[str, Any]]:
+def protocol_jobs(per_run: list[dict[str, Any]], group: int | dict[str, int]
+                  ) -> list[dict[str, Any]]:
     """The jobs `reproduce` makes of the runs (`reproduce.job_groups`: up to `group` seeds of
-    a method of our loop per job, per preset): each job's preset and time (its runs' training
-    and evaluation, one after another in one process)."""
+    a method of our loop per job, per protocol; `group` one size, or one per protocol): each
+    job's protocol, preset and time (its runs' training and evaluation, one after another in
+    one process)."""
     jobs = []
-    for preset in dict.fromkeys(p["run"].preset for p in per_run):
+    for name in dict.fromkeys(p["run"].protocol for p in per_run):
         mine = {(p["run"].method, p["run"].seed): p for p in per_run
-                if p["run"].preset == preset}
-        for method, seeds in job_groups(list(mine), group):
-            jobs.append({"preset": preset, "method": method, "seeds": seeds,
+                if p["run"].protocol == name}
+        size = group if isinstance(group, int) else group.get(name, 1)
+        for method, seeds in job_groups(list(mine), size):
+            first = mine[method, seeds[0]]["run"]
+            jobs.append({"protocol": name, "preset": first.preset, "method": method,
+                         "seeds": seeds,
                          "s": sum(mine[method, k]["train_s"] + mine[method, k]["eval_s"]
                                   for k in seeds)})
     return jobs
