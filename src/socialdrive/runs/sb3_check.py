@@ -162,6 +162,10 @@ class SB3Trainer(Trainer):
         return partial(sb3_job, runs_dir, spec.seed, spec.episodes, ev, spec.hp,
                        dict(spec.env_config), spec.num_envs)
 
+    def training_returns(self, run: Run) -> list[float]:
+        """SB3's training returns, in the order its episodes ended (run.json's `returns`)."""
+        return [float(r) for r in run.files.read_manifest().get("returns", [])]
+
     def table_note(self, run: Run) -> str:
         m = run.manifest()
         return (f"{METHOD}: Stable-Baselines3's DQN with Table I's hyperparameters on "

@@ -93,3 +93,8 @@ class Trainer(ABC):
     def table_note(self, run: Run) -> str | None:
         """What the tables say about this method's rows (`run`: its first seed), or None."""
         return None
+
+    def training_returns(self, run: Run) -> list[float]:
+        """The training return of each episode of `run`, in order (the reward curves): its
+        episode log."""
+        return [float(r["return"]) for r in run.files.read_episodes()]

@@ -159,3 +159,28 @@ def test_the_highway_check_is_sized_by_power_in_a_new_folder_and_as_before_in_an
     (old / "protocol.json").write_text(json.dumps({"settings": {"highway_sizing": "half"}}))
     with pytest.raises(ValueError, match="settings.highway_sizing is 'half'"):
         ReproduceSettings(out=old)
+
+
+def test_the_reward_curves_hold_the_sb3_check_from_its_recorded_returns(tmp_path, monkeypatch):
+    """reward_curves.png draws every method and the checks: SB3's DQN from the returns its
+    run.json records (it writes no episode log), ours from episodes.csv."""
+    from socialdrive.runs.folder import RunFiles
+    from socialdrive.studies.learners import reproduce as reproduce_mod
+
+    runs = tmp_path / "runs"
+    ours = RunFiles(runs, "DQN", 0)
+    ours.dir.mkdir(parents=True)
+    rows = [{"episode": k, "env_steps": k, "return": 1.5 * k, "length": 1, "crashed": 0,
+             "success": 1, "avg_speed": 20.0, "tv_intention": "passing", "wall_s": 0.0}
+            for k in range(3)]
+    ours.write_episodes(rows)
+    sb3 = RunFiles(runs, "SB3 DQN", 0)
+    sb3.dir.mkdir(parents=True)
+    sb3.write_manifest({"method": "SB3 DQN", "returns": [2.0, 4.0, 8.0]})
+    seen = {}
+    monkeypatch.setattr(reproduce_mod, "reward_curves_png",
+                        lambda curves, window: seen.update(curves) or b"png")
+    s = ReproduceSettings(out=tmp_path, methods=("DQN",), seeds=1, sb3=True, update="torch")
+    assert reproduce_mod.reward_curves(s, runs, {"DQN": 1, "SB3 DQN": 1}) == b"png"
+    assert [list(a) for a in seen["DQN"]] == [[0.0, 1.5, 3.0]]
+    assert [list(a) for a in seen["SB3 DQN"]] == [[2.0, 4.0, 8.0]]

@@ -25,6 +25,8 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from socialdrive.agents.hyperparams import TABLE_I, Hyperparams
 from socialdrive.agents.methods import ABLATIONS, PAPER_METHODS, get_method, load_agent
 from socialdrive.atomic import atomic_write_files
@@ -43,7 +45,7 @@ from socialdrive.studies.learners.case_studies import (
     write_cases,
     write_preset_cases,
 )
-from socialdrive.studies.learners.curves import episode_returns, reward_curves_png
+from socialdrive.studies.learners.curves import reward_curves_png
 from socialdrive.studies.learners.protocols import get_protocol, seed_major
 from socialdrive.studies.learners.table import (
     HIGHWAY,
@@ -428,9 +430,11 @@ def table_files(settings: ReproduceSettings, runs_dir: Path, state: State, t0: f
 
 
 def reward_curves(settings: ReproduceSettings, runs_dir: Path, counts: dict[str, int]) -> bytes:
-    """reward_curves.png: the training returns of every seed of each of `settings.methods`."""
-    curves = {m: [episode_returns(open_run(runs_dir, m, seed).files) for seed in range(counts[m])]
-              for m in settings.methods}
+    """reward_curves.png: the training returns of every seed of each of `settings.methods`
+    and of the checks (SB3's DQN: the returns its run.json records)."""
+    curves = {m: [np.asarray(trainer_of(m).training_returns(open_run(runs_dir, m, seed)))
+                  for seed in range(counts[m])]
+              for m in (*settings.methods, *settings.checks())}
     return reward_curves_png(curves, window=max(1, min(100, settings.train_episodes // 10)))
 
 
