@@ -162,3 +162,21 @@ def test_case_video_is_drawn_and_sdl_prints_no_error(tmp_path):
     assert r.returncode == 0, r.stderr
     assert "error" not in r.stderr.lower() and "XDG_RUNTIME_DIR" not in r.stderr, r.stderr
     _assert_drawn(iio.imread(gif, index=None), int(r.stdout.split()[-1]))
+
+
+def test_the_legend_band_is_added_below_each_frame_with_each_entrys_colour():
+    """with_legend: the frame unchanged on top, a band of LEGEND_HEIGHT rows below, the first
+    square (x 7..16, y 7..16 of the band) filled with the first entry's colour, the second's
+    right of the first label."""
+    from socialdrive.sim.recording import LEGEND_HEIGHT, with_legend
+
+    frame = np.random.default_rng(0).integers(0, 255, (40, 300, 3), dtype=np.uint8)
+    out = with_legend([frame, frame], [("AV", (50, 200, 0)), ("FV", (100, 200, 255))], "x")
+    assert len(out) == 2 and out[0].shape == (40 + LEGEND_HEIGHT, 300, 3)
+    assert np.array_equal(out[0][:40], frame)
+    band = out[0][40:]
+    assert band[10, 10].tolist() == [50, 200, 0]
+    row = band[10]
+    blue = np.flatnonzero((row == [100, 200, 255]).all(axis=1))
+    assert blue.size and blue.min() > 20  # the second square, after the first label
+    assert with_legend([], [("AV", (0, 0, 0))]) == []

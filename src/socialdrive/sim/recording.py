@@ -89,6 +89,33 @@ def frames_table(env) -> pd.DataFrame:
     return pd.DataFrame(env.unwrapped.frame_log())
 
 
+#: the legend band under a recorded frame (`with_legend`), pixels
+LEGEND_HEIGHT = 24
+
+
+def with_legend(frames: list[np.ndarray], entries: list[tuple[str, tuple[int, int, int]]],
+                caption: str = "") -> list[np.ndarray]:
+    """Each frame with a white band of `LEGEND_HEIGHT` pixels below it: a square of each entry's
+    colour and its label, left to right, then `caption` (e.g. which TV yields)."""
+    from PIL import Image, ImageDraw
+
+    if not frames:
+        return frames
+    h, w = frames[0].shape[:2]
+    band = Image.new("RGB", (w, LEGEND_HEIGHT), (255, 255, 255))
+    draw = ImageDraw.Draw(band)
+    x = 6
+    for label, rgb in entries:
+        draw.rectangle([x, 6, x + 11, 17], fill=tuple(int(c) for c in rgb), outline=(0, 0, 0))
+        draw.text((x + 16, 6), label, fill=(0, 0, 0))
+        x += 16 + int(draw.textlength(label)) + 14
+    if caption:
+        draw.text((x + 6, 6), caption, fill=(0, 0, 0))
+    strip = np.asarray(band, dtype=np.uint8)
+    return [np.concatenate([np.asarray(f, dtype=np.uint8)[:, :, :3], strip], axis=0)
+            for f in frames]
+
+
 def write_video(frames: list[np.ndarray], path: str | Path, fps: float) -> Path:
     """Write RGB frames as a GIF or MP4 (by the suffix), atomically."""
     import imageio.v2 as imageio

@@ -43,6 +43,7 @@ from socialdrive.sim.recording import (
     capture_frame,
     check_video_path,
     prepare_rendering,
+    with_legend,
     write_video,
 )
 
@@ -55,6 +56,11 @@ MAX_SCENE_SEEDS = 200
 #: the GIF's colour of a TV by its hidden intention (the AV is highway-env's green, the FV its
 #: light blue; a crashed vehicle is drawn red)
 TV_COLORS_RGB = {YIELDING: (255, 150, 40), PASSING: (160, 90, 220)}
+#: the GIF's legend band (`recording.with_legend`): highway-env draws the AV (its ego vehicle)
+#: in EGO_COLOR and the FV (an IDM vehicle) in BLUE
+GIF_LEGEND = [("AV", (50, 200, 0)), ("FV", (100, 200, 255)),
+              ("TV that yields", TV_COLORS_RGB[YIELDING]),
+              ("TV that passes", TV_COLORS_RGB[PASSING]), ("crashed", (255, 100, 100))]
 #: the plot's colours, the GIF's: the AV green, the FV light blue, each TV by its intention,
 #: several TVs of one intention in shades of it (the first TV of that intention the GIF's)
 _AV_FV_LINES = {"av": "#2ca02c", "fv": "#4aa8e0"}
@@ -142,7 +148,8 @@ def run_case(agent: Agent, method: str, preset: str, seed: int = 0, model=None,
                 table["p_yield"] = table[f"{role}_p_yield"]
     done = [i for i, (_, completed) in enumerate(status) if completed]
     if video is not None:
-        write_video(images, video, fps=base.config["simulation_frequency"])
+        write_video(with_legend(images, GIF_LEGEND, f"the AV: {m.name}"), video,
+                    fps=base.config["simulation_frequency"])
     return {"frames": table, "actions": actions, "outcome": final, "preset": preset,
             "seed": seed, "method": m.name, "tv_intentions": intentions,
             "follower": status[-1][0], "done_frame": done[0] if done else None,
