@@ -194,3 +194,21 @@ def test_cases_cli_bad_input_exits_2_naming_it(tmp_path, monkeypatch, args, need
     assert r.exit_code == 2, r.output
     assert needle in r.output and "Traceback" not in r.output
     assert not (tmp_path / "o").exists()
+
+
+def test_the_p_yield_line_starts_at_what_the_policy_saw_at_the_reset():
+    """The case plot's per-frame P(yield) at t = 0 is the value the policy saw there (its
+    observation at the reset, no displacement yet), not the recording's forward difference:
+    the dot at t = 0 sits on the line (paper-case-1, the packaged DQN-YI seed 0 policy)."""
+    from socialdrive.agents.methods import load_agent
+    from socialdrive.studies.learners.case_studies import run_case
+
+    root = __import__("pathlib").Path(__file__).resolve().parents[3]
+    agent = load_agent(root / "results" / "runs" / "dqn-yi" / "seed0" / "policy.pt")
+    case = run_case(agent, "DQN-YI", "paper-case-1")
+    (t0, seen), (t1, seen1) = case["seen_p_yield"][:2]
+    frames = case["frames"]
+    assert t0 == 0.0 and abs(float(frames.p_yield.iloc[0]) - seen[0]) < 1e-6
+    at = int((frames.t - t1).abs().idxmin())
+    assert abs(float(frames.p_yield.iloc[at]) - seen1[0]) < 1e-6
+    assert abs(frames.p_yield.iloc[0] - frames.p_yield.iloc[1]) > 0.01  # (the two conventions)

@@ -136,14 +136,14 @@ def run_case(agent: Agent, method: str, preset: str, seed: int = 0, model=None,
         series = {"av_x": table.av_x, "av_v": table.av_speed, "av_a": table.av_acc,
                   "tv_x": table[f"{role}_x"], "tv_v": table[f"{role}_speed"],
                   "tv_a": table[f"{role}_acc"]}
-        feats = trajectory_values(FEATURES, series, "case trace")
+        feats = _as_online_at_reset(trajectory_values(FEATURES, series, "case trace"), series)
         for key, v in feats.items():
             table[f"{role}_{key}"] = v
             if j == 0:
                 table[key] = v  # TV 0's columns unprefixed
         if per_frame:
-            table[f"{role}_p_yield"] = posterior_yield(
-                shown, trajectory_values(shown.features, series, "case trace"))
+            table[f"{role}_p_yield"] = posterior_yield(shown, _as_online_at_reset(
+                trajectory_values(shown.features, series, "case trace"), series))
             if j == 0:
                 table["p_yield"] = table[f"{role}_p_yield"]
     done = [i for i, (_, completed) in enumerate(status) if completed]
@@ -182,6 +182,25 @@ def _tv_label(case: dict[str, Any], j: int) -> str:
     if j == new_leader(case):
         label += ", new leader"
     return label
+
+
+def _as_online_at_reset(feats: dict[str, np.ndarray], series) -> dict[str, np.ndarray]:
+    """The features of a case's frames with frame 0's as the simulator gives them online at
+    the reset (`step_values` on the first frame as both of the last two frames: no
+    displacement yet), the value the policy saw there; a recording's trajectory form repeats
+    frame 1's displacement at frame 0 instead (`features.paper.displacements`)."""
+    from socialdrive.features.evidence import step_values
+
+    first = {k: np.asarray(v, dtype=np.float64)[:1] for k, v in series.items()}
+    state = {**first, **{f"{k}_prev": first[k] for k in ("av_x", "tv_x")}}
+    at_reset = step_values(tuple(feats), state, "case trace (reset)")
+    out = {}
+    for key, v in feats.items():
+        v = np.array(v, dtype=np.float64)
+        if len(v):
+            v[0] = float(np.asarray(at_reset[key]).reshape(-1)[0])
+        out[key] = v
+    return out
 
 
 def _outcome(case: dict[str, Any]) -> str:
