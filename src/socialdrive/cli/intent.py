@@ -10,7 +10,13 @@ import typer
 from socialdrive.atomic import atomic_write_text
 from socialdrive.cli.apps import bench_app, intent_app
 from socialdrive.cli.errors import exits_2_on_bad_input
-from socialdrive.cli.options import MODEL_HELP, POLICIES_LISTED, PRESETS_LISTED, packaged_or_path
+from socialdrive.cli.options import (
+    ESTIMATOR_HELP,
+    MODEL_HELP,
+    POLICIES_LISTED,
+    PRESETS_LISTED,
+    packaged_or_path,
+)
 from socialdrive.features.evidence import extra_features, feature_sets_help, get_feature
 from socialdrive.features.interaction import FEATURES
 from socialdrive.intent.discretise import check_k
@@ -322,9 +328,13 @@ def belief_cmd(
     model: Annotated[Path | None, typer.Option(
         "--model", callback=packaged_or_path,
         help=f"the network's intention model: {MODEL_HELP} (default: sim)")] = None,
+    estimator: Annotated[list[str] | None, typer.Option(
+        "--estimator", help=f"an intention estimator of your own, a column and a curve beside "
+                            f"the two (repeatable): {ESTIMATOR_HELP}")] = None,
 ) -> None:
-    """The belief filter against the paper's network: AUC of P(yield) of the TV the AV merges in
-    front of, against its true intention, by time from the lane-change decision."""
+    """The belief filter against the paper's network (and estimators of your own): AUC of
+    P(yield) of the TV the AV merges in front of, against its true intention, by time from the
+    lane-change decision."""
     from socialdrive.atomic import atomic_write_files
     from socialdrive.cli.options import env_config_overrides
     from socialdrive.provenance import provenance_header
@@ -343,8 +353,14 @@ def belief_cmd(
         loaded = load_model(model)
     header = provenance_header()
     results = []
+    from socialdrive.agents.estimators import load_estimator
+
+    for spec in estimator or []:
+        load_estimator(spec)  # each checked before any work
     for p, cfg in zip(presets, overrides, strict=True):
-        traces = study.compare_beliefs(episodes, cfg, policy=policy, seed=seed, model=loaded)
+        own = {spec: load_estimator(spec) for spec in estimator or []}  # fresh for each preset
+        traces = study.compare_beliefs(episodes, cfg, policy=policy, seed=seed, model=loaded,
+                                       estimators=own)
         rows = study.auc_by_offset(traces, OFFSETS, seed=seed)
         results.append((traces, rows))
         typer.echo(f"{p}: {len(traces.commit)} episodes with a lane change")

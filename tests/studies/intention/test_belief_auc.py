@@ -94,3 +94,27 @@ def test_cli_writes_the_table_and_the_png(tmp_path):
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and b"revision" in png
     bad = CliRunner().invoke(app, ["intent", "belief", "--out", str(tmp_path / "a.txt")])
     assert bad.exit_code == 2 and ".md" in bad.output
+
+
+def test_an_estimator_of_your_own_is_a_source_beside_the_two(tmp_path):
+    """The belief filter again, as an estimator of your own (`BeliefEstimator`): its P(yield),
+    step by step, is the filter's own, so its AUCs are the filter's; the table and the figure
+    take one more column and curve, the two sources' numbers unchanged."""
+    from socialdrive.agents.estimators import BeliefEstimator
+
+    plain = compare_beliefs(40, {"preset": "interactive"}, seed=2)
+    tr = compare_beliefs(40, {"preset": "interactive"}, seed=2,
+                         estimators={"mine": BeliefEstimator()})
+    assert tr.sources == ("filter", "network", "mine")
+    for i in range(len(tr.commit)):
+        np.testing.assert_array_equal(tr.p["mine"][i], tr.p["filter"][i])
+        np.testing.assert_array_equal(tr.p["network"][i], plain.p["network"][i])
+    rows = auc_by_offset(tr, OFFSETS, n_boot=50)
+    assert all(r.auc["mine"][0] == r.auc["filter"][0] for r in rows)
+    out = tmp_path / "auc.md"
+    res = CliRunner().invoke(app, ["intent", "belief", "--preset", "interactive", "--episodes",
+                                   "30", "--out", str(out), "--estimator", "belief"])
+    assert res.exit_code == 0, res.output
+    assert "| AUC belief |" in out.read_text()
+    with pytest.raises(ValueError, match="may not be named 'filter'"):
+        compare_beliefs(5, {"preset": "interactive"}, estimators={"filter": BeliefEstimator()})

@@ -91,6 +91,8 @@ class BeliefTraces:
     case_tv: list[int] = field(default_factory=list)
     p: dict[str, list[np.ndarray]] = field(default_factory=lambda: {s: [] for s in SOURCES})
     dropped: int = 0
+    #: the sources, in order: the filter and the network, then estimators of your own
+    sources: tuple[str, ...] = SOURCES
 
     def at_offset(self, offset: float) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         """(labels, source -> scores) of the episodes with a step `offset` s from the commit."""
@@ -99,7 +101,7 @@ class BeliefTraces:
                 if 0 <= c + shift < len(self.p[SOURCES[0]][i])]
         labels = np.array([self.yields[i] for i in keep], dtype=bool)
         scores = {s: np.array([self.p[s][i][self.commit[i] + shift] for i in keep])
-                  for s in SOURCES}
+                  for s in self.sources}
         return labels, scores
 
 
@@ -115,9 +117,11 @@ def _case_tv(x: np.ndarray) -> int:
 
 def compare_beliefs(episodes: int, config: Mapping[str, Any] | None = None,
                     policy: str = "merge", seed: int = 0, model: IntentModel | None = None,
-                    belief_settings=None) -> BeliefTraces:
+                    belief_settings=None,
+                    estimators: Mapping[str, Any] | None = None) -> BeliefTraces:
     """`episodes` batch episodes of the scripted `policy` (env i's scenario from the stream
-    seed + i), each env's first episode; the module docstring's records."""
+    seed + i), each env's first episode; the module docstring's records. `estimators`: name ->
+    an intention estimator of your own (`agents.estimators`), a source beside the two."""
     from socialdrive.agents.observations import interaction_arrays, state_keys, yield_probability
     from socialdrive.sim.batch.policies import make_batch_policy
     from socialdrive.sim.batch.vector_env import BatchVectorEnv
@@ -135,7 +139,14 @@ def compare_beliefs(episodes: int, config: Mapping[str, Any] | None = None,
     filt = BeliefFilter(env.config, n, k, belief_settings or BeliefSettings())
     yields = sim.intentions == YIELDING  # (n, k), the first episodes' (an autoreset redraws)
     start = sim.start_lane
-    series: dict[str, list[np.ndarray]] = {s: [] for s in SOURCES}
+    own = dict(estimators or {})
+    clash = [name for name in own if name in SOURCES]
+    if clash:
+        raise ValueError(f"an estimator of your own may not be named {clash[0]!r}")
+    sources = (*SOURCES, *own)
+    for est in own.values():
+        est.reset(n, k, env.config)
+    series: dict[str, list[np.ndarray]] = {s: [] for s in sources}
     commit = np.full(n, -1)
     merged_tv = np.full(n, -1)
     length = np.zeros(n, dtype=np.int64)  # policy steps of each first episode
@@ -144,6 +155,11 @@ def compare_beliefs(episodes: int, config: Mapping[str, Any] | None = None,
     fresh = np.ones(n, dtype=bool)
     t = 0
     while live.any():
+        for name, est in own.items():
+            from socialdrive.agents.estimators import checked
+
+            state = interaction_arrays(inter, n, k, name, tuple(est.keys))
+            series[name].append(checked(est.estimate(state, fresh.copy()), (n, k), est))
         series["filter"].append(filt.update(inter, fresh).copy())
         fresh[:] = False
         series["network"].append(yield_probability(
@@ -173,7 +189,8 @@ def compare_beliefs(episodes: int, config: Mapping[str, Any] | None = None,
         live &= ~done
         inter = env.interaction_state()
     out = BeliefTraces(str((config or {}).get("preset") or "paper"), policy, episodes,
-                       float(env.config["policy_frequency"]))
+                       float(env.config["policy_frequency"]), p={s: [] for s in sources},
+                       sources=sources)
     stacked = {src: np.stack(v) for src, v in series.items()}  # (T, n, k)
     for i in range(n):
         if commit[i] < 0 or merged_tv[i] < 0:
@@ -183,7 +200,7 @@ def compare_beliefs(episodes: int, config: Mapping[str, Any] | None = None,
         out.yields.append(bool(yields[i, j]))
         out.commit.append(int(commit[i]))
         out.case_tv.append(j)
-        for src in SOURCES:
+        for src in sources:
             out.p[src].append(stacked[src][:length[i], i, j].copy())
     return out
 
@@ -206,11 +223,11 @@ def auc_by_offset(traces: BeliefTraces, offsets: Sequence[float] = OFFSETS,
     rows = []
     for offset in offsets:
         labels, scores = traces.at_offset(offset)
-        point = {s: auc(labels, scores[s]) for s in SOURCES}
-        b = {s: np.zeros(0) for s in SOURCES}
+        point = {s: auc(labels, scores[s]) for s in traces.sources}
+        b = {s: np.zeros(0) for s in traces.sources}
         if labels.size and 0 < labels.sum() < labels.size:
             idx = rng.integers(0, labels.size, (n_boot, labels.size))  # the same for both
-            b = {s: auc_rows(labels[idx], scores[s][idx]) for s in SOURCES}
+            b = {s: auc_rows(labels[idx], scores[s][idx]) for s in traces.sources}
 
         def interval(pt, values):
             ok = values[np.isfinite(values)]
@@ -221,7 +238,7 @@ def auc_by_offset(traces: BeliefTraces, offsets: Sequence[float] = OFFSETS,
 
         diff = b["filter"] - b["network"] if b["filter"].size else np.zeros(0)
         rows.append(AucRow(offset, int(labels.size), int(labels.sum()),
-                           {s: interval(point[s], b[s]) for s in SOURCES},
+                           {s: interval(point[s], b[s]) for s in traces.sources},
                            interval(point["filter"] - point["network"], diff)))
     return rows
 
@@ -254,10 +271,12 @@ def auc_markdown(results: Sequence[tuple[BeliefTraces, list[AucRow]]], header: s
                   f"({traces.dropped} dropped); case TV yielding in "
                   f"{sum(traces.yields)} of {kept}.", "",
                   "| time from commit (s) | episodes | yielding | AUC filter | AUC network | "
-                  "filter - network |", "|---|---|---|---|---|---|"]
+                  "filter - network |" + "".join(f" AUC {s} |" for s in traces.sources[2:]),
+                  "|---|---|---|---|---|---|" + "---|" * len(traces.sources[2:])]
         for r in rows:
             lines.append(f"| {r.offset:+.1f} | {r.n} | {r.n_yield} | {_fmt(r.auc['filter'])} | "
-                         f"{_fmt(r.auc['network'])} | {_fmt(r.difference, True)} |")
+                         f"{_fmt(r.auc['network'])} | {_fmt(r.difference, True)} |"
+                         + "".join(f" {_fmt(r.auc[s])} |" for s in traces.sources[2:]))
         lines.append("")
     return "\n".join(lines)
 
@@ -274,7 +293,8 @@ def auc_png(results: Sequence[tuple[BeliefTraces, list[AucRow]]], header: str) -
     axes = fig.subplots(1, len(results), squeeze=False)[0]
     for ax, (traces, rows) in zip(axes, results, strict=True):
         t = np.array([r.offset for r in rows])
-        for src, colour in zip(SOURCES, ("tab:blue", "tab:orange"), strict=True):
+        colours = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown")
+        for src, colour in zip(traces.sources, colours, strict=False):
             a = np.array([r.auc[src] for r in rows], dtype=float)
             ax.plot(t, a[:, 0], "o-", color=colour, label=src)
             ax.fill_between(t, a[:, 1], a[:, 2], color=colour, alpha=0.2)
