@@ -161,7 +161,12 @@ def test_case_video_is_drawn_and_sdl_prints_no_error(tmp_path):
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     assert "error" not in r.stderr.lower() and "XDG_RUNTIME_DIR" not in r.stderr, r.stderr
-    _assert_drawn(iio.imread(gif, index=None), int(r.stdout.split()[-1]))
+    from socialdrive.sim.recording import LEGEND_HEIGHT
+
+    video = iio.imread(gif, index=None)
+    assert video.shape[1] == 200 + LEGEND_HEIGHT  # the case GIF's legend band below the scene
+    # the scene above the band drawn (the band's own green square must not count as the AV)
+    _assert_drawn(np.ascontiguousarray(video[:, :200]), int(r.stdout.split()[-1]))
 
 
 def test_the_legend_band_is_added_below_each_frame_with_each_entrys_colour():
