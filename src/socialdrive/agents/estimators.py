@@ -49,18 +49,17 @@ class NetworkEstimator:
     memory."""
 
     def __init__(self, model) -> None:
-        from socialdrive.agents.observations import state_keys
+        # (here, not at the top: agents.observations imports this module)
+        from socialdrive.agents.observations import state_keys, yield_probability
 
-        self.model = model
+        self.model, self._p = model, yield_probability
         self.keys = state_keys(model)
 
     def reset(self, num_envs: int, tv_count: int, config: Mapping[str, Any]) -> None:
         self.shape = (num_envs, tv_count)
 
     def estimate(self, state: Mapping[str, np.ndarray], fresh: np.ndarray) -> np.ndarray:
-        from socialdrive.agents.observations import yield_probability
-
-        return np.asarray(yield_probability(self.model, state)).reshape(self.shape)
+        return np.asarray(self._p(self.model, state)).reshape(self.shape)
 
     def peek(self, state: Mapping[str, np.ndarray]) -> np.ndarray:
         return self.estimate(state, np.zeros(self.shape[0], dtype=bool))

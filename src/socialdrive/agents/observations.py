@@ -38,6 +38,13 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv, VectorWrapper
 
+from socialdrive.agents.estimators import (
+    BeliefEstimator,
+    NetworkEstimator,
+    _is_estimator,
+    checked,
+    peek,
+)
 from socialdrive.bounds import POSITIVE_INTEGER, check_bounds
 from socialdrive.features.evidence import state_keys_of, step_values
 from socialdrive.intent.model import IntentModel
@@ -256,8 +263,6 @@ class EstimateObservation(_PerTVObservation):
 
     def __init__(self, env: VectorEnv, estimator: Any, tv_count: int | None = None,
                  aligned: bool = False, config: Mapping[str, Any] | None = None) -> None:
-        from socialdrive.agents.estimators import _is_estimator
-
         if not _is_estimator(estimator):
             raise ValueError(f"{type(self).__name__} needs an estimator (keys, reset, "
                              f"estimate: socialdrive.agents.estimators), got "
@@ -276,8 +281,6 @@ class EstimateObservation(_PerTVObservation):
         return _interaction(info, self.num_envs, where, self.tv_count, self.keys)
 
     def _current(self, obs, infos):
-        from socialdrive.agents.estimators import checked
-
         state = self._state(infos, self.where)
         p = checked(self.estimator.estimate(state, self._fresh.copy()),
                     (self.num_envs, self.tv_count), self.estimator)
@@ -286,8 +289,6 @@ class EstimateObservation(_PerTVObservation):
                               axis=1)
 
     def _final(self, final_obs, final_info, done):
-        from socialdrive.agents.estimators import checked, peek
-
         where = f"{self.where} (final_info)"
         with np.errstate(all="ignore"):  # the envs that did not end hold zeros there
             p = np.asarray(peek(self.estimator, self._state(final_info, where), self.num_envs),
@@ -307,8 +308,6 @@ class IntentionObservation(EstimateObservation):
 
     def __init__(self, env: VectorEnv, model: IntentModel, tv_count: int | None = None,
                  aligned: bool = False) -> None:
-        from socialdrive.agents.estimators import NetworkEstimator
-
         if not isinstance(model, IntentModel):
             raise ValueError(f"IntentionObservation needs an IntentModel, got {type(model).__name__}")
         self.model = model
@@ -339,8 +338,6 @@ class BeliefObservation(EstimateObservation):
     def __init__(self, env: VectorEnv, tv_count: int | None = None,
                  settings: BeliefSettings | None = None,
                  config: Mapping[str, Any] | None = None, aligned: bool = False) -> None:
-        from socialdrive.agents.estimators import BeliefEstimator
-
         super().__init__(env, BeliefEstimator(settings), tv_count, aligned, config)
         self.filter = self.estimator.filter
 
@@ -417,8 +414,6 @@ class EstimateWrapper(gym.Wrapper):
     env (`reset(1, tv_count, config)`); a reset marks it fresh."""
 
     def __init__(self, env: gym.Env, estimator: Any, aligned: bool = False) -> None:
-        from socialdrive.agents.estimators import _is_estimator
-
         super().__init__(env)
         if not _is_estimator(estimator):
             raise ValueError(f"EstimateWrapper needs an estimator, got {type(estimator).__name__}")
@@ -432,8 +427,6 @@ class EstimateWrapper(gym.Wrapper):
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (dim,), np.float32)
 
     def _observe(self, obs, info, fresh: bool) -> np.ndarray:
-        from socialdrive.agents.estimators import checked
-
         state = _interaction(info, 1, "EstimateWrapper", self.tv_count, self.keys)
         p = checked(self.estimator.estimate(state, np.array([fresh])), (1, self.tv_count),
                     self.estimator)

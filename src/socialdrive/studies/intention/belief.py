@@ -122,6 +122,7 @@ def compare_beliefs(episodes: int, config: Mapping[str, Any] | None = None,
     """`episodes` batch episodes of the scripted `policy` (env i's scenario from the stream
     seed + i), each env's first episode; the module docstring's records. `estimators`: name ->
     an intention estimator of your own (`agents.estimators`), a source beside the two."""
+    from socialdrive.agents.estimators import checked
     from socialdrive.agents.observations import interaction_arrays, state_keys, yield_probability
     from socialdrive.sim.batch.policies import make_batch_policy
     from socialdrive.sim.batch.vector_env import BatchVectorEnv
@@ -156,8 +157,6 @@ def compare_beliefs(episodes: int, config: Mapping[str, Any] | None = None,
     t = 0
     while live.any():
         for name, est in own.items():
-            from socialdrive.agents.estimators import checked
-
             state = interaction_arrays(inter, n, k, name, tuple(est.keys))
             series[name].append(checked(est.estimate(state, fresh.copy()), (n, k), est))
         series["filter"].append(filt.update(inter, fresh).copy())

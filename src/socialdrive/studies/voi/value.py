@@ -255,13 +255,13 @@ def batch_policy(name: str, s: VoiSettings, model: IntentModel,
             return beliefs[id(venv)](policy_state(venv.sim), venv.interaction_state(),
                                      venv.sim.state.steps == 0)  # 0 frames: a new episode
     elif name.startswith("estimate[") and name[9:-1] in dict(s.estimators):
+        from socialdrive.agents.estimators import checked
+        from socialdrive.agents.observations import interaction_arrays
+
         estimator = dict(s.estimators)[name[9:-1]]
         seen: dict[int, int] = {}  # the estimator is reset for each chunk's vector env
 
         def policy(venv):
-            from socialdrive.agents.estimators import checked
-            from socialdrive.agents.observations import interaction_arrays
-
             k = venv.tv_count
             if id(venv) not in seen:
                 seen.clear()
