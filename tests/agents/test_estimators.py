@@ -162,3 +162,19 @@ def test_an_estimate_outside_0_1_is_refused_naming_the_estimator():
                               Const(1.5))
     with pytest.raises(ValueError, match="Const: P\\(yield\\) outside"):
         env.reset(seed=0)
+
+
+def test_voi_plays_a_toy_estimator_on_highway_env_as_the_gap_rule_it_makes():
+    """The same on the highway backend (stock highway-env's vehicles), episode by episode."""
+    from socialdrive.intent import load_default_model
+    from socialdrive.progress import Progress
+    from socialdrive.studies.voi.value import VoiSettings, _highway_outcomes
+
+    s = VoiSettings(episodes=3, backend="highway", config={"preset": "interactive"},
+                    planners=False, estimators=(("always", Const(1.0)), ("never", Const(0.0))))
+    model = load_default_model("sim")
+    out = {name: _highway_outcomes(name, s, model, Progress(3, name, enabled=False))
+           for name in ("estimate[always]", "estimate[never]", "trusting", "wary")}
+    assert out["estimate[always]"] == out["trusting"]
+    assert out["estimate[never]"] == out["wary"]
+    assert out["trusting"] != out["wary"]  # (the two rules differ on these episodes)

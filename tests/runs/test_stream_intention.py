@@ -168,7 +168,8 @@ def test_estimate_trusts_tv_by_tv(model, monkeypatch):
         return real(s, trust, **kwargs)
 
     monkeypatch.setattr(voi, "gap_rule_actions", spy)
-    actions = voi.estimate_actions(model, 0.5, state, inter)
+    actions = voi.EstimatorPolicy(voi.NetworkEstimator(model), 0.5, {})(state, inter,
+                                                                 np.zeros(2, dtype=bool))
     expected = np.array([[True, False], [False, True]])
     assert len(seen) == 1
     trust, kwargs = seen[0]

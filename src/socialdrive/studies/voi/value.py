@@ -40,6 +40,8 @@ from typing import Any
 
 import numpy as np
 
+from socialdrive.agents.estimators import BeliefEstimator, NetworkEstimator, checked
+from socialdrive.agents.observations import interaction_arrays
 from socialdrive.bounds import check_bounds, integer, number
 from socialdrive.intent.model import IntentModel
 from socialdrive.intervals import bootstrap_mean, resample_blocks
@@ -67,33 +69,50 @@ MAX_EPISODES = 10_000_000
 EPISODES = integer(1, MAX_EPISODES)
 
 
-def estimate_actions(model: IntentModel, threshold: float, state, interaction: Mapping) -> np.ndarray:
-    """The `estimate` policy on N envs: trusting toward a TV whose P(yield) >= threshold, wary
-    toward the others (the oracle's rule with the estimated intention); with a stream of k TVs,
-    TV by TV (P(yield) of each AV-TV j pair, trust (N, k))."""
-    from socialdrive.agents.observations import interaction_arrays, state_keys, yield_probability
+class EstimatorPolicy:
+    """`estimate`'s gap rule on an intention estimator's P(yield) (`agents.estimators`):
+    trusting toward each TV whose P(yield) >= `threshold`, wary toward the others (the oracle's
+    rule with the estimated intention), TV by TV in a stream.  Called once per policy step with
+    the state (`policy_state`), `interaction_state()` and `fresh` (N,) bool (the envs whose
+    episode has just begun) of N envs of the scenario `config`; `reset()` before new envs.
+    `estimate` is this rule on the paper's network (`NetworkEstimator`), `estimate-belief` on
+    the belief filter (`BeliefEstimator`), `estimate[name]` on an estimator of your own."""
 
-    k = state.x.shape[1] - TV  # the TVs of the state arrays: AV, FV, TV 0 .. TV k-1
-    p = yield_probability(model, interaction_arrays(interaction, state.n, k, "estimate",
-                                                    state_keys(model)))
-    return gap_rule_actions(state, (p >= threshold).reshape(state.n, k), wary=True)
+    def __init__(self, estimator: Any, threshold: float, config: Mapping[str, Any],
+                 name: str = "estimate") -> None:
+        self.estimator, self.threshold, self.config, self.name = estimator, threshold, config, name
+        self.shape: tuple[int, int] | None = None
 
-
-class BeliefPolicy:
-    """The `estimate-belief` policy: `estimate`'s gap rule on the belief filter's P(yield) of
-    each TV (`socialdrive.sim.belief.BeliefFilter`), called once per policy step with the
-    state and `interaction_state()` of N envs; `fresh` (N,) bool marks the envs whose episode
-    has just begun (their belief back to the prior)."""
-
-    def __init__(self, config: Mapping[str, Any], num_envs: int, threshold: float) -> None:
-        from socialdrive.sim.belief import BeliefFilter
-
-        self.filter = BeliefFilter(config, num_envs)
-        self.threshold = threshold
+    def reset(self) -> None:
+        self.shape = None  # the estimator is reset at the next call
 
     def __call__(self, state, interaction: Mapping, fresh) -> np.ndarray:
-        p = self.filter.update(interaction, fresh)
+        shape = (state.n, state.x.shape[1] - TV)  # the TVs of the state arrays: AV, FV, TV 0..
+        if shape != self.shape:
+            self.estimator.reset(*shape, self.config)
+            self.shape = shape
+        arrays = interaction_arrays(interaction, *shape, self.name, tuple(self.estimator.keys))
+        p = checked(self.estimator.estimate(arrays, np.asarray(fresh, dtype=bool).reshape(-1)),
+                    shape, self.estimator)
         return gap_rule_actions(state, p >= self.threshold, wary=True)
+
+
+def estimator_policy(name: str, s: VoiSettings, model: IntentModel, config: Mapping[str, Any]
+                     ) -> EstimatorPolicy:
+    """The estimate policy `name` of the VOI's set: `estimate` (`model`'s network),
+    `estimate-belief` (the belief filter) or `estimate[own]` (`s.estimators`)."""
+    if name == "estimate":
+        estimator = NetworkEstimator(model)
+    elif name == "estimate-belief":
+        estimator = BeliefEstimator()
+    else:
+        estimator = dict(s.estimators)[name[9:-1]]
+    return EstimatorPolicy(estimator, s.threshold, config, name)
+
+
+def is_estimate(name: str, s: VoiSettings) -> bool:
+    return name in ("estimate", "estimate-belief") or (
+        name.startswith("estimate[") and name[9:-1] in dict(s.estimators))
 
 
 @dataclass(frozen=True)
@@ -112,7 +131,7 @@ class VoiSettings:
     #: (batch backend only); rows of the report, not part of the VOI
     extra: tuple[tuple[str, Any], ...] = ()
     #: intention estimators of your own (`agents.estimators`): (name, estimator) pairs, each
-    #: played as `estimate`'s gap rule on its P(yield) (rows `estimate[name]`; batch only)
+    #: played as `estimate`'s gap rule on its P(yield) (rows `estimate[name]`), on either backend
     estimators: tuple[tuple[str, Any], ...] = ()
 
     def __post_init__(self) -> None:
@@ -128,9 +147,6 @@ class VoiSettings:
             self.planner_settings()  # validate
         if self.extra and self.backend != "batch":
             raise ValueError("policies of your own (--policy) play on the batch backend only")
-        if self.estimators and self.backend != "batch":
-            raise ValueError("estimators of your own (--estimator) play on the batch backend "
-                             "only")
         names = [n for n, _ in self.extra] + [f"estimate[{n}]" for n, _ in self.estimators]
         if len(set(names)) != len(names) or set(names) & set(VOI_POLICIES):
             raise ValueError(f"--policy: each policy once, and not named as a reference "
@@ -241,37 +257,19 @@ def batch_policy(name: str, s: VoiSettings, model: IntentModel,
     from socialdrive.sim.batch.policies import policy_state
 
     policy: Any = name
-    if name == "estimate":
-        def policy(venv):
-            return estimate_actions(model, s.threshold, policy_state(venv.sim),
-                                    venv.interaction_state())
-    elif name == "estimate-belief":
-        beliefs: dict[int, BeliefPolicy] = {}  # a filter per chunk's vector env
+    if is_estimate(name, s):
+        rule: EstimatorPolicy | None = None
+        seen: list[int] = []  # the estimator starts again with each chunk's vector env
 
         def policy(venv):
-            if id(venv) not in beliefs:
-                beliefs.clear()
-                beliefs[id(venv)] = BeliefPolicy(venv.config, venv.num_envs, s.threshold)
-            return beliefs[id(venv)](policy_state(venv.sim), venv.interaction_state(),
-                                     venv.sim.state.steps == 0)  # 0 frames: a new episode
-    elif name.startswith("estimate[") and name[9:-1] in dict(s.estimators):
-        from socialdrive.agents.estimators import checked
-        from socialdrive.agents.observations import interaction_arrays
-
-        estimator = dict(s.estimators)[name[9:-1]]
-        seen: dict[int, int] = {}  # the estimator is reset for each chunk's vector env
-
-        def policy(venv):
-            k = venv.tv_count
-            if id(venv) not in seen:
-                seen.clear()
-                seen[id(venv)] = 1
-                estimator.reset(venv.num_envs, k, venv.config)
-            state = interaction_arrays(venv.interaction_state(), venv.num_envs, k, name,
-                                       tuple(estimator.keys))
-            p = checked(estimator.estimate(state, venv.sim.state.steps == 0),
-                        (venv.num_envs, k), estimator)
-            return gap_rule_actions(policy_state(venv.sim), p >= s.threshold, wary=True)
+            nonlocal rule
+            if rule is None:
+                rule = estimator_policy(name, s, model, venv.config)
+            if seen != [id(venv)]:
+                seen[:] = [id(venv)]
+                rule.reset()
+            return rule(policy_state(venv.sim), venv.interaction_state(),
+                        venv.sim.state.steps == 0)  # 0 frames: a new episode
     elif name in dict(s.extra):
         from socialdrive.runs.external import as_policy
 
@@ -299,16 +297,12 @@ def _highway_outcomes(name: str, s: VoiSettings, model: IntentModel,
     from socialdrive.sim.highway.arrays import policy_state
     from socialdrive.sim.highway.policies import make_policy
 
-    if name == "estimate":
-        def policy(base, obs=None) -> int:
-            return int(estimate_actions(model, s.threshold, policy_state(base),
-                                        base.interaction_state())[0])
-    elif name == "estimate-belief":
-        belief = BeliefPolicy(s.config, 1, s.threshold)
+    if is_estimate(name, s):
+        rule = estimator_policy(name, s, model, s.config)
 
         def policy(base, obs=None) -> int:  # one frame in the trace: a new episode
-            return int(belief(policy_state(base), base.interaction_state(),
-                              len(base.trace) == 1)[0])
+            return int(rule(policy_state(base), base.interaction_state(),
+                            np.array([len(base.trace) == 1]))[0])
     else:
         policy = make_policy(name)
     env = gym.make(ENV_ID, config=dict(s.config))
