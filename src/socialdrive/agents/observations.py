@@ -165,6 +165,20 @@ def align_to_rows(values: np.ndarray, shown: np.ndarray) -> np.ndarray:
     return pairs.reshape(n, -1).astype(np.float32)
 
 
+def values_of_rows(pairs: np.ndarray, shown: np.ndarray, k: int) -> np.ndarray:
+    """`align_to_rows`' inverse: (n, k) the value each of the k TVs has in `pairs` (n, 2 *
+    count), nan for a TV that no Kinematics row shows (`shown` (n, count): the vehicle of each
+    row, `info["obs_rows"]`)."""
+    n, count = shown.shape
+    pairs = np.asarray(pairs, dtype=np.float64).reshape(n, count, 2)
+    out = np.full((n, k), np.nan)
+    for r in range(count):
+        tv = shown[:, r] - TV
+        hit = (tv >= 0) & (tv < k) & (pairs[:, r, 0] > 0.5)
+        out[hit, tv[hit]] = pairs[hit, r, 1]
+    return out
+
+
 class _ExtendedObservation(VectorWrapper):
     """Base: a flat observation of `extra_dim` more numbers than the Kinematics matrix."""
 

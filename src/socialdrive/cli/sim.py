@@ -18,6 +18,9 @@ from socialdrive.cli.options import (
     packaged_or_path,
 )
 from socialdrive.outputs import check_outputs
+from socialdrive.studies.learners.names import CASE_METHODS
+
+CASE_METHODS_TEXT = ", ".join(CASE_METHODS)
 
 
 @app.command()
@@ -249,8 +252,8 @@ def bench_episodes(
 def cases(
     policy: list[Path] = typer.Option(
         None, help="trained policy (policy.pt of a run); repeat for several (--preset P). "
-        "Default: results/runs/dqn-yi/seed0/policy.pt; with --preset P, the DQN-YI and DQN "
-        "seed 0 of results/P/runs"),
+        "Default: results/runs/dqn-yi/seed0/policy.pt; with --preset P, seed 0 of each of "
+        f"{CASE_METHODS_TEXT} that results/P/runs holds"),
     out: Path = typer.Option(Path("results"), help="folder for the .gif and .png files"),
     method: list[str] = typer.Option(
         None, help="the method each --policy was trained with, in order (default: the one "
@@ -268,6 +271,7 @@ def cases(
     """Case studies from saved policies: Fig. 13 and 14 again (as `reproduce` writes them), or
     the two scenes of a preset played by each policy."""
     from socialdrive.agents.methods import check_policy_method, get_method, load_agent
+    from socialdrive.runs.folder import method_slug
     from socialdrive.studies.learners.case_studies import (
         CASE_PRESETS,
         CasePolicy,
@@ -280,9 +284,16 @@ def cases(
     paper = preset in (None, "paper")
     if not paper:
         check_case_preset(preset)
-    policies = list(policy or ([Path("results/runs/dqn-yi/seed0/policy.pt")] if paper else
-                               [Path(f"results/{preset}/runs/{m}/seed0/policy.pt")
-                                for m in ("dqn-yi", "dqn")]))
+    if policy:
+        policies = list(policy)
+    elif paper:
+        policies = [Path("results/runs/dqn-yi/seed0/policy.pt")]
+    else:  # seed 0 of each of CASE_METHODS the preset's results folder holds
+        runs = Path(f"results/{preset}/runs")
+        held = [m for m in CASE_METHODS if (runs / method_slug(m)).is_dir()]
+        if not set(held) - {"DQN"}:
+            raise ValueError(f"{runs}: no runs of {', '.join(CASE_METHODS[:-1])}; give --policy")
+        policies = [runs / method_slug(m) / "seed0" / "policy.pt" for m in held]
     if paper and len(policies) > 1:
         raise ValueError(f"--policy given {len(policies)} times: the paper's case studies "
                          f"(no --preset, or --preset paper) draw one policy")

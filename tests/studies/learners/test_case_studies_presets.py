@@ -123,6 +123,31 @@ def test_multi_tv_plot_and_a_gif_of_every_simulation_frame(tmp_path):
         assert im.format == "PNG" and im.size[0] > 500 and im.size[1] > 1000
 
 
+def test_with_aligned_inputs_the_p_yield_seen_is_each_tvs_by_its_row():
+    """DQN-YI-aligned sees a (flag, P(yield)) pair per Kinematics row, rows in distance order:
+    the case's P(yield) seen by TV j at each decision after the first is TV j's per-frame
+    posterior (the row showing it decoded), not the observation's last k numbers."""
+    case = cs.run_case(Gap(), "DQN-YI-aligned", "dense", seed=BASE + 1, config=SHORT)
+    t = case["frames"].t.to_numpy()
+    assert case["sees_p_yield"] and len(case["seen_p_yield"]) > 3
+    for when, seen in case["seen_p_yield"][1:]:
+        i = int(np.argmin(np.abs(t - when)))
+        want = [case["frames"][f"{r}_p_yield"].iloc[i] for r in cs.tv_roles(4)]
+        assert np.allclose(seen, want, atol=1e-5), (when, seen, want)
+
+
+def test_a_tvs_value_is_read_back_from_the_row_showing_it_by_hand():
+    """`values_of_rows` inverts `align_to_rows`: TV 1 in row 2, TV 0 in row 4, TV 2 in no row
+    (nan); the AV, the FV, the lane end and an empty row carry no TV."""
+    from socialdrive.agents.observations import align_to_rows, values_of_rows
+    from socialdrive.sim.observation import OBSTACLE_ROW
+
+    shown = np.array([[0, OBSTACLE_ROW, 3, 1, 2, -1]])
+    pairs = align_to_rows(np.array([[0.25, 0.75, 0.5]]), shown)
+    got = values_of_rows(pairs, shown, 3)
+    assert got[0, :2].tolist() == [0.25, 0.75] and np.isnan(got[0, 2])
+
+
 def test_a_preset_that_fixes_the_intention_is_refused_by_name():
     with pytest.raises(ValueError, match="paper-case-2.*fixes every TV's intention"):
         cs.check_case_preset("paper-case-2")
@@ -175,13 +200,46 @@ def test_reproduce_on_a_preset_draws_its_cases_with_dqn_yi_and_dqn(tmp_path, int
                                    for m in ("DQN-YI", "DQN"))
 
 
+def test_cases_cli_default_draws_seed_0_of_each_case_method_the_folder_holds(tmp_path,
+                                                                           monkeypatch):
+    """With --preset P and no --policy: seed 0 of DQN-YI-aligned, DQN-YI-belief-aligned and
+    DQN of results/P/runs (a us101 folder, no plain DQN-YI), in that order; a method folder
+    without its seed 0 policy is named."""
+    from typer.testing import CliRunner
+
+    from socialdrive.agents.methods import get_method, make_agent
+    from socialdrive.cli import app
+    from socialdrive.runs.envs import make_method_env
+
+    monkeypatch.chdir(tmp_path)
+    runs = tmp_path / "results" / "us101" / "runs"
+    (runs / "dqn-yi-aligned").mkdir(parents=True)
+    r = CliRunner().invoke(app, ["cases", "--preset", "us101", "--out", "o"])
+    assert r.exit_code == 2 and "dqn-yi-aligned/seed0/policy.pt: no such file" in r.output
+    for method in ("DQN", "DQN-YI-belief-aligned", "DQN-YI-aligned", "DQN-oracle-aligned"):
+        m = get_method(method)
+        probe = make_method_env(m, 1, "batch", {"preset": "us101"})
+        agent = make_agent(m, probe.single_observation_space.shape, 5, seed=0)
+        probe.close()
+        (runs / cs.method_slug(method) / "seed0").mkdir(parents=True, exist_ok=True)
+        agent.save(runs / cs.method_slug(method) / "seed0" / "policy.pt")
+    drawn = []
+    monkeypatch.setattr(cs, "write_preset_cases", lambda policies, preset, out, **kw: (
+        drawn.extend((p.method, p.label) for p in policies), {"seeds": {}})[1])
+    r = CliRunner().invoke(app, ["cases", "--preset", "us101", "--out", "o"])
+    assert r.exit_code == 0, r.output
+    assert drawn == [("DQN-YI-aligned", "DQN-YI-aligned (seed 0)"),
+                     ("DQN-YI-belief-aligned", "DQN-YI-belief-aligned (seed 0)"),
+                     ("DQN", "DQN (seed 0)")]
+
+
 @pytest.mark.parametrize("args,needle", [
     (["--preset", "nope"], "unknown preset 'nope'"),
     (["--preset", "paper-case-1"], "fixes every TV's intention"),
     (["--preset", "dense", "--policy", "a.pt", "--method", "DQN", "--method", "DQN-YI"],
      "--method given 2 times for 1 --policy"),
     (["--preset", "dense", "--method", "DQN-XL", "--policy", "a.pt"], "DQN-XL"),
-    (["--preset", "dense"], "results/dense/runs/dqn-yi/seed0/policy.pt: no such file"),
+    (["--preset", "dense"], "results/dense/runs: no runs of DQN-YI, DQN-YI-aligned"),
     (["--policy", "a.pt", "--policy", "b.pt"], "the paper's case studies"),
 ])
 def test_cases_cli_bad_input_exits_2_naming_it(tmp_path, monkeypatch, args, needle):

@@ -27,6 +27,7 @@ import pandas as pd
 
 from socialdrive.agents.base import Agent
 from socialdrive.agents.methods import get_method
+from socialdrive.agents.observations import values_of_rows
 from socialdrive.atomic import atomic_write, atomic_write_text
 from socialdrive.features.evidence import KINEMATIC_SERIES, recorded_keys_of, trajectory_values
 from socialdrive.features.interaction import FEATURES
@@ -46,6 +47,7 @@ from socialdrive.sim.recording import (
     with_legend,
     write_video,
 )
+from socialdrive.studies.learners.names import CASE_METHODS  # noqa: F401  (re-exported)
 
 CASE_PRESETS = {"case1": "paper-case-1", "case2": "paper-case-2"}
 #: the scenes of `select_scenes`, named by the case TV's hidden intention
@@ -98,7 +100,7 @@ def run_case(agent: Agent, method: str, preset: str, seed: int = 0, model=None,
             capture_frame(base, images)
 
     try:
-        obs, _ = env.reset(seed=seed)
+        obs, info = env.reset(seed=seed)
         names = base.trace_names()
         intentions = tuple(base.tv_intentions)
         for tv, intention in zip(base.tvs, intentions, strict=True):
@@ -109,11 +111,12 @@ def run_case(agent: Agent, method: str, preset: str, seed: int = 0, model=None,
         actions: list[tuple[float, int]] = []
         seen: list[tuple[float, list[float]]] = []
         while True:
-            if m.observation.shows_p_yield:  # the observation's last k numbers
-                seen.append((float(base.time), [float(p) for p in np.asarray(obs)[0, -k:]]))
+            if m.observation.shows_p_yield:
+                seen.append((float(base.time), [float(p) for p in seen_p_yield(m, obs, info, k)]))
             a = agent.act(obs, deterministic=True)
             actions.append((float(base.time), int(np.asarray(a).reshape(-1)[0])))
             obs, _, terminated, truncated, infos = env.step(a)
+            info = infos
             if terminated[0] or truncated[0]:
                 final = {key: infos["final_info"][key][0] for key in (
                     "crashed", "success", "tv_intention", "tv_intentions", "follower_intention")}
@@ -153,7 +156,19 @@ def run_case(agent: Agent, method: str, preset: str, seed: int = 0, model=None,
     return {"frames": table, "actions": actions, "outcome": final, "preset": preset,
             "seed": seed, "method": m.name, "tv_intentions": intentions,
             "follower": status[-1][0], "done_frame": done[0] if done else None,
-            "seen_p_yield": seen, "sees_p_yield": intent_model is not None}
+            "seen_p_yield": seen, "sees_p_yield": m.observation.shows_p_yield}
+
+
+def seen_p_yield(m, obs, info, k: int) -> np.ndarray:
+    """(k,) the P(yield) of each TV in env 0's observation `obs`: its last k numbers, or with
+    aligned inputs the (flag, P(yield)) pair of the Kinematics row showing the TV (nan for a TV
+    no row shows)."""
+    obs = np.asarray(obs)
+    if not m.observation.aligned:
+        return obs[0, -k:].astype(np.float64)
+    shown = np.asarray(info["obs_rows"])
+    shown = shown.reshape(shown.shape[0], -1)[:1]
+    return values_of_rows(obs[:1, -2 * shown.shape[1]:], shown, k)[0]
 
 
 def case_tv(case: dict[str, Any]) -> int:

@@ -4,7 +4,7 @@ reward curves and the case studies. Resumable: finished runs and evaluations are
 Outputs in `out/`: `table2.csv`, `table2.md`, `hypotheses.md`/`.csv` (H1-H3, when DQN, DQN-YI
 and DQN-oracle are in), `reward_curves.png`, `case1.png`, `case2.png`, `case1.gif`,
 `case2.gif` (on the paper's world; on another preset `cases/` instead, the preset's two scenes
-drawn with DQN-YI and DQN seed 0: `case_studies.write_preset_cases`), `protocol.json` (settings,
+drawn with seed 0 of DQN-YI (or its variants) and DQN: `case_studies.write_preset_cases`), `protocol.json` (settings,
 preset, revision, progress, wall times), and `runs/`
 with one folder per (method, seed) (episode logs, evaluations, policies, checkpoints).
 
@@ -40,6 +40,7 @@ from socialdrive.runs.job import evaluate_run
 from socialdrive.runs.trainer import RunSpec
 from socialdrive.runs.trainers import check_methods, open_run, trainer_of
 from socialdrive.studies.learners.case_studies import (
+    CASE_METHODS,
     CasePolicy,
     check_case_preset,
     write_cases,
@@ -441,10 +442,12 @@ def reward_curves(settings: ReproduceSettings, runs_dir: Path, counts: dict[str,
 def case_studies(settings: ReproduceSettings, runs_dir: Path, log=print) -> dict[str, Any]:
     """The case studies (with DQN-YI among the methods): the paper's scenes on its world
     (`_cases`), else the preset's (`_preset_cases`); what protocol.json records of them."""
-    if not settings.cases or "DQN-YI" not in settings.methods:
-        return {}
     preset = settings.env_config.get("preset")
-    if preset in (None, "paper"):
+    paper = preset in (None, "paper")
+    if not settings.cases or not any(m in settings.methods
+                                     for m in (("DQN-YI",) if paper else CASE_METHODS[:-1])):
+        return {}
+    if paper:
         return _cases(settings, runs_dir, log)
     return _preset_cases(settings, runs_dir, preset, log)
 
@@ -573,20 +576,17 @@ def _cases(settings: ReproduceSettings, runs_dir: Path, log) -> dict[str, Any]:
                        seed=0, log=log)
 
 
-#: the policies of the case studies on a preset other than the paper's, when in the run
-PRESET_CASE_METHODS = ("DQN-YI", "DQN")
-
-
 def _preset_cases(settings: ReproduceSettings, runs_dir: Path, preset: str,
                   log) -> dict[str, Any]:
-    """`case_studies.write_preset_cases` into `out/cases/`: seed 0 of DQN-YI and of DQN (when
-    in the run) on the preset's two scenes; what `cases.json` holds, or why it was skipped."""
+    """`case_studies.write_preset_cases` into `out/cases/`: seed 0 of each of `CASE_METHODS`
+    in the run (DQN-YI or its variants, then DQN) on the preset's two scenes; what `cases.json`
+    holds, or why it was skipped."""
     try:
         check_case_preset(preset, settings.env_config)
     except ValueError as exc:
         log(f"case studies skipped: {exc}")
         return {"skipped": str(exc)}
     policies = [CasePolicy(load_agent(open_run(runs_dir, m, 0).policy), m, f"{m} (seed 0)")
-                for m in PRESET_CASE_METHODS if m in settings.methods]
+                for m in CASE_METHODS if m in settings.methods]
     return write_preset_cases(policies, preset, settings.out / "cases", model=settings.model,
                               log=log, config=dict(settings.env_config))
