@@ -136,6 +136,31 @@ def test_with_aligned_inputs_the_p_yield_seen_is_each_tvs_by_its_row():
         assert np.allclose(seen, want, atol=1e-5), (when, seen, want)
 
 
+def test_the_belief_methods_plot_names_the_filter_as_its_input_and_the_network_beside_it():
+    """DQN-YI-belief-aligned sees the belief filter: its dots start at the prior (the preset's
+    p_yield, before any evidence), and the plot labels them as the filter's and the per-frame
+    curves (the network, drawn beside) as the network's."""
+    from socialdrive.intent import load_default_model
+    from socialdrive.sim.config import make_config
+
+    case = cs.run_case(Gap(), "DQN-YI-belief-aligned", "dense", seed=BASE + 1, config=SHORT,
+                       display_model=load_default_model("sim"))
+    prior = make_config({"preset": "dense"})["p_yield"]
+    t0, seen0 = case["seen_p_yield"][0]
+    assert t0 == 0.0 and np.allclose(seen0, prior)
+    fig = cs.case_figure(case, "test")
+    try:
+        labels = [t.get_text() for t in fig.axes[5].get_legend().get_texts()]
+        assert labels == ([f"TV {j}, network, every frame" for j in range(4)]
+                          + [f"TV {j}, belief filter at the policy's decisions"
+                             for j in range(4)])
+        assert fig.axes[5].get_ylabel() == "P(yield)\n(input: the belief filter's)"
+    finally:
+        import matplotlib.pyplot as plt
+
+        plt.close(fig)
+
+
 def test_a_tvs_value_is_read_back_from_the_row_showing_it_by_hand():
     """`values_of_rows` inverts `align_to_rows`: TV 1 in row 2, TV 0 in row 4, TV 2 in no row
     (nan); the AV, the FV, the lane end and an empty row carry no TV."""

@@ -26,7 +26,7 @@ import numpy as np
 import pandas as pd
 
 from socialdrive.agents.base import Agent
-from socialdrive.agents.methods import get_method
+from socialdrive.agents.methods import ObservationKind, get_method
 from socialdrive.agents.observations import values_of_rows
 from socialdrive.atomic import atomic_write, atomic_write_text
 from socialdrive.features.evidence import KINEMATIC_SERIES, recorded_keys_of, trajectory_values
@@ -156,7 +156,12 @@ def run_case(agent: Agent, method: str, preset: str, seed: int = 0, model=None,
     return {"frames": table, "actions": actions, "outcome": final, "preset": preset,
             "seed": seed, "method": m.name, "tv_intentions": intentions,
             "follower": status[-1][0], "done_frame": done[0] if done else None,
-            "seen_p_yield": seen, "sees_p_yield": m.observation.shows_p_yield}
+            "seen_p_yield": seen, "sees_p_yield": m.observation.shows_p_yield,
+            # what the per-frame curves and the dots are: the policy's own network, or (a
+            # belief method, DQN) the network drawn beside what the policy saw
+            "sees_network": intent_model is not None,
+            "seen_source": "belief filter" if m.observation.kind is ObservationKind.BELIEF
+            else "network"}
 
 
 def seen_p_yield(m, obs, info, k: int) -> np.ndarray:
@@ -292,18 +297,22 @@ def case_figure(case: dict[str, Any], title: str):
     for j, role in enumerate(roles):
         if f"{role}_p_yield" in f:
             axes[5].plot(t, f[f"{role}_p_yield"], color=colors[role], lw=widths[role],
-                         label=f"TV {j}, every frame")
+                         label=f"TV {j}, every frame" if case["sees_network"]
+                         else f"TV {j}, network, every frame")
     if case["seen_p_yield"]:
         ts = np.array([s for s, _ in case["seen_p_yield"]])
         ps = np.array([p for _, p in case["seen_p_yield"]])
         for j, role in enumerate(roles):
             axes[5].plot(ts, ps[:, j], "o", ms=3.5, color=colors[role],
-                         label=f"TV {j}, seen at the policy's decisions")
+                         label=f"TV {j}, seen at the policy's decisions"
+                         if case["seen_source"] == "network"
+                         else f"TV {j}, {case['seen_source']} at the policy's decisions")
     if axes[5].lines:
         axes[5].legend(fontsize=7, ncol=2 if k > 1 else 1)
     axes[5].set_ylim(-0.02, 1.02)
-    axes[5].set_ylabel("P(yield)" if case["sees_p_yield"]
-                       else "P(yield)\n(not an input of this policy)")
+    axes[5].set_ylabel("P(yield)" if case["sees_network"]
+                       else f"P(yield)\n(input: the {case['seen_source']}'s)"
+                       if case["sees_p_yield"] else "P(yield)\n(not an input of this policy)")
     axes[5].set_xlabel("time (s)")
     for ax in axes:
         ax.grid(alpha=0.3)
