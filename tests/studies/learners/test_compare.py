@@ -194,6 +194,40 @@ def test_holm_over_every_preregistered_test(tmp_path):
     assert "over all" not in one
 
 
+def test_a_us101_folder_is_read_with_its_own_design_h1_h2_h5_holm_over_six(tmp_path):
+    """A folder of the us101 protocol: H1 and H2 of the aligned arms against DQN and H5 (the
+    belief method against DQN-YI-aligned), labelled so; Holm over its six tests by hand from
+    scipy's Welch p; not pooled into the first pre-registration's Holm over all presets."""
+    from socialdrive.studies.learners.compare import read_preset, render_markdown
+
+    us = {"DQN": [0.90, 0.92, 0.94], "DQN-YI-aligned": [0.91, 0.95, 0.96],
+          "DQN-oracle-aligned": [0.97, 0.98, 0.99], "DQN-YI-belief-aligned": [0.93, 0.97, 0.99]}
+    u = _protocol_json(_write_folder(tmp_path / "u", us, runs=False), "us101")
+    i = _protocol_json(_write_folder(tmp_path / "i", runs=False), "interactive")
+    md = render_markdown([read_preset("i", i), read_preset("u", u)], "h")
+    pairs = (("H1", "DQN-YI-aligned", "DQN"), ("H2", "DQN-oracle-aligned", "DQN"),
+             ("H5", "DQN-YI-belief-aligned", "DQN-YI-aligned"))
+    p = []
+    for _, a, b in pairs:  # success, then collision (1 - success): the same p
+        for sign in (1, -1):
+            x, y = (np.asarray(us[m]) if sign > 0 else 1 - np.asarray(us[m]) for m in (a, b))
+            p.append(ttest_ind(x, y, equal_var=False).pvalue)
+    order, running, holm6 = np.argsort(p), 0.0, np.empty(6)
+    for rank, k in enumerate(order):
+        running = max(running, min(1.0, (6 - rank) * p[k]))
+        holm6[k] = running
+    for n, (hyp, a, b) in enumerate(pairs):
+        d = 100 * (np.mean(us[a]) - np.mean(us[b]))
+        ci = ttest_ind(us[a], us[b], equal_var=False).confidence_interval()
+        row = (f"| u | pre-registered | {hyp}: {a} - {b} | 3 vs 3 | {d:+.2f} "
+               f"[{100 * ci.low:+.2f}, {100 * ci.high:+.2f}] | {holm6[2 * n]:.3f} |")
+        assert row in md, row
+    assert "- u (pre-registered): H3 on success = " in md
+    assert "- u (pre-registered): H3 (DQN-YI-belief-aligned) on success = " in md
+    assert "over all" not in md  # one preset of the first design: no table over all
+    assert "| u | H" not in md
+
+
 def test_source_line_says_the_highway_env_checks_progress():
     from types import SimpleNamespace
 
@@ -252,7 +286,7 @@ def test_compare_is_the_same_before_and_after_table_writes_into_a_results_folder
     assert (paper / "hypotheses.csv").is_file()  # what `table` leaves there
     after = tables()
     assert after == before
-    assert "over all 8 tests of the pre-registered presets" in after
+    assert "over all 8 tests of the presets pre-registered with H1-H3" in after
     assert "| paper | exploratory | H1" in after and "| dense | pre-registered | H2" in after
 
 

@@ -7,13 +7,15 @@ preset, and writes into one folder:
 * `README.md`: success and collision rates per method and preset (the pooled rows of each
   table2.csv: mean over training seeds with its Student-t 95 % interval, and the seed count)
   beside the paper's printed Table II; each preset's value of information (the scripted
-  oracle against the best blind rule); H1-H3 per preset (`hypotheses.analyse` on the per-seed
+  oracle against the best blind rule); the hypotheses of each preset's design (`hypotheses.analyse`
+  with `design_for` its methods: H1-H3, H1-H5 on `us101`) on the per-seed
   rows; pre-registered where the folder's protocol.json names a protocol that
   `protocols.PROTOCOLS` records as pre-registered, exploratory otherwise: a fact of the
   protocol, not of which files a folder holds);
 * `seed_spread.png`: every seed's success and collision rate per method and preset, with the
   mean and its interval;
-* `reward_curves.png`: the training return of DQN, DQN-YI and DQN-oracle, one panel per preset.
+* `reward_curves.png`: the training return of DQN, DQN-YI and DQN-oracle (and of the arms of
+  the preset's design, `hypotheses.design_for`), one panel per preset.
 
 Nothing is trained or evaluated here; the numbers are those on disk.
 """
@@ -33,7 +35,15 @@ from socialdrive.atomic import atomic_write_files
 from socialdrive.runs.evaluate import METRICS
 from socialdrive.runs.folder import ResultsFiles, RunFiles
 from socialdrive.studies.learners.curves import draw_reward_curves, episode_returns, figure_png
-from socialdrive.studies.learners.hypotheses import BASELINE, INFERRED, ORACLE, analyse, holm
+from socialdrive.studies.learners.hypotheses import (
+    BASELINE,
+    INFERRED,
+    ORACLE,
+    Design,
+    analyse,
+    design_for,
+    holm,
+)
 from socialdrive.studies.learners.protocols import PROTOCOLS
 from socialdrive.studies.learners.table import PAPER_TABLE_II, method_order
 
@@ -263,39 +273,45 @@ def render_markdown(presets: Sequence[PresetResults], header: str) -> str:
                      f"{v['best_blind']} | {v[v['best_blind'] + '_success']:.2f} | "
                      f"{v['voi_success']:+.2f} [{v['voi_lo']:+.2f}, {v['voi_hi']:+.2f}] | "
                      f"{planner} | `{v['revision']}` |")
-    lines += ["", "## H1-H3", "",
-              "H1: DQN-YI - DQN; H2: DQN-oracle - DQN (the value of information to a learner); "
-              "difference of the means over seeds in points, Welch 95 % interval, Holm's "
-              "adjustment over the four tests of the preset. H3: the share of H2's value DQN-YI "
-              "recovers, percentile bootstrap over seeds (docs/studies/preregistered.md; "
-              "studies/learners/hypotheses.py). *Pre-registered* on the presets "
-              "of the protocol; *exploratory* elsewhere (the paper preset's runs came before "
-              "the pre-registration).", "",
+    lines += ["", "## The hypotheses", "",
+              "Each preset's pre-registered design (`hypotheses.design_for` its methods): H1 "
+              "DQN-YI - DQN and H2 DQN-oracle - DQN (the value of information to a learner), and "
+              "on `us101` their variants with the intention inputs aligned with the rows and "
+              "H5 (DQN-YI-belief-aligned - DQN-YI-aligned); difference of the means over seeds "
+              "in points, Welch 95 % interval, Holm's adjustment over the preset's family (its "
+              "four tests, six with H5). H3: the share of H2's value DQN-YI (and the belief "
+              "method) recovers, percentile bootstrap over seeds (docs/studies/preregistered.md, "
+              "docs/studies/us101.md; studies/learners/hypotheses.py). *Pre-registered* on the "
+              "presets of a pre-registered protocol; *exploratory* elsewhere (the paper "
+              "preset's runs came before the pre-registration).", "",
               "| preset | status | test | seeds | success, points | Holm p | collision, points "
               "| Holm p | verdict |", "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     shares = []
     for p in presets:
         status = "pre-registered" if p.preregistered else "exploratory"
-        result = analyse(p.per_seed)
+        design = design_for(p.per_seed)
+        result = analyse(p.per_seed, design)
         if result is None:
-            lines.append(f"| {p.name} | {status} | | | DQN, DQN-YI and DQN-oracle need 2 seeds "
-                         f"or more each | | | | |")
+            lines.append(f"| {p.name} | {status} | | | {', '.join(design.methods)} need 2 "
+                         f"seeds or more each | | | | |")
             continue
-        for hyp, method in (("H1", INFERRED), ("H2", ORACLE)):
+        for hyp, method, reference in design.comparisons:
             t = {x["endpoint"]: x for x in result["tests"] if x["hypothesis"] == hyp}
             s, c = t["success_rate"], t["collision_rate"]
             lines.append(
-                f"| {p.name} | {status} | {hyp}: {method} - DQN | {s['n_seeds']} vs "
+                f"| {p.name} | {status} | {hyp}: {method} - {reference} | {s['n_seeds']} vs "
                 f"{s['n_seeds_dqn']} | {100 * s['difference']:+.2f} [{100 * s['lo']:+.2f}, "
                 f"{100 * s['hi']:+.2f}] | {s['p_holm']:.3f} | {100 * c['difference']:+.2f} "
                 f"[{100 * c['lo']:+.2f}, {100 * c['hi']:+.2f}] | {c['p_holm']:.3f} | "
                 f"{result['verdicts'][hyp]} |")
-        r = result["h3"]["success_rate"]
-        est = "undefined (DQN-oracle not above DQN)" if r["estimate"] is None else (
-            f"{r['estimate']:.2f}" + ("" if r["lo"] is None
-                                       else f" [{r['lo']:.2f}, {r['hi']:.2f}]"))
-        shares.append(f"- {p.name} ({status}): H3 on success = {est}; interpreted only where "
-                      f"H2 is supported (here: {result['verdicts']['H2']})")
+        for estimate, share in result["shares"].items():
+            r = share["success_rate"]
+            est = (f"undefined ({design.oracle} not above {design.baseline})"
+                   if r["estimate"] is None else f"{r['estimate']:.2f}" + (
+                       "" if r["lo"] is None else f" [{r['lo']:.2f}, {r['hi']:.2f}]"))
+            of = "" if estimate == design.inferred else f" ({estimate})"
+            shares.append(f"- {p.name} ({status}): H3{of} on success = {est}; interpreted only "
+                          f"where H2 is supported (here: {result['verdicts']['H2']})")
     lines += ["", *shares, "", *_holm_all(presets), "",
               "![per-seed spread](seed_spread.png)", "", "![reward curves](reward_curves.png)",
               ""]
@@ -303,18 +319,21 @@ def render_markdown(presets: Sequence[PresetResults], header: str) -> str:
 
 
 def _holm_all(presets: Sequence[PresetResults]) -> list[str]:
-    """The pre-registration's table beside: Holm over every test of the pre-registered presets
-    (four per preset), next to each preset's own Holm over four."""
+    """The first pre-registration's table beside: Holm over every test of the presets
+    pre-registered with its design (H1 and H2 of DQN-YI and DQN-oracle, four per preset:
+    `interactive`, `dense`), next to each preset's own Holm over four. (The `us101`
+    pre-registration declares its own family of six, not this one.)"""
     tests = []
     for p in presets:
-        result = analyse(p.per_seed) if p.preregistered else None
+        first = p.preregistered and design_for(p.per_seed) == Design()
+        result = analyse(p.per_seed, Design()) if first else None
         if result is not None:
             tests += [(p.name, t) for t in result["tests"]]
     if len({name for name, _ in tests}) < 2:
         return []
     adjusted = holm([t["p"] for _, t in tests])
-    lines = [f"Holm's correction over all {len(tests)} tests of the pre-registered presets "
-             f"(reported beside the per-preset family, as pre-registered):", "",
+    lines = [f"Holm's correction over all {len(tests)} tests of the presets pre-registered "
+             f"with H1-H3 (reported beside the per-preset family, as pre-registered):", "",
              "| preset | test | endpoint | Welch p | Holm p (preset's 4) | Holm p (all) |",
              "| --- | --- | --- | --- | --- | --- |"]
     for (name, t), p_all in zip(tests, adjusted, strict=True):
@@ -369,10 +388,13 @@ def seed_spread_png(presets: Sequence[PresetResults]) -> bytes:
 
 
 def curve_returns(p: PresetResults) -> dict[str, list[np.ndarray]]:
-    """The training returns of DQN, DQN-YI and DQN-oracle of the preset, per seed."""
+    """The training returns of DQN, DQN-YI and DQN-oracle of the preset, and of the arms of
+    its design (`hypotheses.design_for`: on `us101` the aligned ones and the belief method),
+    per seed."""
     runs = ResultsFiles(p.folder).runs
+    methods = design_for(p.per_seed).methods
     return {m: [episode_returns(RunFiles(runs, m, k)) for k in sorted(p.per_seed[m])]
-            for m in CURVE_METHODS if p.per_seed.get(m)}
+            for m in dict.fromkeys((*CURVE_METHODS, *methods)) if p.per_seed.get(m)}
 
 
 def curves_png(presets: Sequence[PresetResults],
