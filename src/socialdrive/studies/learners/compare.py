@@ -356,6 +356,7 @@ def seed_spread_png(presets: Sequence[PresetResults]) -> bytes:
     rng = np.random.default_rng(0)  # jitter only
     for j, p in enumerate(presets):
         methods = _methods([p])
+        arms = design_for(p.per_seed).methods
         for i, metric in enumerate(("success_rate", "collision_rate")):
             ax = axes[i][j]
             for x, m in enumerate(methods):
@@ -364,7 +365,7 @@ def seed_spread_png(presets: Sequence[PresetResults]) -> bytes:
                     continue
                 y = 100 * np.array([seeds[k][metric] for k in sorted(seeds)])
                 ax.plot(x + rng.uniform(-0.18, 0.18, y.size), y, "o", ms=3.5, alpha=0.6,
-                        color="tab:blue" if m in CURVE_METHODS else "tab:gray")
+                        color="tab:blue" if m in arms else "tab:gray")
                 q = p.pooled[m]
                 ax.errorbar([x + 0.3], [100 * q[metric]],
                             yerr=[[100 * (q[metric] - q[f"{metric}_lo"])],
@@ -378,8 +379,9 @@ def seed_spread_png(presets: Sequence[PresetResults]) -> bytes:
             if j == 0:
                 ax.set_ylabel({"success_rate": "success %", "collision_rate": "collision %"}[
                     metric] + " per training seed")
-    fig.suptitle("Per-seed spread: a dot = one training seed (its evaluation episodes; blue: "
-                 "DQN, DQN-YI, DQN-oracle)\nblack = mean over seeds, Student-t 95 %", fontsize=10)
+    fig.suptitle("Per-seed spread: a dot = one training seed (its evaluation episodes; blue: the "
+                 "arms of the preset's hypotheses)\nblack = mean over seeds, Student-t 95 %",
+                 fontsize=10)
     try:
         fig.tight_layout()
         return figure_png(fig, dpi=110)
