@@ -624,10 +624,16 @@ def compare_arms_cmd(
     method: MethodOpt,
     out: Annotated[Path, typer.Option("--out", help="the comparison (markdown)")],
     backend: BackendOpt = "batch",
+    reference_method: Annotated[str | None, typer.Option(
+        "--reference-method", help="the reference folder's method, when not --method (a "
+        "follow-up against an arm of record: its Welch p, Holm over the two endpoints and the "
+        "pre-registered rule's verdict)")] = None,
 ) -> None:
-    """Two arms of one method (e.g. two trainers): each arm's mean success and collision rate
-    over its seeds (95 % t), their Welch difference, and whether the second arm's mean lies
-    inside the reference's interval."""
+    """Two arms of one method (e.g. two trainers), or of two methods in two folders: each arm's
+    mean success and collision rate over its seeds (95 % t), their Welch difference and p
+    (Holm over the two), and whether the second arm's mean lies inside the reference's
+    interval."""
+    from socialdrive.agents.methods import get_method
     from socialdrive.atomic import atomic_write_text
     from socialdrive.outputs import check_outputs
     from socialdrive.provenance import provenance_header
@@ -636,8 +642,11 @@ def compare_arms_cmd(
     if out.suffix.lower() != ".md":
         raise ValueError(f"--out {out}: give a .md file name")
     check_outputs({"--out": out}, {})
-    rows, seeds_a, seeds_b = compare_arms(reference, runs, method, backend)
-    text = arms_markdown(rows, reference, runs, method, (seeds_a, seeds_b), provenance_header())
+    if reference_method is not None:
+        get_method(reference_method)  # a known method, named if not
+    rows, seeds_a, seeds_b = compare_arms(reference, runs, method, backend, reference_method)
+    text = arms_markdown(rows, reference, runs, method, (seeds_a, seeds_b), provenance_header(),
+                         reference_method)
     atomic_write_text(out, text)
     typer.echo(text)
     typer.echo(f"wrote {out}")

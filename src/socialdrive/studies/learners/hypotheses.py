@@ -134,6 +134,18 @@ def recovered_share(dqn: Sequence[float], inferred: Sequence[float], oracle: Seq
     return {"estimate": est, "lo": lo, "hi": hi, "kept": float(keep.mean())}
 
 
+def verdict(success: Mapping[str, float], collision: Mapping[str, float]) -> str:
+    """The pre-registered rule on one comparison's two tests (each a `welch_test` with its
+    `p_holm`): supported when the success difference is > 0 with Holm p < `ALPHA` and the
+    collision interval is not above 0; on both endpoints when the collision difference is
+    also < 0 with Holm p < `ALPHA`."""
+    supported = (success["difference"] > 0 and success["p_holm"] < ALPHA
+                 and collision["lo"] <= 0)
+    both = supported and collision["difference"] < 0 and collision["p_holm"] < ALPHA
+    return ("supported on both endpoints" if both
+            else "supported" if supported else "not supported")
+
+
 MIN_SEEDS = 2  # per method of the three, for a Welch test
 
 
@@ -172,10 +184,7 @@ def analyse(per_run: Mapping[str, Mapping[int, Mapping[str, float]]],
     for hyp, _, _ in design.comparisons:
         succ, coll = (next(t for t in tests if t["hypothesis"] == hyp and t["endpoint"] == e)
                       for e, _ in ENDPOINTS)
-        supported = (succ["difference"] > 0 and succ["p_holm"] < ALPHA and coll["lo"] <= 0)
-        both = supported and coll["difference"] < 0 and coll["p_holm"] < ALPHA
-        verdicts[hyp] = ("supported on both endpoints" if both
-                         else "supported" if supported else "not supported")
+        verdicts[hyp] = verdict(succ, coll)
     shares = {design.inferred: {}, **({design.belief: {}} if design.belief else {})}
     for estimate, out in shares.items():
         for endpoint, sign in ENDPOINTS:
