@@ -22,7 +22,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy.stats import t as student_t
 
 from socialdrive.runs.folder import ResultsFiles
 from socialdrive.runs.trainers import open_run
@@ -38,6 +37,8 @@ def t_interval(values: Sequence[float]) -> tuple[float, float, float]:
     x = np.asarray(values, dtype=float)
     if x.size < 2:
         raise ValueError(f"a t interval needs >= 2 values, got {x.size}")
+    from scipy.stats import t as student_t  # (here: scipy.stats costs a second to import)
+
     half = float(student_t.ppf(0.975, x.size - 1)) * float(x.std(ddof=1)) / math.sqrt(x.size)
     m = float(x.mean())
     return m, m - half, m + half

@@ -13,7 +13,6 @@ import math
 from collections.abc import Mapping, Sequence
 
 import numpy as np
-from scipy.stats import t as student_t
 
 PerRun = Mapping[str, Mapping[int, Mapping[str, float]]]
 
@@ -29,6 +28,8 @@ def welch_difference(a: Sequence[float], b: Sequence[float]) -> tuple[float, flo
     if se == 0.0:
         return d, d, d
     df = (vx + vy) ** 2 / (vx**2 / (len(x) - 1) + vy**2 / (len(y) - 1))
+    from scipy.stats import t as student_t  # (here: scipy.stats costs a second to import)
+
     half = float(student_t.ppf(0.975, df)) * se
     return d, d - half, d + half
 

@@ -39,14 +39,8 @@ from socialdrive.runs.folder import ResultsFiles
 from socialdrive.runs.job import evaluate_run
 from socialdrive.runs.trainer import RunSpec
 from socialdrive.runs.trainers import check_methods, open_run, trainer_of
-from socialdrive.studies.learners.case_studies import (
-    CASE_METHODS,
-    CasePolicy,
-    check_case_preset,
-    write_cases,
-    write_preset_cases,
-)
 from socialdrive.studies.learners.curves import reward_curves_png
+from socialdrive.studies.learners.names import CASE_METHODS
 from socialdrive.studies.learners.protocols import get_protocol, seed_major
 from socialdrive.studies.learners.table import (
     HIGHWAY,
@@ -571,6 +565,8 @@ def _evaluate_job(runs_dir: str, method: str, seed: int, ev: EvalSettings,
 
 
 def _cases(settings: ReproduceSettings, runs_dir: Path, log) -> dict[str, Any]:
+    from socialdrive.studies.learners.case_studies import write_cases  # (pandas, rendering)
+
     agent = load_agent(open_run(runs_dir, "DQN-YI", 0).policy)
     return write_cases(agent, settings.out, "DQN-YI", "DQN-YI (seed 0)", model=settings.model,
                        seed=0, log=log)
@@ -581,6 +577,12 @@ def _preset_cases(settings: ReproduceSettings, runs_dir: Path, preset: str,
     """`case_studies.write_preset_cases` into `out/cases/`: seed 0 of each of `CASE_METHODS`
     in the run (DQN-YI or its variants, then DQN) on the preset's two scenes; what `cases.json`
     holds, or why it was skipped."""
+    from socialdrive.studies.learners.case_studies import (  # (pandas, rendering)
+        CasePolicy,
+        check_case_preset,
+        write_preset_cases,
+    )
+
     try:
         check_case_preset(preset, settings.env_config)
     except ValueError as exc:
