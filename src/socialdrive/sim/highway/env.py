@@ -10,6 +10,7 @@ behind TV j-1 at a lognormal time headway, each with its own hidden intention (`
 
 from __future__ import annotations
 
+import itertools
 from typing import Any
 
 import numpy as np
@@ -17,7 +18,7 @@ from highway_env.envs.common.abstract import AbstractEnv
 from highway_env.envs.common.action import action_factory
 from highway_env.envs.common.observation import observation_factory
 from highway_env.road.road import Road, RoadNetwork
-from highway_env.vehicle.objects import Obstacle
+from highway_env.vehicle.objects import Landmark, Obstacle
 
 from socialdrive.features.residual import lane_leader
 from socialdrive.sim import config as cfg
@@ -64,6 +65,48 @@ def _stream_index(j: int, field: str) -> int:
 NO_ACTION = -1  # info["action"] after a reset (an int, so vector envs can stack it)
 
 LANE_CHANGE_DONE_OFFSET = 1.0  # m: lateral offset from the new lane's centre that counts as done
+#: a simulation frame's number, unique in the process (`FrameRoad`'s tables' key)
+_FRAMES = itertools.count()
+
+
+class FrameRoad(Road):
+    """highway-env's `Road` whose `neighbour_vehicles`, during one `act()` of a simulation
+    frame (the env sets `frame` around it), reads each lane's vehicles from a table built once
+    per lane and frame: the same vehicles in the same order with the same longitudinal
+    coordinates as highway-env's loop computes on every call (`local_coordinates`, `on_lane`
+    with its 1 m margin), so the same leader and follower. No vehicle moves or changes lane
+    during `act()` (that is `step()`), so the table holds for the whole `act()`; outside it, and
+    with connected lanes searched, it is highway-env's own method."""
+
+    frame: int | None = None
+
+    def neighbour_vehicles(self, vehicle, lane_index=None):
+        lane_index = lane_index or vehicle.lane_index
+        if self.frame is None or self.neighbour_vehicles_connected_lanes or not lane_index:
+            return super().neighbour_vehicles(vehicle, lane_index)
+        if getattr(self, "_tables_frame", None) != self.frame:
+            self._tables_frame, self._tables = self.frame, {}
+        lane = self.network.get_lane(lane_index)
+        rows = self._tables.get(lane_index)
+        if rows is None:
+            rows = []
+            for v in self.vehicles + self.objects:
+                if isinstance(v, Landmark):
+                    continue
+                s_v, lat_v = lane.local_coordinates(v.position)
+                if lane.on_lane(v.position, s_v, lat_v, margin=1):
+                    rows.append((v, s_v + 0))  # + 0: highway-env's offset on the ego lane
+            self._tables[lane_index] = rows
+        s = lane.local_coordinates(vehicle.position)[0]
+        s_front = s_rear = v_front = v_rear = None
+        for v, s_v in rows:
+            if v is vehicle:
+                continue
+            if s <= s_v and (s_front is None or s_v <= s_front):
+                s_front, v_front = s_v, v
+            if s_v < s and (s_rear is None or s_v > s_rear):
+                s_rear, v_rear = s_v, v
+        return v_front, v_rear
 
 
 class LaneChangeEnv(AbstractEnv):
@@ -135,7 +178,7 @@ class LaneChangeEnv(AbstractEnv):
     def _reset(self) -> None:
         c = self.config
         lanes = c["lanes_count"]
-        self.road = Road(
+        self.road = FrameRoad(
             network=RoadNetwork.straight_road_network(lanes, speed_limit=None),
             np_random=self.np_random,
             record_history=c["show_trajectories"],
@@ -207,7 +250,9 @@ class LaneChangeEnv(AbstractEnv):
         for frame in range(frames):
             if action is not None and not self.config["manual_control"] and frame == 0:
                 self.action_type.act(action)
+            self.road.frame = next(_FRAMES)  # FrameRoad's tables: for this act only
             self.road.act()
+            self.road.frame = None
             self.road.step(dt)
             self.steps += 1
             self._update_lane_change()
