@@ -95,7 +95,7 @@ class FrameRoad(Road):
                     continue
                 s_v, lat_v = lane.local_coordinates(v.position)
                 if lane.on_lane(v.position, s_v, lat_v, margin=1):
-                    rows.append((v, s_v + 0))  # + 0: highway-env's offset on the ego lane
+                    rows.append((v, s_v))
             self._tables[lane_index] = rows
         s = lane.local_coordinates(vehicle.position)[0]
         s_front = s_rear = v_front = v_rear = None

@@ -6,7 +6,7 @@ Student-t interval, and the Welch difference between them.
 `method` in two results folders (their `runs/` folders, as `socialdrive table` reads them) and
 reports, per endpoint (success and collision rate), each arm's mean with its 95 % t interval
 over seeds, the difference runs - reference with its Welch 95 % interval over seeds
-(`comparisons.welch_difference`), and whether the second arm's mean lies inside the
+(`hypotheses.welch_test`), and whether the second arm's mean lies inside the
 reference's interval (docs/runs.md, "The JAX trainer against the torch trainer"). With
 `reference_method` (another method of the reference folder: the `dense` follow-up's
 DQN-oracle-aligned against `results/dense`'s DQN, docs/studies/us101.md) also Welch's p, Holm's
@@ -25,7 +25,6 @@ import numpy as np
 
 from socialdrive.runs.folder import ResultsFiles
 from socialdrive.runs.trainers import open_run
-from socialdrive.studies.learners.comparisons import welch_difference
 from socialdrive.studies.learners.hypotheses import holm, verdict, welch_test
 from socialdrive.studies.learners.table import runs_on_disk
 
@@ -87,9 +86,11 @@ def compare_arms(reference: str | Path, runs: str | Path, method: str,
     tests = []
     for e in ENDPOINTS:
         ra, rb = [a[k][e] for k in sorted(a)], [b[k][e] for k in sorted(b)]
-        tests.append((e, ra, rb, welch_test(rb, ra)["p"]))
-    rows = [ArmRow(e, t_interval(ra), t_interval(rb), welch_difference(rb, ra), p, p_holm)
-            for (e, ra, rb, p), p_holm in zip(tests, holm([t[3] for t in tests]), strict=True)]
+        tests.append((e, ra, rb, welch_test(rb, ra)))
+    rows = [ArmRow(e, t_interval(ra), t_interval(rb), (w["difference"], w["lo"], w["hi"]),
+                   w["p"], p_holm)
+            for (e, ra, rb, w), p_holm in zip(tests, holm([t[3]["p"] for t in tests]),
+                                               strict=True)]
     return rows, sorted(a), sorted(b)
 
 

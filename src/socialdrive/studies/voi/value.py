@@ -101,18 +101,19 @@ def estimator_policy(name: str, s: VoiSettings, model: IntentModel, config: Mapp
                      ) -> EstimatorPolicy:
     """The estimate policy `name` of the VOI's set: `estimate` (`model`'s network),
     `estimate-belief` (the belief filter) or `estimate[own]` (`s.estimators`)."""
-    if name == "estimate":
-        estimator = NetworkEstimator(model)
-    elif name == "estimate-belief":
-        estimator = BeliefEstimator()
-    else:
-        estimator = dict(s.estimators)[name[9:-1]]
+    estimator = (NetworkEstimator(model) if name == "estimate" else
+                 BeliefEstimator() if name == "estimate-belief" else _own_estimator(name, s))
     return EstimatorPolicy(estimator, s.threshold, config, name)
 
 
+def _own_estimator(name: str, s: VoiSettings) -> Any:
+    """The estimator of your own the row `estimate[spec]` plays (`s.estimators`), else None."""
+    inner = name.removeprefix("estimate[").removesuffix("]")
+    return dict(s.estimators).get(inner) if name == f"estimate[{inner}]" else None
+
+
 def is_estimate(name: str, s: VoiSettings) -> bool:
-    return name in ("estimate", "estimate-belief") or (
-        name.startswith("estimate[") and name[9:-1] in dict(s.estimators))
+    return name in ("estimate", "estimate-belief") or _own_estimator(name, s) is not None
 
 
 @dataclass(frozen=True)
