@@ -183,8 +183,11 @@ def test_the_us101_design_tests_h1_h2_h5_in_one_holm_family_of_six():
     assert r["shares"]["DQN-YI-belief-aligned"]["success_rate"]["estimate"] == pytest.approx(0.6)
     from socialdrive.studies.learners.hypotheses import csv_rows, render_markdown
 
-    md = render_markdown(r)
+    md = render_markdown(r, preregistered=True)
     assert md.startswith("# H1-H5 (the pre-registration, docs/studies/us101.md)")
+    assert render_markdown(r).startswith("# H1-H5, exploratory (the design of "
+                                         "docs/studies/us101.md; these runs are not a "
+                                         "pre-registered protocol's)")
     assert "over these six tests" in md and "(DQN-YI-belief-aligned - DQN) / " in md
     assert sum(row["hypothesis"] == "H3" for row in csv_rows(r)) == 4
     del per_run["DQN-YI-belief-aligned"]  # without the belief arm: the first experiment's

@@ -281,3 +281,35 @@ def test_compare_refuses_to_drop_a_preset_or_a_readme_not_its_own(tmp_path):
     refused(["compare", "--results", f"p0={a}", "--out", str(notes)],
             "its README.md is not a comparison's", absent="wrote")
     assert (notes / "README.md").read_text() == "# What the case studies show\n"
+
+
+def test_hypotheses_say_preregistered_only_for_a_preregistered_protocols_runs(
+        tmp_path, fake_jobs, monkeypatch):
+    """The same tests on runs of no protocol are titled exploratory; a pre-registered
+    protocol's runs (reproduce --protocol, or table on a folder whose protocol.json names it)
+    get the pre-registration's title."""
+    plain = tmp_path / "plain"
+    r = runner.invoke(app, [*REPRODUCE, "--seeds", "2", "--out", str(plain)])
+    assert r.exit_code == 0, r.output
+    first = (plain / "hypotheses.md").read_text().splitlines()[0]
+    assert first.startswith("# H1-H3, exploratory (the design of docs/studies/preregistered.md")
+    assert "the pre-registration," not in first
+    dense = tmp_path / "dense"
+    monkeypatch.setattr(reproduce_mod, "_preset_cases", lambda *a: {"drawn": True})
+    r = runner.invoke(app, ["reproduce", "--protocol", "dense", "--seeds-for", "DQN=2",
+                            "--seeds-for", "DQN-YI=2", "--seeds-for", "DQN-oracle=2",
+                            "--no-highway-check", "--train-episodes", "3", "--eval-episodes",
+                            "4", "--jobs", "1", "--group", "1", "--out", str(dense)])
+    assert r.exit_code == 0, r.output
+    md = (dense / "hypotheses.md").read_text()
+    assert md.startswith("# H1-H3 (the pre-registration, docs/studies/preregistered.md)")
+    assert "Pre-registered rule: supported" in md
+    # table from the run folders: the runs' protocol.json decides, not the command
+    for src, want in ((plain, "# H1-H3, exploratory"), (dense, "# H1-H3 (the pre-registration")):
+        out = tmp_path / f"table_{src.name}"
+        r = runner.invoke(app, ["table", "--runs", str(src), "--out", str(out)])
+        assert r.exit_code == 0, r.output
+        assert (out / "hypotheses.md").read_text().startswith(want)
+    (dense / "protocol.json").write_text(json.dumps({"protocol": "dense", "preset": "paper"}))
+    refused(["table", "--runs", str(dense), "--out", str(tmp_path / "t2")],
+            f"{dense / 'protocol.json'}: protocol 'dense' on preset 'paper'", absent="wrote")

@@ -44,7 +44,7 @@ from socialdrive.studies.learners.hypotheses import (
     design_for,
     holm,
 )
-from socialdrive.studies.learners.protocols import PROTOCOLS
+from socialdrive.studies.learners.protocols import PROTOCOLS, recorded_preregistered
 from socialdrive.studies.learners.table import PAPER_TABLE_II, method_order
 
 #: the learners the reward-curve panels show (the hypotheses' three)
@@ -135,25 +135,8 @@ def read_preset(name: str, folder: str | Path, voi_csv: str | Path | None = None
             raise ValueError(f"--voi {name}={voi_csv}: a VOI of preset {voi['preset']!r}, but "
                              f"{folder} holds runs of preset {preset!r}; give that preset's "
                              f"`socialdrive voi --preset {preset} --csv` file")
-    return PresetResults(name, Path(folder), pooled, per_seed, preregistered(files, protocol),
+    return PresetResults(name, Path(folder), pooled, per_seed, recorded_preregistered(protocol, str(files.protocol)),
                          voi, protocol)
-
-
-def preregistered(files: ResultsFiles, protocol: Mapping[str, Any] | None) -> bool:
-    """Whether the folder's runs are those of a pre-registered protocol: its protocol.json
-    names a protocol of `protocols.PROTOCOLS` marked so, on that protocol's preset."""
-    name = (protocol or {}).get("protocol")
-    if name is None:
-        return False
-    known = PROTOCOLS.get(name)
-    if known is None:
-        raise ValueError(f"{files.protocol}: protocol {name!r} is not a known protocol "
-                         f"({', '.join(PROTOCOLS)}); cannot tell whether it was pre-registered")
-    preset = (protocol or {}).get("preset", known.preset)
-    if preset != known.preset:
-        raise ValueError(f"{files.protocol}: protocol {name!r} on preset {preset!r}, but that "
-                         f"protocol is on {known.preset!r}")
-    return known.preregistered
 
 
 def folder_preset(files: ResultsFiles, protocol: Mapping[str, Any] | None) -> str | None:

@@ -195,9 +195,15 @@ def analyse(per_run: Mapping[str, Mapping[int, Mapping[str, float]]],
             "shares": shares, "design": design}
 
 
-def render_markdown(result: Mapping[str, Any], header: str = "") -> str:
+def render_markdown(result: Mapping[str, Any], header: str = "",
+                    preregistered: bool = False) -> str:
+    """hypotheses.md: titled as the pre-registration's when `preregistered` (the runs are a
+    pre-registered protocol's, `protocols.recorded_preregistered`), exploratory otherwise (the
+    same tests on other runs, the paper preset's for one)."""
     design: Design = result.get("design", Design())
-    lines = [f"# {design.title} (the pre-registration, {design.page})", ""]
+    lines = [f"# {design.title} (the pre-registration, {design.page})" if preregistered else
+             f"# {design.title}, exploratory (the design of {design.page}; these runs are not "
+             f"a pre-registered protocol's)", ""]
     if header:
         lines += [header, ""]
     count = {4: "four", 6: "six"}.get(len(result["tests"]), str(len(result["tests"])))
@@ -210,7 +216,9 @@ def render_markdown(result: Mapping[str, Any], header: str = "") -> str:
                      f"{t['n_seeds']} vs {t['n_seeds_dqn']} | {100 * t['difference']:+.2f} | "
                      f"[{100 * t['lo']:+.2f}, {100 * t['hi']:+.2f}] | {_p(t['p'])} | "
                      f"{_p(t['p_holm'])} |")
-    lines += ["", "Pre-registered rule: supported when the success difference is > 0 with Holm "
+    lines += ["", ("Pre-registered rule" if preregistered else
+                  "The pre-registration's rule, applied here as an exploration")
+              + ": supported when the success difference is > 0 with Holm "
               "p < 0.05 and the collision interval is not above 0; on both endpoints when the "
               "collision difference is also < 0 with Holm p < 0.05.", ""]
     lines += [f"- **{hyp}** ({method} vs {reference}): {result['verdicts'][hyp]}"
@@ -257,8 +265,9 @@ def csv_rows(result: Mapping[str, Any]) -> list[dict[str, Any]]:
 
 
 def hypotheses_texts(per_run: Mapping[str, Mapping[int, Mapping[str, float]]],
-                     header: str = "") -> tuple[str, str] | None:
-    """hypotheses.csv's and hypotheses.md's texts when `analyse` can; None otherwise."""
+                     header: str = "", preregistered: bool = False) -> tuple[str, str] | None:
+    """hypotheses.csv's and hypotheses.md's texts when `analyse` can (`render_markdown`'s
+    title says whether `preregistered`); None otherwise."""
     result = analyse(per_run)
     if result is None:
         return None
@@ -266,7 +275,7 @@ def hypotheses_texts(per_run: Mapping[str, Mapping[int, Mapping[str, float]]],
     w = csv.DictWriter(buf, fieldnames=CSV_FIELDS, lineterminator="\n")
     w.writeheader()
     w.writerows(csv_rows(result))
-    return buf.getvalue(), render_markdown(result, header)
+    return buf.getvalue(), render_markdown(result, header, preregistered)
 
 
 def _endpoint(name: str) -> str:

@@ -66,6 +66,25 @@ PROTOCOLS: Mapping[str, Protocol] = MappingProxyType({p.name: p for p in (
 )})
 
 
+def recorded_preregistered(protocol: Mapping[str, object] | None, where: str) -> bool:
+    """Whether runs recorded as `protocol` (a protocol.json's content: its "protocol" and
+    "preset" keys, or None) are those of a pre-registered protocol: one of `PROTOCOLS` marked
+    so, on that protocol's preset. ValueError naming `where` (the file) for a protocol not
+    known or on another preset."""
+    name = (protocol or {}).get("protocol")
+    if name is None:
+        return False
+    known = PROTOCOLS.get(str(name))
+    if known is None:
+        raise ValueError(f"{where}: protocol {name!r} is not a known protocol "
+                         f"({', '.join(PROTOCOLS)}); cannot tell whether it was pre-registered")
+    preset = (protocol or {}).get("preset", known.preset)
+    if preset != known.preset:
+        raise ValueError(f"{where}: protocol {name!r} on preset {preset!r}, but that "
+                         f"protocol is on {known.preset!r}")
+    return known.preregistered
+
+
 def get_protocol(name: str) -> Protocol:
     if name not in PROTOCOLS:
         raise ValueError(f"unknown protocol {name!r} (--protocol); known: {', '.join(PROTOCOLS)}")

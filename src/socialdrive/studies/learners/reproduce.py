@@ -41,7 +41,11 @@ from socialdrive.runs.trainer import RunSpec
 from socialdrive.runs.trainers import check_methods, open_run, trainer_of
 from socialdrive.studies.learners.curves import reward_curves_png
 from socialdrive.studies.learners.names import CASE_METHODS
-from socialdrive.studies.learners.protocols import get_protocol, seed_major
+from socialdrive.studies.learners.protocols import (
+    get_protocol,
+    recorded_preregistered,
+    seed_major,
+)
 from socialdrive.studies.learners.table import (
     HIGHWAY,
     Tables,
@@ -418,7 +422,10 @@ def table_files(settings: ReproduceSettings, runs_dir: Path, state: State, t0: f
     ablations = [m for m in settings.all_methods() if m not in settings.methods]
     tables: Tables = render_tables(settings.out, state.runs, ablations, "Table II, reproduced",
                                    header, settings.backend, state.check is not None,
-                                   runs_dir=runs_dir)
+                                   runs_dir=runs_dir, preregistered=recorded_preregistered(
+                                       {"protocol": settings.protocol,
+                                        "preset": settings.env_config.get("preset", "paper")},
+                                       "--protocol"))
     for note in tables.notes:
         log("  " + note)
     return dict(tables.files), tables.remove

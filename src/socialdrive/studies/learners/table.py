@@ -38,6 +38,7 @@ from socialdrive.studies.learners.hypotheses import (
     design_for,
     hypotheses_texts,
 )
+from socialdrive.studies.learners.protocols import recorded_preregistered
 
 #: the paper's Table II (5000 test episodes, one run, no intervals): collision %, success %,
 #: average reward, average speed (m/s)
@@ -179,14 +180,16 @@ class Tables:
 
 def render_tables(results_dir: str | Path, runs: Mapping[str, Sequence[int]],
                   ablations: Sequence[str], title: str, header: str, backend: str = "batch",
-                  highway_check: bool = True, runs_dir: str | Path | None = None) -> Tables:
+                  highway_check: bool = True, runs_dir: str | Path | None = None,
+                  preregistered: bool = False) -> Tables:
     """Table II (and the ablations when `ablations` names runs) and H1-H3 from the run folders,
     each read once: `runs` maps each method to its seeds (SB3's DQN included), `ablations` the
     methods kept out of Table II for ablations.*. `header` (markdown lines below the title) says
     how the tables were made. Every run needs its evaluation on `backend` (ValueError naming
     the run). The notes: the highway-env check's (each method's best and worst seed, when their
     highway-env evaluations are on disk). The runs are read from `runs_dir` (default:
-    `results_dir/runs`)."""
+    `results_dir/runs`); `preregistered`: they are a pre-registered protocol's (hypotheses.md
+    says so, or that it is exploratory)."""
     out = ResultsFiles(results_dir)
     if runs_dir is not None:
         out.runs = Path(runs_dir)
@@ -243,7 +246,7 @@ def render_tables(results_dir: str | Path, runs: Mapping[str, Sequence[int]],
         rows, f"# {title}\n\n{header}", notes, sections=[
         render_differences({m: per_run[m] for m in table_methods}),
         render_by_intention({m: per_intent[m] for m in table_methods if m in per_intent})])
-    hypotheses = hypotheses_texts(per_run, header)
+    hypotheses = hypotheses_texts(per_run, header, preregistered)
     if hypotheses is not None:
         files[out.hypotheses_csv], files[out.hypotheses_md] = hypotheses
     return Tables(files, [p for p in out.tables() if p not in files], highway_notes)
@@ -402,6 +405,20 @@ def _table_order(results_dir: str | Path, runs: dict[str, list[int]]
     return {m: runs[m] for m in order}, [m for m in order if m not in first and not is_check(m)]
 
 
+def folder_preregistered(results_dir: str | Path) -> bool:
+    """Whether the results folder's runs are a pre-registered protocol's, as its protocol.json
+    records (`protocols.recorded_preregistered`; False without one). ValueError naming the
+    file when it is not JSON or names a protocol not known."""
+    path = ResultsFiles(results_dir).protocol
+    if not path.is_file():
+        return False
+    try:
+        protocol = json.loads(path.read_text())
+    except ValueError as exc:
+        raise ValueError(f"{path}: not JSON ({exc})") from None
+    return recorded_preregistered(protocol if isinstance(protocol, dict) else None, str(path))
+
+
 def write_run_tables(results_dir: str | Path, out: str | Path, backend: str = "batch",
                      force: bool = False, log=lambda _: None) -> list[str]:
     """`socialdrive table`: the tables of every run folder under `results_dir/runs` into `out`
@@ -423,7 +440,8 @@ def write_run_tables(results_dir: str | Path, out: str | Path, backend: str = "b
                   f"wall time summed over the runs (all sessions, from their run.json): "
                   f"{wall / 60:.0f} min")
         tables = render_tables(out, runs, ablations, "Table II, from the run folders", header,
-                               backend, runs_dir=runs_dir)
+                               backend, runs_dir=runs_dir,
+                               preregistered=folder_preregistered(results_dir))
         for path in tables.remove:
             if path.exists():
                 log(f"removed {path} (of earlier tables; these do not produce it)")
