@@ -1,14 +1,15 @@
 """`socialdrive.intervals` against independent references: scipy's Wilson interval, scipy's
-percentile bootstrap on the same resamples, and the coverage of the bootstrap interval."""
+Student-t interval, scipy's percentile bootstrap on the same resamples, and the coverage of the bootstrap interval."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.stats import binomtest, bootstrap, norm
+from scipy.stats import binomtest, bootstrap, norm, sem
+from scipy.stats import t as student_t
 
 from socialdrive import intervals
-from socialdrive.intervals import Z95, bootstrap_mean, wilson
+from socialdrive.intervals import Z95, bootstrap_mean, t_interval, wilson
 
 KN = [(0, 1), (1, 1), (0, 10), (10, 10), (3, 10), (1, 2), (7, 13), (50, 100), (0, 5000),
       (1, 5000), (2500, 5000), (4999, 5000), (5000, 5000)]
@@ -113,3 +114,10 @@ def test_episodes_to_detect_a_value_worked_by_hand_and_its_power_by_simulation()
     assert episodes_to_detect(0.5, 1000, 0.02) == float("inf")  # the reference alone is too wide
     with pytest.raises(ValueError, match="delta"):
         episodes_to_detect(0.5, 1000, 0.0)
+
+
+def test_t_interval_is_scipys():
+    x = [0.91, 0.95, 0.97, 0.80, 0.99]
+    m, lo, hi = t_interval(x)
+    ref = student_t.interval(0.95, len(x) - 1, loc=np.mean(x), scale=sem(x))
+    assert m == pytest.approx(np.mean(x)) and (lo, hi) == pytest.approx(ref)

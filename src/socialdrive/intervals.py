@@ -1,4 +1,4 @@
-"""Confidence intervals: Wilson for rates, percentile bootstrap for means."""
+"""Confidence intervals: Wilson for rates, Student-t and percentile bootstrap for means."""
 
 from __future__ import annotations
 
@@ -26,6 +26,18 @@ def wilson(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
     lo = 0.0 if successes == 0 else max(0.0, centre - half)
     hi = 1.0 if successes == n else min(1.0, centre + half)
     return lo, hi
+
+
+def t_interval(values) -> tuple[float, float, float]:
+    """The mean and its 95 % Student-t interval (n - 1 degrees of freedom); n >= 2."""
+    x = np.asarray(values, dtype=float)
+    if x.size < 2:
+        raise ValueError(f"a t interval needs >= 2 values, got {x.size}")
+    from scipy.stats import t as student_t  # (here: scipy.stats costs a second to import)
+
+    half = float(student_t.ppf(0.975, x.size - 1)) * float(x.std(ddof=1)) / math.sqrt(x.size)
+    m = float(x.mean())
+    return m, m - half, m + half
 
 
 def bootstrap_mean(values, n_boot: int = 2000, seed: int = 0, level: float = 0.95) -> tuple[float, float]:

@@ -27,7 +27,7 @@ from socialdrive.agents.base import Agent
 from socialdrive.agents.methods import Method, get_method
 from socialdrive.agents.observations import env_config as scenario_config
 from socialdrive.bounds import POSITIVE_INTEGER, check_bounds, integer
-from socialdrive.intervals import bootstrap_mean
+from socialdrive.intervals import bootstrap_mean, t_interval
 from socialdrive.progress import Progress
 from socialdrive.runs.envs import make_method_env
 from socialdrive.sim.episode_stats import RecordEpisodes, outcome_of, outcome_rates
@@ -154,8 +154,6 @@ def pool_seeds(per_seed: Sequence[Mapping[str, float]],
     Student-t 95 % interval over seeds (the seed-to-seed spread, which pooling the episodes
     would hide); a value that is nan for a seed (a mean over no episode) is left out of that
     name's. One seed: its own intervals."""
-    from scipy.stats import t as student_t  # here: scipy.stats costs a job process ~1 s to import
-
     if not per_seed:
         raise ValueError("pool_seeds: no seeds")
     if len(per_seed) == 1:
@@ -168,12 +166,10 @@ def pool_seeds(per_seed: Sequence[Mapping[str, float]],
             v = float(x[0]) if x.size else math.nan
             out[name] = out[f"{name}_lo"] = out[f"{name}_hi"] = v
             continue
-        k = x.size
-        half = float(student_t.ppf(0.975, k - 1)) * float(x.std(ddof=1)) / math.sqrt(k)
-        lo, hi = float(x.mean()) - half, float(x.mean()) + half
+        mean, lo, hi = t_interval(x)
         if name in RATES:
             lo, hi = max(0.0, lo), min(1.0, hi)
-        out[name], out[f"{name}_lo"], out[f"{name}_hi"] = float(x.mean()), lo, hi
+        out[name], out[f"{name}_lo"], out[f"{name}_hi"] = mean, lo, hi
     return out
 
 

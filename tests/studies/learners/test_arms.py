@@ -9,23 +9,16 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from socialdrive.studies.learners.arms import arms_markdown, compare_arms, t_interval
+from socialdrive.studies.learners.arms import arms_markdown, compare_arms
 from tests.cli.refusal import refused
 
 ROOT = Path(__file__).resolve().parents[3]
 INTERACTIVE = ROOT / "results" / "interactive"
 
 
-def test_t_interval_is_scipys():
-    x = [0.91, 0.95, 0.97, 0.80, 0.99]
-    m, lo, hi = t_interval(x)
-    ref = stats.t.interval(0.95, len(x) - 1, loc=np.mean(x), scale=stats.sem(x))
-    assert m == pytest.approx(np.mean(x)) and (lo, hi) == pytest.approx(ref)
-
-
 def test_an_arm_against_itself_is_the_committed_table_and_a_zero_difference():
     """The committed interactive DQN arm against itself: each arm is the row Table II prints
-    for it (its own pooling code), the difference 0, inside."""
+    for it (the committed numbers), the difference 0, inside."""
     rows, a, b = compare_arms(INTERACTIVE, INTERACTIVE, "DQN")
     assert a == b == list(range(20))
     table = (INTERACTIVE / "table2.md").read_text()

@@ -21,26 +21,13 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
+from socialdrive.intervals import t_interval
 from socialdrive.runs.folder import ResultsFiles
 from socialdrive.runs.trainers import open_run
 from socialdrive.studies.learners.hypotheses import holm, verdict, welch_test
 from socialdrive.studies.learners.table import runs_on_disk
 
 ENDPOINTS = ("success_rate", "collision_rate")
-
-
-def t_interval(values: Sequence[float]) -> tuple[float, float, float]:
-    """The mean and its 95 % Student-t interval (n - 1 degrees of freedom); n >= 2."""
-    x = np.asarray(values, dtype=float)
-    if x.size < 2:
-        raise ValueError(f"a t interval needs >= 2 values, got {x.size}")
-    from scipy.stats import t as student_t  # (here: scipy.stats costs a second to import)
-
-    half = float(student_t.ppf(0.975, x.size - 1)) * float(x.std(ddof=1)) / math.sqrt(x.size)
-    m = float(x.mean())
-    return m, m - half, m + half
 
 
 def arm_values(results_dir: str | Path, method: str, backend: str = "batch") -> dict[int, dict]:
