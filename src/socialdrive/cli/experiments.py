@@ -437,7 +437,8 @@ def endpoints_cmd(
 ) -> None:
     """Every evaluated run's endpoints on its folder's evaluation set, the time to merge and
     the courtesy beside the rates, and the scripted policies on the same episodes; H4 (the
-    blind planner's success - the best learner's). Writes endpoints.md/.csv into --results."""
+    blind planner's success - the best learner's). Writes endpoints.md/.csv and the figure
+    endpoints.png into --results."""
     from socialdrive.provenance import provenance_header
     from socialdrive.runs.folder import ResultsFiles
     from socialdrive.studies.learners.endpoints import folder_settings, write_endpoints

@@ -126,3 +126,41 @@ def test_a_planner_plays_every_episode_of_an_env_on_the_evaluation_set(tmp_path)
     assert s["time_to_merge_n"] == 6 and s["success_rate"] == 1.0
     assert json.loads((tmp_path / "scripted" / "planner-blind.json").read_text())[
         "summary"] == s
+
+
+def test_the_figure_plots_each_seed_and_scripted_policy_where_they_are():
+    """Every learner's seed and every scripted policy where its numbers put it: the dots, the
+    mean with scipy's Student-t interval, the scripted rate, the time to merge."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from scipy import stats
+
+    from socialdrive.studies.learners.endpoints import draw_endpoints, endpoints_png
+
+    seeds = [_summary(0.90, 0.1, time=2.5), _summary(0.92, 0.08, time=3.0),
+             _summary(0.85, 0.1, time=4.0)]
+    planner = _summary(0.99, 0.01, 1.5, 40.0) | {"success_rate_lo": 0.98, "success_rate_hi": 0.995}
+    fig, axes = plt.subplots(1, 2)
+    draw_endpoints(axes, {"DQN": seeds}, {"planner-blind": planner})
+    left, right = axes
+    dots = [ln for ln in left.get_lines() if ln.get_marker() == "o"]
+    assert sorted(dots[0].get_ydata()) == pytest.approx([85.0, 90.0, 92.0])
+    mean = next(ln for ln in left.get_lines() if ln.get_gid() == "learner:DQN")
+    assert mean.get_ydata()[0] == pytest.approx(100 * np.mean([0.9, 0.92, 0.85]))
+    bars = [c for c in left.containers if c.lines[0].get_gid() == "learner:DQN"][0]
+    seg = bars.lines[2][0].get_segments()[0]
+    lo, hi = stats.t.interval(0.95, 2, loc=np.mean([0.9, 0.92, 0.85]),
+                              scale=stats.sem([0.9, 0.92, 0.85]))
+    assert sorted(p[1] for p in seg) == pytest.approx([100 * lo, 100 * hi])
+    assert next(ln for ln in left.get_lines()
+                if ln.get_gid() == "scripted:planner-blind").get_ydata()[0] == pytest.approx(99)
+    pts = next(ln for ln in right.get_lines() if ln.get_gid() == "learner:DQN")
+    assert list(pts.get_xdata()) == pytest.approx([2.5, 3.0, 4.0])
+    assert list(pts.get_ydata()) == pytest.approx([90.0, 92.0, 85.0])
+    star = next(ln for ln in right.get_lines() if ln.get_gid() == "scripted:planner-blind")
+    assert (star.get_xdata()[0], star.get_ydata()[0]) == pytest.approx((1.5, 99.0))
+    assert [t.get_text() for t in right.texts] == ["planner-blind"]
+    plt.close(fig)
+    assert endpoints_png({"DQN": seeds}, {"planner-blind": planner})[:8] == b"\x89PNG\r\n\x1a\n"

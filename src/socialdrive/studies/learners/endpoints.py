@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from socialdrive.atomic import atomic_write_text
+from socialdrive.atomic import atomic_write_files, atomic_write_text
 from socialdrive.intervals import Z95
 from socialdrive.provenance import git_revision
 from socialdrive.runs.evaluate import (
@@ -132,13 +132,82 @@ def endpoints_table(per_method: Mapping[str, Sequence[Mapping[str, float]]],
     return "\n".join(md) + "\n", "\n".join(csv_lines) + "\n"
 
 
+def draw_endpoints(axes, per_method: Mapping[str, Sequence[Mapping[str, float]]],
+                   scripted: Mapping[str, Mapping[str, float]]) -> None:
+    """The learners against the scripted policies on two matplotlib axes. Left: success % per
+    policy, each learner's seed a dot (blue) with the mean over seeds and its Student-t 95 %
+    (black), each scripted policy its rate with its Wilson 95 % (orange). Right: success %
+    against the mean time to merge, a dot per learner's seed (a colour per method) and a
+    labelled diamond per scripted policy."""
+    left, right = axes
+    rng = np.random.default_rng(0)  # jitter only
+    names = [*per_method, *scripted]
+    for x, name in enumerate(names):
+        if name in per_method:
+            seeds = per_method[name]
+            y = 100 * np.array([float(s["success_rate"]) for s in seeds])
+            left.plot(x + rng.uniform(-0.18, 0.18, y.size), y, "o", ms=3.5, alpha=0.6,
+                      color="tab:blue")
+            q = pool_seeds(list(seeds), ("success_rate",))
+            color, gid = "k", f"learner:{name}"
+        else:
+            q, color, gid = scripted[name], "tab:orange", f"scripted:{name}"
+        left.errorbar([x + 0.3], [100 * q["success_rate"]], gid=gid,
+                      yerr=[[100 * (q["success_rate"] - q["success_rate_lo"])],
+                            [100 * (q["success_rate_hi"] - q["success_rate"])]],
+                      fmt="_" if name in per_method else "D", ms=10 if name in per_method else 5,
+                      color=color, capsize=3, lw=1.2)
+    left.set_xticks(range(len(names)))
+    left.set_xticklabels(names, rotation=60, ha="right", fontsize=8)
+    left.set_ylabel("success % (evaluation set)")
+    left.set_title("learners (blue: a seed; black: mean, t 95 %) and scripted (orange, Wilson)",
+                   fontsize=9)
+    left.grid(alpha=0.3, axis="y")
+    for name, seeds in per_method.items():
+        right.plot([float(s["time_to_merge"]) for s in seeds],
+                   [100 * float(s["success_rate"]) for s in seeds], "o", ms=4, alpha=0.7,
+                   label=f"{name} ({len(seeds)} seeds)", gid=f"learner:{name}")
+    for name, q in scripted.items():
+        right.plot([float(q["time_to_merge"])], [100 * float(q["success_rate"])], "D", ms=5,
+                   color="tab:orange", gid=f"scripted:{name}")
+        right.annotate(name, (float(q["time_to_merge"]), 100 * float(q["success_rate"])),
+                       xytext=(4, 3), textcoords="offset points", fontsize=7)
+    right.set_xlabel("mean time to merge, s (episodes with a lane change)")
+    right.set_ylabel("success %")
+    right.set_title("success against time to merge: a dot = a learner's seed", fontsize=9)
+    right.grid(alpha=0.3)
+    if per_method:
+        right.legend(fontsize=7, loc="lower right")
+
+
+def endpoints_png(per_method: Mapping[str, Sequence[Mapping[str, float]]],
+                  scripted: Mapping[str, Mapping[str, float]]) -> bytes:
+    """`draw_endpoints` as PNG bytes."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from socialdrive.studies.learners.curves import figure_png
+
+    fig, axes = plt.subplots(1, 2, figsize=(13, 5), gridspec_kw={"width_ratios": [1.1, 1]})
+    try:
+        draw_endpoints(axes, per_method, scripted)
+        fig.suptitle("The learners against the scripted policies, on the same evaluation episodes",
+                     fontsize=10)
+        fig.tight_layout()
+        return figure_png(fig, dpi=110)
+    finally:
+        plt.close(fig)
+
+
 def write_endpoints(results_dir: str | Path, runs: Mapping[str, Sequence[int]],
                     ev: EvalSettings, model: str | None = None,
                     scripted: Mapping[str, Mapping[str, float]] | None = None,
                     header: str = "", log=print) -> list[Path]:
     """Every run's endpoints (`run_endpoints`) and the scripted policies' (their summaries,
     `scripted`: the VOI study plays them, `voi.value.scripted_endpoints`) into
-    `results_dir/endpoints.md` and `.csv`."""
+    `results_dir/endpoints.md`, `.csv` and `.png` (`endpoints_png`)."""
     from socialdrive.runs.trainers import open_run
 
     folder = Path(results_dir)
@@ -149,9 +218,9 @@ def write_endpoints(results_dir: str | Path, runs: Mapping[str, Sequence[int]],
                 run_endpoints(open_run(folder / "runs", method, k), ev, model))
         log(f"  {method}: {len(seeds)} seeds")
     md, csv = endpoints_table(per_method, dict(scripted or {}), header)
-    out = [folder / "endpoints.md", folder / "endpoints.csv"]
-    atomic_write_text(out[0], md)
-    atomic_write_text(out[1], csv)
+    out = [folder / "endpoints.md", folder / "endpoints.csv", folder / "endpoints.png"]
+    atomic_write_files(dict(zip(out, (md, csv, endpoints_png(per_method, dict(scripted or {}))),
+                                strict=True)))
     return out
 
 
@@ -181,5 +250,5 @@ def folder_settings(results_dir: str | Path) -> tuple[EvalSettings, str | None,
     return ev, model, runs
 
 
-__all__ = ["EVAL_SEED", "endpoints_table", "folder_settings", "h4_gap", "run_endpoints",
+__all__ = ["EVAL_SEED", "draw_endpoints", "endpoints_png", "endpoints_table", "folder_settings", "h4_gap", "run_endpoints",
            "write_endpoints"]
