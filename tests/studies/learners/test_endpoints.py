@@ -95,12 +95,17 @@ def test_the_command_writes_the_endpoints_of_a_folder_and_checks_its_episodes(tm
     out = tmp_path / "r"
     reproduce(ReproduceSettings(out=out, methods=("DQN",), seeds=2, train_episodes=3,
                                 eval_episodes=6, eval_num_envs=3, jobs=1, checkpoint_every=2,
-                                env_config=FAST_ENV, sb3=False, cases=False,
+                                env_config=FAST_ENV, sb3=True, cases=False,
                                 highway_check=False, update="torch"), log=lambda *_: None)
     r = CliRunner().invoke(app, ["endpoints", "--results", str(out), "--no-scripted"])
     assert r.exit_code == 0, r.output
     md = (out / "endpoints.md").read_text()
-    assert "| DQN | 2 |" in md
+    assert "| DQN | 2 |" in md and "| SB3 DQN | 2 |" in md  # its model.zip, as evaluated
+    sb3 = out / "runs" / "sb3-dqn" / "seed1"
+    cached = json.loads((sb3 / "endpoints_batch.json").read_text())["summary"]
+    ev = json.loads((sb3 / "eval_batch.json").read_text())["summary"]
+    assert [cached[k] for k in ("success_rate", "collision_rate", "avg_reward")] == [
+        ev[k] for k in ("success_rate", "collision_rate", "avg_reward")]
     run = out / "runs" / "dqn" / "seed0"
     cached = json.loads((run / "endpoints_batch.json").read_text())
     ev = json.loads((run / "eval_batch.json").read_text())

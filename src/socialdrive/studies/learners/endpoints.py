@@ -50,9 +50,14 @@ RATES = ("success_rate", "collision_rate", "neither_rate")
 def run_endpoints(run: Run, ev: EvalSettings, model: str | None = None,
                   progress: bool = False) -> dict[str, float]:
     """The run's `endpoint_summary` on the evaluation set `ev` (cached beside the run). Its
-    rates must equal its evaluation's (eval_<backend>.json): ValueError naming the run if not."""
-    from socialdrive.agents.methods import load_agent
+    rates must equal its evaluation's (eval_<backend>.json): ValueError naming the run if not.
+    The policy is loaded and observes as its trainer says (`trainers.trainer_of`: SB3's model
+    on the DQN's observation, as its evaluation played it, with no intention model)."""
+    from socialdrive.runs.trainers import trainer_of
 
+    trainer = trainer_of(run.method)
+    if trainer.check:
+        model = None
     path = run.dir / f"endpoints_{ev.backend}.json"
     key = eval_key(ev, model, file_sha256(run.policy))
     if path.is_file():
@@ -63,8 +68,8 @@ def run_endpoints(run: Run, ev: EvalSettings, model: str | None = None,
     if evaluation is None:
         raise ValueError(f"{run.dir}: no evaluation with these settings to check the endpoints "
                          f"against; run reproduce (or evaluate --run) first")
-    rows = evaluate_policy(load_agent(run.policy), run.method, ev.episodes, ev.num_envs,
-                           ev.backend, ev.env_config, model, ev.seed, progress)
+    rows = evaluate_policy(trainer.load_policy(run.policy), trainer.obs_method, ev.episodes,
+                           ev.num_envs, ev.backend, ev.env_config, model, ev.seed, progress)
     summary = endpoint_summary(rows)
     for rate in RATES:
         if summary[rate] != evaluation["summary"][rate]:
