@@ -182,7 +182,7 @@ def draw_endpoints(axes, per_method: Mapping[str, Sequence[Mapping[str, float]]]
     right.set_title("success against time to merge: a dot = a learner's seed", fontsize=9)
     right.grid(alpha=0.3)
     if per_method:
-        right.legend(fontsize=7, loc="lower right")
+        right.legend(fontsize=7, loc="center right")
 
 
 def endpoints_png(per_method: Mapping[str, Sequence[Mapping[str, float]]],
