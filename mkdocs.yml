@@ -63,4 +63,5 @@ nav:
       - The intention model: studies/intention.md
   - Reference:
       - Command line: cli.md
+      - The commands behind results/: results.md
       - API: api.md

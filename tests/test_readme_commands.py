@@ -1,4 +1,5 @@
-"""Every command the README shows that writes under results/ is the command that wrote the
+"""Every command the README (and docs/results.md) shows that writes under results/ is
+the command that wrote the
 committed file there (its provenance: the `command:` line of a report, protocol.json's
 `command`), so that running it as written regenerates the committed result instead of
 overwriting it with something else. A README example that is not such a command must write
@@ -100,7 +101,9 @@ def recorded_commands(out: Path) -> list[str]:
     return found
 
 
-COMMANDS = [c for c in readme_commands((ROOT / "README.md").read_text())
+#: the README and the page that lists every command behind results/ (the README links it)
+PAGES = ("README.md", "docs/results.md")
+COMMANDS = [c for page in PAGES for c in readme_commands((ROOT / page).read_text())
             if outputs_under_results(tokens(c))]
 
 
