@@ -224,6 +224,11 @@ def test_max_runs_also_splits_the_highway_env_check(tmp_path):
     assert "partial: highway-env check 1 of 2 evaluations" in table
     assert table.count("highway-env check, ") == 1  # the note of the evaluation on disk
     assert not (out / "reward_curves.png").exists()
+    # `socialdrive table` on the folder says so too (its protocol.json records a check started)
+    r = runner.invoke(app, ["table", "--runs", str(out), "--out", str(tmp_path / "t")])
+    assert r.exit_code == 0, r.output
+    assert "partial: highway-env check 1 of 2 evaluations" in (
+        tmp_path / "t" / "table2.md").read_text()
     first = runs / checked[0] / "seed0" / "eval_highway.json"
     before = first.stat().st_mtime_ns
     r = runner.invoke(app, args)
@@ -237,3 +242,6 @@ def test_max_runs_also_splits_the_highway_env_check(tmp_path):
     table = (out / "table2.md").read_text()
     assert "partial" not in table and table.count("highway-env check, ") == 2
     assert (out / "reward_curves.png").is_file()
+    r = runner.invoke(app, ["table", "--runs", str(out), "--out", str(tmp_path / "t")])
+    assert r.exit_code == 0, r.output
+    assert "partial" not in (tmp_path / "t" / "table2.md").read_text()

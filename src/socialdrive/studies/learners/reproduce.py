@@ -413,10 +413,7 @@ def table_files(settings: ReproduceSettings, runs_dir: Path, state: State, t0: f
               f"training wall time summed over the runs (all sessions): {state.training_wall_s / 60:.0f} min "
               f"({settings.jobs} at a time)"
               + ("" if state.finished == state.total else f"  \n**partial: {state.finished} of "
-                 f"{state.total} runs of the protocol finished**")
-              + ("" if state.check is None or state.complete else f"  \n**partial: highway-env "
-                 f"check {state.check['finished']} of {state.check['evaluations']} "
-                 f"evaluations**"))
+                 f"{state.total} runs of the protocol finished**"))
     if not state.runs:  # no finished run: no tables (check_rerun let it drop them)
         return {}, list(ResultsFiles(settings.out).tables())
     ablations = [m for m in settings.all_methods() if m not in settings.methods]
@@ -425,7 +422,7 @@ def table_files(settings: ReproduceSettings, runs_dir: Path, state: State, t0: f
                                    runs_dir=runs_dir, preregistered=recorded_preregistered(
                                        {"protocol": settings.protocol,
                                         "preset": settings.env_config.get("preset", "paper")},
-                                       "--protocol"))
+                                       "--protocol"), check_progress=True)
     for note in tables.notes:
         log("  " + note)
     return dict(tables.files), tables.remove

@@ -181,7 +181,7 @@ class Tables:
 def render_tables(results_dir: str | Path, runs: Mapping[str, Sequence[int]],
                   ablations: Sequence[str], title: str, header: str, backend: str = "batch",
                   highway_check: bool = True, runs_dir: str | Path | None = None,
-                  preregistered: bool = False) -> Tables:
+                  preregistered: bool = False, check_progress: bool = False) -> Tables:
     """Table II (and the ablations when `ablations` names runs) and H1-H3 from the run folders,
     each read once: `runs` maps each method to its seeds (SB3's DQN included), `ablations` the
     methods kept out of Table II for ablations.*. `header` (markdown lines below the title) says
@@ -189,7 +189,9 @@ def render_tables(results_dir: str | Path, runs: Mapping[str, Sequence[int]],
     the run). The notes: the highway-env check's (each method's best and worst seed, when their
     highway-env evaluations are on disk). The runs are read from `runs_dir` (default:
     `results_dir/runs`); `preregistered`: they are a pre-registered protocol's (hypotheses.md
-    says so, or that it is exploratory)."""
+    says so, or that it is exploratory); `check_progress`: the header says "partial" while
+    some of the highway-env check's evaluations are not on disk (a folder whose check was run
+    or started)."""
     out = ResultsFiles(results_dir)
     if runs_dir is not None:
         out.runs = Path(runs_dir)
@@ -224,8 +226,12 @@ def render_tables(results_dir: str | Path, runs: Mapping[str, Sequence[int]],
     table_methods = [m for m in runs if m not in ablations]
     highway_notes = []
     if highway_check and backend != HIGHWAY:
-        highway_notes = _highway_notes(out.runs, {m: per_run[m] for m in table_methods
-                                                  if not is_check(m)}, backend)
+        checked = {m: per_run[m] for m in table_methods if not is_check(m)}
+        highway_notes = _highway_notes(out.runs, checked, backend)
+        picks = len(highway_picks(checked))
+        if check_progress and len(highway_notes) < picks:
+            header += (f"  \n**partial: highway-env check {len(highway_notes)} of {picks} "
+                       f"evaluations**")
     notes += highway_notes
     rows = table_rows({m: per_run[m] for m in table_methods})
     files: dict[Path, str] = {out.table2_csv: csv_text(rows)}
@@ -419,6 +425,18 @@ def folder_preregistered(results_dir: str | Path) -> bool:
     return recorded_preregistered(protocol if isinstance(protocol, dict) else None, str(path))
 
 
+def _check_started(results_dir: str | Path) -> bool:
+    """Whether the results folder's protocol.json records a highway-env check (its progress
+    has `highway_check`: `reproduce` ran or started it), so the tables say while it is partial."""
+    path = ResultsFiles(results_dir).protocol
+    try:
+        protocol = json.loads(path.read_text()) if path.is_file() else None
+    except ValueError:
+        return False  # folder_preregistered names the file
+    progress = protocol.get("progress") if isinstance(protocol, dict) else None
+    return isinstance(progress, dict) and "highway_check" in progress
+
+
 def write_run_tables(results_dir: str | Path, out: str | Path, backend: str = "batch",
                      force: bool = False, log=lambda _: None) -> list[str]:
     """`socialdrive table`: the tables of every run folder under `results_dir/runs` into `out`
@@ -441,7 +459,8 @@ def write_run_tables(results_dir: str | Path, out: str | Path, backend: str = "b
                   f"{wall / 60:.0f} min")
         tables = render_tables(out, runs, ablations, "Table II, from the run folders", header,
                                backend, runs_dir=runs_dir,
-                               preregistered=folder_preregistered(results_dir))
+                               preregistered=folder_preregistered(results_dir),
+                               check_progress=_check_started(results_dir))
         for path in tables.remove:
             if path.exists():
                 log(f"removed {path} (of earlier tables; these do not produce it)")
