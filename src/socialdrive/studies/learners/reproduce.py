@@ -48,6 +48,7 @@ from socialdrive.studies.learners.protocols import (
 )
 from socialdrive.studies.learners.table import (
     HIGHWAY,
+    WALL_NOTE,
     Tables,
     check_rerun,
     highway_picks,
@@ -410,8 +411,8 @@ def table_files(settings: ReproduceSettings, runs_dir: Path, state: State, t0: f
     header = (f"command: `{command_line()}`  \nrevision: "
               f"`{git_revision()}`  \nwall time of this command: "
               f"{time.perf_counter() - t0:.0f} s (finished runs and evaluations are reused); "
-              f"training wall time summed over the runs (all sessions): {state.training_wall_s / 60:.0f} min "
-              f"({settings.jobs} at a time)"
+              f"training wall time summed over the runs: {state.training_wall_s / 60:.0f} min "
+              f"({settings.jobs} jobs at a time; {WALL_NOTE})"
               + ("" if state.finished == state.total else f"  \n**partial: {state.finished} of "
                  f"{state.total} runs of the protocol finished**"))
     if not state.runs:  # no finished run: no tables (check_rerun let it drop them)

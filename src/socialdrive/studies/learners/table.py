@@ -139,9 +139,14 @@ ABLATION_NOTE = ("DQN-history: the last 4 policy steps (2 s) of Kinematics obser
                  "the NGSIM-fit model instead of the simulator-fit one.")
 
 
+#: what the summed training wall time is (the tables' headers say it after the number)
+WALL_NOTE = ("each run's, all sessions, from its run.json; the seeds the batched trainer "
+             "trains together each record the group's wall time, so a group counts once per seed")
+
+
 def training_wall_s(runs_dir: Path, runs: Mapping[str, Sequence[int]]) -> float:
     """Training wall time summed over our runs (the checks' left out) and their sessions
-    (resumes included), from run.json."""
+    (resumes included), from run.json (`WALL_NOTE`: a batched group counts once per seed)."""
     return sum(open_run(runs_dir, m, k).training_wall_s
                for m, seeds in runs.items() if not is_check(m) for k in seeds)
 
@@ -455,8 +460,7 @@ def write_run_tables(results_dir: str | Path, out: str | Path, backend: str = "b
         wall = training_wall_s(runs_dir, runs)
         header = (f"command: `{command_line()}`  \nrevision: `{git_revision()}`  \n"
                   f"from the run folders in {runs_dir} (no training, no evaluation); training "
-                  f"wall time summed over the runs (all sessions, from their run.json): "
-                  f"{wall / 60:.0f} min")
+                  f"wall time summed over the runs: {wall / 60:.0f} min ({WALL_NOTE})")
         tables = render_tables(out, runs, ablations, "Table II, from the run folders", header,
                                backend, runs_dir=runs_dir,
                                preregistered=folder_preregistered(results_dir),
