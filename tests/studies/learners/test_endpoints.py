@@ -166,6 +166,9 @@ def test_the_figure_plots_each_seed_and_scripted_policy_where_they_are():
     assert list(pts.get_ydata()) == pytest.approx([90.0, 92.0, 85.0])
     star = next(ln for ln in right.get_lines() if ln.get_gid() == "scripted:planner-blind")
     assert (star.get_xdata()[0], star.get_ydata()[0]) == pytest.approx((1.5, 99.0))
-    assert [t.get_text() for t in right.texts] == ["planner-blind"]
+    # named in the scripted legend, each with its own marker; the learners in theirs
+    scripted, learners = right.get_legend(), [a for a in right.artists if a is not right.legend_]
+    assert [t.get_text() for t in scripted.get_texts()] == ["planner-blind"]
+    assert [t.get_text() for t in learners[0].get_texts()] == ["DQN (3 seeds)"]
     plt.close(fig)
     assert endpoints_png({"DQN": seeds}, {"planner-blind": planner})[:8] == b"\x89PNG\r\n\x1a\n"

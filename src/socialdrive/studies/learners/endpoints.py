@@ -137,6 +137,10 @@ def endpoints_table(per_method: Mapping[str, Sequence[Mapping[str, float]]],
     return "\n".join(md) + "\n", "\n".join(csv_lines) + "\n"
 
 
+#: the scripted policies' markers on the right panel (hollow, orange; cycled past nine)
+SCRIPTED_MARKERS = ("D", "s", "^", "v", "o", "P", "X", "*", "h")
+
+
 def draw_endpoints(axes, per_method: Mapping[str, Sequence[Mapping[str, float]]],
                    scripted: Mapping[str, Mapping[str, float]]) -> None:
     """The learners against the scripted policies on two matplotlib axes. Left: success % per
@@ -172,17 +176,21 @@ def draw_endpoints(axes, per_method: Mapping[str, Sequence[Mapping[str, float]]]
         right.plot([float(s["time_to_merge"]) for s in seeds],
                    [100 * float(s["success_rate"]) for s in seeds], "o", ms=4, alpha=0.7,
                    label=f"{name} ({len(seeds)} seeds)", gid=f"learner:{name}")
-    for name, q in scripted.items():
-        right.plot([float(q["time_to_merge"])], [100 * float(q["success_rate"])], "D", ms=5,
-                   color="tab:orange", gid=f"scripted:{name}")
-        right.annotate(name, (float(q["time_to_merge"]), 100 * float(q["success_rate"])),
-                       xytext=(4, 3), textcoords="offset points", fontsize=7)
+    marks = []  # the scripted policies sit close together (the planners at one point): a
+    for i, (name, q) in enumerate(scripted.items()):  # hollow marker each, named in a legend
+        marks += right.plot([float(q["time_to_merge"])], [100 * float(q["success_rate"])],
+                            SCRIPTED_MARKERS[i % len(SCRIPTED_MARKERS)], ms=7, mew=1.3,
+                            mfc="none", color="tab:orange", label=name, gid=f"scripted:{name}")
     right.set_xlabel("mean time to merge, s (episodes with a lane change)")
     right.set_ylabel("success %")
     right.set_title("success against time to merge: a dot = a learner's seed", fontsize=9)
     right.grid(alpha=0.3)
-    if per_method:
-        right.legend(fontsize=7, loc="center right")
+    learners = [h for h in right.get_lines() if h not in marks]
+    if learners:
+        right.add_artist(right.legend(handles=learners, fontsize=7, loc="center right"))
+    if marks:
+        right.legend(handles=marks, fontsize=7, loc="lower left", title="scripted",
+                     title_fontsize=7, ncol=2)
 
 
 def endpoints_png(per_method: Mapping[str, Sequence[Mapping[str, float]]],
