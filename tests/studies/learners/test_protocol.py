@@ -217,6 +217,7 @@ def test_max_runs_also_splits_the_highway_env_check(tmp_path):
     runs = out / "runs"
     checked = sorted(p.parent.parent.name for p in runs.glob("*/seed0/eval_highway.json"))
     assert len(checked) == 1, checked  # one of the two picks (seed 0 of each method)
+    assert "  highway-env check 1 of 2: DQN seed 0 (4 episodes): success " in r.output
     protocol = json.loads((out / "protocol.json").read_text())
     assert protocol["progress"]["finished"] == 2 and protocol["progress"]["complete"] is False
     assert protocol["progress"]["highway_check"] == {"evaluations": 2, "finished": 1}
@@ -234,6 +235,7 @@ def test_max_runs_also_splits_the_highway_env_check(tmp_path):
     r = runner.invoke(app, args)
     assert r.exit_code == 0, r.output
     assert "1 on disk before, 1 to run now" in r.output
+    assert "  highway-env check 2 of 2: DQN-oracle seed 0 (4 episodes): success " in r.output
     assert first.stat().st_mtime_ns == before  # not evaluated again
     assert len(list(runs.glob("*/seed0/eval_highway.json"))) == 2
     protocol = json.loads((out / "protocol.json").read_text())

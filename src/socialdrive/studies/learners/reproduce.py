@@ -532,9 +532,22 @@ def _highway_check(settings: ReproduceSettings, runs_dir: Path, log, run=run_job
         f"before, {len(todo)} to run now"
         + (f", {later} left for later (--max-runs); rerun the same command to continue"
            if later else ""))
+    finished = len(picks) - len(todo) - later
+    t0 = time.perf_counter()
+
+    def done(r: dict[str, Any]) -> None:  # a line per evaluation: one can take most of an hour
+        nonlocal finished
+        finished += 1
+        e, b = r["summary"], per_run[r["method"]][r["seed"]]
+        log(f"  highway-env check {finished} of {len(picks)}: {r['method']} seed {r['seed']} "
+            f"({ev[r['method'], r['seed']].episodes} episodes): success {e['success_rate']:.1%} "
+            f"({settings.backend} {b['success_rate']:.1%}), collision {e['collision_rate']:.1%} "
+            f"({settings.backend} {b['collision_rate']:.1%}); {time.perf_counter() - t0:.0f} s "
+            f"into the check")
+
     if todo:
         run([partial(_evaluate_job, str(runs_dir), method, seed, ev[method, seed],
-                     settings.model) for method, seed in todo], settings.jobs)
+                     settings.model) for method, seed in todo], settings.jobs, on_done=done)
     return {"evaluations": len(picks), "finished": sum(on_disk(*pick) for pick in picks)}
 
 
