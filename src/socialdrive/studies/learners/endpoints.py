@@ -187,10 +187,12 @@ def draw_endpoints(axes, per_method: Mapping[str, Sequence[Mapping[str, float]]]
     right.grid(alpha=0.3)
     learners = [h for h in right.get_lines() if h not in marks]
     if learners:
-        right.add_artist(right.legend(handles=learners, fontsize=7, loc="center right"))
-    if marks:
-        right.legend(handles=marks, fontsize=7, loc="lower left", title="scripted",
-                     title_fontsize=7, ncol=2)
+        right.add_artist(right.legend(handles=learners, fontsize=7, loc="upper left",
+                                      bbox_to_anchor=(1.01, 1.0), title="learners",
+                                      title_fontsize=7))
+    if marks:  # the learners' legend beside the axes, the scripted one in the empty bottom
+        right.legend(handles=marks, fontsize=7, loc="lower left", ncol=3, title="scripted",
+                     title_fontsize=7)
 
 
 def endpoints_png(per_method: Mapping[str, Sequence[Mapping[str, float]]],
@@ -203,12 +205,12 @@ def endpoints_png(per_method: Mapping[str, Sequence[Mapping[str, float]]],
 
     from socialdrive.studies.learners.curves import figure_png
 
-    fig, axes = plt.subplots(1, 2, figsize=(13, 5), gridspec_kw={"width_ratios": [1.1, 1]})
+    fig, axes = plt.subplots(1, 2, figsize=(15, 5), gridspec_kw={"width_ratios": [1.1, 1]})
     try:
         draw_endpoints(axes, per_method, scripted)
         fig.suptitle("The learners against the scripted policies, on the same evaluation episodes",
                      fontsize=10)
-        fig.tight_layout()
+        fig.tight_layout(rect=(0, 0, 0.87, 1))  # room on the right for the learners' legend
         return figure_png(fig, dpi=110)
     finally:
         plt.close(fig)
