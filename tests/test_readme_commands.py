@@ -1,8 +1,7 @@
-"""Every command the README (and docs/results.md) shows that writes under results/ is
-the command that wrote the
-committed file there (its provenance: the `command:` line of a report, protocol.json's
-`command`), so that running it as written regenerates the committed result instead of
-overwriting it with something else. A README example that is not such a command must write
+"""Every command the README (and docs/results.md) shows that writes under results/ is the
+command that wrote the committed file there (its provenance: the `command:` line of a report,
+protocol.json's `command`), so that running it as written regenerates the committed result
+instead of overwriting it with something else. A README example that is not such a command must write
 to a scratch folder."""
 
 from __future__ import annotations

@@ -172,12 +172,14 @@ def draw_endpoints(axes, per_method: Mapping[str, Sequence[Mapping[str, float]]]
     left.set_title("learners (blue: a seed; black: mean, t 95 %) and scripted (orange, Wilson)",
                    fontsize=9)
     left.grid(alpha=0.3, axis="y")
+    learners, marks = [], []  # each legend's handles
     for name, seeds in per_method.items():
-        right.plot([float(s["time_to_merge"]) for s in seeds],
-                   [100 * float(s["success_rate"]) for s in seeds], "o", ms=4, alpha=0.7,
-                   label=f"{name} ({len(seeds)} seeds)", gid=f"learner:{name}")
-    marks = []  # the scripted policies sit close together (the planners at one point): a
-    for i, (name, q) in enumerate(scripted.items()):  # hollow marker each, named in a legend
+        learners += right.plot([float(s["time_to_merge"]) for s in seeds],
+                               [100 * float(s["success_rate"]) for s in seeds], "o", ms=4,
+                               alpha=0.7, label=f"{name} ({len(seeds)} seeds)",
+                               gid=f"learner:{name}")
+    # the scripted policies sit close together (the planners at one point): a hollow marker
+    for i, (name, q) in enumerate(scripted.items()):  # each, named in a legend
         marks += right.plot([float(q["time_to_merge"])], [100 * float(q["success_rate"])],
                             SCRIPTED_MARKERS[i % len(SCRIPTED_MARKERS)], ms=7, mew=1.3,
                             mfc="none", color="tab:orange", label=name, gid=f"scripted:{name}")
@@ -185,7 +187,6 @@ def draw_endpoints(axes, per_method: Mapping[str, Sequence[Mapping[str, float]]]
     right.set_ylabel("success %")
     right.set_title("success against time to merge: a dot = a learner's seed", fontsize=9)
     right.grid(alpha=0.3)
-    learners = [h for h in right.get_lines() if h not in marks]
     if learners:
         right.add_artist(right.legend(handles=learners, fontsize=7, loc="upper left",
                                       bbox_to_anchor=(1.01, 1.0), title="learners",

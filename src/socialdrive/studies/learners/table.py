@@ -398,16 +398,14 @@ def retrain_summary(checks: list[dict[str, Any]], backend: str = "batch") -> str
             f"`{record}`. Collision % before -> after: " + "; ".join(parts) + ".")
 
 
-def _table_order(results_dir: str | Path, runs: dict[str, list[int]]
+def _table_order(protocol: dict[str, Any] | None, runs: dict[str, list[int]]
                  ) -> tuple[dict[str, list[int]], list[str]]:
     """The runs in the order `reproduce` wrote them and the methods kept out of Table II: those
-    the results folder's `protocol.json` does not list among its table's methods (`--protocol`
-    puts DQN-oracle and DQN-history in the table); without one, the ablations."""
-    path = ResultsFiles(results_dir).protocol
-    try:
-        listed = json.loads(path.read_text())["settings"]["methods"] if path.is_file() else None
-    except (ValueError, KeyError, TypeError):
-        listed = None
+    the results folder's `protocol.json` (`protocol`, None without one) does not list among its
+    table's methods (`--protocol` puts DQN-oracle and DQN-history in the table); without a
+    list, the ablations."""
+    settings = (protocol or {}).get("settings")
+    listed = settings.get("methods") if isinstance(settings, dict) else None
     if not isinstance(listed, list):
         return runs, [m.name for m in ABLATIONS + EXTENSIONS if m.name in runs]
     first = [m for m in listed if m in runs]
@@ -416,29 +414,23 @@ def _table_order(results_dir: str | Path, runs: dict[str, list[int]]
     return {m: runs[m] for m in order}, [m for m in order if m not in first and not is_check(m)]
 
 
-def folder_preregistered(results_dir: str | Path) -> bool:
-    """Whether the results folder's runs are a pre-registered protocol's, as its protocol.json
-    records (`protocols.recorded_preregistered`; False without one). ValueError naming the
-    file when it is not JSON or names a protocol not known."""
+def read_protocol(results_dir: str | Path) -> tuple[dict[str, Any] | None, Path]:
+    """The results folder's protocol.json (None without one, or when it is not an object) and
+    its path; ValueError naming the file when it is not JSON."""
     path = ResultsFiles(results_dir).protocol
     if not path.is_file():
-        return False
+        return None, path
     try:
         protocol = json.loads(path.read_text())
     except ValueError as exc:
         raise ValueError(f"{path}: not JSON ({exc})") from None
-    return recorded_preregistered(protocol if isinstance(protocol, dict) else None, str(path))
+    return (protocol if isinstance(protocol, dict) else None), path
 
 
-def _check_started(results_dir: str | Path) -> bool:
-    """Whether the results folder's protocol.json records a highway-env check (its progress
-    has `highway_check`: `reproduce` ran or started it), so the tables say while it is partial."""
-    path = ResultsFiles(results_dir).protocol
-    try:
-        protocol = json.loads(path.read_text()) if path.is_file() else None
-    except ValueError:
-        return False  # folder_preregistered names the file
-    progress = protocol.get("progress") if isinstance(protocol, dict) else None
+def _check_started(protocol: dict[str, Any] | None) -> bool:
+    """Whether protocol.json records a highway-env check (its progress has `highway_check`:
+    `reproduce` ran or started it), so the tables say while it is partial."""
+    progress = (protocol or {}).get("progress")
     return isinstance(progress, dict) and "highway_check" in progress
 
 
@@ -454,7 +446,8 @@ def write_run_tables(results_dir: str | Path, out: str | Path, backend: str = "b
     if Path(out).exists() and not Path(out).is_dir():
         raise ValueError(f"--out {out} is a file; want a folder for the tables")
     with ResultsFiles(out).lock():
-        runs, ablations = _table_order(results_dir, runs_on_disk(runs_dir))
+        protocol, path = read_protocol(results_dir)
+        runs, ablations = _table_order(protocol, runs_on_disk(runs_dir))
         for dropped in check_rerun(out, runs, force):
             log(f"--force: dropping {dropped}")
         wall = training_wall_s(runs_dir, runs)
@@ -463,8 +456,8 @@ def write_run_tables(results_dir: str | Path, out: str | Path, backend: str = "b
                   f"wall time summed over the runs: {wall / 60:.0f} min ({WALL_NOTE})")
         tables = render_tables(out, runs, ablations, "Table II, from the run folders", header,
                                backend, runs_dir=runs_dir,
-                               preregistered=folder_preregistered(results_dir),
-                               check_progress=_check_started(results_dir))
+                               preregistered=recorded_preregistered(protocol, str(path)),
+                               check_progress=_check_started(protocol))
         for path in tables.remove:
             if path.exists():
                 log(f"removed {path} (of earlier tables; these do not produce it)")
