@@ -121,3 +121,29 @@ def test_t_interval_is_scipys():
     m, lo, hi = t_interval(x)
     ref = student_t.interval(0.95, len(x) - 1, loc=np.mean(x), scale=sem(x))
     assert m == pytest.approx(np.mean(x)) and (lo, hi) == pytest.approx(ref)
+
+
+def test_mean_rate_difference_a_value_worked_by_hand_and_its_coverage_by_simulation():
+    """(0.80 of 1000, 0.78 of 5000) and (0.95 of 2000, 0.96 of 5000): differences 0.02 and
+    -0.01, mean 0.005; variances 0.8*0.2/1000 + 0.78*0.22/5000 = 1.9432e-4 and
+    0.95*0.05/2000 + 0.96*0.04/5000 = 3.143e-5, sum 2.2575e-4, sqrt 0.015025, over 2 pairs
+    0.0075125, times 1.96: 0.014724. Then six pairs of equal true rates: the interval holds 0
+    about 95 % of the time."""
+    from socialdrive.intervals import mean_rate_difference
+
+    m, lo, hi = mean_rate_difference([(0.80, 1000, 0.78, 5000), (0.95, 2000, 0.96, 5000)])
+    assert m == pytest.approx(0.005)
+    assert (lo, hi) == pytest.approx((0.005 - 0.014724, 0.005 + 0.014724), abs=2e-6)
+    rng = np.random.default_rng(1)
+    true = np.array([0.75, 0.9, 0.95, 0.76, 0.92, 0.97])
+    n_a, n_b = np.array([5000, 2655, 1298, 5000, 2911, 1571]), 5000
+    covered = 0
+    for _ in range(4000):
+        a, b = rng.binomial(n_a, true) / n_a, rng.binomial(n_b, true) / n_b
+        _, lo, hi = mean_rate_difference(zip(a, n_a, b, [n_b] * 6, strict=True))
+        covered += lo <= 0 <= hi
+    assert covered / 4000 == pytest.approx(0.95, abs=0.012)
+    with pytest.raises(ValueError, match="no pairs"):
+        mean_rate_difference([])
+    with pytest.raises(ValueError, match="rates in"):
+        mean_rate_difference([(1.2, 10, 0.5, 10)])

@@ -81,3 +81,23 @@ def episodes_to_detect(p_ref: float, n_ref: int, delta: float, z_alpha: float = 
     room = (delta / z) ** 2 - p_ref * (1 - p_ref) / n_ref
     other = max(p * (1 - p) for p in (min(1.0, p_ref + delta), max(0.0, p_ref - delta)))
     return math.inf if room <= 0 else other / room
+
+
+def mean_rate_difference(pairs) -> tuple[float, float, float]:
+    """The mean over k pairs of independent rates of their differences p_a - p_b, and its 95 %
+    normal interval: each pair's variance p_a q_a / n_a + p_b q_b / n_b (unpooled), the mean's
+    the sum of the k variances over k^2. `pairs`: (p_a, n_a, p_b, n_b) each, k >= 1. A pair
+    whose two rates are both 0 or both 1 adds no variance (the interval then rests on the
+    others)."""
+    rows = [tuple(map(float, p)) for p in pairs]
+    if not rows:
+        raise ValueError("mean_rate_difference: no pairs")
+    for p_a, n_a, p_b, n_b in rows:
+        if not (0.0 <= p_a <= 1.0 and 0.0 <= p_b <= 1.0 and n_a >= 1 and n_b >= 1):
+            raise ValueError(f"rates in [0, 1] and counts >= 1 wanted, got "
+                             f"{(p_a, n_a, p_b, n_b)!r}")
+    k = len(rows)
+    mean = sum(p_a - p_b for p_a, _, p_b, _ in rows) / k
+    var = sum(p_a * (1 - p_a) / n_a + p_b * (1 - p_b) / n_b for p_a, n_a, p_b, n_b in rows)
+    half = Z95 * math.sqrt(var) / k
+    return mean, mean - half, mean + half

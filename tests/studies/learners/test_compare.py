@@ -312,3 +312,49 @@ def test_a_voi_beside_a_folder_of_unknown_preset_is_refused(tmp_path):
     bare = _write_folder(tmp_path / "b", runs=False)
     refused(["compare", "--results", f"b={bare}", "--voi", f"b={_voi_csv(tmp_path / 'v.csv')}",
              "--out", str(tmp_path / "cmp")], "cannot tell the preset", absent="wrote")
+
+
+def _evaluation(run_dir, backend, success, episodes):
+    """An eval_<backend>.json of the run's policy file (collision = 1 - success, Wilson)."""
+    from socialdrive.intervals import wilson
+    from socialdrive.runs.folder import file_sha256
+
+    policy = run_dir / "policy.pt"
+    if not policy.is_file():
+        policy.write_bytes(run_dir.as_posix().encode())
+    summary = {"episodes": episodes}
+    for name, v in (("success_rate", success), ("collision_rate", 1 - success)):
+        lo, hi = wilson(round(v * episodes), episodes)
+        summary.update({name: v, f"{name}_lo": lo, f"{name}_hi": hi})
+    (run_dir / f"eval_{backend}.json").write_text(json.dumps({
+        "settings": {"episodes": episodes, "policy_sha256": file_sha256(policy)},
+        "summary": summary}))
+
+
+def test_the_highway_env_check_section_pools_the_folders_evaluations(tmp_path):
+    """DQN's worst (seed 0) and best (seed 2) seeds checked: success 0.80 of 1000 on
+    highway-env vs 0.78 of 5000 on batch, 0.95 of 2000 vs 0.96 of 5000 -> mean +0.50 points,
+    half-width 1.96 sqrt(0.8*0.2/1000 + 0.78*0.22/5000 + 0.95*0.05/2000 + 0.96*0.04/5000) / 2
+    = 1.47; collision (1 - success) the mirror. One folder with a single evaluation, one with
+    none; an evaluation outside the picks (DQN seed 1) is not the check's."""
+    a = _write_folder(tmp_path / "a")
+    dqn = a / "runs" / "dqn"
+    for seed, (hw, n, batch) in {0: (0.80, 1000, 0.78), 2: (0.95, 2000, 0.96)}.items():
+        _evaluation(dqn / f"seed{seed}", "highway", hw, n)
+        _evaluation(dqn / f"seed{seed}", "batch", batch, 5000)
+    _evaluation(dqn / "seed1", "highway", 0.10, 1000)
+    _evaluation(dqn / "seed1", "batch", 0.90, 5000)
+    b = _write_folder(tmp_path / "b")
+    _evaluation(b / "runs" / "dqn-oracle" / "seed0", "highway", 0.97, 500)
+    _evaluation(b / "runs" / "dqn-oracle" / "seed0", "batch", 0.80, 5000)
+    c = _write_folder(tmp_path / "c")
+    out = tmp_path / "cmp"
+    res = CliRunner().invoke(app, ["compare", "--results", f"paper={a}", "--results",
+                                   f"interactive={b}", "--results", f"dense={c}",
+                                   "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    md = (out / "README.md").read_text()
+    assert ("| paper | 2 | 2 of 2 | +0.50 [-0.97, +1.97], 1 of 2 | -0.50 [-1.97, +0.97], 1 of 2 "
+            "|") in md
+    assert "| interactive | 1 | 0 of 1 | one evaluation | one evaluation |" in md
+    assert "| dense | none on disk | | | |" in md

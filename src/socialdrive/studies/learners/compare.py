@@ -34,6 +34,7 @@ import numpy as np
 from socialdrive.atomic import atomic_write_files
 from socialdrive.runs.evaluate import METRICS
 from socialdrive.runs.folder import ResultsFiles, RunFiles
+from socialdrive.runs.trainers import is_check
 from socialdrive.studies.learners.curves import draw_reward_curves, episode_returns, figure_png
 from socialdrive.studies.learners.hypotheses import (
     BASELINE,
@@ -45,7 +46,14 @@ from socialdrive.studies.learners.hypotheses import (
     holm,
 )
 from socialdrive.studies.learners.protocols import PROTOCOLS, recorded_preregistered
-from socialdrive.studies.learners.table import PAPER_TABLE_II, method_order
+from socialdrive.studies.learners.table import (
+    PAPER_TABLE_II,
+    highway_checks,
+    highway_picks,
+    method_order,
+    overlaps,
+    pooled_check,
+)
 
 #: the learners the reward-curve panels show (the hypotheses' three)
 CURVE_METHODS = (BASELINE, INFERRED, ORACLE)
@@ -295,10 +303,41 @@ def render_markdown(presets: Sequence[PresetResults], header: str) -> str:
             of = "" if estimate == design.inferred else f" ({estimate})"
             shares.append(f"- {p.name} ({status}): H3{of} on success = {est}; interpreted only "
                           f"where H2 is supported (here: {result['verdicts']['H2']})")
-    lines += ["", *shares, "", *_holm_all(presets), "",
+    lines += ["", *shares, "", *_holm_all(presets), "", *_check_section(presets), "",
               "![per-seed spread](seed_spread.png)", "", "![reward curves](reward_curves.png)",
               ""]
     return "\n".join(lines)
+
+
+def _check_section(presets: Sequence[PresetResults]) -> list[str]:
+    """The highway-env check of each preset's folder: its evaluations on disk (each method's
+    worst and best seed, `table.highway_picks`), how many agree with the batch backend's
+    (intervals overlapping on success and on collision), and the runs taken together
+    (`table.pooled_check`)."""
+    lines = ["## The highway-env check", "",
+             "Each method's worst and best seed evaluated again on highway-env (the protocol's "
+             "check; the tables' notes give each one): the evaluations on disk, how many have "
+             "both backends' Wilson intervals overlapping on success and on collision, and, "
+             "taken together (exploratory, no protocol registers it), the mean over the checked "
+             "runs of highway-env's rate minus the batch backend's, points, normal 95 % "
+             "interval, and in how many runs highway-env's is the higher.", "",
+             "| preset | evaluations | intervals overlap | success, highway-env - batch | "
+             "collision, highway-env - batch |", "| --- | --- | --- | --- | --- |"]
+    for p in presets:
+        runs = ResultsFiles(p.folder).runs
+        picks = highway_picks({m: s for m, s in p.per_seed.items() if not is_check(m)})
+        checks = highway_checks(runs, picks)
+        if not checks:
+            lines.append(f"| {p.name} | none on disk | | | |")
+            continue
+        pooled = pooled_check(checks)
+        cells = ["one evaluation" if pooled is None else
+                 "{:+.2f} [{:+.2f}, {:+.2f}], {} of {}".format(
+                     *(100 * v for v in pooled[name][:3]), pooled[name][3], len(checks))
+                 for name in ("success_rate", "collision_rate")]
+        lines.append(f"| {p.name} | {len(checks)} | {sum(map(overlaps, checks))} of "
+                     f"{len(checks)} | " + " | ".join(cells) + " |")
+    return lines
 
 
 def _holm_all(presets: Sequence[PresetResults]) -> list[str]:

@@ -26,6 +26,7 @@ from typing import Any
 
 from socialdrive.agents.methods import ABLATIONS, EXTENSIONS, PAPER_METHODS
 from socialdrive.atomic import atomic_write_files, atomic_write_text
+from socialdrive.intervals import mean_rate_difference
 from socialdrive.provenance import command_line, git_revision
 from socialdrive.runs.evaluate import METRICS, pool_seeds
 from socialdrive.runs.folder import ResultsFiles, RunFiles
@@ -232,12 +233,14 @@ def render_tables(results_dir: str | Path, runs: Mapping[str, Sequence[int]],
     highway_notes = []
     if highway_check and backend != HIGHWAY:
         checked = {m: per_run[m] for m in table_methods if not is_check(m)}
-        highway_notes = _highway_notes(out.runs, checked, backend)
+        checks = highway_checks(out.runs, highway_picks(checked), backend)
+        highway_notes = _highway_notes(checks, backend)
         picks = len(highway_picks(checked))
         if check_progress and len(highway_notes) < picks:
             header += (f"  \n**partial: highway-env check {len(highway_notes)} of {picks} "
                        f"evaluations**")
-    notes += highway_notes
+        pooled = highway_pooled_note(checks, backend)
+        notes += highway_notes + ([pooled] if pooled else [])
     rows = table_rows({m: per_run[m] for m in table_methods})
     files: dict[Path, str] = {out.table2_csv: csv_text(rows)}
     if ablations:
@@ -361,24 +364,77 @@ def highway_picks(per_run: Mapping[str, Mapping[int, Mapping[str, float]]]
     return picks
 
 
-def _highway_notes(runs_dir: Path, per_run, backend: str) -> list[str]:
-    notes = []
-    for method, seed in highway_picks(per_run):
-        ev = open_run(runs_dir, method, seed).current_evaluation(HIGHWAY)
+def highway_checks(runs_dir: str | Path, picks: Iterable[tuple[str, int]],
+                   backend: str = "batch") -> list[dict[str, Any]]:
+    """The highway-env evaluations on disk of the runs `picks` names ((method, seed) each; the
+    check's are `highway_picks`), in that order: each one's highway-env summary and episodes
+    beside its `backend` evaluation's ("other", "n_other"; the run needs one)."""
+    checks = []
+    for method, seed in picks:
+        run = open_run(runs_dir, method, seed)
+        ev = run.current_evaluation(HIGHWAY)
         if ev is None:
             continue
-        r, b = ev["summary"], per_run[method][seed]
-        agree = all(_overlap(b, r, m) for m in ("collision_rate", "success_rate"))
-        n = ev.get("settings", {}).get("episodes")
-        m = open_run(runs_dir, method, seed).current_evaluation(backend)
-        n_batch = (m or {}).get("settings", {}).get("episodes")
+        m = run.current_evaluation(backend)
+        if m is None:
+            raise ValueError(f"{run.dir}: a highway-env evaluation but none on {backend} "
+                             f"({run.files.eval_file(backend).name}) to set it beside")
+        checks.append({"method": method, "seed": seed, "highway": ev["summary"],
+                       "other": m["summary"], "n": ev.get("settings", {}).get("episodes"),
+                       "n_other": m.get("settings", {}).get("episodes")})
+    return checks
+
+
+def overlaps(check: Mapping[str, Any]) -> bool:
+    """Whether both backends' intervals overlap on collision and on success."""
+    return all(_overlap(check["other"], check["highway"], m)
+               for m in ("collision_rate", "success_rate"))
+
+
+def pooled_check(checks: Sequence[Mapping[str, Any]]
+                 ) -> dict[str, tuple[float, float, float, int]] | None:
+    """The check's evaluations taken together (two or more, each with its episode counts): per
+    rate ("success_rate", "collision_rate") the mean over the checked runs of highway-env's rate
+    minus the other backend's, its 95 % interval (`intervals.mean_rate_difference`) and in how
+    many runs highway-env's is the higher. Each run's own intervals are wide for a shift of a
+    point; pooled, the runs say whether the backends differ by that much on the whole.
+    Exploratory: no protocol registers it. None for fewer than two."""
+    if len(checks) < 2 or any(not c["n"] or not c["n_other"] for c in checks):
+        return None
+    out = {}
+    for name in ("success_rate", "collision_rate"):
+        pairs = [(c["highway"][name], c["n"], c["other"][name], c["n_other"]) for c in checks]
+        out[name] = (*mean_rate_difference(pairs), sum(a > b for a, _, b, _ in pairs))
+    return out
+
+
+def _highway_notes(checks: Sequence[Mapping[str, Any]], backend: str) -> list[str]:
+    notes = []
+    for c in checks:
+        r, b, n = c["highway"], c["other"], c["n"]
+        agree = overlaps(c)
         # (the count when the check is sized apart from the evaluation: `reproduce.check_episodes`)
-        notes.append(f"highway-env check, {method} seed {seed}"
-                     + (f" ({n} episodes)" if n and n != n_batch else "") + ": collision "
+        notes.append(f"highway-env check, {c['method']} seed {c['seed']}"
+                     + (f" ({n} episodes)" if n and n != c["n_other"] else "") + ": collision "
                      f"{r['collision_rate']:.2%} vs {b['collision_rate']:.2%} ({backend}), "
                      f"success {r['success_rate']:.2%} vs {b['success_rate']:.2%}: "
                      f"{'intervals overlap' if agree else 'INTERVALS DO NOT OVERLAP'}")
     return notes
+
+
+def highway_pooled_note(checks: Sequence[Mapping[str, Any]], backend: str) -> str | None:
+    """`pooled_check` as the table's note; None for fewer than two evaluations."""
+    pooled = pooled_check(checks)
+    if pooled is None:
+        return None
+    parts = []
+    for name, label in (("success_rate", "success"), ("collision_rate", "collision")):
+        mean, lo, hi, higher = pooled[name]
+        parts.append(f"{label} {100 * mean:+.2f} points (95 % interval {100 * lo:+.2f} to "
+                     f"{100 * hi:+.2f}; higher on highway-env in {higher} of {len(checks)})")
+    return (f"highway-env check, its {len(checks)} evaluations together (exploratory, not a "
+            f"registered test): the mean over the checked runs of highway-env's rate minus the "
+            f"{backend} backend's, " + "; ".join(parts) + ".")
 
 
 def _overlap(a: Mapping[str, float], b: Mapping[str, float], m: str) -> bool:
