@@ -480,8 +480,8 @@ def compare_cmd(
     force: ForceOpt = False,
 ) -> None:
     """The presets' Table II side by side with the paper's, their value of information, each
-    preset's hypotheses (H1-H3; H1-H5 on us101), the per-seed spread and the reward curves
-    (from the folders on disk; nothing is trained).
+    preset's hypotheses (H1-H3; H1-H5 on us101), its highway-env check taken together, the
+    per-seed spread and the reward curves (from the folders on disk; nothing is trained).
     Every input is read before anything is written; all the files are written or none."""
     from socialdrive.outputs import check_outputs
     from socialdrive.provenance import command_line, git_revision

@@ -12,6 +12,8 @@ preset, and writes into one folder:
   rows; pre-registered where the folder's protocol.json names a protocol that
   `protocols.PROTOCOLS` records as pre-registered, exploratory otherwise: a fact of the
   protocol, not of which files a folder holds);
+  each preset's highway-env check taken together (its evaluations on disk, how many agree
+  with the batch's within their intervals, the mean difference of the rates: exploratory);
 * `seed_spread.png`: every seed's success and collision rate per method and preset, with the
   mean and its interval;
 * `reward_curves.png`: the training return of DQN, DQN-YI and DQN-oracle (and of the arms of
