@@ -242,9 +242,7 @@ def test_max_runs_also_splits_the_highway_env_check(tmp_path):
     assert protocol["progress"]["complete"] is True
     assert protocol["progress"]["highway_check"] == {"evaluations": 2, "finished": 2}
     table = (out / "table2.md").read_text()
-    # the two evaluations' notes and, with two on disk, the note of the two together
-    assert "partial" not in table and table.count("highway-env check, ") == 3
-    assert "highway-env check, its 2 evaluations together (exploratory" in table
+    assert "partial" not in table and table.count("highway-env check, ") == 2
     assert (out / "reward_curves.png").is_file()
     r = runner.invoke(app, ["table", "--runs", str(out), "--out", str(tmp_path / "t")])
     assert r.exit_code == 0, r.output

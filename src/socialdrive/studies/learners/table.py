@@ -239,8 +239,7 @@ def render_tables(results_dir: str | Path, runs: Mapping[str, Sequence[int]],
         if check_progress and len(highway_notes) < picks:
             header += (f"  \n**partial: highway-env check {len(highway_notes)} of {picks} "
                        f"evaluations**")
-        pooled = highway_pooled_note(checks, backend)
-        notes += highway_notes + ([pooled] if pooled else [])
+    notes += highway_notes
     rows = table_rows({m: per_run[m] for m in table_methods})
     files: dict[Path, str] = {out.table2_csv: csv_text(rows)}
     if ablations:
@@ -420,21 +419,6 @@ def _highway_notes(checks: Sequence[Mapping[str, Any]], backend: str) -> list[st
                      f"success {r['success_rate']:.2%} vs {b['success_rate']:.2%}: "
                      f"{'intervals overlap' if agree else 'INTERVALS DO NOT OVERLAP'}")
     return notes
-
-
-def highway_pooled_note(checks: Sequence[Mapping[str, Any]], backend: str) -> str | None:
-    """`pooled_check` as the table's note; None for fewer than two evaluations."""
-    pooled = pooled_check(checks)
-    if pooled is None:
-        return None
-    parts = []
-    for name, label in (("success_rate", "success"), ("collision_rate", "collision")):
-        mean, lo, hi, higher = pooled[name]
-        parts.append(f"{label} {100 * mean:+.2f} points (95 % interval {100 * lo:+.2f} to "
-                     f"{100 * hi:+.2f}; higher on highway-env in {higher} of {len(checks)})")
-    return (f"highway-env check, its {len(checks)} evaluations together (exploratory, not a "
-            f"registered test): the mean over the checked runs of highway-env's rate minus the "
-            f"{backend} backend's, " + "; ".join(parts) + ".")
 
 
 def _overlap(a: Mapping[str, float], b: Mapping[str, float], m: str) -> bool:
