@@ -1,5 +1,7 @@
 import csv
 
+import pytest
+
 from socialdrive.runs.evaluate import METRICS
 from socialdrive.studies.learners.table import (
     PAPER_TABLE_II,
@@ -37,8 +39,6 @@ def test_the_highway_env_check_taken_together_a_value_worked_by_hand():
     """Success 0.80 of 1000 vs 0.78 of 5000 and 0.95 of 2000 vs 0.96 of 5000: mean +0.50
     points, half-width 1.96 sqrt(1.9432e-4 + 3.143e-5) / 2 = 1.47 points. Collision 0.18/0.20
     and 0.05/0.04: mean -0.50, half-width 1.96 sqrt(1.796e-4 + 3.143e-5) / 2 = 1.42."""
-    import pytest
-
     def check(s, c, n, s_b, c_b):
         return {"method": "DQN", "seed": 0, "n": n, "n_other": 5000,
                 "highway": {"success_rate": s, "collision_rate": c},

@@ -233,11 +233,10 @@ def render_tables(results_dir: str | Path, runs: Mapping[str, Sequence[int]],
     highway_notes = []
     if highway_check and backend != HIGHWAY:
         checked = {m: per_run[m] for m in table_methods if not is_check(m)}
-        checks = highway_checks(out.runs, highway_picks(checked), backend)
-        highway_notes = _highway_notes(checks, backend)
-        picks = len(highway_picks(checked))
-        if check_progress and len(highway_notes) < picks:
-            header += (f"  \n**partial: highway-env check {len(highway_notes)} of {picks} "
+        picks = highway_picks(checked)
+        highway_notes = _highway_notes(highway_checks(out.runs, picks, backend), backend)
+        if check_progress and len(highway_notes) < len(picks):
+            header += (f"  \n**partial: highway-env check {len(highway_notes)} of {len(picks)} "
                        f"evaluations**")
     notes += highway_notes
     rows = table_rows({m: per_run[m] for m in table_methods})
@@ -411,13 +410,12 @@ def _highway_notes(checks: Sequence[Mapping[str, Any]], backend: str) -> list[st
     notes = []
     for c in checks:
         r, b, n = c["highway"], c["other"], c["n"]
-        agree = overlaps(c)
         # (the count when the check is sized apart from the evaluation: `reproduce.check_episodes`)
         notes.append(f"highway-env check, {c['method']} seed {c['seed']}"
                      + (f" ({n} episodes)" if n and n != c["n_other"] else "") + ": collision "
                      f"{r['collision_rate']:.2%} vs {b['collision_rate']:.2%} ({backend}), "
                      f"success {r['success_rate']:.2%} vs {b['success_rate']:.2%}: "
-                     f"{'intervals overlap' if agree else 'INTERVALS DO NOT OVERLAP'}")
+                     f"{'intervals overlap' if overlaps(c) else 'INTERVALS DO NOT OVERLAP'}")
     return notes
 
 
