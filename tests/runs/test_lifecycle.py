@@ -279,3 +279,16 @@ def test_a_failing_job_stops_the_running_ones_and_its_error_is_raised():
     with pytest.raises(ValueError, match="bad input in job 1"):
         run_jobs([sleeps, fails_with_bad_input, sleeps], n_procs=2)
     assert time.time() - t0 < 60  # not waiting for the sleeping job (120 s)
+
+
+def test_a_job_process_starts_without_the_learning_stack():
+    """A job process (and a Ray worker) imports the executor's module before its job; the
+    module and the run-folder readers it needs import neither torch nor JAX nor the simulator,
+    so that a job pays for what it runs (the jobs' own modules import the rest)."""
+    code = ("import sys, socialdrive.runs.executors, socialdrive.runs.lifecycle; "
+            "print(sorted(m for m in ('torch', 'jax', 'highway_env', 'socialdrive.sim.batch', "
+            "'socialdrive.runs.train', 'socialdrive.runs.evaluate') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=60, env=ENV)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "[]"

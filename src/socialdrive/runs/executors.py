@@ -34,7 +34,6 @@ from socialdrive.runs.lifecycle import (
     request_stop,
     stop_requested,
 )
-from socialdrive.runs.train import TrainSettings
 
 #: the executors `run_jobs` knows (`socialdrive reproduce --executor`)
 EXECUTORS = ("process", "ray")
@@ -460,6 +459,9 @@ def _ray_task(job: Callable[[], dict[str, Any]]) -> tuple[str, Any]:
 
 
 def _describe(job: Any) -> str:
+    from socialdrive.runs.train import TrainSettings  # (here: a job process or Ray worker
+    # imports this module before its job; the job's own module imports what it needs)
+
     args = getattr(job, "args", ())
     settings = next((a for a in args if isinstance(a, TrainSettings)), None)
     if settings is not None:

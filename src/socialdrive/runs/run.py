@@ -16,10 +16,12 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from socialdrive.runs.evaluate import EvalSettings
 from socialdrive.runs.folder import RunFiles, file_sha256, method_slug, run_manifests
+
+if TYPE_CHECKING:  # only named here: a reader of run folders does not import the simulator
+    from socialdrive.runs.evaluate import EvalSettings
 
 #: the manifest keys of a training session's timings (`train`)
 TIMING_KEYS = ("wall_s", "env_s", "agent_s", "transitions", "updates")
