@@ -459,8 +459,9 @@ def _ray_task(job: Callable[[], dict[str, Any]]) -> tuple[str, Any]:
 
 
 def _describe(job: Any) -> str:
-    from socialdrive.runs.train import TrainSettings  # (here: a job process or Ray worker
-    # imports this module before its job; the job's own module imports what it needs)
+    # imported here, not at the top: job processes and Ray workers import this module before
+    # their job (a bare job stays a bare interpreter); only the parent describes a failed job
+    from socialdrive.runs.train import TrainSettings
 
     args = getattr(job, "args", ())
     settings = next((a for a in args if isinstance(a, TrainSettings)), None)
