@@ -292,3 +292,16 @@ def test_a_job_process_starts_without_the_learning_stack():
                          timeout=60, env=ENV)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "[]"
+
+
+def test_a_failed_job_is_named_by_its_method_and_seed():
+    """The executors' message names a training job by its run (method, seed), another job by its
+    function."""
+    from functools import partial
+
+    from socialdrive.runs.executors import _describe
+    from tests.runs.jobs import sleeps
+
+    assert _describe(partial(sleeps, TrainSettings("Double DQN", seed=3))) == "Double DQN seed 3"
+    assert _describe(partial(sleeps, 1.0)) == "sleeps"
+    assert _describe(sleeps) == "sleeps"
